@@ -1,0 +1,1 @@
+"""Pure-NumPy twins of the Rust kernels: vectorised, written for clarity, checked for parity."""

@@ -1,0 +1,38 @@
+"""NumPy twin of ``rust/src/geometry.rs``: local angles (SPEC §3) and azimuth unwrapping."""
+
+from __future__ import annotations
+
+import numpy as np
+
+TWO_PI = 2.0 * np.pi
+
+
+def local_angles(cameras: np.ndarray, mount: np.ndarray, objects: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Raw local angles (m, n, p, 2) and the viewable mask (m, n, p).
+
+    ``cameras`` (m, p, 3), ``mount`` (m, 2), ``objects`` (n, p, 3). An object exactly at a
+    camera gets the angles of the zero direction and is not viewable.
+    """
+    delta = objects[None, :, :, :] - cameras[:, None, :, :]  # (m, n, p, 3)
+    length = np.sqrt(delta[..., 0] * delta[..., 0] + delta[..., 1] * delta[..., 1] + delta[..., 2] * delta[..., 2])
+    viewable = length > 0
+    safe = np.where(viewable, length, 1.0)
+    unit = np.where(viewable[..., None], delta / safe[..., None], 0.0)
+    out = np.empty(delta.shape[:3] + (2,))
+    out[..., 0] = np.arcsin(np.clip(unit[..., 1], -1.0, 1.0)) - mount[:, None, None, 0]
+    out[..., 1] = np.arctan2(unit[..., 2], unit[..., 0]) - mount[:, None, None, 1]
+    return out, viewable
+
+
+def unwrap_azimuth(angles: np.ndarray, theta0: np.ndarray) -> np.ndarray:
+    """Copy of ``angles`` (m, n, p, 2) with each azimuth series unwrapped along p and shifted
+    by whole turns to start nearest ``theta0`` (m,). Same integer turn counting as Rust."""
+    out = np.array(angles, dtype=np.float64, copy=True)
+    if out.shape[2] == 0:
+        return out
+    theta = out[..., 1]
+    shift = np.floor((theta0[:, None] - theta[:, :, 0]) / TWO_PI + 0.5)
+    jumps = -np.floor(np.diff(theta, axis=2) / TWO_PI + 0.5)
+    turns = np.concatenate([shift[..., None], shift[..., None] + np.cumsum(jumps, axis=2)], axis=2)
+    out[..., 1] = theta + TWO_PI * turns
+    return out

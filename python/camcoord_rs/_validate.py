@@ -1,0 +1,63 @@
+"""Argument checks shared by every public function.
+
+Each check raises ``ValueError`` whose message starts with the argument's name and says
+what was wrong, so a user can fix the call without reading the source.
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+
+BACKENDS = ("rust", "numpy")
+
+
+def finite_array(name: str, value, shape: Sequence[int | None] | None = None, dtype=np.float64) -> np.ndarray:
+    """``value`` as an array of ``dtype`` with the given shape (``None`` = any extent), all finite."""
+    try:
+        arr = np.asarray(value, dtype=dtype)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name}: cannot be read as an array of {np.dtype(dtype).name}: {exc}") from None
+    if shape is not None:
+        ok = arr.ndim == len(shape) and all(w is None or g == w for g, w in zip(arr.shape, shape))
+        if not ok:
+            want = ", ".join("*" if w is None else str(w) for w in shape)
+            raise ValueError(f"{name}: expected shape ({want}), got {arr.shape}")
+    if arr.dtype.kind == "f" and not np.all(np.isfinite(arr)):
+        bad = np.argwhere(~np.isfinite(arr))[0]
+        raise ValueError(f"{name}: contains NaN or infinite values (first at index {tuple(int(b) for b in bad)})")
+    return arr
+
+
+def positive_scalar(name: str, value) -> float:
+    """``value`` as a float that is finite and > 0."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: must be a number, got {value!r}") from None
+    if not np.isfinite(v) or v <= 0:
+        raise ValueError(f"{name}: must be finite and > 0, got {v}")
+    return v
+
+
+def positive_int(name: str, value, minimum: int = 1) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise ValueError(f"{name}: must be an integer, got {value!r}")
+    if value < minimum:
+        raise ValueError(f"{name}: must be >= {minimum}, got {value}")
+    return int(value)
+
+
+def backend_name(backend: str) -> str:
+    if backend not in BACKENDS:
+        raise ValueError(f"backend: must be one of {BACKENDS}, got {backend!r}")
+    return backend
+
+
+def positive_weights(weights, n: int, p: int) -> np.ndarray:
+    w = finite_array("weights", weights, (n, p))
+    if w.size and np.any(w <= 0):
+        bad = np.argwhere(w <= 0)[0]
+        raise ValueError(f"weights: must be > 0 (weights{tuple(int(b) for b in bad)} = {w[tuple(bad)]})")
+    return w

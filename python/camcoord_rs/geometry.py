@@ -1,0 +1,101 @@
+"""Objects in each camera's local angles (SPEC §3): :func:`local_angles`, :func:`unwrap_azimuth`."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import _core
+from ._numpy import geometry as _np_geometry
+from ._validate import backend_name, finite_array
+from .rig import CameraRig
+
+
+def _objects(objects) -> np.ndarray:
+    return finite_array("objects", objects, (None, None, 3))
+
+
+def local_angles_and_mask(rig: CameraRig, objects, backend: str = "rust", camera_positions=None):
+    """Raw local angles (m, n, p, 2) and the (m, n, p) mask of viewable pairs.
+
+    A pair is not viewable where the object sits exactly at the camera; its angles are
+    finite (those of the zero direction).
+    """
+    backend_name(backend)
+    obj = _objects(objects)
+    cams = rig.camera_positions(obj.shape[1], camera_positions)
+    if backend == "rust":
+        return _core.local_angles(cams, rig.mount, obj)
+    return _np_geometry.local_angles(cams, rig.mount, obj)
+
+
+def local_angles(rig: CameraRig, objects, backend: str = "rust", camera_positions=None) -> np.ndarray:
+    """Each object's position in each camera's local angles, eqs. (31)–(35).
+
+    Parameters
+    ----------
+    rig : CameraRig
+    objects : (n, p, 3) array
+        Object positions over p steps, global frame.
+    backend : {"rust", "numpy"}
+    camera_positions : (m, p, 3) array, optional
+        Camera positions per step, for cameras on a known path (default: ``rig.positions``).
+
+    Returns
+    -------
+    (m, n, p, 2) array
+        ``(o_phi, o_theta)`` in radians relative to each camera's mount, azimuth in
+        (-π, π] − c_theta (not unwrapped; see :func:`unwrap_azimuth`).
+    """
+    return local_angles_and_mask(rig, objects, backend, camera_positions)[0]
+
+
+def unwrap_azimuth(angles, theta0, backend: str = "rust") -> np.ndarray:
+    """Azimuths made continuous along the steps and shifted near the cameras' current azimuth.
+
+    Parameters
+    ----------
+    angles : (m, n, p, 2) array
+        Local angles from :func:`local_angles`.
+    theta0 : (m,) array
+        Current azimuth offsets of the cameras (rad).
+
+    Returns
+    -------
+    (m, n, p, 2) array
+        A copy with the azimuth unwrapped (SPEC §3 **decision**).
+    """
+    backend_name(backend)
+    ang = finite_array("angles", angles, (None, None, None, 2))
+    t0 = finite_array("theta0", theta0, (ang.shape[0],))
+    if backend == "rust":
+        return _core.unwrap_azimuth(ang, t0)
+    return _np_geometry.unwrap_azimuth(ang, t0)
+
+
+def wrap_angle(x):
+    """``x`` wrapped into [-π, π)."""
+    return (np.asarray(x) + np.pi) % (2 * np.pi) - np.pi
+
+
+def in_view(rig: CameraRig, camera_angles, objects, camera_positions=None) -> np.ndarray:
+    """The box test of SPEC §4 on actual geometry: is object j inside camera i's view at step k?
+
+    Parameters
+    ----------
+    camera_angles : (m, p, 2) array
+        Pointing offsets ``(phi, theta)`` of every camera at every step.
+    objects : (n, p, 3) array
+        Object positions.
+
+    Returns
+    -------
+    (m, n, p) bool array
+        ``|o_phi - phi| <= nu_phi/2`` and ``|wrap(o_theta - theta)| <= nu_theta/2``, and the
+        object is not at the camera.
+    """
+    ang, ok = local_angles_and_mask(rig, objects, "numpy", camera_positions)
+    cam = finite_array("camera_angles", camera_angles, (rig.m, ang.shape[2], 2))
+    eps_phi = ang[..., 0] - cam[:, None, :, 0]
+    eps_theta = wrap_angle(ang[..., 1] - cam[:, None, :, 1])
+    half = 0.5 * rig.fov
+    return ok & (np.abs(eps_phi) <= half[:, None, None, 0]) & (np.abs(eps_theta) <= half[:, None, None, 1])

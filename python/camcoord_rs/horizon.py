@@ -1,0 +1,105 @@
+"""The receding-horizon controller of SPEC §7, independent of any simulator.
+
+It takes observations and returns camera commands, so a real camera system can drive it::
+
+    ctrl = RecedingHorizon(rig, bank, dt)
+    while running:
+        command = ctrl.next_command()     # camera state for the next step (replans when due)
+        ...move the cameras, wait one step, detect objects...
+        ctrl.predict()                    # a-priori estimates for this step
+        ctrl.update(mask, z)              # correct the filters of the objects in view
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ._validate import positive_int, positive_scalar
+from .rig import CameraRig, CameraState
+from .solve import Plan, plan
+from .tracking import KalmanBank, paper_weights
+
+
+@dataclass(frozen=True)
+class CycleRecord:
+    """Solver outcome of one planning cycle."""
+
+    step: int
+    status: str
+    source: str
+    objective: float
+    solver_objective: float
+    bound: float
+    gap: float
+    solve_time: float
+    wall_time: float
+
+
+class RecedingHorizon:
+    """Plan p steps, execute e of them, update the filters, repeat (SPEC §7).
+
+    Parameters
+    ----------
+    rig : CameraRig
+    bank : KalmanBank
+        One filter per tracked object; updated in place by :meth:`predict` / :meth:`update`.
+    dt : float
+        Step length (must equal the bank's).
+    horizon : int
+        Planning steps p (paper: 30), step 0 being the current state.
+    execute : int
+        Steps e < p executed per plan (paper: 15).
+    state : CameraState, optional
+        Initial camera state (default: at rest at the mount orientation).
+    time_limit, mip_rel_gap, threads, backend
+        Passed to :func:`plan` every cycle.
+    """
+
+    def __init__(self, rig: CameraRig, bank: KalmanBank, dt, horizon: int = 30, execute: int = 15,
+                 state: CameraState | None = None, time_limit: float = 10.0, mip_rel_gap: float = 1e-4,
+                 threads: int | None = None, backend: str = "rust"):
+        self.rig, self.bank = rig, bank
+        self.dt = positive_scalar("dt", dt)
+        if abs(self.dt - bank.dt) > 1e-12 * self.dt:
+            raise ValueError(f"dt: {self.dt} differs from the bank's dt {bank.dt}")
+        self.horizon = positive_int("horizon", horizon, minimum=2)
+        self.execute = positive_int("execute", execute)
+        if self.execute >= self.horizon:
+            raise ValueError(f"execute: must be < horizon ({self.horizon}), got {self.execute}")
+        self.state = CameraState.zeros(rig.m) if state is None else state
+        rig.check_state(self.state)
+        self.plan_options = dict(time_limit=time_limit, mip_rel_gap=mip_rel_gap, threads=threads, backend=backend)
+        self.current_plan: Plan | None = None
+        self.cycles: list[CycleRecord] = []
+        self.steps_done = 0
+        self._k = 0  # steps of the current plan executed so far
+
+    def replan(self) -> Plan:
+        """Forecast, weigh (41), solve the MILP; the new plan starts at the current state."""
+        import time
+
+        t0 = time.perf_counter()
+        pos, pos_cov = self.bank.forecast(self.horizon)
+        weights = paper_weights(pos_cov, backend=self.bank.backend)
+        new = plan(self.rig, self.state, pos, weights, self.dt, **self.plan_options)
+        self.current_plan, self._k = new, 0
+        self.cycles.append(CycleRecord(self.steps_done, new.status, new.source, new.objective, new.solver_objective,
+                                       new.bound, new.gap, new.solve_time, time.perf_counter() - t0))
+        return new
+
+    def next_command(self) -> CameraState:
+        """Camera state to apply at the next step; replans after every ``execute`` steps."""
+        if self.current_plan is None or self._k >= self.execute:
+            self.replan()
+        self._k += 1
+        self.steps_done += 1
+        self.state = self.current_plan.state_at(self._k)
+        return self.state
+
+    def predict(self) -> None:
+        """Advance the filters to the current step (a-priori estimates)."""
+        self.bank.predict()
+
+    def update(self, mask, z) -> None:
+        """Correct the filters of the objects in view (``mask`` (n,) bool, ``z`` (n, 3))."""
+        self.bank.update(mask, z)

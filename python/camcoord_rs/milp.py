@@ -1,0 +1,128 @@
+"""The MILP of SPEC §5 as HiGHS-ready CSC arrays: :class:`MilpModel`, :func:`build_milp`."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from . import _core
+from ._numpy import geometry as _np_geometry
+from ._numpy import milp as _np_milp
+from ._validate import backend_name, positive_scalar, positive_weights
+from .geometry import _objects
+from .layout import MilpLayout
+from .rig import CameraRig, CameraState
+
+
+@dataclass(frozen=True)
+class MilpModel:
+    """One planning cycle's MILP (maximisation) in HiGHS's column-wise layout.
+
+    Attributes
+    ----------
+    num_col, num_row : int
+        6mp + (m+1)np columns; 4mnp + np + n + 4m(p-1) rows.
+    col_cost : (num_col,) float64
+        Objective coefficients: the weights on the b̃ columns, 0 elsewhere.
+    col_lower, col_upper : (num_col,) float64
+        Column bounds; step 0 of every camera quantity is fixed to the current state.
+    integrality : (num_col,) int32
+        1 for the binaries b, b̃, 0 for the continuous camera variables.
+    row_lower, row_upper : (num_row,) float64
+        Row bounds (-inf where one-sided).
+    a_start : (num_col + 1,) int32; a_index : (nnz,) int32; a_value : (nnz,) float64
+        CSC matrix; row indices increase within each column.
+    layout : MilpLayout
+        Index arithmetic of the columns and rows.
+    """
+
+    num_col: int
+    num_row: int
+    col_cost: np.ndarray
+    col_lower: np.ndarray
+    col_upper: np.ndarray
+    integrality: np.ndarray
+    row_lower: np.ndarray
+    row_upper: np.ndarray
+    a_start: np.ndarray
+    a_index: np.ndarray
+    a_value: np.ndarray
+    layout: MilpLayout
+
+    @property
+    def num_nz(self) -> int:
+        return int(self.a_value.shape[0])
+
+    def to_highs(self):
+        """A fresh ``highspy.Highs`` holding this model (one ``passModel`` call), quiet."""
+        import highspy
+
+        h = highspy.Highs()
+        h.setOptionValue("output_flag", False)
+        status = h.passModel(
+            self.num_col, self.num_row, self.num_nz,
+            int(highspy.MatrixFormat.kColwise), int(highspy.ObjSense.kMaximize), 0.0,
+            self.col_cost, self.col_lower, self.col_upper, self.row_lower, self.row_upper,
+            self.a_start, self.a_index, self.a_value, self.integrality,
+        )
+        if status == highspy.HighsStatus.kError:
+            raise RuntimeError("HiGHS rejected the model in passModel")
+        return h
+
+    def write_mps(self, path) -> Path:
+        """Write the model as (free) MPS for other solvers; returns the path."""
+        path = Path(path)
+        h = self.to_highs()
+        h.writeModel(str(path))
+        return path
+
+
+def build_milp(
+    rig: CameraRig,
+    state: CameraState,
+    objects,
+    weights,
+    dt,
+    backend: str = "rust",
+    camera_positions=None,
+) -> MilpModel:
+    """Assemble the MILP of SPEC §5 for one planning cycle.
+
+    Parameters
+    ----------
+    rig : CameraRig
+    state : CameraState
+        Current camera state (step k = 1 of the plan, fixed); must lie inside the rig's bounds.
+    objects : (n, p, 3) array
+        Predicted object positions over the p planning steps.
+    weights : (n, p) array
+        Observation weights w⁽ʲ⁾[k] > 0 (e.g. :func:`paper_weights`).
+    dt : float
+        Step length Δt > 0.
+    backend : {"rust", "numpy"}
+    camera_positions : (m, p, 3) array, optional
+        Camera positions per step for cameras on a known path.
+
+    Returns
+    -------
+    MilpModel
+    """
+    backend_name(backend)
+    rig.check_state(state)
+    obj = _objects(objects)
+    n, p = obj.shape[:2]
+    if p < 1:
+        raise ValueError("objects: need at least one planning step, got p = 0")
+    w = positive_weights(weights, n, p)
+    dt = positive_scalar("dt", dt)
+    cams = rig.camera_positions(p, camera_positions)
+    initial = state.stacked()
+    if backend == "rust":
+        arrays = _core.build_milp(cams, rig.mount, rig.fov, rig.bounds, initial, obj, w, dt)
+    else:
+        angles, viewable = _np_geometry.local_angles(cams, rig.mount, obj)
+        angles = _np_geometry.unwrap_azimuth(angles, state.angles[:, 1])
+        arrays = _np_milp.build(angles, viewable, w, rig.fov, rig.bounds, initial, dt)
+    return MilpModel(layout=MilpLayout(rig.m, n, p), **arrays)

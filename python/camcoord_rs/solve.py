@@ -1,0 +1,257 @@
+"""The one place that talks to HiGHS: :func:`plan` solves one cycle's MILP and always returns
+a kinematically valid :class:`Plan` (the incumbent on a time limit, the braking plan of
+SPEC §5 when the solver has nothing)."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ._validate import backend_name, positive_scalar
+from .geometry import in_view
+from .milp import MilpModel, build_milp
+from .rig import CameraRig, CameraState
+
+#: Absolute tolerance to which every returned plan meets the kinematics and the bounds.
+PLAN_TOLERANCE = 1e-6
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A pan/tilt plan for m cameras over p steps (step 0 = the current state).
+
+    Attributes
+    ----------
+    angles, rates, accels : (m, p, 2) arrays
+        Offsets (phi, theta) in rad, rates in rad/time, accelerations in rad/time².
+    sees : (m, n, p) bool array
+        Camera i has predicted object j inside its field of view at step k (actual geometry
+        of the planned angles and the predicted positions, |ε| ≤ ν/2).
+    looks : (m, n, p) bool array
+        The looks the MILP chose (its b variables); all false for the fallback plan.
+    objective : float
+        Value of the plan in the paper's objective (each object pays its best weight among
+        the steps any camera sees it, eq. (40)), recomputed from ``sees``.
+    solver_objective, bound, gap : float
+        Incumbent value, best bound and relative gap reported by the solver (NaN/inf where
+        the solver returned nothing).
+    status : str
+        ``"optimal"``, ``"time_limit"`` (incumbent at the time limit), another HiGHS limit
+        (``"iteration_limit"``, ``"solution_limit"``, ``"interrupt"``, ...), or
+        ``"fallback:<reason>"`` when the braking plan was returned instead.
+    source : str
+        ``"solver"`` or ``"fallback"``.
+    solve_time : float
+        Wall time of the solve in seconds (model hand-over included).
+    """
+
+    angles: np.ndarray
+    rates: np.ndarray
+    accels: np.ndarray
+    sees: np.ndarray
+    looks: np.ndarray
+    objective: float
+    solver_objective: float
+    bound: float
+    gap: float
+    status: str
+    source: str
+    solve_time: float
+    dt: float = field(default=0.0)
+
+    @property
+    def p(self) -> int:
+        return self.angles.shape[1]
+
+    def state_at(self, k: int) -> CameraState:
+        """Camera state at plan step k (e.g. the next cycle's start after executing k steps)."""
+        return CameraState(self.angles[:, k], self.rates[:, k], self.accels[:, k])
+
+
+def integrate(state: CameraState, accels: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Angles and rates (m, p, 2) from the current state and accelerations (m, p, 2), SPEC §2."""
+    m, p, _ = accels.shape
+    angles = np.empty((m, p, 2))
+    rates = np.empty((m, p, 2))
+    angles[:, 0], rates[:, 0] = state.angles, state.rates
+    for k in range(p - 1):  # the recursion is sequential in k; it is vectorised over cameras/axes
+        angles[:, k + 1] = angles[:, k] + dt * rates[:, k] + 0.5 * dt * dt * accels[:, k]
+        rates[:, k + 1] = rates[:, k] + dt * accels[:, k]
+    return angles, rates
+
+
+def braking_plan_accels(rig: CameraRig, state: CameraState, p: int, dt: float) -> np.ndarray:
+    """Accelerations (m, p, 2) that bring every camera to rest as fast as its limits allow.
+
+    With zero initial rates and accelerations this is the "hold still" plan of SPEC §5.
+    """
+    lo, hi = rig.accel_limits[..., 0], rig.accel_limits[..., 1]
+    accels = np.zeros((rig.m, p, 2))
+    accels[:, 0] = state.accels
+    rate = state.rates + dt * state.accels
+    for k in range(1, p):
+        accels[:, k] = np.clip(-rate / dt, lo, hi)
+        rate = rate + dt * accels[:, k]
+    return accels
+
+
+def kinematic_violation(rig: CameraRig, state: CameraState, angles, rates, accels, dt: float) -> float:
+    """Largest violation (absolute) of SPEC §2, the fixed step 0 and the rig's bounds."""
+    worst = 0.0
+    worst = max(worst, np.abs(angles[:, 0] - state.angles).max(initial=0.0))
+    worst = max(worst, np.abs(rates[:, 0] - state.rates).max(initial=0.0))
+    worst = max(worst, np.abs(accels[:, 0] - state.accels).max(initial=0.0))
+    pred_angle = angles[:, :-1] + dt * rates[:, :-1] + 0.5 * dt * dt * accels[:, :-1]
+    pred_rate = rates[:, :-1] + dt * accels[:, :-1]
+    worst = max(worst, np.abs(angles[:, 1:] - pred_angle).max(initial=0.0))
+    worst = max(worst, np.abs(rates[:, 1:] - pred_rate).max(initial=0.0))
+    for values, lim in ((angles, rig.angle_limits), (rates, rig.rate_limits), (accels, rig.accel_limits)):
+        lo, hi = lim[:, None, :, 0], lim[:, None, :, 1]
+        worst = max(worst, np.maximum(lo - values, 0).max(initial=0.0), np.maximum(values - hi, 0).max(initial=0.0))
+    return float(worst)
+
+
+def plan_value(sees: np.ndarray, weights: np.ndarray) -> float:
+    """Paper objective of a plan: each object pays once (40), its best weight among the steps
+    at which some camera sees it."""
+    seen = sees.any(axis=0)  # (n, p)
+    if seen.size == 0:
+        return 0.0
+    return float(np.where(seen, weights, 0.0).max(axis=1).sum())
+
+
+_STATUS_NAMES = {
+    "kOptimal": "optimal",
+    "kTimeLimit": "time_limit",
+    "kIterationLimit": "iteration_limit",
+    "kSolutionLimit": "solution_limit",
+    "kInterrupt": "interrupt",
+    "kHighsInterrupt": "interrupt",
+    "kObjectiveBound": "objective_bound",
+    "kObjectiveTarget": "objective_target",
+    "kMemoryLimit": "memory_limit",
+    "kInfeasible": "infeasible",
+    "kUnboundedOrInfeasible": "infeasible_or_unbounded",
+    "kUnbounded": "unbounded",
+}
+
+
+@dataclass(frozen=True)
+class SolverResult:
+    """What HiGHS returned for one model."""
+
+    status: str
+    col_value: np.ndarray | None
+    objective: float
+    bound: float
+    gap: float
+    solve_time: float
+
+
+def solve_model(model: MilpModel, time_limit: float = 10.0, mip_rel_gap: float = 1e-4, threads: int | None = None,
+                random_seed: int = 0, options: dict | None = None) -> SolverResult:
+    """Solve ``model`` with HiGHS: one ``passModel`` call, then ``run()`` (which releases the GIL)."""
+    import highspy
+
+    t0 = time.perf_counter()
+    try:
+        h = model.to_highs()
+        h.setOptionValue("time_limit", float(time_limit))
+        h.setOptionValue("mip_rel_gap", float(mip_rel_gap))
+        h.setOptionValue("random_seed", int(random_seed))
+        if threads is not None:
+            h.setOptionValue("threads", int(threads))
+        for key, value in (options or {}).items():
+            if h.setOptionValue(key, value) == highspy.HighsStatus.kError:
+                raise ValueError(f"options: HiGHS rejected option {key!r} = {value!r}")
+        h.run()
+    except ValueError:
+        raise
+    except Exception as exc:  # the solver failing is reported, never raised: the caller gets a fallback
+        return SolverResult(f"error: {exc}", None, np.nan, np.nan, np.inf, time.perf_counter() - t0)
+    ms = h.getModelStatus()
+    name = _STATUS_NAMES.get(ms.name if hasattr(ms, "name") else str(ms), str(ms).split(".")[-1])
+    info = h.getInfo()
+    has_solution = int(info.primal_solution_status) == 2  # kSolutionStatusFeasible
+    col_value = np.asarray(h.getSolution().col_value, dtype=np.float64) if has_solution else None
+    objective = float(info.objective_function_value) if has_solution else np.nan
+    bound = float(info.mip_dual_bound)
+    gap = float(info.mip_gap) if has_solution else np.inf
+    return SolverResult(name, col_value, objective, bound, gap, time.perf_counter() - t0)
+
+
+def plan(
+    rig: CameraRig,
+    state: CameraState,
+    objects,
+    weights,
+    dt,
+    time_limit: float = 10.0,
+    mip_rel_gap: float = 1e-4,
+    threads: int | None = None,
+    backend: str = "rust",
+    camera_positions=None,
+    solver_options: dict | None = None,
+) -> Plan:
+    """Plan every camera's pan/tilt trajectory for one cycle (SPEC §5).
+
+    Parameters
+    ----------
+    rig, state, objects, weights, dt, backend, camera_positions
+        As in :func:`build_milp`: objects (n, p, 3) predicted positions, weights (n, p) > 0.
+    time_limit : float
+        Solver wall-time limit in seconds (paper: 10); the incumbent is returned at the limit.
+    mip_rel_gap : float
+        Relative optimality gap at which the solver stops.
+    threads : int, optional
+        HiGHS threads (default: HiGHS's choice).
+    solver_options : dict, optional
+        Further HiGHS options by name.
+
+    Returns
+    -------
+    Plan
+        Always kinematically valid (SPEC §2 and the bounds to :data:`PLAN_TOLERANCE`). When the
+        solver finds no solution or fails, the braking plan with status ``"fallback:<reason>"``.
+    """
+    backend_name(backend)
+    time_limit = positive_scalar("time_limit", time_limit)
+    mip_rel_gap = float(mip_rel_gap)
+    if not 0 <= mip_rel_gap < 1:
+        raise ValueError(f"mip_rel_gap: must lie in [0, 1), got {mip_rel_gap}")
+    model = build_milp(rig, state, objects, weights, dt, backend=backend, camera_positions=camera_positions)
+    dt = float(dt)
+    obj = np.asarray(objects, dtype=np.float64)
+    w = np.asarray(weights, dtype=np.float64)
+    lay = model.layout
+    m, n, p = lay.m, lay.n, lay.p
+
+    result = solve_model(model, time_limit, mip_rel_gap, threads, options=solver_options)
+    if result.col_value is not None:
+        x = result.col_value
+        i, a, k = np.ix_(np.arange(m), np.arange(2), np.arange(p))
+        # Re-integrate from the solver's accelerations (clipped into their bounds): the
+        # dynamics then hold to rounding, not to the solver's feasibility tolerance.
+        accels = np.transpose(x[lay.cont(i, a, 2, k)], (0, 2, 1))
+        accels = np.clip(accels, rig.accel_limits[:, None, :, 0], rig.accel_limits[:, None, :, 1])
+        accels[:, 0] = state.accels
+        angles, rates = integrate(state, accels, dt)
+        looks = x[lay.b(*np.ix_(np.arange(m), np.arange(n), np.arange(p)))] > 0.5
+        if kinematic_violation(rig, state, angles, rates, accels, dt) <= PLAN_TOLERANCE:
+            sees = in_view(rig, angles, obj, camera_positions)
+            return Plan(angles, rates, accels, sees, looks, plan_value(sees, w), result.objective, result.bound,
+                        result.gap, result.status, "solver", result.solve_time, dt)
+        reason = "solution_violates_kinematics"
+    else:
+        reason = result.status
+
+    accels = braking_plan_accels(rig, state, p, dt)
+    angles, rates = integrate(state, accels, dt)
+    if kinematic_violation(rig, state, angles, rates, accels, dt) > PLAN_TOLERANCE:
+        # Braking as hard as allowed still leaves the bounds: no valid plan exists from this state.
+        reason = f"{reason};no_valid_plan_from_state"
+    sees = in_view(rig, angles, obj, camera_positions)
+    return Plan(angles, rates, accels, sees, np.zeros((m, n, p), dtype=bool), plan_value(sees, w),
+                result.objective, result.bound, result.gap, f"fallback:{reason}", "fallback", result.solve_time, dt)

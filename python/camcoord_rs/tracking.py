@@ -1,0 +1,165 @@
+"""One constant-acceleration Kalman filter per object (SPEC §6): :class:`KalmanBank`,
+and the observation weights of eq. (41): :func:`paper_weights`."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import _core
+from ._numpy import kalman as _np_kalman
+from ._validate import backend_name, finite_array, positive_int, positive_scalar
+
+#: Indices of the positions (x, y, z) in the state (x, ẋ, ẍ, y, ẏ, ÿ, z, ż, z̈).
+POSITION = _np_kalman.POSITION
+
+
+def _covariances(name: str, covs, n: int) -> np.ndarray:
+    p = finite_array(name, covs, (n, 9, 9))
+    if n and not np.allclose(p, np.swapaxes(p, 1, 2), rtol=1e-9, atol=1e-12):
+        raise ValueError(f"{name}: covariance matrices must be symmetric")
+    if n and np.any(np.diagonal(p, axis1=1, axis2=2) < 0):
+        raise ValueError(f"{name}: covariance matrices must have a non-negative diagonal")
+    return np.array(p, dtype=np.float64, copy=True)
+
+
+class KalmanBank:
+    """n independent constant-acceleration Kalman filters, predicted and updated as a batch.
+
+    Parameters
+    ----------
+    means : (n, 9) array
+        State estimates in the order (x, ẋ, ẍ, y, ẏ, ÿ, z, ż, z̈) (length, length/time, length/time²).
+    covs : (n, 9, 9) array
+        Their covariances (symmetric).
+    dt : float
+        Step length Δt > 0.
+    accel_noise_var : float
+        Variance σ² of the random acceleration increment per step and axis (paper: 0.1),
+        Q = σ² Σᵢ Kᵢ Kᵢᵀ.
+    meas_var : float
+        Variance of each position measurement component (paper: 1e-3), R = meas_var · I₃.
+    backend : {"rust", "numpy"}
+
+    Attributes
+    ----------
+    means, covs : arrays as above, the current (a-posteriori or a-priori) estimates.
+    """
+
+    def __init__(self, means, covs, dt, accel_noise_var=0.1, meas_var=1e-3, backend="rust"):
+        self.backend = backend_name(backend)
+        self.dt = positive_scalar("dt", dt)
+        self.accel_noise_var = positive_scalar("accel_noise_var", accel_noise_var)
+        self.meas_var = positive_scalar("meas_var", meas_var)
+        x = finite_array("means", means, (None, 9))
+        self.means = np.array(x, dtype=np.float64, copy=True)
+        self.covs = _covariances("covs", covs, x.shape[0])
+
+    @property
+    def n(self) -> int:
+        return self.means.shape[0]
+
+    @property
+    def transition(self) -> np.ndarray:
+        """(9, 9) transition matrix K of eq. (44)."""
+        return _np_kalman.transition(self.dt)
+
+    @property
+    def process_noise(self) -> np.ndarray:
+        """(9, 9) process noise covariance Q."""
+        return _np_kalman.process_noise(self.dt, self.accel_noise_var)
+
+    @property
+    def positions(self) -> np.ndarray:
+        """(n, 3) current position estimates."""
+        return self.means[:, POSITION]
+
+    @property
+    def position_covs(self) -> np.ndarray:
+        """(n, 3, 3) current position covariances."""
+        return self.covs[:, POSITION[:, None], POSITION[None, :]]
+
+    def predict(self) -> None:
+        """Advance every filter by one step (a-priori estimates)."""
+        if self.backend == "rust":
+            self.means, self.covs = _core.kalman_predict(self.means, self.covs, self.dt, self.accel_noise_var)
+        else:
+            self.means, self.covs = _np_kalman.predict(self.means, self.covs, self.transition, self.process_noise)
+
+    def update(self, mask, z) -> None:
+        """Correct the filters with ``mask[j]`` by position measurements ``z[j]``.
+
+        Parameters
+        ----------
+        mask : (n,) bool array
+            Which objects were measured; the others are left unchanged.
+        z : (n, 3) array
+            Measured positions; rows where ``mask`` is false are ignored (may be anything finite).
+        """
+        mk = np.asarray(mask)
+        if mk.shape != (self.n,) or mk.dtype != np.bool_:
+            raise ValueError(f"mask: expected a bool array of shape ({self.n},), got {mk.dtype} {mk.shape}")
+        zz = finite_array("z", z, (self.n, 3))
+        if self.backend == "rust":
+            self.means, self.covs = _core.kalman_update(self.means, self.covs, mk, zz, self.meas_var)
+        else:
+            self.means, self.covs = _np_kalman.update(self.means, self.covs, mk, zz, self.meas_var)
+
+    def forecast(self, p: int, return_lambda_max: bool = False):
+        """Predicted positions and position covariances over p steps; the bank is unchanged.
+
+        Returns
+        -------
+        pos : (n, p, 3) array
+            Step 0 is the current estimate, step k the k-step prediction.
+        pos_cov : (n, p, 3, 3) array
+        lam : (n, p) array, only with ``return_lambda_max=True``
+            Largest eigenvalue of each ``pos_cov``.
+        """
+        p = positive_int("p", p)
+        if self.backend == "rust":
+            pos, pos_cov, lam = _core.kalman_forecast(self.means, self.covs, self.dt, self.accel_noise_var, p)
+        else:
+            pos, pos_cov, lam = _np_kalman.forecast(self.means, self.covs, self.transition, self.process_noise, p)
+        return (pos, pos_cov, lam) if return_lambda_max else (pos, pos_cov)
+
+    def reset(self, index, means, covs) -> None:
+        """Restart the filters ``index`` (e.g. newly detected objects) at ``means``/``covs``."""
+        idx = np.atleast_1d(np.asarray(index, dtype=np.intp))
+        if np.any((idx < 0) | (idx >= self.n)):
+            raise ValueError(f"index: must lie in [0, {self.n}), got {idx.tolist()}")
+        self.means[idx] = finite_array("means", means, (idx.size, 9))
+        self.covs[idx] = _covariances("covs", covs, idx.size)
+
+
+def lambda_max(mats, backend: str = "rust") -> np.ndarray:
+    """Largest eigenvalue of symmetric 3×3 matrices ``mats`` (..., 3, 3) → (...)."""
+    backend_name(backend)
+    a = finite_array("mats", mats)
+    if a.ndim < 2 or a.shape[-2:] != (3, 3):
+        raise ValueError(f"mats: expected shape (..., 3, 3), got {a.shape}")
+    if backend == "numpy":
+        return _np_kalman.lambda_max(a)
+    return _core.lambda_max(a.reshape(-1, 3, 3)).reshape(a.shape[:-2])
+
+
+def paper_weights(pos_cov, backend: str = "rust") -> np.ndarray:
+    """Observation weights of eq. (41): ``w[j, k] = (p - k) · λ_max(P_j[p-1])`` (k 0-based).
+
+    Earlier looks pay more; objects whose predicted position is most uncertain at the end of
+    the horizon pay most.
+
+    Parameters
+    ----------
+    pos_cov : (n, p, 3, 3) array
+        Predicted position covariances from :meth:`KalmanBank.forecast`.
+
+    Returns
+    -------
+    (n, p) array, all > 0 for positive-definite covariances.
+    """
+    pc = finite_array("pos_cov", pos_cov, (None, None, 3, 3))
+    n, p = pc.shape[:2]
+    if p == 0:
+        return np.zeros((n, 0))
+    lam = lambda_max(pc[:, -1], backend) if n else np.zeros(0)
+    return (p - np.arange(p))[None, :] * lam[:, None]

@@ -1,0 +1,12 @@
+//! camcoord_rs kernels: batched spherical transforms (SPEC §3), MILP assembly in CSC form
+//! (SPEC §5) and a bank of constant-acceleration Kalman filters (SPEC §6).
+//!
+//! The kernel modules are plain Rust over flat slices and never touch Python; the PyO3
+//! bindings live in `py` and are compiled only with the `python` feature (maturin sets it).
+
+pub mod geometry;
+pub mod kalman;
+pub mod milp;
+
+#[cfg(feature = "python")]
+mod py;

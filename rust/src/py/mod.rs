@@ -1,0 +1,281 @@
+//! PyO3 bindings: argument checks, GIL release around the kernels, zero-copy outputs.
+//!
+//! Every binding checks shapes (so no kernel can index out of range) and the scalars it
+//! needs; a bad argument is a `ValueError` naming it. Semantic checks that need more context
+//! (bounds ordering, initial state inside its bounds, ...) live once, in the Python layer
+//! (`camcoord_rs/_validate.py`). Outputs are moved into NumPy arrays without copying.
+
+use std::borrow::Cow;
+
+use numpy::ndarray::{Array, Dimension, IntoDimension};
+use numpy::{
+    IntoPyArray, PyArray, PyReadonlyArray, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3,
+    PyReadonlyArray4, PyUntypedArrayMethods,
+};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::geometry::{self, Dims};
+use crate::{kalman, milp};
+
+/// The array's elements in C order, borrowed when already contiguous.
+fn contiguous<'a, T: numpy::Element + Copy, D: Dimension>(a: &'a PyReadonlyArray<'_, T, D>) -> Cow<'a, [T]> {
+    match a.as_slice() {
+        Ok(s) => Cow::Borrowed(s),
+        Err(_) => Cow::Owned(a.as_array().iter().copied().collect()),
+    }
+}
+
+/// Checks `a.shape()` against `want`, where `None` accepts any extent.
+fn check_shape(name: &str, got: &[usize], want: &[Option<usize>]) -> PyResult<()> {
+    let ok = got.len() == want.len() && got.iter().zip(want).all(|(g, w)| w.is_none_or(|w| *g == w));
+    if ok {
+        return Ok(());
+    }
+    let want: Vec<String> = want.iter().map(|w| w.map_or("*".to_string(), |w| w.to_string())).collect();
+    Err(PyValueError::new_err(format!(
+        "{name}: expected shape ({}), got {:?}",
+        want.join(", "),
+        got
+    )))
+}
+
+fn check_positive(name: &str, v: f64) -> PyResult<()> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(PyValueError::new_err(format!("{name}: must be a finite number > 0, got {v}")))
+    }
+}
+
+fn to_numpy<'py, T: numpy::Element, Sh: IntoDimension>(
+    py: Python<'py>,
+    shape: Sh,
+    data: Vec<T>,
+) -> PyResult<Bound<'py, PyArray<T, Sh::Dim>>> {
+    let arr = Array::from_shape_vec(shape, data).map_err(|e| PyValueError::new_err(format!("internal shape error: {e}")))?;
+    Ok(arr.into_pyarray(py))
+}
+
+/// Sizes (m, n, p) from camera positions (m, p, 3) and objects (n, p, 3).
+fn dims_of(cameras: &PyReadonlyArray3<f64>, objects: &PyReadonlyArray3<f64>, mount_rows: usize) -> PyResult<Dims> {
+    let cs = cameras.shape();
+    check_shape("camera_positions", cs, &[None, None, Some(3)])?;
+    let (m, p) = (cs[0], cs[1]);
+    check_shape("objects", objects.shape(), &[None, Some(p), Some(3)])?;
+    if mount_rows != m {
+        return Err(PyValueError::new_err(format!(
+            "mount: expected {m} rows (one per camera), got {mount_rows}"
+        )));
+    }
+    Ok(Dims { m, n: objects.shape()[0], p })
+}
+
+/// Local angles (m, n, p, 2) of objects (n, p, 3) seen from cameras (m, p, 3) with mount
+/// (m, 2); also the (m, n, p) mask of viewable pairs.
+#[pyfunction]
+fn local_angles<'py>(
+    py: Python<'py>,
+    camera_positions: PyReadonlyArray3<'py, f64>,
+    mount: PyReadonlyArray2<'py, f64>,
+    objects: PyReadonlyArray3<'py, f64>,
+) -> PyResult<(Bound<'py, PyArray<f64, numpy::Ix4>>, Bound<'py, PyArray<bool, numpy::Ix3>>)> {
+    check_shape("mount", mount.shape(), &[None, Some(2)])?;
+    let dims = dims_of(&camera_positions, &objects, mount.shape()[0])?;
+    let (cams, mnt, objs) = (contiguous(&camera_positions), contiguous(&mount), contiguous(&objects));
+    let Dims { m, n, p } = dims;
+    let (angles, viewable) = py.detach(|| {
+        let mut out = vec![0.0; m * n * p * 2];
+        let mut viewable = vec![false; m * n * p];
+        geometry::local_angles(dims, &cams, &mnt, &objs, &mut out, &mut viewable);
+        (out, viewable)
+    });
+    Ok((to_numpy(py, (m, n, p, 2), angles)?, to_numpy(py, (m, n, p), viewable)?))
+}
+
+/// Azimuth unwrapping of SPEC §3 on a copy of `angles` (m, n, p, 2); `theta0` (m,).
+#[pyfunction]
+fn unwrap_azimuth<'py>(
+    py: Python<'py>,
+    angles: PyReadonlyArray4<'py, f64>,
+    theta0: PyReadonlyArray1<'py, f64>,
+) -> PyResult<Bound<'py, PyArray<f64, numpy::Ix4>>> {
+    let s = angles.shape().to_vec();
+    check_shape("angles", &s, &[None, None, None, Some(2)])?;
+    check_shape("theta0", theta0.shape(), &[Some(s[0])])?;
+    let dims = Dims { m: s[0], n: s[1], p: s[2] };
+    let mut out = contiguous(&angles).into_owned();
+    let t0 = contiguous(&theta0);
+    py.detach(|| geometry::unwrap_azimuth(dims, &mut out, &t0));
+    to_numpy(py, (s[0], s[1], s[2], 2), out)
+}
+
+/// Assembles the MILP of SPEC §5 (local angles, unwrapping and CSC assembly fused).
+///
+/// Returns a dict with the HiGHS arrays, `num_col` and `num_row`.
+#[pyfunction]
+#[allow(clippy::too_many_arguments)]
+fn build_milp<'py>(
+    py: Python<'py>,
+    camera_positions: PyReadonlyArray3<'py, f64>,
+    mount: PyReadonlyArray2<'py, f64>,
+    fov: PyReadonlyArray2<'py, f64>,
+    bounds: PyReadonlyArray4<'py, f64>,
+    initial: PyReadonlyArray3<'py, f64>,
+    objects: PyReadonlyArray3<'py, f64>,
+    weights: PyReadonlyArray2<'py, f64>,
+    dt: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    check_shape("mount", mount.shape(), &[None, Some(2)])?;
+    let dims = dims_of(&camera_positions, &objects, mount.shape()[0])?;
+    let Dims { m, n, p } = dims;
+    if p < 1 {
+        return Err(PyValueError::new_err("objects: need at least one planning step (p >= 1)"));
+    }
+    check_shape("fov", fov.shape(), &[Some(m), Some(2)])?;
+    check_shape("bounds", bounds.shape(), &[Some(m), Some(3), Some(2), Some(2)])?;
+    check_shape("initial", initial.shape(), &[Some(m), Some(3), Some(2)])?;
+    check_shape("weights", weights.shape(), &[Some(n), Some(p)])?;
+    check_positive("dt", dt)?;
+    let (cams, mnt, objs) = (contiguous(&camera_positions), contiguous(&mount), contiguous(&objects));
+    let (fov_s, bnd, ini, w) = (contiguous(&fov), contiguous(&bounds), contiguous(&initial), contiguous(&weights));
+
+    let model = py.detach(|| {
+        let mut angles = vec![0.0; m * n * p * 2];
+        let mut viewable = vec![false; m * n * p];
+        geometry::local_angles(dims, &cams, &mnt, &objs, &mut angles, &mut viewable);
+        let theta0: Vec<f64> = (0..m).map(|i| ini[(i * 3 + milp::ANGLE) * 2 + 1]).collect();
+        geometry::unwrap_azimuth(dims, &mut angles, &theta0);
+        milp::build(&milp::MilpInput {
+            dims,
+            dt,
+            angles: &angles,
+            viewable: &viewable,
+            weights: &w,
+            fov: &fov_s,
+            bounds: &bnd,
+            initial: &ini,
+        })
+    });
+
+    let d = PyDict::new(py);
+    d.set_item("num_col", model.num_col)?;
+    d.set_item("num_row", model.num_row)?;
+    d.set_item("col_cost", model.col_cost.into_pyarray(py))?;
+    d.set_item("col_lower", model.col_lower.into_pyarray(py))?;
+    d.set_item("col_upper", model.col_upper.into_pyarray(py))?;
+    d.set_item("integrality", model.integrality.into_pyarray(py))?;
+    d.set_item("row_lower", model.row_lower.into_pyarray(py))?;
+    d.set_item("row_upper", model.row_upper.into_pyarray(py))?;
+    d.set_item("a_start", model.a_start.into_pyarray(py))?;
+    d.set_item("a_index", model.a_index.into_pyarray(py))?;
+    d.set_item("a_value", model.a_value.into_pyarray(py))?;
+    Ok(d)
+}
+
+/// Checks `means` (n, 9) and `covs` (n, 9, 9) and returns n.
+fn bank_size(means: &PyReadonlyArray2<f64>, covs: &PyReadonlyArray3<f64>) -> PyResult<usize> {
+    check_shape("means", means.shape(), &[None, Some(9)])?;
+    let n = means.shape()[0];
+    check_shape("covs", covs.shape(), &[Some(n), Some(9), Some(9)])?;
+    Ok(n)
+}
+
+/// One predict step of the bank; returns new (means, covs).
+#[pyfunction]
+fn kalman_predict<'py>(
+    py: Python<'py>,
+    means: PyReadonlyArray2<'py, f64>,
+    covs: PyReadonlyArray3<'py, f64>,
+    dt: f64,
+    accel_noise_var: f64,
+) -> PyResult<(Bound<'py, PyArray<f64, numpy::Ix2>>, Bound<'py, PyArray<f64, numpy::Ix3>>)> {
+    let n = bank_size(&means, &covs)?;
+    check_positive("dt", dt)?;
+    check_positive("accel_noise_var", accel_noise_var)?;
+    let mut x = contiguous(&means).into_owned();
+    let mut p = contiguous(&covs).into_owned();
+    py.detach(|| kalman::predict(&mut x, &mut p, &kalman::transition(dt), &kalman::process_noise(dt, accel_noise_var)));
+    Ok((to_numpy(py, (n, 9), x)?, to_numpy(py, (n, 9, 9), p)?))
+}
+
+/// Position update of the filters selected by `mask` (n,) with measurements `z` (n, 3).
+#[pyfunction]
+fn kalman_update<'py>(
+    py: Python<'py>,
+    means: PyReadonlyArray2<'py, f64>,
+    covs: PyReadonlyArray3<'py, f64>,
+    mask: PyReadonlyArray1<'py, bool>,
+    z: PyReadonlyArray2<'py, f64>,
+    meas_var: f64,
+) -> PyResult<(Bound<'py, PyArray<f64, numpy::Ix2>>, Bound<'py, PyArray<f64, numpy::Ix3>>)> {
+    let n = bank_size(&means, &covs)?;
+    check_shape("mask", mask.shape(), &[Some(n)])?;
+    check_shape("z", z.shape(), &[Some(n), Some(3)])?;
+    check_positive("meas_var", meas_var)?;
+    let mut x = contiguous(&means).into_owned();
+    let mut p = contiguous(&covs).into_owned();
+    let (mk, zs) = (contiguous(&mask), contiguous(&z));
+    let ok = py.detach(|| kalman::update(&mut x, &mut p, &mk, &zs, meas_var));
+    if !ok {
+        return Err(PyValueError::new_err("covs: innovation covariance is singular for a masked filter"));
+    }
+    Ok((to_numpy(py, (n, 9), x)?, to_numpy(py, (n, 9, 9), p)?))
+}
+
+/// Forecast over `steps` steps: positions (n, steps, 3), position covariances
+/// (n, steps, 3, 3) and their largest eigenvalues (n, steps).
+#[pyfunction]
+fn kalman_forecast<'py>(
+    py: Python<'py>,
+    means: PyReadonlyArray2<'py, f64>,
+    covs: PyReadonlyArray3<'py, f64>,
+    dt: f64,
+    accel_noise_var: f64,
+    steps: usize,
+) -> PyResult<(
+    Bound<'py, PyArray<f64, numpy::Ix3>>,
+    Bound<'py, PyArray<f64, numpy::Ix4>>,
+    Bound<'py, PyArray<f64, numpy::Ix2>>,
+)> {
+    let n = bank_size(&means, &covs)?;
+    check_positive("dt", dt)?;
+    check_positive("accel_noise_var", accel_noise_var)?;
+    let (x, p) = (contiguous(&means), contiguous(&covs));
+    let (pos, pc, lam) = py.detach(|| {
+        let mut pos = vec![0.0; n * steps * 3];
+        let mut pc = vec![0.0; n * steps * 9];
+        let mut lam = vec![0.0; n * steps];
+        let (f, q) = (kalman::transition(dt), kalman::process_noise(dt, accel_noise_var));
+        kalman::forecast(&x, &p, &f, &q, steps, &mut pos, &mut pc, &mut lam);
+        (pos, pc, lam)
+    });
+    Ok((to_numpy(py, (n, steps, 3), pos)?, to_numpy(py, (n, steps, 3, 3), pc)?, to_numpy(py, (n, steps), lam)?))
+}
+
+/// Largest eigenvalue of each symmetric 3×3 matrix in `mats` (N, 3, 3).
+#[pyfunction]
+fn lambda_max<'py>(py: Python<'py>, mats: PyReadonlyArray3<'py, f64>) -> PyResult<Bound<'py, PyArray<f64, numpy::Ix1>>> {
+    check_shape("mats", mats.shape(), &[None, Some(3), Some(3)])?;
+    let n = mats.shape()[0];
+    let a = contiguous(&mats);
+    let out = py.detach(|| {
+        let mut out = vec![0.0; n];
+        kalman::lambda_max_batch(&a, &mut out);
+        out
+    });
+    to_numpy(py, n, out)
+}
+
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(local_angles, m)?)?;
+    m.add_function(wrap_pyfunction!(unwrap_azimuth, m)?)?;
+    m.add_function(wrap_pyfunction!(build_milp, m)?)?;
+    m.add_function(wrap_pyfunction!(kalman_predict, m)?)?;
+    m.add_function(wrap_pyfunction!(kalman_update, m)?)?;
+    m.add_function(wrap_pyfunction!(kalman_forecast, m)?)?;
+    m.add_function(wrap_pyfunction!(lambda_max, m)?)?;
+    Ok(())
+}
