@@ -15,6 +15,9 @@ from .geometry import _objects
 from .layout import MilpLayout
 from .rig import CameraRig, CameraState
 
+#: Default inner margin (rad) of planned looks; see :func:`build_milp`.
+DEFAULT_FOV_MARGIN = 1e-6
+
 
 @dataclass(frozen=True)
 class MilpModel:
@@ -87,6 +90,7 @@ def build_milp(
     dt,
     backend: str = "rust",
     camera_positions=None,
+    fov_margin: float = DEFAULT_FOV_MARGIN,
 ) -> MilpModel:
     """Assemble the MILP of SPEC §5 for one planning cycle.
 
@@ -104,6 +108,9 @@ def build_milp(
     backend : {"rust", "numpy"}
     camera_positions : (m, p, 3) array, optional
         Camera positions per step for cameras on a known path.
+    fov_margin : float
+        Planned looks keep ``|ε| <= ν/2 - fov_margin`` (rad). The default 1e-6 only absorbs
+        the solver's feasibility tolerance, so that every planned look is a real one.
 
     Returns
     -------
@@ -118,11 +125,14 @@ def build_milp(
     w = positive_weights(weights, n, p)
     dt = positive_scalar("dt", dt)
     cams = rig.camera_positions(p, camera_positions)
+    fov_margin = float(fov_margin)
+    if not 0 <= fov_margin < 0.5 * rig.fov.min():
+        raise ValueError(f"fov_margin: must lie in [0, {0.5 * rig.fov.min()}) (half the smallest view), got {fov_margin}")
     initial = state.stacked()
     if backend == "rust":
-        arrays = _core.build_milp(cams, rig.mount, rig.fov, rig.bounds, initial, obj, w, dt)
+        arrays = _core.build_milp(cams, rig.mount, rig.fov, rig.bounds, initial, obj, w, dt, fov_margin)
     else:
         angles, viewable = _np_geometry.local_angles(cams, rig.mount, obj)
         angles = _np_geometry.unwrap_azimuth(angles, state.angles[:, 1])
-        arrays = _np_milp.build(angles, viewable, w, rig.fov, rig.bounds, initial, dt)
+        arrays = _np_milp.build(angles, viewable, w, rig.fov, rig.bounds, initial, dt, fov_margin)
     return MilpModel(layout=MilpLayout(rig.m, n, p), **arrays)

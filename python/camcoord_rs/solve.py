@@ -11,7 +11,7 @@ import numpy as np
 
 from ._validate import backend_name, positive_scalar
 from .geometry import in_view
-from .milp import MilpModel, build_milp
+from .milp import DEFAULT_FOV_MARGIN, MilpModel, build_milp
 from .rig import CameraRig, CameraState
 
 #: Absolute tolerance to which every returned plan meets the kinematics and the bounds.
@@ -79,6 +79,19 @@ def integrate(state: CameraState, accels: np.ndarray, dt: float) -> tuple[np.nda
     for k in range(p - 1):  # the recursion is sequential in k; it is vectorised over cameras/axes
         angles[:, k + 1] = angles[:, k] + dt * rates[:, k] + 0.5 * dt * dt * accels[:, k]
         rates[:, k + 1] = rates[:, k] + dt * accels[:, k]
+    return angles, rates
+
+
+def _clip_to_bounds(rig: CameraRig, angles: np.ndarray, rates: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Angles and rates clipped into the rig's bounds after step 0.
+
+    Re-integration can leave a value an ulp outside a bound it touches; the next cycle starts
+    from such a state and must find it inside. The clip moves values by rounding error only
+    (far below :data:`PLAN_TOLERANCE`), which :func:`kinematic_violation` then confirms.
+    """
+    angles, rates = angles.copy(), rates.copy()
+    angles[:, 1:] = np.clip(angles[:, 1:], rig.angle_limits[:, None, :, 0], rig.angle_limits[:, None, :, 1])
+    rates[:, 1:] = np.clip(rates[:, 1:], rig.rate_limits[:, None, :, 0], rig.rate_limits[:, None, :, 1])
     return angles, rates
 
 
@@ -194,6 +207,7 @@ def plan(
     backend: str = "rust",
     camera_positions=None,
     solver_options: dict | None = None,
+    fov_margin: float = DEFAULT_FOV_MARGIN,
 ) -> Plan:
     """Plan every camera's pan/tilt trajectory for one cycle (SPEC §5).
 
@@ -209,6 +223,8 @@ def plan(
         HiGHS threads (default: HiGHS's choice).
     solver_options : dict, optional
         Further HiGHS options by name.
+    fov_margin : float
+        Inner margin of planned looks (rad), see :func:`build_milp`.
 
     Returns
     -------
@@ -221,7 +237,8 @@ def plan(
     mip_rel_gap = float(mip_rel_gap)
     if not 0 <= mip_rel_gap < 1:
         raise ValueError(f"mip_rel_gap: must lie in [0, 1), got {mip_rel_gap}")
-    model = build_milp(rig, state, objects, weights, dt, backend=backend, camera_positions=camera_positions)
+    model = build_milp(rig, state, objects, weights, dt, backend=backend, camera_positions=camera_positions,
+                       fov_margin=fov_margin)
     dt = float(dt)
     obj = np.asarray(objects, dtype=np.float64)
     w = np.asarray(weights, dtype=np.float64)
@@ -237,7 +254,7 @@ def plan(
         accels = np.transpose(x[lay.cont(i, a, 2, k)], (0, 2, 1))
         accels = np.clip(accels, rig.accel_limits[:, None, :, 0], rig.accel_limits[:, None, :, 1])
         accels[:, 0] = state.accels
-        angles, rates = integrate(state, accels, dt)
+        angles, rates = _clip_to_bounds(rig, *integrate(state, accels, dt))
         looks = x[lay.b(*np.ix_(np.arange(m), np.arange(n), np.arange(p)))] > 0.5
         if kinematic_violation(rig, state, angles, rates, accels, dt) <= PLAN_TOLERANCE:
             sees = in_view(rig, angles, obj, camera_positions)

@@ -96,6 +96,9 @@ pub struct MilpInput<'a> {
     pub weights: &'a [f64],
     /// (m, 2) full field-of-view angles (ν_φ, ν_θ).
     pub fov: &'a [f64],
+    /// Planned looks keep |ε| ≤ ν/2 − margin, so that the solver's feasibility tolerance and
+    /// rounding never turn a planned look into one just outside the view (0 ≤ margin < ν/2).
+    pub margin: f64,
     /// (m, 3, 2, 2) bounds: quantity (angle, rate, accel) × axis (φ, θ) × (lower, upper).
     pub bounds: &'a [f64],
     /// (m, 3, 2) current state: quantity × axis.
@@ -225,7 +228,7 @@ pub fn build(input: &MilpInput) -> MilpModel {
 
     // b columns and the field-of-view row bounds they own.
     for i in 0..m {
-        let half = [0.5 * input.fov[2 * i], 0.5 * input.fov[2 * i + 1]];
+        let half = [0.5 * input.fov[2 * i] - input.margin, 0.5 * input.fov[2 * i + 1] - input.margin];
         for j in 0..n {
             for k in 0..p {
                 let t = (i * n + j) * p + k;
@@ -323,7 +326,7 @@ mod tests {
     fn sizes_match_the_paper() {
         let dims = Dims { m: 2, n: 3, p: 5 };
         let (angles, viewable, weights, fov, bounds, initial) = small_input(dims);
-        let model = build(&MilpInput { dims, dt: 0.02, angles: &angles, viewable: &viewable, weights: &weights, fov: &fov, bounds: &bounds, initial: &initial });
+        let model = build(&MilpInput { dims, dt: 0.02, angles: &angles, viewable: &viewable, weights: &weights, fov: &fov, margin: 0.0, bounds: &bounds, initial: &initial });
         let (m, n, p) = (2, 3, 5);
         assert_eq!(model.num_col, 6 * m * p + (m + 1) * n * p);
         assert_eq!(model.num_row, 4 * m * n * p + n * p + n + 4 * m * (p - 1));
@@ -356,7 +359,7 @@ mod tests {
         // x = current state everywhere, all binaries 0: the free incumbent of SPEC §5.
         let dims = Dims { m: 2, n: 2, p: 4 };
         let (angles, viewable, weights, fov, bounds, initial) = small_input(dims);
-        let model = build(&MilpInput { dims, dt: 0.02, angles: &angles, viewable: &viewable, weights: &weights, fov: &fov, bounds: &bounds, initial: &initial });
+        let model = build(&MilpInput { dims, dt: 0.02, angles: &angles, viewable: &viewable, weights: &weights, fov: &fov, margin: 0.0, bounds: &bounds, initial: &initial });
         let x = vec![0.0; model.num_col];
         let mut activity = vec![0.0; model.num_row];
         for c in 0..model.num_col {

@@ -16,7 +16,7 @@ def big_m(o, x_lo, x_hi, half_fov):
     return np.maximum(o - x_lo - half_fov, half_fov), np.maximum(x_hi - o - half_fov, half_fov)
 
 
-def build(angles, viewable, weights, fov, bounds, initial, dt: float) -> dict:
+def build(angles, viewable, weights, fov, bounds, initial, dt: float, fov_margin: float) -> dict:
     """Arrays of the model; inputs as in ``milp::MilpInput`` (angles already unwrapped)."""
     m, n, p = viewable.shape
     lay = MilpLayout(m, n, p)
@@ -62,7 +62,7 @@ def build(angles, viewable, weights, fov, bounds, initial, dt: float) -> dict:
     o = angles  # (m, n, p, 2)
     x_col = lay.cont(i4, a4, 0, k4)  # (m, 1, p, 2)
     x_col = np.broadcast_to(x_col, o.shape)
-    half = 0.5 * fov[:, None, None, :]
+    half = 0.5 * fov[:, None, None, :] - fov_margin
     m_above, m_below = big_m(o, col_lower[x_col], col_upper[x_col], half)
     r0 = lay.fov_row(i4, j4, k4, a4, 0)
     r1 = lay.fov_row(i4, j4, k4, a4, 1)

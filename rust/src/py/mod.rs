@@ -126,6 +126,7 @@ fn build_milp<'py>(
     objects: PyReadonlyArray3<'py, f64>,
     weights: PyReadonlyArray2<'py, f64>,
     dt: f64,
+    fov_margin: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
     check_shape("mount", mount.shape(), &[None, Some(2)])?;
     let dims = dims_of(&camera_positions, &objects, mount.shape()[0])?;
@@ -139,6 +140,12 @@ fn build_milp<'py>(
     check_shape("weights", weights.shape(), &[Some(n), Some(p)])?;
     check_positive("dt", dt)?;
     let (cams, mnt, objs) = (contiguous(&camera_positions), contiguous(&mount), contiguous(&objects));
+    let min_half_fov = fov.as_array().iter().fold(f64::INFINITY, |a, &b| a.min(0.5 * b));
+    if !(fov_margin >= 0.0 && fov_margin < min_half_fov) {
+        return Err(PyValueError::new_err(format!(
+            "fov_margin: must lie in [0, half the smallest field of view = {min_half_fov}), got {fov_margin}"
+        )));
+    }
     let (fov_s, bnd, ini, w) = (contiguous(&fov), contiguous(&bounds), contiguous(&initial), contiguous(&weights));
 
     let model = py.detach(|| {
@@ -154,6 +161,7 @@ fn build_milp<'py>(
             viewable: &viewable,
             weights: &w,
             fov: &fov_s,
+            margin: fov_margin,
             bounds: &bnd,
             initial: &ini,
         })

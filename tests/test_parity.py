@@ -1,0 +1,137 @@
+"""Rust kernels and their NumPy twins agree: identical CSC structure, values to 1e-12."""
+
+import numpy as np
+import pytest
+
+import camcoord_rs as cc
+from scenarios import objects_near, paper_rig, weights_for
+
+RTOL = 1e-12
+
+# (m, n, p) including the odd ones: one camera, one object, two steps, no objects.
+SHAPES = [(1, 1, 2), (2, 5, 30), (3, 4, 7), (1, 0, 5), (4, 3, 2), (2, 1, 1)]
+
+
+def close(a, b, rtol=RTOL):
+    a, b = np.asarray(a), np.asarray(b)
+    assert a.shape == b.shape and a.dtype == b.dtype
+    finite = np.isfinite(a)
+    assert np.array_equal(finite, np.isfinite(b))
+    assert np.array_equal(a[~finite], b[~finite])
+    scale = np.abs(a[finite]).max(initial=1.0)
+    np.testing.assert_allclose(a[finite], b[finite], rtol=rtol, atol=rtol * scale)
+
+
+def random_state(rig, seed):
+    rng = np.random.default_rng(seed)
+    m = rig.m
+    return cc.CameraState(rng.uniform(-3, 3, (m, 2)), rng.uniform(-2, 2, (m, 2)), rng.uniform(-50, 50, (m, 2)))
+
+
+@pytest.mark.parametrize("m,n,p", SHAPES)
+def test_local_angles_agree(m, n, p):
+    rig = paper_rig(m, seed=m)
+    obj = objects_near(rig, n, p, seed=n + p)
+    close(cc.local_angles(rig, obj, backend="rust"), cc.local_angles(rig, obj, backend="numpy"))
+
+
+def test_local_angles_agree_on_non_contiguous_inputs():
+    rig = paper_rig(3)
+    big = objects_near(rig, 8, 40, seed=3)
+    obj = big[::2, ::3]  # strided view
+    assert not obj.flags.c_contiguous
+    cams = np.random.default_rng(1).normal(0, 10, (3, 40, 3))[:, ::3]
+    r = cc.local_angles(rig, obj, backend="rust", camera_positions=cams)
+    close(r, cc.local_angles(rig, obj, backend="numpy", camera_positions=cams))
+    close(r, cc.local_angles(rig, np.ascontiguousarray(obj), backend="rust", camera_positions=np.ascontiguousarray(cams)))
+
+
+def test_object_at_the_camera_gives_finite_angles_in_both_backends():
+    rig = paper_rig(2)
+    obj = objects_near(rig, 2, 4)
+    obj[1, 2] = rig.positions[0]
+    for backend in ("rust", "numpy"):
+        a = cc.local_angles(rig, obj, backend=backend)
+        assert np.all(np.isfinite(a))
+    close(cc.local_angles(rig, obj, backend="rust"), cc.local_angles(rig, obj, backend="numpy"))
+
+
+@pytest.mark.parametrize("m,n,p", SHAPES)
+def test_unwrap_agrees(m, n, p):
+    rng = np.random.default_rng(m * 100 + n * 10 + p)
+    ang = rng.uniform(-np.pi, np.pi, (m, n, p, 2))
+    t0 = rng.uniform(-15, 15, m)
+    close(cc.unwrap_azimuth(ang, t0, backend="rust"), cc.unwrap_azimuth(ang, t0, backend="numpy"))
+
+
+@pytest.mark.parametrize("m,n,p", SHAPES)
+def test_milp_agrees(m, n, p):
+    rig = paper_rig(m, seed=m)
+    obj = objects_near(rig, n, p, seed=n + p)
+    w = weights_for(n, p, seed=p)
+    state = random_state(rig, seed=m + n)
+    r = cc.build_milp(rig, state, obj, w, 0.02, backend="rust")
+    q = cc.build_milp(rig, state, obj, w, 0.02, backend="numpy")
+    assert (r.num_col, r.num_row) == (q.num_col, q.num_row)
+    assert r.layout == q.layout
+    # the structure is identical bit for bit
+    for name in ("a_start", "a_index", "integrality"):
+        assert getattr(r, name).dtype == np.int32
+        np.testing.assert_array_equal(getattr(r, name), getattr(q, name))
+    for name in ("a_value", "col_cost", "col_lower", "col_upper", "row_lower", "row_upper"):
+        close(getattr(r, name), getattr(q, name))
+
+
+def test_milp_agrees_on_non_contiguous_inputs_and_moving_cameras():
+    rig = paper_rig(2)
+    obj = objects_near(rig, 6, 20, seed=5)[::2, ::2]
+    w = weights_for(6, 20)[::2, ::2]
+    cams = (rig.positions[:, None, :] + np.linspace(0, 5, 20)[None, :, None])[:, ::2]
+    state = random_state(rig, 4)
+    r = cc.build_milp(rig, state, obj, w, 0.02, backend="rust", camera_positions=cams)
+    q = cc.build_milp(rig, state, obj, w, 0.02, backend="numpy", camera_positions=cams)
+    np.testing.assert_array_equal(r.a_index, q.a_index)
+    close(r.a_value, q.a_value)
+    close(r.row_upper, q.row_upper)
+
+
+def random_bank_arrays(n, seed):
+    rng = np.random.default_rng(seed)
+    means = rng.normal(0, 10, (n, 9))
+    a = rng.normal(0, 1, (n, 9, 9))
+    covs = a @ np.swapaxes(a, 1, 2) + np.eye(9)
+    return means, covs
+
+
+@pytest.mark.parametrize("n", [0, 1, 7])
+def test_kalman_bank_agrees(n):
+    means, covs = random_bank_arrays(n, seed=n)
+    banks = {b: cc.KalmanBank(means, covs, 0.02, 0.1, 1e-3, backend=b) for b in ("rust", "numpy")}
+    rng = np.random.default_rng(42)
+    for step in range(25):
+        mask = rng.random(n) < 0.5
+        z = rng.normal(0, 10, (n, 3))
+        for bank in banks.values():
+            bank.predict()
+            bank.update(mask, z)
+        close(banks["rust"].means, banks["numpy"].means)
+        close(banks["rust"].covs, banks["numpy"].covs)
+    fr = banks["rust"].forecast(9, return_lambda_max=True)
+    fq = banks["numpy"].forecast(9, return_lambda_max=True)
+    for a, b in zip(fr, fq):
+        close(a, b)
+
+
+def test_kalman_forecast_agrees_on_non_contiguous_inputs():
+    means, covs = random_bank_arrays(10, seed=1)
+    bank_r = cc.KalmanBank(means[::2], covs[::2], 0.05, backend="rust")
+    bank_q = cc.KalmanBank(np.ascontiguousarray(means[::2]), np.ascontiguousarray(covs[::2]), 0.05, backend="numpy")
+    for a, b in zip(bank_r.forecast(3, True), bank_q.forecast(3, True)):
+        close(a, b)
+
+
+def test_lambda_max_and_weights_agree():
+    _, covs = random_bank_arrays(11, seed=3)
+    pc = covs[:, :3, :3].reshape(11, 1, 3, 3).repeat(4, axis=1)
+    close(cc.lambda_max(pc, backend="rust"), cc.lambda_max(pc, backend="numpy"))
+    close(cc.paper_weights(pc, backend="rust"), cc.paper_weights(pc, backend="numpy"))

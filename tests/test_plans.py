@@ -1,0 +1,120 @@
+"""Every plan is kinematically valid and every ``sees`` is real geometry — solver or fallback."""
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import camcoord_rs as cc
+import camcoord_rs.solve as solve_mod
+from checks import assert_plan_valid, paper_value
+from scenarios import objects_near, paper_rig, weights_for
+
+DT = 0.02
+
+
+@st.composite
+def instances(draw):
+    m = draw(st.integers(1, 3))
+    n = draw(st.integers(0, 5))
+    p = draw(st.integers(2, 20))
+    seed = draw(st.integers(0, 10_000))
+    rig = paper_rig(m, seed=seed, fov=draw(st.sampled_from([np.pi / 12, np.pi / 6, 0.05])))
+    rng = np.random.default_rng(seed)
+    rates = rng.uniform(-10, 10, (m, 2)) * draw(st.sampled_from([0.0, 0.3, 1.0]))
+    accels = rng.uniform(-100, 100, (m, 2)) * draw(st.sampled_from([0.0, 1.0]))
+    angles = rng.uniform(-2, 2, (m, 2))
+    state = cc.CameraState(angles, rates, accels)
+    return rig, state, objects_near(rig, n, p, seed=seed), weights_for(n, p, seed=seed)
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(instances())
+def test_every_plan_satisfies_kinematics_bounds_and_geometry(instance):
+    rig, state, objects, weights = instance
+    plan = cc.plan(rig, state, objects, weights, DT, time_limit=0.5)
+    assert_plan_valid(plan, rig, state, objects, DT)
+    assert plan.objective == pytest.approx(paper_value(plan.sees, weights))
+    # planned looks are real looks
+    assert not np.any(plan.looks & ~plan.sees)
+
+
+def test_plan_objective_matches_solver_and_sees_cover_looks():
+    rig = paper_rig(2)
+    obj = objects_near(rig, 6, 30, seed=1)
+    w = weights_for(6, 30, seed=1)
+    plan = cc.plan(rig, cc.CameraState.zeros(2), obj, w, DT, time_limit=20, mip_rel_gap=0.0)
+    assert plan.status == "optimal" and plan.source == "solver"
+    assert plan.objective >= plan.solver_objective - 1e-6
+    assert plan.gap == pytest.approx(0.0, abs=1e-9)
+    assert plan.looks.any()
+
+
+def test_fallback_when_solver_fails_is_the_braking_plan(monkeypatch):
+    rig = paper_rig(2)
+    obj = objects_near(rig, 4, 30)
+    w = weights_for(4, 30)
+    state = cc.CameraState(np.zeros((2, 2)), np.array([[9.0, -9.0], [5.0, 0.0]]), np.array([[50.0, 0.0], [0, -100]]))
+
+    def broken(*args, **kwargs):
+        return solve_mod.SolverResult("error: simulated crash", None, np.nan, np.nan, np.inf, 0.0)
+
+    monkeypatch.setattr(solve_mod, "solve_model", broken)
+    plan = cc.plan(rig, state, obj, w, DT)
+    assert plan.status.startswith("fallback:error")
+    assert plan.source == "fallback"
+    assert_plan_valid(plan, rig, state, obj, DT)
+    assert np.allclose(plan.rates[:, -1], 0.0)  # brought to rest within the horizon
+    assert not plan.looks.any()
+
+
+def test_hold_plan_when_at_rest_and_no_solution():
+    rig = paper_rig(1)
+    obj = objects_near(rig, 2, 10)
+    plan_accels = cc.braking_plan_accels(rig, cc.CameraState.zeros(1), 10, DT)
+    assert np.array_equal(plan_accels, np.zeros((1, 10, 2)))
+
+
+def test_tiny_time_limit_still_returns_a_valid_plan():
+    rig = paper_rig(2)
+    obj = objects_near(rig, 20, 30, seed=4)
+    w = weights_for(20, 30)
+    state = cc.CameraState(np.zeros((2, 2)), np.full((2, 2), 3.0), np.zeros((2, 2)))
+    plan = cc.plan(rig, state, obj, w, DT, time_limit=1e-4)
+    assert plan.status in ("time_limit",) or plan.status.startswith("fallback:")
+    assert_plan_valid(plan, rig, state, obj, DT)
+
+
+def test_object_at_a_camera_is_never_a_look_for_that_camera():
+    rig = paper_rig(2)
+    obj = objects_near(rig, 3, 10)
+    obj[0, :] = rig.positions[0]  # sits on camera 0 the whole horizon
+    w = weights_for(3, 10)
+    model = cc.build_milp(rig, cc.CameraState.zeros(2), obj, w, DT)
+    b = model.layout.b(0, 0, np.arange(10))
+    assert np.all(model.col_upper[b] == 0)
+    assert np.all(np.isfinite(model.row_upper)) and np.all(np.isfinite(model.a_value))
+    plan = cc.plan(rig, cc.CameraState.zeros(2), obj, w, DT, time_limit=2)
+    assert not plan.sees[0, 0].any()
+    assert_plan_valid(plan, rig, cc.CameraState.zeros(2), obj, DT)
+
+
+def test_moving_cameras_plan_is_valid():
+    rig = paper_rig(2)
+    obj = objects_near(rig, 4, 15)
+    cams = rig.positions[:, None, :] + np.linspace(0, 10, 15)[None, :, None] * np.array([1.0, 0, 0])
+    plan = cc.plan(rig, cc.CameraState.zeros(2), obj, weights_for(4, 15), DT, time_limit=2, camera_positions=cams)
+    assert_plan_valid(plan, rig, cc.CameraState.zeros(2), obj, DT, camera_positions=cams)
+
+
+def test_mps_export_round_trips(tmp_path):
+    import highspy
+
+    rig = paper_rig(1)
+    model = cc.build_milp(rig, cc.CameraState.zeros(1), objects_near(rig, 2, 5), weights_for(2, 5), DT)
+    path = model.write_mps(tmp_path / "cycle.mps")
+    h = highspy.Highs()
+    h.setOptionValue("output_flag", False)
+    h.readModel(str(path))
+    lp = h.getLp()
+    assert (lp.num_col_, lp.num_row_) == (model.num_col, model.num_row)
