@@ -87,9 +87,14 @@ class RecedingHorizon:
                                        new.bound, new.gap, new.solve_time, time.perf_counter() - t0))
         return new
 
+    @property
+    def replan_due(self) -> bool:
+        """True when the next :meth:`next_command` will plan a new cycle first."""
+        return self.current_plan is None or self._k >= self.execute
+
     def next_command(self) -> CameraState:
         """Camera state to apply at the next step; replans after every ``execute`` steps."""
-        if self.current_plan is None or self._k >= self.execute:
+        if self.replan_due:
             self.replan()
         self._k += 1
         self.steps_done += 1

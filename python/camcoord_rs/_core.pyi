@@ -1,0 +1,48 @@
+"""Type stubs of the compiled extension (``rust/src/py/mod.rs``).
+
+Shapes: m cameras, n objects, p steps. Every function raises ``ValueError`` naming the
+argument on a wrong shape or a bad scalar; outputs are new arrays owned by NumPy.
+"""
+
+import numpy as np
+import numpy.typing as npt
+
+F64 = npt.NDArray[np.float64]
+
+def local_angles(camera_positions: F64, mount: F64, objects: F64) -> tuple[F64, npt.NDArray[np.bool_]]:
+    """(m, p, 3), (m, 2), (n, p, 3) -> angles (m, n, p, 2), viewable (m, n, p)."""
+
+def unwrap_azimuth(angles: F64, theta0: F64) -> F64:
+    """(m, n, p, 2), (m,) -> (m, n, p, 2) with the azimuth unwrapped (SPEC §3)."""
+
+def build_milp(
+    camera_positions: F64,
+    mount: F64,
+    fov: F64,
+    bounds: F64,
+    initial: F64,
+    objects: F64,
+    weights: F64,
+    dt: float,
+    fov_margin: float,
+) -> dict:
+    """(m, p, 3), (m, 2), (m, 2), (m, 3, 2, 2), (m, 3, 2), (n, p, 3), (n, p) -> dict with
+    ``num_col``, ``num_row`` and the HiGHS arrays ``col_cost``, ``col_lower``, ``col_upper``,
+    ``integrality`` (int32), ``row_lower``, ``row_upper``, ``a_start``/``a_index`` (int32),
+    ``a_value``."""
+
+def kalman_predict(means: F64, covs: F64, dt: float, accel_noise_var: float) -> tuple[F64, F64]:
+    """(n, 9), (n, 9, 9) -> one predicted step (n, 9), (n, 9, 9)."""
+
+def kalman_update(
+    means: F64, covs: F64, mask: npt.NDArray[np.bool_], z: F64, meas_var: float
+) -> tuple[F64, F64]:
+    """(n, 9), (n, 9, 9), (n,), (n, 3) -> updated (n, 9), (n, 9, 9)."""
+
+def kalman_forecast(
+    means: F64, covs: F64, dt: float, accel_noise_var: float, steps: int
+) -> tuple[F64, F64, F64]:
+    """(n, 9), (n, 9, 9) -> positions (n, steps, 3), covariances (n, steps, 3, 3), λ_max (n, steps)."""
+
+def lambda_max(mats: F64) -> F64:
+    """(N, 3, 3) symmetric -> (N,) largest eigenvalues."""

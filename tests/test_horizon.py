@@ -1,0 +1,122 @@
+"""The receding-horizon loop (SPEC §7) in closed loop with the paper's world."""
+
+import json
+
+import numpy as np
+import pytest
+
+import camcoord_rs as cc
+from camcoord_rs.cli import main
+from camcoord_rs.experiment import run_paper_experiment
+from camcoord_rs.sim import METRIC_NAMES, PaperScenario, PaperWorld, step_metrics
+from checks import assert_plan_valid
+
+
+def test_every_cycle_plan_is_valid_and_starts_where_the_last_one_left_off():
+    sc = PaperScenario(objects=6, steps=60, seed=3, time_limit=0.5)
+    world = PaperWorld(sc)
+    bank = cc.KalmanBank(world.states, np.tile(np.eye(9), (6, 1, 1)), sc.dt)
+    ctrl = cc.RecedingHorizon(world.rig, bank, sc.dt, sc.horizon, sc.execute, time_limit=0.5)
+    seen_any = 0
+    previous = None
+    for t in range(sc.steps):
+        if ctrl.replan_due:
+            start = ctrl.state
+            plan = ctrl.replan()
+            pos, _ = bank.forecast(sc.horizon)
+            assert_plan_valid(plan, world.rig, start, pos, sc.dt)
+            if previous is not None:
+                np.testing.assert_array_equal(plan.angles[:, 0], previous.angles[:, sc.execute])
+                np.testing.assert_array_equal(plan.rates[:, 0], previous.rates[:, sc.execute])
+            previous = plan
+        command = ctrl.next_command()
+        world.step()
+        ctrl.predict()
+        _, seen, z = world.observe(command.angles)
+        seen_any += seen.sum()
+        ctrl.update(seen, z)
+    assert len(ctrl.cycles) == 4
+    assert seen_any > 0  # the plans do look at things
+
+
+def test_controller_rejects_bad_settings():
+    sc = PaperScenario(objects=2)
+    world = PaperWorld(sc)
+    bank = cc.KalmanBank(world.states, np.tile(np.eye(9), (2, 1, 1)), sc.dt)
+    with pytest.raises(ValueError, match="execute"):
+        cc.RecedingHorizon(world.rig, bank, sc.dt, horizon=10, execute=10)
+    with pytest.raises(ValueError, match="dt"):
+        cc.RecedingHorizon(world.rig, bank, 0.05)
+    with pytest.raises(ValueError, match="execute"):
+        PaperScenario(horizon=5, execute=7)
+
+
+def test_metrics_match_hand_computed_values():
+    true = np.array([[0.0, 0.0, 0.0], [3.0, 4.0, 0.0]])
+    est = np.array([[1.0, 0.0, 0.0], [3.0, 4.0, 2.0]])
+    cov = np.array([np.diag([1.0, 2.0, 3.0]), np.diag([0.5, 0.5, 0.25])])
+    got = step_metrics(true, est, cov)
+    assert got["mean_rel_error"] == pytest.approx((1.0 / 1.0 + 2.0 / 6.0) / 2)
+    assert got["max_error"] == pytest.approx(2.0)
+    assert got["mean_lambda_max"] == pytest.approx((3.0 + 0.5) / 2)
+    assert got["max_lambda_max"] == pytest.approx(3.0)
+
+
+def test_world_follows_the_paper_spawn_model_and_respawns_at_the_ground():
+    sc = PaperScenario(objects=400, seed=1)
+    world = PaperWorld(sc)
+    s = world.states
+    assert np.all(s[:, 3] == 0) and np.all(s[:, 5] == -9.8)
+    assert np.all((s[:, 4] >= 30) & (s[:, 4] <= 60))
+    assert np.var(s[:, 0]) == pytest.approx(20, rel=0.25)
+    assert np.var(s[:, 1]) == pytest.approx(15, rel=0.25)
+    assert np.all(world.rig.positions[:, 1] == 100)
+    landings = 0
+    for _ in range(700):
+        respawned = world.step()
+        assert np.all(world.positions[:, 1] >= 0)
+        # a respawned object starts on the ground with a fresh upward velocity
+        assert np.all(world.states[respawned, 3] == 0) and np.all(world.states[respawned, 4] >= 30)
+        landings += respawned.sum()
+    # ballistic flights last 2 v_y / g ≈ 6–12 time units (300–600 steps); the random
+    # acceleration walk of SPEC §6 (variance 0.1 per step) stretches some of them a lot
+    assert landings > 200
+
+
+def test_run_is_reproducible_and_reports_every_step():
+    sc = PaperScenario(objects=3, steps=31, seed=5, time_limit=1.0)
+    a = run_paper_experiment(sc)
+    b = run_paper_experiment(sc)
+    assert a["max_lambda_max"] == b["max_lambda_max"]
+    for key in (*METRIC_NAMES, "solve_time", "status", "in_view", "step"):
+        assert len(a[key]) == 31
+    assert a["step"] == list(range(1, 32))
+    assert all(v >= 0 for v in a["mean_rel_error"])
+    assert all(mx >= mean for mx, mean in zip(a["max_lambda_max"], a["mean_lambda_max"]))
+
+
+def test_cli_experiment_writes_metrics(tmp_path, capsys):
+    assert main(["experiment", "--objects", "2", "--steps", "20", "--time-limit", "1", "--out", str(tmp_path),
+                 "--quiet"]) == 0
+    data = json.loads((tmp_path / "metrics.json").read_text())
+    assert data["objects"] == 2
+    for key in METRIC_NAMES:
+        assert len(data[key]) == 20 and all(np.isfinite(data[key]))
+    # a-priori uncertainty of 2 objects starting at P0 = I: λ_max ≥ 1 at every step
+    assert min(data["max_lambda_max"]) > 1.0
+    assert "wrote" in capsys.readouterr().out
+
+
+def test_cli_sweep_keys_metrics_by_object_count(tmp_path):
+    assert main(["experiment", "--objects", "1", "3", "--steps", "16", "--time-limit", "1", "--out", str(tmp_path),
+                 "--quiet"]) == 0
+    data = json.loads((tmp_path / "metrics.json").read_text())
+    assert data["objects"] == [1, 3]
+    assert set(data["max_error"]) == {"1", "3"}
+    assert len(data["max_error"]["3"]) == 16
+
+
+def test_cli_reports_bad_options_as_errors(tmp_path):
+    with pytest.raises(SystemExit) as exc:
+        main(["experiment", "--objects", "0", "--steps", "5", "--out", str(tmp_path), "--quiet"])
+    assert exc.value.code == 2
