@@ -7,14 +7,15 @@ import pytest
 
 import camcoord_rs as cc
 from camcoord_rs.cli import main
-from camcoord_rs.experiment import run_paper_experiment
-from camcoord_rs.sim import METRIC_NAMES, PaperScenario, PaperWorld, step_metrics
+from camcoord_rs.experiment import simulate
+from camcoord_rs.scenario import Scenario
+from camcoord_rs.sim import METRIC_NAMES, PaperWorld, step_metrics
 from checks import assert_plan_valid
 
 
 def test_every_cycle_plan_is_valid_and_starts_where_the_last_one_left_off():
-    sc = PaperScenario(objects=6, steps=60, seed=3, time_limit=0.5)
-    world = PaperWorld(sc)
+    sc = Scenario(steps=60, time_limit=0.5)
+    world = PaperWorld(sc, 6, seed=3)
     bank = cc.KalmanBank(world.states, np.tile(np.eye(9), (6, 1, 1)), sc.dt)
     ctrl = cc.RecedingHorizon(world.rig, bank, sc.dt, sc.horizon, sc.execute, time_limit=0.5)
     seen_any = 0
@@ -40,15 +41,15 @@ def test_every_cycle_plan_is_valid_and_starts_where_the_last_one_left_off():
 
 
 def test_controller_rejects_bad_settings():
-    sc = PaperScenario(objects=2)
-    world = PaperWorld(sc)
+    sc = Scenario()
+    world = PaperWorld(sc, 2, seed=0)
     bank = cc.KalmanBank(world.states, np.tile(np.eye(9), (2, 1, 1)), sc.dt)
     with pytest.raises(ValueError, match="execute"):
         cc.RecedingHorizon(world.rig, bank, sc.dt, horizon=10, execute=10)
     with pytest.raises(ValueError, match="dt"):
         cc.RecedingHorizon(world.rig, bank, 0.05)
-    with pytest.raises(ValueError, match="execute"):
-        PaperScenario(horizon=5, execute=7)
+    with pytest.raises(ValueError, match="run.execute"):
+        Scenario(horizon=5, execute=7)
 
 
 def test_metrics_match_hand_computed_values():
@@ -63,8 +64,8 @@ def test_metrics_match_hand_computed_values():
 
 
 def test_world_follows_the_paper_spawn_model_and_respawns_at_the_ground():
-    sc = PaperScenario(objects=400, seed=1)
-    world = PaperWorld(sc)
+    sc = Scenario()
+    world = PaperWorld(sc, 400, seed=1)
     s = world.states
     assert np.all(s[:, 3] == 0) and np.all(s[:, 5] == -9.8)
     assert np.all((s[:, 4] >= 30) & (s[:, 4] <= 60))
@@ -84,9 +85,9 @@ def test_world_follows_the_paper_spawn_model_and_respawns_at_the_ground():
 
 
 def test_run_is_reproducible_and_reports_every_step():
-    sc = PaperScenario(objects=3, steps=31, seed=5, time_limit=1.0)
-    a = run_paper_experiment(sc)
-    b = run_paper_experiment(sc)
+    sc = Scenario(steps=31, time_limit=1.0)
+    a = simulate(sc, 3, seed=5).series
+    b = simulate(sc, 3, seed=5).series
     assert a["max_lambda_max"] == b["max_lambda_max"]
     for key in (*METRIC_NAMES, "solve_time", "status", "in_view", "step"):
         assert len(a[key]) == 31
@@ -97,19 +98,19 @@ def test_run_is_reproducible_and_reports_every_step():
 
 def test_cli_experiment_writes_metrics(tmp_path, capsys):
     assert main(["experiment", "--objects", "2", "--steps", "20", "--time-limit", "1", "--out", str(tmp_path),
-                 "--quiet"]) == 0
+                 "--quiet", "--no-figures"]) == 0
     data = json.loads((tmp_path / "metrics.json").read_text())
     assert data["objects"] == 2
     for key in METRIC_NAMES:
         assert len(data[key]) == 20 and all(np.isfinite(data[key]))
-    # a-priori uncertainty of 2 objects starting at P0 = I: λ_max ≥ 1 at every step
-    assert min(data["max_lambda_max"]) > 1.0
+    # the first a-priori covariance is P0 = I plus one step of process noise
+    assert data["max_lambda_max"][0] > 1.0 and min(data["max_lambda_max"]) > 0
     assert "wrote" in capsys.readouterr().out
 
 
 def test_cli_sweep_keys_metrics_by_object_count(tmp_path):
     assert main(["experiment", "--objects", "1", "3", "--steps", "16", "--time-limit", "1", "--out", str(tmp_path),
-                 "--quiet"]) == 0
+                 "--quiet", "--no-figures"]) == 0
     data = json.loads((tmp_path / "metrics.json").read_text())
     assert data["objects"] == [1, 3]
     assert set(data["max_error"]) == {"1", "3"}

@@ -1,43 +1,97 @@
-"""The ``camcoord`` command."""
+"""The ``camcoord`` command: ``camcoord experiment`` runs a scenario (default: the paper's),
+``camcoord plot DIR`` redraws an experiment folder's figures."""
 
 from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
-from .sim.world import PaperScenario
+from .scenario import SOLVERS, ScenarioError, apply_overrides, load_scenario, paper_scenario_path
+
+
+def _scenario_from_args(args):
+    scenario = load_scenario(args.scenario or paper_scenario_path())
+    overrides = list(args.set or [])
+    # the named options are shorthands for --set; they win over the file
+    if args.objects:
+        overrides.append(f"run.objects={list(args.objects)}")
+    if args.seed is not None:
+        overrides.append(f"run.seeds={list(args.seed)}")
+    for flag, key in (("steps", "run.steps"), ("time_limit", "solver.time_limit"), ("mip_rel_gap", "solver.mip_rel_gap"),
+                      ("threads", "solver.threads")):
+        if getattr(args, flag) is not None:
+            overrides.append(f"{key}={getattr(args, flag)}")
+    if args.solver:
+        overrides.append(f'solver.name="{args.solver}"')
+    return apply_overrides(scenario, overrides)
 
 
 def _experiment(args) -> int:
-    from .experiment import run_sweep
+    from .experiment import run_experiment
 
-    base = PaperScenario(objects=args.objects[0], steps=args.steps, seed=args.seed, time_limit=args.time_limit)
-    result = run_sweep(args.objects, base, args.out, backend=args.backend, show_progress=not args.quiet)
-    from pathlib import Path
+    scenario = _scenario_from_args(args)
+    out = Path(args.out)
+    if not args.quiet:
+        print(f"scenario: {args.scenario or paper_scenario_path()}  objects={list(scenario.objects)} "
+              f"seeds={list(scenario.seeds)} steps={scenario.steps} solver={scenario.solver} "
+              f"time_limit={scenario.time_limit}s  ->  {out}", file=sys.stderr)
+    doc = run_experiment(scenario, out, backend=args.backend, show_progress=not args.quiet,
+                         figures=not args.no_figures, snapshot_step=args.snapshot_step, animate=args.animate,
+                         export_mps=args.export_mps)
+    print(f"wrote {out / 'metrics.json'}, metrics.csv, cycles.csv, scenario.toml"
+          + ("" if args.no_figures else " and figures"))
+    for run in doc["runs"]:
+        lam = run["max_lambda_max"]
+        print(f"  {run['objects']:>3} objects, seed {run['seed']}: max λ_max(P) final {lam[-1]:.4g} "
+              f"(peak {max(lam):.4g}), max error final {run['max_error'][-1]:.4g}")
+    return 0
 
-    print(f"wrote {Path(args.out) / 'metrics.json'}")
-    counts = result["objects"] if isinstance(result["objects"], list) else [result["objects"]]
-    for n in counts:
-        series = result["max_lambda_max"] if len(counts) == 1 else result["max_lambda_max"][str(n)]
-        err = result["max_error"] if len(counts) == 1 else result["max_error"][str(n)]
-        print(f"  {n:>3} objects: final max λ_max(P) = {series[-1]:.4g}, final max error = {err[-1]:.4g}")
+
+def _plot(args) -> int:
+    from .plots import write_figures
+
+    for path in write_figures(args.folder, snapshot_step=args.snapshot_step, animate=args.animate,
+                              snapshot_run=args.run):
+        print(path)
     return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="camcoord", description="Coordinated pan/tilt camera planning.")
     sub = parser.add_subparsers(dest="command", required=True)
-    d = PaperScenario()
-    ex = sub.add_parser("experiment", help="run the paper's experiment (SPEC §8) and write metrics.json",
-                        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    ex.add_argument("--objects", type=int, nargs="+", default=[5, 10, 15, 20], help="object counts, one run each")
-    ex.add_argument("--steps", type=int, default=d.steps, help="simulated steps")
-    ex.add_argument("--seed", type=int, default=d.seed, help="random seed (camera placement and objects)")
-    ex.add_argument("--time-limit", type=float, default=d.time_limit, help="solver time limit per cycle (s)")
+    ex = sub.add_parser(
+        "experiment",
+        help="run a scenario (default: the paper's, SPEC §8) and write metrics, figures and the resolved scenario",
+        description="Run a scenario file (default: the shipped scenarios/paper.toml). Every key of the file can be "
+                    "overridden with --set section.key=value; the named options below are shorthands.",
+    )
+    ex.add_argument("--scenario", help="scenario TOML file (default: the shipped paper.toml)")
+    ex.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE",
+                    help="override any scenario key, e.g. --set cameras.fov=[0.3,0.3] (repeatable)")
+    ex.add_argument("--objects", type=int, nargs="+", help="object counts, one simulation each (run.objects)")
+    ex.add_argument("--seed", "--seeds", type=int, nargs="+", help="seeds, one simulation each (run.seeds)")
+    ex.add_argument("--steps", type=int, help="simulated steps (run.steps)")
+    ex.add_argument("--time-limit", type=float, help="solver time limit per cycle in s (solver.time_limit)")
+    ex.add_argument("--mip-rel-gap", type=float, help="relative gap at which the solver stops (solver.mip_rel_gap)")
+    ex.add_argument("--threads", type=int, help="solver threads, 0 = the solver's choice (solver.threads)")
+    ex.add_argument("--solver", choices=SOLVERS, help="MILP solver (solver.name)")
     ex.add_argument("--backend", choices=("rust", "numpy"), default="rust", help="preprocessing backend")
-    ex.add_argument("--out", default=".", help="output folder")
-    ex.add_argument("--quiet", action="store_true", help="no progress bar")
+    ex.add_argument("--out", default=".", help="output folder (default: the working folder)")
+    ex.add_argument("--snapshot-step", type=int, help="step shown in fig2_snapshot.png (default: the middle)")
+    ex.add_argument("--animate", action="store_true", help="also write fig2_animation.gif")
+    ex.add_argument("--export-mps", type=int, nargs="+", metavar="CYCLE",
+                    help="write the MILP of these planning cycles (0-based) as runs/<run>_cycle<K>.mps")
+    ex.add_argument("--no-figures", action="store_true", help="write the data files only")
+    ex.add_argument("--quiet", action="store_true", help="no progress bars")
     ex.set_defaults(func=_experiment)
+
+    pl = sub.add_parser("plot", help="redraw the figures of an experiment folder")
+    pl.add_argument("folder", help="a folder written by camcoord experiment")
+    pl.add_argument("--snapshot-step", type=int, help="step shown in fig2_snapshot.png (default: the middle)")
+    pl.add_argument("--run", help="which run the snapshot shows, e.g. n20_seed0 (default: largest count)")
+    pl.add_argument("--animate", action="store_true", help="also write fig2_animation.gif")
+    pl.set_defaults(func=_plot)
     return parser
 
 
@@ -46,7 +100,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     try:
         return args.func(args)
-    except ValueError as exc:
+    except (ScenarioError, ValueError, FileNotFoundError) as exc:
         parser.exit(2, f"camcoord: error: {exc}\n")
 
 

@@ -1,100 +1,205 @@
-"""The paper's experiment (SPEC §8) run closed-loop: world ↔ receding-horizon controller."""
+"""The paper's experiment (SPEC §8) run closed-loop — world ↔ receding-horizon controller —
+and the output folder a reader checks: metrics as JSON and CSV, the resolved scenario,
+per-run trajectories and the figures."""
 
 from __future__ import annotations
 
+import csv
 import json
 import math
-from dataclasses import replace
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
-from .horizon import RecedingHorizon
+from .horizon import CycleRecord, RecedingHorizon
+from .milp import build_milp
+from .scenario import Scenario
 from .sim.metrics import METRIC_NAMES, step_metrics
-from .sim.world import PaperScenario, PaperWorld
+from .sim.world import PaperWorld
 from .tracking import KalmanBank
 
-#: Per-step series written besides the metrics (49)–(52).
-EXTRA_SERIES = ("solve_time", "gap", "status", "in_view")
+#: Per-step series recorded besides the metrics (49)–(52).
+EXTRA_SERIES = ("solve_time", "gap", "status", "source", "in_view")
 
 
-def run_paper_experiment(scenario: PaperScenario, backend: str = "rust",
-                         progress: Callable[[int, dict], None] | None = None) -> dict[str, list]:
-    """Simulate ``scenario.steps`` steps and return the per-step series.
+@dataclass
+class RunResult:
+    """One simulation: ``objects`` objects, one seed.
+
+    Attributes
+    ----------
+    series : dict of lists, each of length ``steps``
+        ``step``, ``time``, the metrics of :data:`METRIC_NAMES`, and of the cycle that planned the
+        step: ``solve_time`` (s), ``gap`` (None where no solution), ``status``, ``source``; and
+        ``in_view`` (objects measured at that step).
+    cycles : list of CycleRecord
+        One per planning cycle.
+    trajectory : dict of arrays
+        ``true_pos`` and ``est_pos`` (steps, n, 3) (a-priori estimates), ``observed`` (steps, n)
+        bool, ``camera_angles`` (steps, m, 2), ``camera_positions`` (m, 3), ``mount`` (m, 2),
+        ``fov`` (m, 2), ``dt``.
+    """
+
+    objects: int
+    seed: int
+    series: dict[str, list]
+    cycles: list[CycleRecord]
+    trajectory: dict[str, np.ndarray] = field(repr=False)
+
+    @property
+    def label(self) -> str:
+        return f"n{self.objects}_seed{self.seed}"
+
+
+def simulate(scenario: Scenario, objects: int, seed: int, backend: str = "rust",
+             progress: Callable[[int, dict], None] | None = None,
+             export_mps: dict[int, Path] | None = None) -> RunResult:
+    """Simulate ``scenario.steps`` steps with ``objects`` objects.
 
     Step t = 1..steps: the world moves, the filters predict (metrics over these a-priori
     estimates), the objects inside some camera's view are measured and their filters updated.
-    ``progress(t, info)`` is called after every step.
-
-    Returns
-    -------
-    dict of lists, each of length ``steps``
-        ``step``, the metrics (49)–(52) of :data:`METRIC_NAMES`, and the latest cycle's
-        ``solve_time`` (s), ``gap`` and ``status``, plus ``in_view`` (objects seen at that step).
+    ``progress(t, info)`` is called after every step; ``export_mps`` maps planning cycles
+    (0-based) to the MPS files their models are written to.
     """
     s = scenario
-    world = PaperWorld(s)
-    bank = KalmanBank(world.states, np.tile(np.eye(9), (s.objects, 1, 1)), s.dt, s.accel_noise_var, s.meas_var,
+    world = PaperWorld(s, objects, seed)
+    p0 = s.initial_var * np.eye(9)
+    bank = KalmanBank(world.states, np.tile(p0, (objects, 1, 1)), s.dt, s.accel_noise_var, s.meas_var,
                       backend=backend)
     ctrl = RecedingHorizon(world.rig, bank, s.dt, s.horizon, s.execute, time_limit=s.time_limit,
-                           mip_rel_gap=s.mip_rel_gap, backend=backend)
-    out: dict[str, list] = {"step": [], **{k: [] for k in METRIC_NAMES}, **{k: [] for k in EXTRA_SERIES}}
+                           mip_rel_gap=s.mip_rel_gap, threads=s.threads or None, backend=backend, solver=s.solver)
+    series: dict[str, list] = {"step": [], "time": [], **{k: [] for k in METRIC_NAMES}, **{k: [] for k in EXTRA_SERIES}}
+    m = world.rig.m
+    traj = {
+        "true_pos": np.empty((s.steps, objects, 3)),
+        "est_pos": np.empty((s.steps, objects, 3)),
+        "observed": np.empty((s.steps, objects), dtype=bool),
+        "camera_angles": np.empty((s.steps, m, 2)),
+    }
     for t in range(1, s.steps + 1):
+        planning = ctrl.replan_due
         command = ctrl.next_command()
+        if planning and export_mps and len(ctrl.cycles) - 1 in export_mps:
+            state, pos, weights = ctrl.last_problem
+            build_milp(world.rig, state, pos, weights, s.dt, backend=backend).write_mps(export_mps[len(ctrl.cycles) - 1])
         respawned = world.step()
         ctrl.predict()
         if respawned.any():  # a new object is detected at its spawn: its filter restarts there
             idx = np.flatnonzero(respawned)
-            bank.reset(idx, world.states[idx], np.tile(np.eye(9), (idx.size, 1, 1)))
+            bank.reset(idx, world.states[idx], np.tile(p0, (idx.size, 1, 1)))
         metrics = step_metrics(world.positions, bank.positions, bank.position_covs)
+        traj["true_pos"][t - 1] = world.positions
+        traj["est_pos"][t - 1] = bank.positions
+        traj["camera_angles"][t - 1] = command.angles
         _, seen, z = world.observe(command.angles)
+        traj["observed"][t - 1] = seen
         ctrl.update(seen, z)
         cycle = ctrl.cycles[-1]
-        out["step"].append(t)
+        series["step"].append(t)
+        series["time"].append(t * s.dt)
         for k, v in metrics.items():
-            out[k].append(v)
-        out["solve_time"].append(cycle.solve_time)
-        out["gap"].append(cycle.gap if math.isfinite(cycle.gap) else None)
-        out["status"].append(cycle.status)
-        out["in_view"].append(int(seen.sum()))
+            series[k].append(v)
+        series["solve_time"].append(cycle.solve_time)
+        series["gap"].append(cycle.gap if math.isfinite(cycle.gap) else None)
+        series["status"].append(cycle.status)
+        series["source"].append(cycle.source)
+        series["in_view"].append(int(seen.sum()))
         if progress is not None:
             progress(t, {"solve_time": cycle.solve_time, "gap": cycle.gap, "status": cycle.status,
                          "in_view": int(seen.sum()), **metrics})
-    return out
+    traj.update(camera_positions=world.rig.positions.copy(), mount=world.rig.mount.copy(), fov=world.rig.fov.copy(),
+                dt=np.float64(s.dt))
+    return RunResult(objects, seed, series, list(ctrl.cycles), traj)
 
 
-def run_sweep(object_counts, base: PaperScenario, out_dir, backend: str = "rust", show_progress: bool = True) -> dict:
-    """One simulation per object count (same seed, hence same camera placement); writes
-    ``metrics.json`` into ``out_dir`` and returns its content.
-
-    ``metrics.json`` holds, for a single count, the per-step lists at top level
-    (``metrics["max_lambda_max"]`` is a list); for several counts each series maps the count
-    (as a string) to its list (``metrics["max_lambda_max"]["20"]``).
-    """
+def _progress_bar(total: int, desc: str, enabled: bool):
     from tqdm import tqdm
 
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    runs = {}
-    for n in object_counts:
-        sc = replace(base, objects=int(n))
-        bar = tqdm(total=sc.steps, desc=f"{n} objects", unit="step", disable=not show_progress, leave=True)
+    bar = tqdm(total=total, desc=desc, unit="step", disable=not enabled, leave=True, dynamic_ncols=True)
 
-        def progress(t, info, bar=bar):
-            bar.update(1)
-            gap = info["gap"]
-            bar.set_postfix(solve=f"{info['solve_time']:.2f}s", gap="-" if not math.isfinite(gap) else f"{gap:.1%}",
-                            seen=info["in_view"], maxlam=f"{info['max_lambda_max']:.3g}", refresh=False)
+    def update(t, info):
+        bar.update(1)
+        gap = info["gap"]
+        bar.set_postfix(solve=f"{info['solve_time']:.2f}s", gap="-" if not math.isfinite(gap) else f"{gap:.1%}",
+                        seen=info["in_view"], maxlam=f"{info['max_lambda_max']:.3g}", refresh=False)
 
-        runs[str(n)] = run_paper_experiment(sc, backend=backend, progress=progress)
-        bar.close()
+    return bar, update
+
+
+def metrics_document(runs: list[RunResult], scenario: Scenario) -> dict:
+    """The content of ``metrics.json``.
+
+    ``runs`` lists every simulation (objects, seed and its series). For convenience the series
+    also stand at top level: as lists when there is one run (``doc["max_lambda_max"]``), keyed by
+    object count when there is one seed and several counts (``doc["max_lambda_max"]["20"]``).
+    """
+    doc: dict = {
+        "objects": list(scenario.objects),
+        "seeds": list(scenario.seeds),
+        "runs": [{"objects": r.objects, "seed": r.seed, **r.series} for r in runs],
+    }
     if len(runs) == 1:
-        (only,) = runs.values()
-        result = {"objects": int(object_counts[0]), **only}
-    else:
-        keys = runs[next(iter(runs))].keys()
-        result = {"objects": [int(n) for n in object_counts], **{k: {n: r[k] for n, r in runs.items()} for k in keys}}
-    result["scenario"] = {k: v for k, v in base.__dict__.items() if k != "objects"}
-    (out_dir / "metrics.json").write_text(json.dumps(result, indent=1))
-    return result
+        doc.update(runs[0].series)
+        doc["objects"] = runs[0].objects
+    elif len(scenario.seeds) == 1:
+        for key in runs[0].series:
+            doc[key] = {str(r.objects): r.series[key] for r in runs}
+    return doc
+
+
+def write_outputs(runs: list[RunResult], scenario: Scenario, out_dir: Path) -> dict:
+    """Write metrics.json, metrics.csv, cycles.csv, scenario.toml and runs/*.npz."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    doc = metrics_document(runs, scenario)
+    (out_dir / "metrics.json").write_text(json.dumps(doc, indent=1))
+    (out_dir / "scenario.toml").write_text(scenario.to_toml())
+    keys = list(runs[0].series) if runs else []
+    with open(out_dir / "metrics.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["objects", "seed", *keys])
+        for r in runs:
+            for row in zip(*(r.series[k] for k in keys)):
+                w.writerow([r.objects, r.seed, *("" if v is None else v for v in row)])
+    with open(out_dir / "cycles.csv", "w", newline="") as f:
+        fields_ = list(CycleRecord.__dataclass_fields__)
+        w = csv.writer(f)
+        w.writerow(["objects", "seed", "cycle", *fields_])
+        for r in runs:
+            for c, rec in enumerate(r.cycles):
+                w.writerow([r.objects, r.seed, c, *(getattr(rec, k) for k in fields_)])
+    (out_dir / "runs").mkdir(exist_ok=True)
+    for r in runs:
+        np.savez_compressed(out_dir / "runs" / f"{r.label}.npz", **r.trajectory)
+    return doc
+
+
+def run_experiment(scenario: Scenario, out_dir, backend: str = "rust", show_progress: bool = True,
+                   figures: bool = True, snapshot_step: int | None = None, animate: bool = False,
+                   export_mps: list[int] | None = None) -> dict:
+    """One simulation per (seed, object count) — the same seed gives the same camera placement
+    for every count — then every output file and figure in ``out_dir``. Returns metrics.json's
+    content. ``export_mps`` lists planning cycles (0-based) whose models are written as
+    ``runs/<run>_cycle<K>.mps``."""
+    out_dir = Path(out_dir)
+    (out_dir / "runs").mkdir(parents=True, exist_ok=True)
+    cycles_total = -(-scenario.steps // scenario.execute)
+    for k in export_mps or ():
+        if not 0 <= k < cycles_total:
+            raise ValueError(f"export_mps: cycle {k} does not exist (the run has cycles 0..{cycles_total - 1})")
+    runs = []
+    for seed in scenario.seeds:
+        for n in scenario.objects:
+            desc = f"{n} objects" + (f", seed {seed}" if len(scenario.seeds) > 1 else "")
+            bar, update = _progress_bar(scenario.steps, desc, show_progress)
+            label = f"n{n}_seed{seed}"
+            mps = {k: out_dir / "runs" / f"{label}_cycle{k}.mps" for k in export_mps or ()}
+            runs.append(simulate(scenario, n, seed, backend=backend, progress=update, export_mps=mps))
+            bar.close()
+    doc = write_outputs(runs, scenario, out_dir)
+    if figures:
+        from . import plots
+
+        plots.write_figures(out_dir, snapshot_step=snapshot_step, animate=animate)
+    return doc

@@ -51,13 +51,13 @@ class RecedingHorizon:
         Steps e < p executed per plan (paper: 15).
     state : CameraState, optional
         Initial camera state (default: at rest at the mount orientation).
-    time_limit, mip_rel_gap, threads, backend
+    time_limit, mip_rel_gap, threads, backend, solver
         Passed to :func:`plan` every cycle.
     """
 
     def __init__(self, rig: CameraRig, bank: KalmanBank, dt, horizon: int = 30, execute: int = 15,
                  state: CameraState | None = None, time_limit: float = 10.0, mip_rel_gap: float = 1e-4,
-                 threads: int | None = None, backend: str = "rust"):
+                 threads: int | None = None, backend: str = "rust", solver: str = "highs"):
         self.rig, self.bank = rig, bank
         self.dt = positive_scalar("dt", dt)
         if abs(self.dt - bank.dt) > 1e-12 * self.dt:
@@ -68,8 +68,11 @@ class RecedingHorizon:
             raise ValueError(f"execute: must be < horizon ({self.horizon}), got {self.execute}")
         self.state = CameraState.zeros(rig.m) if state is None else state
         rig.check_state(self.state)
-        self.plan_options = dict(time_limit=time_limit, mip_rel_gap=mip_rel_gap, threads=threads, backend=backend)
+        self.plan_options = dict(time_limit=time_limit, mip_rel_gap=mip_rel_gap, threads=threads, backend=backend,
+                                 solver=solver)
         self.current_plan: Plan | None = None
+        #: (state, positions, weights) the latest plan was made from, e.g. to export its model
+        self.last_problem: tuple | None = None
         self.cycles: list[CycleRecord] = []
         self.steps_done = 0
         self._k = 0  # steps of the current plan executed so far
@@ -81,6 +84,7 @@ class RecedingHorizon:
         t0 = time.perf_counter()
         pos, pos_cov = self.bank.forecast(self.horizon)
         weights = paper_weights(pos_cov, backend=self.bank.backend)
+        self.last_problem = (self.state, pos, weights)
         new = plan(self.rig, self.state, pos, weights, self.dt, **self.plan_options)
         self.current_plan, self._k = new, 0
         self.cycles.append(CycleRecord(self.steps_done, new.status, new.source, new.objective, new.solver_objective,

@@ -58,27 +58,29 @@ class MilpModel:
     def num_nz(self) -> int:
         return int(self.a_value.shape[0])
 
-    def to_highs(self):
-        """A fresh ``highspy.Highs`` holding this model (one ``passModel`` call), quiet."""
+    def to_highs(self, minimize: bool = False):
+        """A fresh quiet ``highspy.Highs`` holding this model, handed over in one ``passModel``
+        call. With ``minimize`` the equivalent minimisation (costs negated) is passed."""
         import highspy
 
         h = highspy.Highs()
         h.setOptionValue("output_flag", False)
+        sense = highspy.ObjSense.kMinimize if minimize else highspy.ObjSense.kMaximize
         status = h.passModel(
-            self.num_col, self.num_row, self.num_nz,
-            int(highspy.MatrixFormat.kColwise), int(highspy.ObjSense.kMaximize), 0.0,
-            self.col_cost, self.col_lower, self.col_upper, self.row_lower, self.row_upper,
-            self.a_start, self.a_index, self.a_value, self.integrality,
+            self.num_col, self.num_row, self.num_nz, int(highspy.MatrixFormat.kColwise), int(sense), 0.0,
+            -self.col_cost if minimize else self.col_cost, self.col_lower, self.col_upper,
+            self.row_lower, self.row_upper, self.a_start, self.a_index, self.a_value, self.integrality,
         )
         if status == highspy.HighsStatus.kError:
             raise RuntimeError("HiGHS rejected the model in passModel")
         return h
 
-    def write_mps(self, path) -> Path:
-        """Write the model as (free) MPS for other solvers; returns the path."""
+    def write_mps(self, path, minimize: bool = False) -> Path:
+        """Write the model as free MPS for other solvers and return the path. Columns are named
+        ``c<index>`` and rows ``r<index>`` in :attr:`layout` order. MPS readers that do not know
+        the OBJSENSE section (GLPK) want ``minimize=True``: the same model with costs negated."""
         path = Path(path)
-        h = self.to_highs()
-        h.writeModel(str(path))
+        self.to_highs(minimize=minimize).writeModel(str(path))
         return path
 
 

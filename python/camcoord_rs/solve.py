@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -163,9 +164,26 @@ class SolverResult:
     solve_time: float
 
 
+SOLVERS = ("highs", "glpk")
+
+
 def solve_model(model: MilpModel, time_limit: float = 10.0, mip_rel_gap: float = 1e-4, threads: int | None = None,
-                random_seed: int = 0, options: dict | None = None) -> SolverResult:
-    """Solve ``model`` with HiGHS: one ``passModel`` call, then ``run()`` (which releases the GIL)."""
+                random_seed: int = 0, options: dict | None = None, solver: str = "highs") -> SolverResult:
+    """Solve ``model`` with HiGHS (default) or GLPK (the paper's solver, optional extra).
+
+    Solver failures are reported in ``status`` (``"error: ..."``), never raised: the caller
+    falls back to a valid plan. Bad options are a ``ValueError``.
+    """
+    if solver == "highs":
+        return _solve_highs(model, time_limit, mip_rel_gap, threads, random_seed, options)
+    if solver == "glpk":
+        if options:
+            raise ValueError("options: solver-specific options are only supported for HiGHS")
+        return _solve_glpk(model, time_limit, mip_rel_gap)
+    raise ValueError(f"solver: must be one of {SOLVERS}, got {solver!r}")
+
+
+def _solve_highs(model, time_limit, mip_rel_gap, threads, random_seed, options) -> SolverResult:
     import highspy
 
     t0 = time.perf_counter()
@@ -174,12 +192,12 @@ def solve_model(model: MilpModel, time_limit: float = 10.0, mip_rel_gap: float =
         h.setOptionValue("time_limit", float(time_limit))
         h.setOptionValue("mip_rel_gap", float(mip_rel_gap))
         h.setOptionValue("random_seed", int(random_seed))
-        if threads is not None:
+        if threads:
             h.setOptionValue("threads", int(threads))
         for key, value in (options or {}).items():
             if h.setOptionValue(key, value) == highspy.HighsStatus.kError:
                 raise ValueError(f"options: HiGHS rejected option {key!r} = {value!r}")
-        h.run()
+        h.run()  # releases the GIL
     except ValueError:
         raise
     except Exception as exc:  # the solver failing is reported, never raised: the caller gets a fallback
@@ -195,6 +213,59 @@ def solve_model(model: MilpModel, time_limit: float = 10.0, mip_rel_gap: float =
     return SolverResult(name, col_value, objective, bound, gap, time.perf_counter() - t0)
 
 
+def _solve_glpk(model, time_limit, mip_rel_gap) -> SolverResult:
+    """GLPK through swiglpk, as the paper ran it: branch and bound under a time limit.
+
+    The model reaches GLPK as MPS (the same model HiGHS gets, as a minimisation). GLPK does
+    not expose its branch-and-bound bound without a C callback, so ``bound`` is the root LP
+    relaxation's value: valid, but weaker than HiGHS's.
+    """
+    import tempfile
+
+    try:
+        import swiglpk as glpk
+    except ImportError:
+        raise ValueError('solver: "glpk" needs the optional extra: pip install "camcoord_rs[glpk]"') from None
+    t0 = time.perf_counter()
+    glpk.glp_term_out(glpk.GLP_OFF)
+    lp = glpk.glp_create_prob()
+    try:
+        with tempfile.TemporaryDirectory() as tmp:
+            path = model.write_mps(Path(tmp) / "model.mps", minimize=True)
+            if glpk.glp_read_mps(lp, glpk.GLP_MPS_FILE, None, str(path)) != 0:
+                return SolverResult("error: GLPK could not read the model", None, np.nan, np.nan, np.inf,
+                                    time.perf_counter() - t0)
+        smcp = glpk.glp_smcp()
+        glpk.glp_init_smcp(smcp)
+        smcp.msg_lev = glpk.GLP_MSG_OFF
+        smcp.tm_lim = max(1, int(1000 * time_limit))
+        glpk.glp_simplex(lp, smcp)
+        if glpk.glp_get_status(lp) != glpk.GLP_OPT:
+            return SolverResult("error: GLPK's LP relaxation did not solve", None, np.nan, np.nan, np.inf,
+                                time.perf_counter() - t0)
+        bound = -glpk.glp_get_obj_val(lp)
+        iocp = glpk.glp_iocp()
+        glpk.glp_init_iocp(iocp)
+        iocp.msg_lev = glpk.GLP_MSG_OFF
+        iocp.mip_gap = float(mip_rel_gap)
+        iocp.tm_lim = max(1, int(1000 * (time_limit - (time.perf_counter() - t0))))
+        ret = glpk.glp_intopt(lp, iocp)
+        mip = glpk.glp_mip_status(lp)
+        if mip not in (glpk.GLP_OPT, glpk.GLP_FEAS):
+            status = "time_limit" if ret == glpk.GLP_ETMLIM else f"error: GLPK intopt returned {ret}"
+            return SolverResult(status, None, np.nan, bound, np.inf, time.perf_counter() - t0)
+        col_value = np.array([glpk.glp_mip_col_val(lp, j) for j in range(1, model.num_col + 1)])
+        objective = -glpk.glp_mip_obj_val(lp)
+        if mip == glpk.GLP_OPT:
+            status, bound = "optimal", objective
+        else:
+            status = "time_limit" if ret == glpk.GLP_ETMLIM else "interrupt"
+        gap = (bound - objective) / max(abs(objective), 1e-10) if status != "optimal" else 0.0
+        return SolverResult(status, col_value, objective, bound, gap, time.perf_counter() - t0)
+    finally:
+        glpk.glp_delete_prob(lp)
+
+
 def plan(
     rig: CameraRig,
     state: CameraState,
@@ -208,6 +279,7 @@ def plan(
     camera_positions=None,
     solver_options: dict | None = None,
     fov_margin: float = DEFAULT_FOV_MARGIN,
+    solver: str = "highs",
 ) -> Plan:
     """Plan every camera's pan/tilt trajectory for one cycle (SPEC §5).
 
@@ -225,6 +297,8 @@ def plan(
         Further HiGHS options by name.
     fov_margin : float
         Inner margin of planned looks (rad), see :func:`build_milp`.
+    solver : {"highs", "glpk"}
+        GLPK (the paper's solver) needs the optional ``glpk`` extra.
 
     Returns
     -------
@@ -234,6 +308,8 @@ def plan(
     """
     backend_name(backend)
     time_limit = positive_scalar("time_limit", time_limit)
+    if solver not in SOLVERS:
+        raise ValueError(f"solver: must be one of {SOLVERS}, got {solver!r}")
     mip_rel_gap = float(mip_rel_gap)
     if not 0 <= mip_rel_gap < 1:
         raise ValueError(f"mip_rel_gap: must lie in [0, 1), got {mip_rel_gap}")
@@ -245,7 +321,7 @@ def plan(
     lay = model.layout
     m, n, p = lay.m, lay.n, lay.p
 
-    result = solve_model(model, time_limit, mip_rel_gap, threads, options=solver_options)
+    result = solve_model(model, time_limit, mip_rel_gap, threads, options=solver_options, solver=solver)
     if result.col_value is not None:
         x = result.col_value
         i, a, k = np.ix_(np.arange(m), np.arange(2), np.arange(p))

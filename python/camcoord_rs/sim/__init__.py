@@ -1,6 +1,6 @@
 """The paper's simulated world (SPEC §8): object spawning and motion, visibility, metrics."""
 
 from .metrics import METRIC_NAMES, step_metrics
-from .world import PaperScenario, PaperWorld
+from .world import PaperWorld
 
-__all__ = ["METRIC_NAMES", "PaperScenario", "PaperWorld", "step_metrics"]
+__all__ = ["METRIC_NAMES", "PaperWorld", "step_metrics"]

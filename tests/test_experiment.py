@@ -1,0 +1,96 @@
+"""A short end-to-end run: the output folder's files are checked for content."""
+
+import csv
+import json
+import math
+import tomllib
+
+import numpy as np
+import pytest
+
+from camcoord_rs.cli import main
+from camcoord_rs.scenario import Scenario, load_scenario
+from camcoord_rs.sim import METRIC_NAMES
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("exp")
+    assert main(["experiment", "--objects", "2", "4", "--steps", "32", "--time-limit", "1", "--out", str(out),
+                 "--quiet", "--set", "solver.mip_rel_gap=0.01", "--export-mps", "1", "--snapshot-step", "20"]) == 0
+    return out
+
+
+def test_metrics_json_holds_every_series_per_object_count(run_dir):
+    doc = json.loads((run_dir / "metrics.json").read_text())
+    assert doc["objects"] == [2, 4] and doc["seeds"] == [0]
+    assert [(r["objects"], r["seed"]) for r in doc["runs"]] == [(2, 0), (4, 0)]
+    for key in (*METRIC_NAMES, "solve_time", "status", "in_view", "gap"):
+        assert set(doc[key]) == {"2", "4"}
+        assert len(doc[key]["4"]) == 32
+    assert doc["step"]["2"] == list(range(1, 33))
+    assert doc["time"]["2"][0] == pytest.approx(0.02)
+    for series in doc["max_lambda_max"].values():
+        assert series[0] > 1.0  # the first a-priori covariance is P0 = I plus process noise
+        assert all(v > 0 for v in series)
+    for run in doc["runs"]:
+        assert all(mx >= mean - 1e-12 for mx, mean in zip(run["max_lambda_max"], run["mean_lambda_max"]))
+        assert all(0 <= seen <= run["objects"] for seen in run["in_view"])
+
+
+def test_csv_matches_json(run_dir):
+    doc = json.loads((run_dir / "metrics.json").read_text())
+    with open(run_dir / "metrics.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 64
+    four = [r for r in rows if r["objects"] == "4"]
+    assert [float(r["max_error"]) for r in four] == pytest.approx(doc["max_error"]["4"])
+    with open(run_dir / "cycles.csv") as f:
+        cycles = list(csv.DictReader(f))
+    assert len(cycles) == 2 * math.ceil(32 / 15)
+    assert {c["source"] for c in cycles} <= {"solver", "fallback"}
+    assert all(float(c["solve_time"]) <= 1.0 + 0.5 for c in cycles)
+
+
+def test_resolved_scenario_is_what_ran(run_dir):
+    s = load_scenario(run_dir / "scenario.toml")
+    assert s == Scenario(objects=(2, 4), steps=32, time_limit=1.0, mip_rel_gap=0.01)
+    assert tomllib.loads((run_dir / "scenario.toml").read_text())["solver"]["mip_rel_gap"] == 0.01
+
+
+def test_trajectories_and_exported_models(run_dir):
+    with np.load(run_dir / "runs" / "n4_seed0.npz") as z:
+        assert z["true_pos"].shape == (32, 4, 3) and z["est_pos"].shape == (32, 4, 3)
+        assert z["observed"].dtype == np.bool_ and z["camera_angles"].shape == (32, 2, 2)
+        doc = json.loads((run_dir / "metrics.json").read_text())
+        assert z["observed"].sum(axis=1).tolist() == doc["in_view"]["4"]
+    import highspy
+
+    h = highspy.Highs()
+    h.setOptionValue("output_flag", False)
+    h.readModel(str(run_dir / "runs" / "n4_seed0_cycle1.mps"))
+    assert h.getLp().num_col_ == 6 * 2 * 30 + 3 * 4 * 30
+
+
+def test_figures_are_pngs(run_dir):
+    for name in ("fig2_snapshot.png", "fig3_mean_rel_error.png", "fig4_max_error.png", "fig5_mean_lambda_max.png",
+                 "fig6_max_lambda_max.png", "solver.png"):
+        data = (run_dir / name).read_bytes()
+        assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000, name
+
+
+def test_plot_command_redraws_and_animates(run_dir, capsys):
+    assert main(["plot", str(run_dir), "--run", "n2_seed0", "--animate", "--snapshot-step", "5"]) == 0
+    assert (run_dir / "fig2_animation.gif").read_bytes()[:6] == b"GIF89a"
+    with pytest.raises(SystemExit):
+        main(["plot", str(run_dir), "--run", "n99_seed0"])
+    with pytest.raises(SystemExit):
+        main(["plot", str(run_dir), "--snapshot-step", "1000"])
+
+
+def test_glpk_solver_runs_the_same_loop(tmp_path):
+    assert main(["experiment", "--objects", "3", "--steps", "16", "--time-limit", "1", "--solver", "glpk",
+                 "--out", str(tmp_path), "--quiet", "--no-figures"]) == 0
+    doc = json.loads((tmp_path / "metrics.json").read_text())
+    assert len(doc["max_lambda_max"]) == 16
+    assert load_scenario(tmp_path / "scenario.toml").solver == "glpk"

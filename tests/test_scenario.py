@@ -1,0 +1,72 @@
+"""Scenario files: the shipped paper scenario, validation errors that name the key, overrides."""
+
+import math
+
+import pytest
+
+from camcoord_rs.cli import main
+from camcoord_rs.scenario import (Scenario, ScenarioError, apply_overrides, from_dict, load_scenario,
+                                  paper_scenario_path)
+
+
+def test_shipped_paper_scenario_is_spec_8():
+    s = load_scenario(paper_scenario_path())
+    assert s == Scenario()
+    assert s.objects == (5, 10, 15, 20) and s.steps == 500 and s.dt == 0.02
+    assert (s.horizon, s.execute) == (30, 15)
+    assert s.fov == pytest.approx((math.pi / 12,) * 2)
+    assert s.angle_limit == pytest.approx(5 * math.pi) and s.rate_limit == 10 and s.accel_limit == 100
+    assert s.mount == pytest.approx((-math.pi / 2, 0.0))
+    assert (s.solver, s.time_limit) == ("highs", 10.0)
+
+
+def test_resolved_scenario_round_trips(tmp_path):
+    s = apply_overrides(Scenario(), ["solver.time_limit=2.5", "run.objects=[3, 4]", "solver.name=glpk"])
+    path = tmp_path / "s.toml"
+    path.write_text(s.to_toml())
+    assert load_scenario(path) == s
+    assert s.objects == (3, 4) and s.solver == "glpk" and s.time_limit == 2.5
+
+
+@pytest.mark.parametrize(
+    "text,needle",
+    [
+        ("[run]\nsteps = 10\nbogus = 1\n", "run.bogus: unknown key"),
+        ("[camera]\ncount = 2\n", "camera.count: unknown key"),
+        ("[cameras]\nrate_limit = -1.0\n", "cameras.rate_limit: must be > 0"),
+        ("[cameras]\nfov = [0.2, 0.0]\n", "cameras.fov"),
+        ("[run]\nsteps = 2.5\n", "run.steps: expected int"),
+        ("[run]\nobjects = []\n", "run.objects"),
+        ("[run]\nhorizon = 10\nexecute = 10\n", "run.execute: must be < run.horizon"),
+        ("[solver]\nname = \"cplex\"\n", "solver.name"),
+        ("[solver]\ntime_limit = 0\n", "solver.time_limit"),
+        ("[objects]\nspawn_vy_min = 50.0\nspawn_vy_max = 40.0\n", "objects.spawn_vy_max"),
+        ("run = 3\n", "run: expected a table"),
+        ("[run\nsteps = 3\n", "not valid TOML"),
+    ],
+)
+def test_malformed_scenarios_are_errors_naming_the_key(tmp_path, text, needle):
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    with pytest.raises(ScenarioError, match=needle):
+        load_scenario(path)
+
+
+def test_missing_file_and_bad_override_are_errors(tmp_path):
+    with pytest.raises(ScenarioError, match="no such file"):
+        load_scenario(tmp_path / "nope.toml")
+    with pytest.raises(ScenarioError, match="section.key=value"):
+        apply_overrides(Scenario(), ["time_limit"])
+    with pytest.raises(ScenarioError, match="cameras.accel_limit"):
+        apply_overrides(Scenario(), ["cameras.accel_limit=-5"])
+    with pytest.raises(ScenarioError, match="tracking.meas_var"):
+        from_dict({"tracking": {"meas_var": "small"}})
+
+
+def test_cli_reports_scenario_errors_with_the_key(tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[cameras]\nangle_limit = -3.0\n")
+    with pytest.raises(SystemExit) as exc:
+        main(["experiment", "--scenario", str(bad), "--out", str(tmp_path), "--quiet"])
+    assert exc.value.code == 2
+    assert "cameras.angle_limit" in capsys.readouterr().err
