@@ -135,3 +135,27 @@ def test_lambda_max_and_weights_agree():
     pc = covs[:, :3, :3].reshape(11, 1, 3, 3).repeat(4, axis=1)
     close(cc.lambda_max(pc, backend="rust"), cc.lambda_max(pc, backend="numpy"))
     close(cc.paper_weights(pc, backend="rust"), cc.paper_weights(pc, backend="numpy"))
+
+
+def test_parallel_paths_agree_above_the_threshold():
+    """Sizes above the kernels' parallel threshold (m·n·p ≥ 2^15, ≥ 200 filters) take the
+    multi-threaded path: same results."""
+    m, n, p = 2, 300, 60
+    rig = paper_rig(m, seed=9)
+    obj = objects_near(rig, n, p, seed=9)
+    w = weights_for(n, p, seed=9)
+    state = random_state(rig, 9)
+    close(cc.local_angles(rig, obj, backend="rust"), cc.local_angles(rig, obj, backend="numpy"))
+    r = cc.build_milp(rig, state, obj, w, 0.02, backend="rust")
+    q = cc.build_milp(rig, state, obj, w, 0.02, backend="numpy")
+    np.testing.assert_array_equal(r.a_start, q.a_start)
+    np.testing.assert_array_equal(r.a_index, q.a_index)
+    for name in ("a_value", "col_lower", "col_upper", "row_lower", "row_upper", "col_cost"):
+        close(getattr(r, name), getattr(q, name))
+    means, covs = random_bank_arrays(250, seed=2)
+    banks = [cc.KalmanBank(means, covs, 0.02, backend=b) for b in ("rust", "numpy")]
+    for bank in banks:
+        bank.predict()
+    close(banks[0].covs, banks[1].covs)
+    for a, b in zip(banks[0].forecast(30, True), banks[1].forecast(30, True)):
+        close(a, b)

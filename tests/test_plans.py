@@ -13,6 +13,20 @@ from scenarios import objects_near, paper_rig, weights_for
 DT = 0.02
 
 
+def hopeless(rig, state, p):
+    """True if maximal braking (plain loops, per camera and axis) leaves a bound within p steps."""
+    for i in range(rig.m):
+        for a in range(2):
+            x, v, acc = state.angles[i, a], state.rates[i, a], state.accels[i, a]
+            (x_lo, x_hi), (v_lo, v_hi), (a_lo, a_hi) = rig.angle_limits[i, a], rig.rate_limits[i, a], rig.accel_limits[i, a]
+            for k in range(p - 1):
+                x, v = x + DT * v + 0.5 * DT * DT * acc, v + DT * acc
+                if not (x_lo - 1e-6 <= x <= x_hi + 1e-6 and v_lo - 1e-6 <= v <= v_hi + 1e-6):
+                    return True
+                acc = min(max(-v / DT, a_lo), a_hi)
+    return False
+
+
 @st.composite
 def instances(draw):
     m = draw(st.integers(1, 3))
@@ -32,7 +46,15 @@ def instances(draw):
 @given(instances())
 def test_every_plan_satisfies_kinematics_bounds_and_geometry(instance):
     rig, state, objects, weights = instance
-    plan = cc.plan(rig, state, objects, weights, DT, time_limit=0.5)
+    p = objects.shape[1]
+    try:
+        plan = cc.plan(rig, state, objects, weights, DT, time_limit=0.5)
+    except ValueError as exc:
+        # only when no plan can exist: braking as hard as allowed still leaves the bounds
+        assert "no kinematically valid plan exists" in str(exc)
+        assert hopeless(rig, state, p)
+        return
+    assert not hopeless(rig, state, p)
     assert_plan_valid(plan, rig, state, objects, DT)
     assert plan.objective == pytest.approx(paper_value(plan.sees, weights))
     # planned looks are real looks
@@ -83,6 +105,17 @@ def test_tiny_time_limit_still_returns_a_valid_plan():
     plan = cc.plan(rig, state, obj, w, DT, time_limit=1e-4)
     assert plan.status in ("time_limit",) or plan.status.startswith("fallback:")
     assert_plan_valid(plan, rig, state, obj, DT)
+
+
+def test_state_from_which_no_plan_exists_is_a_clear_error():
+    rig = paper_rig(1)
+    obj, w = objects_near(rig, 2, 10), weights_for(2, 10)
+    state = cc.CameraState(np.zeros((1, 2)), np.array([[9.9, 0.0]]), np.array([[100.0, 0.0]]))  # rate 11.9 at step 1
+    with pytest.raises(ValueError, match="state: no kinematically valid plan exists.*rate on axis phi"):
+        cc.plan(rig, state, obj, w, DT)
+    near_edge = cc.CameraState(np.array([[5 * np.pi - 0.01, 0.0]]), np.array([[10.0, 0.0]]), np.zeros((1, 2)))
+    with pytest.raises(ValueError, match="angle on axis phi"):
+        cc.plan(rig, near_edge, obj, w, DT)
 
 
 def test_object_at_a_camera_is_never_a_look_for_that_camera():

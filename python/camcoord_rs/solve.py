@@ -127,6 +127,20 @@ def kinematic_violation(rig: CameraRig, state: CameraState, angles, rates, accel
     return float(worst)
 
 
+def _hopeless_state_message(rig: CameraRig, state: CameraState, angles, rates) -> str:
+    """Why no plan from ``state`` can stay inside the bounds (the braking plan leaves them)."""
+    for name, values, lim in (("rate", rates, rig.rate_limits), ("angle", angles, rig.angle_limits)):
+        lo, hi = lim[:, None, :, 0], lim[:, None, :, 1]
+        bad = np.argwhere((values < lo - PLAN_TOLERANCE) | (values > hi + PLAN_TOLERANCE))
+        if bad.size:
+            i, k, a = bad[0]
+            return (f"state: no kinematically valid plan exists from this state: even braking as hard as the limits "
+                    f"allow, camera {i}'s {name} on axis {('phi', 'theta')[a]} reaches {values[i, k, a]:.6g} at "
+                    f"step {k}, outside [{lim[i, a, 0]}, {lim[i, a, 1]}] (initial rate {state.rates[i, a]}, "
+                    f"acceleration {state.accels[i, a]})")
+    return "state: no kinematically valid plan exists from this state"
+
+
 def plan_value(sees: np.ndarray, weights: np.ndarray) -> float:
     """Paper objective of a plan: each object pays once (40), its best weight among the steps
     at which some camera sees it."""
@@ -305,6 +319,12 @@ def plan(
     Plan
         Always kinematically valid (SPEC §2 and the bounds to :data:`PLAN_TOLERANCE`). When the
         solver finds no solution or fails, the braking plan with status ``"fallback:<reason>"``.
+
+    Raises
+    ------
+    ValueError
+        For bad arguments, and for a state from which no valid plan exists at all (e.g. a rate
+        so close to its bound that the fixed current acceleration pushes it out at step 1).
     """
     backend_name(backend)
     time_limit = positive_scalar("time_limit", time_limit)
@@ -316,6 +336,12 @@ def plan(
     model = build_milp(rig, state, objects, weights, dt, backend=backend, camera_positions=camera_positions,
                        fov_margin=fov_margin)
     dt = float(dt)
+    # The braking plan is the fallback, and the proof that a valid plan exists at all: braking
+    # as hard as the limits allow is the best any plan can do to stay inside the bounds.
+    brake_accels = braking_plan_accels(rig, state, model.layout.p, dt)
+    brake_angles, brake_rates = integrate(state, brake_accels, dt)
+    if kinematic_violation(rig, state, brake_angles, brake_rates, brake_accels, dt) > PLAN_TOLERANCE:
+        raise ValueError(_hopeless_state_message(rig, state, brake_angles, brake_rates))
     obj = np.asarray(objects, dtype=np.float64)
     w = np.asarray(weights, dtype=np.float64)
     lay = model.layout
@@ -340,11 +366,7 @@ def plan(
     else:
         reason = result.status
 
-    accels = braking_plan_accels(rig, state, p, dt)
-    angles, rates = integrate(state, accels, dt)
-    if kinematic_violation(rig, state, angles, rates, accels, dt) > PLAN_TOLERANCE:
-        # Braking as hard as allowed still leaves the bounds: no valid plan exists from this state.
-        reason = f"{reason};no_valid_plan_from_state"
+    angles, rates, accels = brake_angles, brake_rates, brake_accels
     sees = in_view(rig, angles, obj, camera_positions)
     return Plan(angles, rates, accels, sees, np.zeros((m, n, p), dtype=bool), plan_value(sees, w),
                 result.objective, result.bound, result.gap, f"fallback:{reason}", "fallback", result.solve_time, dt)

@@ -3,6 +3,10 @@
 
 use std::f64::consts::PI;
 
+use rayon::prelude::*;
+
+use crate::fastmath;
+
 pub const TWO_PI: f64 = 2.0 * PI;
 
 /// Problem sizes: m cameras, n objects, p planning steps.
@@ -15,35 +19,46 @@ pub struct Dims {
 
 /// Raw local angles of one camera–object–step triple.
 ///
-/// Returns `(o_phi, o_theta, viewable)`. An object exactly at the camera (l = 0) has no
-/// direction: its angles are those of the zero vector (asin 0, atan2(0, 0) = 0, minus the
-/// mount) and `viewable` is false, so no NaN ever reaches the model.
-#[inline]
+/// Returns `(o_phi, o_theta, viewable)`. `asin(δ_y / l)` is computed as
+/// `atan2(δ_y, √(δ_x² + δ_z²))` and `atan2(Δ_z, Δ_x)` as `atan2(δ_z, δ_x)`: the same angles
+/// without the divisions by l, and both through the fast full-precision [`fastmath::atan2`].
+/// An object exactly at the camera (l = 0) has no direction: its angles are those of the zero
+/// vector (0 minus the mount) and `viewable` is false, so no NaN ever reaches the model.
+#[inline(always)]
 pub fn local_angle(delta: [f64; 3], mount_phi: f64, mount_theta: f64) -> (f64, f64, bool) {
-    let l = (delta[0] * delta[0] + delta[1] * delta[1] + delta[2] * delta[2]).sqrt();
-    if l > 0.0 {
-        // |delta_y / l| <= 1 in exact arithmetic; the clamp guards the last ulp.
-        let dy = (delta[1] / l).clamp(-1.0, 1.0);
-        let o_phi = dy.asin() - mount_phi;
-        let o_theta = (delta[2] / l).atan2(delta[0] / l) - mount_theta;
+    let h2 = delta[0] * delta[0] + delta[2] * delta[2];
+    if h2 + delta[1] * delta[1] > 0.0 {
+        let o_phi = fastmath::atan2(delta[1], h2.sqrt()) - mount_phi;
+        let o_theta = fastmath::atan2(delta[2], delta[0]) - mount_theta;
         (o_phi, o_theta, true)
     } else {
         (-mount_phi, -mount_theta, false)
     }
 }
 
-/// Batched local angles over m × n × p.
+/// Minimum number of camera–object pairs per parallel task: below it, splitting costs more
+/// than it saves.
+const PAIRS_PER_TASK: usize = 64;
+
+/// Work (camera–object–step triples) below which kernels stay on the calling thread: waking
+/// the thread pool costs tens of microseconds, far more on a loaded machine.
+pub const PARALLEL_MIN_WORK: usize = 1 << 15;
+
+/// Batched local angles over m × n × p, parallel over (camera, object) series.
 ///
 /// * `cameras`: (m, p, 3) camera positions per step.
 /// * `mount`: (m, 2) mount orientation (c_phi, c_theta).
 /// * `objects`: (n, p, 3) object positions per step.
-/// * `out`: (m, n, p, 2) raw angles (o_phi, o_theta), eqs. (31)–(35), no unwrapping.
+/// * `theta0`: `Some((m,))` current azimuth offsets to unwrap the azimuth against in the same
+///   pass ([`unwrap_series`]), `None` for the raw angles of eqs. (31)–(35).
+/// * `out`: (m, n, p, 2) angles (o_phi, o_theta).
 /// * `viewable`: (m, n, p), false where the object sits exactly at the camera.
 pub fn local_angles(
     dims: Dims,
     cameras: &[f64],
     mount: &[f64],
     objects: &[f64],
+    theta0: Option<&[f64]>,
     out: &mut [f64],
     viewable: &mut [bool],
 ) {
@@ -53,20 +68,33 @@ pub fn local_angles(
     debug_assert_eq!(objects.len(), n * p * 3);
     debug_assert_eq!(out.len(), m * n * p * 2);
     debug_assert_eq!(viewable.len(), m * n * p);
-    for i in 0..m {
+    if p == 0 || m * n == 0 {
+        return;
+    }
+    let body = |(pair, (series, ok)): (usize, (&mut [f64], &mut [bool]))| {
+        let (i, j) = (pair / n, pair % n);
         let (c_phi, c_theta) = (mount[2 * i], mount[2 * i + 1]);
-        for j in 0..n {
-            for k in 0..p {
-                let c = &cameras[(i * p + k) * 3..(i * p + k) * 3 + 3];
-                let o = &objects[(j * p + k) * 3..(j * p + k) * 3 + 3];
-                let delta = [o[0] - c[0], o[1] - c[1], o[2] - c[2]];
-                let (a_phi, a_theta, ok) = local_angle(delta, c_phi, c_theta);
-                let t = (i * n + j) * p + k;
-                out[2 * t] = a_phi;
-                out[2 * t + 1] = a_theta;
-                viewable[t] = ok;
-            }
+        let cam = &cameras[i * p * 3..(i + 1) * p * 3];
+        let obj = &objects[j * p * 3..(j + 1) * p * 3];
+        for k in 0..p {
+            let delta = [obj[3 * k] - cam[3 * k], obj[3 * k + 1] - cam[3 * k + 1], obj[3 * k + 2] - cam[3 * k + 2]];
+            let (a_phi, a_theta, v) = local_angle(delta, c_phi, c_theta);
+            series[2 * k] = a_phi;
+            series[2 * k + 1] = a_theta;
+            ok[k] = v;
         }
+        if let Some(t0) = theta0 {
+            unwrap_series(series, t0[i]);
+        }
+    };
+    if m * n * p < PARALLEL_MIN_WORK {
+        out.chunks_mut(2 * p).zip(viewable.chunks_mut(p)).enumerate().for_each(body);
+    } else {
+        out.par_chunks_mut(2 * p)
+            .zip(viewable.par_chunks_mut(p))
+            .enumerate()
+            .with_min_len(PAIRS_PER_TASK)
+            .for_each(body);
     }
 }
 
@@ -84,14 +112,14 @@ pub fn unwrap_azimuth(dims: Dims, angles: &mut [f64], theta0: &[f64]) {
     let Dims { m, n, p } = dims;
     debug_assert_eq!(angles.len(), m * n * p * 2);
     debug_assert_eq!(theta0.len(), m);
-    if p == 0 {
+    if p == 0 || m * n == 0 {
         return;
     }
-    for i in 0..m {
-        for j in 0..n {
-            let base = (i * n + j) * p;
-            unwrap_series(&mut angles[2 * base..2 * (base + p)], theta0[i]);
-        }
+    let body = |(pair, series): (usize, &mut [f64])| unwrap_series(series, theta0[pair / n]);
+    if m * n * p < PARALLEL_MIN_WORK {
+        angles.chunks_mut(2 * p).enumerate().for_each(body);
+    } else {
+        angles.par_chunks_mut(2 * p).enumerate().with_min_len(PAIRS_PER_TASK).for_each(body);
     }
 }
 

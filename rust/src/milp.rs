@@ -19,7 +19,9 @@
 //! Every column's row indices are strictly increasing, and the number of non-zeros per
 //! column is known from the layout, so `a_start` is written before any value.
 
-use crate::geometry::Dims;
+use rayon::prelude::*;
+
+use crate::geometry::{Dims, PARALLEL_MIN_WORK};
 
 /// Quantities of the camera state, in column order.
 pub const ANGLE: usize = 0;
@@ -43,6 +45,11 @@ impl Layout {
     pub fn num_row(&self) -> usize {
         let Dims { m, n, p } = self.dims;
         4 * m * n * p + n * p + n + 4 * m * p.saturating_sub(1)
+    }
+    /// Non-zeros of the 6mp continuous columns.
+    pub fn num_nz_cont(&self) -> usize {
+        let Dims { m, n, p } = self.dims;
+        2 * m * (2 * n * p + 7 * p.saturating_sub(1))
     }
     pub fn num_nz(&self) -> usize {
         let Dims { m, n, p } = self.dims;
@@ -132,159 +139,63 @@ pub fn big_m(o: f64, x_lo: f64, x_hi: f64, half_fov: f64) -> (f64, f64) {
     (above, below)
 }
 
+/// Minimum number of (camera, object) pairs per parallel task.
+const PAIRS_PER_TASK: usize = 32;
+
 /// Assembles the whole MILP (maximisation; `col_cost` holds the weights).
 ///
+/// Every array is allocated once at its final size; the three column groups (continuous,
+/// b, b̃) own disjoint slices of every output and are filled in parallel, the continuous
+/// columns per (camera, axis) block and the b columns per (camera, object) pair.
 /// The caller guarantees the sizes (checked by the bindings) and p ≥ 1.
 pub fn build(input: &MilpInput) -> MilpModel {
     let lay = Layout { dims: input.dims };
     let Dims { m, n, p } = input.dims;
-    let dt = input.dt;
-    let num_col = lay.num_col();
-    let num_row = lay.num_row();
-    let nnz = lay.num_nz();
-    let inf = f64::INFINITY;
+    let (num_col, num_row, nnz) = (lay.num_col(), lay.num_row(), lay.num_nz());
+    let num_cont = lay.num_cont();
+    let mnp = m * n * p;
 
     let mut col_cost = vec![0.0; num_col];
     let mut col_lower = vec![0.0; num_col];
     let mut col_upper = vec![0.0; num_col];
     let mut integrality = vec![0i32; num_col];
-    let mut row_lower = vec![-inf; num_row];
+    let mut row_lower = vec![0.0; num_row];
     let mut row_upper = vec![0.0; num_row];
     let mut a_start = vec![0i32; num_col + 1];
     let mut a_index = vec![0i32; nnz];
     let mut a_value = vec![0.0f64; nnz];
 
-    let bound = |i: usize, q: usize, axis: usize, hi: usize| input.bounds[((i * 3 + q) * 2 + axis) * 2 + hi];
-    let init = |i: usize, q: usize, axis: usize| input.initial[(i * 3 + q) * 2 + axis];
+    let block_nnz = 2 * n * p + 7 * (p - 1); // one (camera, axis) block of continuous columns
+    let nnz_cont = 2 * m * block_nnz;
+    let nnz_b = 5 * mnp;
 
-    // Column bounds of the continuous part; step 0 is the fixed current state.
-    for i in 0..m {
-        for axis in 0..2 {
-            for q in 0..3 {
-                for k in 0..p {
-                    let c = lay.cont(i, axis, q, k);
-                    if k == 0 {
-                        col_lower[c] = init(i, q, axis);
-                        col_upper[c] = init(i, q, axis);
-                    } else {
-                        col_lower[c] = bound(i, q, axis, 0);
-                        col_upper[c] = bound(i, q, axis, 1);
-                    }
-                }
-            }
-        }
+    let (idx_cont, rest) = a_index.split_at_mut(nnz_cont);
+    let (idx_b, idx_bt) = rest.split_at_mut(nnz_b);
+    let (val_cont, rest) = a_value.split_at_mut(nnz_cont);
+    let (val_b, val_bt) = rest.split_at_mut(nnz_b);
+    let (end_cont, rest) = a_start[1..].split_at_mut(num_cont);
+    let (end_b, end_bt) = rest.split_at_mut(mnp);
+    let (lo_cont, _) = col_lower.split_at_mut(num_cont);
+    let (up_cont, rest) = col_upper.split_at_mut(num_cont);
+    let (up_b, up_bt) = rest.split_at_mut(mnp);
+    let (_, rest) = integrality.split_at_mut(num_cont);
+    let (int_b, int_bt) = rest.split_at_mut(mnp);
+    let (_, cost_bt) = col_cost.split_at_mut(num_cont + mnp);
+    let (rlo_fov, rlo_rest) = row_lower.split_at_mut(4 * mnp);
+    let (rup_fov, rup_rest) = row_upper.split_at_mut(4 * mnp);
+
+    let parallel = mnp >= PARALLEL_MIN_WORK;
+    let mut cont = move || continuous_columns(&lay, input, idx_cont, val_cont, end_cont, lo_cont, up_cont, parallel);
+    let mut bt = move || bt_columns(&lay, input, idx_bt, val_bt, end_bt, up_bt, int_bt, cost_bt, rlo_rest, rup_rest);
+    let mut b = move || b_columns(&lay, input, idx_b, val_b, end_b, up_b, int_b, rlo_fov, rup_fov, parallel);
+    if parallel {
+        rayon::join(|| rayon::join(cont, bt), b);
+    } else {
+        cont();
+        bt();
+        b();
     }
 
-    // One pass over columns in order; `pos` is the next free non-zero slot.
-    let mut pos = 0usize;
-    let mut col = 0usize;
-    let mut push = |row: usize, value: f64, pos: &mut usize| {
-        a_index[*pos] = row as i32;
-        a_value[*pos] = value;
-        *pos += 1;
-    };
-    let last = p - 1;
-
-    for i in 0..m {
-        for axis in 0..2 {
-            // angle columns
-            for k in 0..p {
-                for j in 0..n {
-                    push(lay.fov_row(i, j, k, axis, 0), -1.0, &mut pos);
-                    push(lay.fov_row(i, j, k, axis, 1), 1.0, &mut pos);
-                }
-                if k >= 1 {
-                    push(lay.dyn_row(i, axis, k - 1, 0), 1.0, &mut pos);
-                }
-                if k < last {
-                    push(lay.dyn_row(i, axis, k, 0), -1.0, &mut pos);
-                }
-                col += 1;
-                a_start[col] = pos as i32;
-            }
-            // rate columns
-            for k in 0..p {
-                if k >= 1 {
-                    push(lay.dyn_row(i, axis, k - 1, 1), 1.0, &mut pos);
-                }
-                if k < last {
-                    push(lay.dyn_row(i, axis, k, 0), -dt, &mut pos);
-                    push(lay.dyn_row(i, axis, k, 1), -1.0, &mut pos);
-                }
-                col += 1;
-                a_start[col] = pos as i32;
-            }
-            // acceleration columns
-            for k in 0..p {
-                if k < last {
-                    push(lay.dyn_row(i, axis, k, 0), -0.5 * dt * dt, &mut pos);
-                    push(lay.dyn_row(i, axis, k, 1), -dt, &mut pos);
-                }
-                col += 1;
-                a_start[col] = pos as i32;
-            }
-        }
-    }
-
-    // b columns and the field-of-view row bounds they own.
-    for i in 0..m {
-        let half = [0.5 * input.fov[2 * i] - input.margin, 0.5 * input.fov[2 * i + 1] - input.margin];
-        for j in 0..n {
-            for k in 0..p {
-                let t = (i * n + j) * p + k;
-                let c = lay.b(i, j, k);
-                integrality[c] = 1;
-                col_upper[c] = if input.viewable[t] { 1.0 } else { 0.0 };
-                for axis in 0..2 {
-                    let o = input.angles[2 * t + axis];
-                    let xc = lay.cont(i, axis, ANGLE, k);
-                    let (m_above, m_below) = big_m(o, col_lower[xc], col_upper[xc], half[axis]);
-                    // side 0:  −x + M'·b ≤ ν/2 + M' − o
-                    let r0 = lay.fov_row(i, j, k, axis, 0);
-                    push(r0, m_above, &mut pos);
-                    row_upper[r0] = half[axis] + m_above - o;
-                    // side 1:   x + M'·b ≤ ν/2 + M' + o
-                    let r1 = lay.fov_row(i, j, k, axis, 1);
-                    push(r1, m_below, &mut pos);
-                    row_upper[r1] = half[axis] + m_below + o;
-                }
-                push(lay.couple_row(j, k), -1.0, &mut pos);
-                col += 1;
-                a_start[col] = pos as i32;
-            }
-        }
-    }
-
-    // b̃ columns: (27) and (40); the objective lives here.
-    for j in 0..n {
-        row_upper[lay.once_row(j)] = 1.0;
-        for k in 0..p {
-            let c = lay.bt(j, k);
-            integrality[c] = 1;
-            col_upper[c] = 1.0;
-            col_cost[c] = input.weights[j * p + k];
-            push(lay.couple_row(j, k), 1.0, &mut pos);
-            push(lay.once_row(j), 1.0, &mut pos);
-            col += 1;
-            a_start[col] = pos as i32;
-        }
-    }
-
-    // Dynamics rows are equalities.
-    for i in 0..m {
-        for axis in 0..2 {
-            for k in 0..last {
-                for eq in 0..2 {
-                    let r = lay.dyn_row(i, axis, k, eq);
-                    row_lower[r] = 0.0;
-                    row_upper[r] = 0.0;
-                }
-            }
-        }
-    }
-
-    debug_assert_eq!(col, num_col);
-    debug_assert_eq!(pos, nnz);
     MilpModel {
         num_col,
         num_row,
@@ -297,6 +208,246 @@ pub fn build(input: &MilpInput) -> MilpModel {
         a_start,
         a_index,
         a_value,
+    }
+}
+
+#[inline]
+fn bound(input: &MilpInput, i: usize, q: usize, axis: usize, hi: usize) -> f64 {
+    input.bounds[((i * 3 + q) * 2 + axis) * 2 + hi]
+}
+
+#[inline]
+fn initial(input: &MilpInput, i: usize, q: usize, axis: usize) -> f64 {
+    input.initial[(i * 3 + q) * 2 + axis]
+}
+
+/// Bounds of angle column (i, axis, k): the fixed current value at k = 0.
+#[inline]
+fn angle_bounds(input: &MilpInput, i: usize, axis: usize, k: usize) -> (f64, f64) {
+    if k == 0 {
+        let x0 = initial(input, i, ANGLE, axis);
+        (x0, x0)
+    } else {
+        (bound(input, i, ANGLE, axis, 0), bound(input, i, ANGLE, axis, 1))
+    }
+}
+
+/// Writes entries in order into a column group's slices.
+struct Writer<'a> {
+    idx: &'a mut [i32],
+    val: &'a mut [f64],
+    pos: usize,
+    base: usize,
+}
+
+impl Writer<'_> {
+    #[inline(always)]
+    fn push(&mut self, row: usize, value: f64) {
+        self.idx[self.pos] = row as i32;
+        self.val[self.pos] = value;
+        self.pos += 1;
+    }
+    /// Global end offset of the column just written.
+    #[inline(always)]
+    fn end(&self) -> i32 {
+        (self.base + self.pos) as i32
+    }
+}
+
+/// `count` consecutive sub-slices of `size` elements each (`size` may be 0).
+fn split_blocks<T>(mut s: &mut [T], size: usize, count: usize) -> Vec<&mut [T]> {
+    let mut out = Vec::with_capacity(count);
+    for _ in 0..count {
+        let (head, tail) = s.split_at_mut(size);
+        out.push(head);
+        s = tail;
+    }
+    out
+}
+
+/// The 6mp camera columns: FOV rows and dynamics rows (1)–(4), and their bounds.
+#[allow(clippy::too_many_arguments)]
+fn continuous_columns(
+    lay: &Layout,
+    input: &MilpInput,
+    idx: &mut [i32],
+    val: &mut [f64],
+    ends: &mut [i32],
+    lower: &mut [f64],
+    upper: &mut [f64],
+    parallel: bool,
+) {
+    let Dims { n, p, .. } = lay.dims;
+    let dt = input.dt;
+    let last = p - 1;
+    let block_nnz = 2 * n * p + 7 * (p - 1); // may be 0 (n = 0, p = 1): no par_chunks_mut(0)
+    let blocks = ends.len() / (3 * p);
+    #[allow(clippy::type_complexity)]
+    let body = |(block, (((idx, val), ends), (lower, upper))): (
+        usize,
+        (((&mut [i32], &mut [f64]), &mut [i32]), (&mut [f64], &mut [f64])),
+    )| {
+        let (i, axis) = (block / 2, block % 2);
+        let mut w = Writer { idx, val, pos: 0, base: block * block_nnz };
+        for q in 0..3 {
+            for k in 0..p {
+                let c = q * p + k;
+                if k == 0 {
+                    lower[c] = initial(input, i, q, axis);
+                    upper[c] = lower[c];
+                } else {
+                    lower[c] = bound(input, i, q, axis, 0);
+                    upper[c] = bound(input, i, q, axis, 1);
+                }
+                match q {
+                    ANGLE => {
+                        for j in 0..n {
+                            w.push(lay.fov_row(i, j, k, axis, 0), -1.0);
+                            w.push(lay.fov_row(i, j, k, axis, 1), 1.0);
+                        }
+                        if k >= 1 {
+                            w.push(lay.dyn_row(i, axis, k - 1, 0), 1.0);
+                        }
+                        if k < last {
+                            w.push(lay.dyn_row(i, axis, k, 0), -1.0);
+                        }
+                    }
+                    RATE => {
+                        if k >= 1 {
+                            w.push(lay.dyn_row(i, axis, k - 1, 1), 1.0);
+                        }
+                        if k < last {
+                            w.push(lay.dyn_row(i, axis, k, 0), -dt);
+                            w.push(lay.dyn_row(i, axis, k, 1), -1.0);
+                        }
+                    }
+                    _ => {
+                        if k < last {
+                            w.push(lay.dyn_row(i, axis, k, 0), -0.5 * dt * dt);
+                            w.push(lay.dyn_row(i, axis, k, 1), -dt);
+                        }
+                    }
+                }
+                ends[c] = w.end();
+            }
+        }
+        debug_assert_eq!(w.pos, block_nnz);
+    };
+    let (idx, val) = (split_blocks(idx, block_nnz, blocks), split_blocks(val, block_nnz, blocks));
+    if parallel {
+        idx.into_par_iter()
+            .zip(val)
+            .zip(ends.par_chunks_mut(3 * p))
+            .zip(lower.par_chunks_mut(3 * p).zip(upper.par_chunks_mut(3 * p)))
+            .enumerate()
+            .for_each(body);
+    } else {
+        idx.into_iter()
+            .zip(val)
+            .zip(ends.chunks_mut(3 * p))
+            .zip(lower.chunks_mut(3 * p).zip(upper.chunks_mut(3 * p)))
+            .enumerate()
+            .for_each(body);
+    }
+}
+
+/// The mnp columns b(i, j, k) and the FOV rows they own (4 per column, contiguous).
+#[allow(clippy::too_many_arguments)]
+fn b_columns(
+    lay: &Layout,
+    input: &MilpInput,
+    idx: &mut [i32],
+    val: &mut [f64],
+    ends: &mut [i32],
+    upper: &mut [f64],
+    integrality: &mut [i32],
+    row_lower: &mut [f64],
+    row_upper: &mut [f64],
+    parallel: bool,
+) {
+    let Dims { n, p, .. } = lay.dims;
+    let base = lay.num_nz_cont();
+    #[allow(clippy::type_complexity)]
+    let body = |(pair, (((idx, val), (ends, upper)), (integrality, (row_lower, row_upper)))): (
+        usize,
+        (((&mut [i32], &mut [f64]), (&mut [i32], &mut [f64])), (&mut [i32], (&mut [f64], &mut [f64]))),
+    )| {
+        let (i, j) = (pair / n, pair % n);
+        let half = [0.5 * input.fov[2 * i] - input.margin, 0.5 * input.fov[2 * i + 1] - input.margin];
+        let mut w = Writer { idx, val, pos: 0, base: base + pair * 5 * p };
+        for k in 0..p {
+            let t = pair * p + k;
+            integrality[k] = 1;
+            upper[k] = if input.viewable[t] { 1.0 } else { 0.0 };
+            for axis in 0..2 {
+                let o = input.angles[2 * t + axis];
+                let (x_lo, x_hi) = angle_bounds(input, i, axis, k);
+                let (m_above, m_below) = big_m(o, x_lo, x_hi, half[axis]);
+                // side 0:  −x + M'·b ≤ ν/2 + M' − o      side 1:  x + M'·b ≤ ν/2 + M' + o
+                let r = 4 * k + 2 * axis;
+                w.push(lay.fov_row(i, j, k, axis, 0), m_above);
+                w.push(lay.fov_row(i, j, k, axis, 1), m_below);
+                row_lower[r] = f64::NEG_INFINITY;
+                row_lower[r + 1] = f64::NEG_INFINITY;
+                row_upper[r] = half[axis] + m_above - o;
+                row_upper[r + 1] = half[axis] + m_below + o;
+            }
+            w.push(lay.couple_row(j, k), -1.0);
+            ends[k] = w.end();
+        }
+    };
+    if parallel {
+        idx.par_chunks_mut(5 * p)
+            .zip(val.par_chunks_mut(5 * p))
+            .zip(ends.par_chunks_mut(p).zip(upper.par_chunks_mut(p)))
+            .zip(integrality.par_chunks_mut(p).zip(row_lower.par_chunks_mut(4 * p).zip(row_upper.par_chunks_mut(4 * p))))
+            .enumerate()
+            .with_min_len(PAIRS_PER_TASK)
+            .for_each(body);
+    } else {
+        idx.chunks_mut(5 * p)
+            .zip(val.chunks_mut(5 * p))
+            .zip(ends.chunks_mut(p).zip(upper.chunks_mut(p)))
+            .zip(integrality.chunks_mut(p).zip(row_lower.chunks_mut(4 * p).zip(row_upper.chunks_mut(4 * p))))
+            .enumerate()
+            .for_each(body);
+    }
+}
+
+/// The np columns b̃(j, k) with the objective, and the rows (27), (40) and dynamics' bounds.
+#[allow(clippy::too_many_arguments)]
+fn bt_columns(
+    lay: &Layout,
+    input: &MilpInput,
+    idx: &mut [i32],
+    val: &mut [f64],
+    ends: &mut [i32],
+    upper: &mut [f64],
+    integrality: &mut [i32],
+    cost: &mut [f64],
+    row_lower: &mut [f64],
+    row_upper: &mut [f64],
+) {
+    let Dims { m, n, p } = lay.dims;
+    let first_row = 4 * m * n * p; // rows before these slices
+    let mut w = Writer { idx, val, pos: 0, base: lay.num_nz_cont() + 5 * m * n * p };
+    for j in 0..n {
+        for k in 0..p {
+            let c = j * p + k;
+            integrality[c] = 1;
+            upper[c] = 1.0;
+            cost[c] = input.weights[c];
+            w.push(lay.couple_row(j, k), 1.0);
+            w.push(lay.once_row(j), 1.0);
+            ends[c] = w.end();
+        }
+    }
+    // (27) b̃ − Σ b ≤ 0 and (40) Σ b̃ ≤ 1; the dynamics rows are equalities = 0.
+    for r in 0..n * p + n {
+        row_lower[r] = f64::NEG_INFINITY;
+    }
+    for j in 0..n {
+        row_upper[lay.once_row(j) - first_row] = 1.0;
     }
 }
 

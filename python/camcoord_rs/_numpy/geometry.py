@@ -10,17 +10,18 @@ TWO_PI = 2.0 * np.pi
 def local_angles(cameras: np.ndarray, mount: np.ndarray, objects: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Raw local angles (m, n, p, 2) and the viewable mask (m, n, p).
 
-    ``cameras`` (m, p, 3), ``mount`` (m, 2), ``objects`` (n, p, 3). An object exactly at a
-    camera gets the angles of the zero direction and is not viewable.
+    ``cameras`` (m, p, 3), ``mount`` (m, 2), ``objects`` (n, p, 3). Eq. (34)'s
+    ``asin(δ_y / l)`` is evaluated as ``atan2(δ_y, √(δ_x² + δ_z²))`` — the same angle, but
+    accurate near the nadir, where asin's argument is ill-conditioned — and eq. (35)'s
+    ``atan2(δ_z / l, δ_x / l)`` as ``atan2(δ_z, δ_x)``. An object exactly at a camera gets the
+    angles of the zero direction and is not viewable.
     """
     delta = objects[None, :, :, :] - cameras[:, None, :, :]  # (m, n, p, 3)
-    length = np.sqrt(delta[..., 0] * delta[..., 0] + delta[..., 1] * delta[..., 1] + delta[..., 2] * delta[..., 2])
-    viewable = length > 0
-    safe = np.where(viewable, length, 1.0)
-    unit = np.where(viewable[..., None], delta / safe[..., None], 0.0)
+    h2 = delta[..., 0] * delta[..., 0] + delta[..., 2] * delta[..., 2]
+    viewable = h2 + delta[..., 1] * delta[..., 1] > 0
     out = np.empty(delta.shape[:3] + (2,))
-    out[..., 0] = np.arcsin(np.clip(unit[..., 1], -1.0, 1.0)) - mount[:, None, None, 0]
-    out[..., 1] = np.arctan2(unit[..., 2], unit[..., 0]) - mount[:, None, None, 1]
+    out[..., 0] = np.arctan2(delta[..., 1], np.sqrt(h2)) - mount[:, None, None, 0]
+    out[..., 1] = np.arctan2(delta[..., 2], delta[..., 0]) - mount[:, None, None, 1]
     return out, viewable
 
 

@@ -88,7 +88,7 @@ fn local_angles<'py>(
     let (angles, viewable) = py.detach(|| {
         let mut out = vec![0.0; m * n * p * 2];
         let mut viewable = vec![false; m * n * p];
-        geometry::local_angles(dims, &cams, &mnt, &objs, &mut out, &mut viewable);
+        geometry::local_angles(dims, &cams, &mnt, &objs, None, &mut out, &mut viewable);
         (out, viewable)
     });
     Ok((to_numpy(py, (m, n, p, 2), angles)?, to_numpy(py, (m, n, p), viewable)?))
@@ -151,9 +151,8 @@ fn build_milp<'py>(
     let model = py.detach(|| {
         let mut angles = vec![0.0; m * n * p * 2];
         let mut viewable = vec![false; m * n * p];
-        geometry::local_angles(dims, &cams, &mnt, &objs, &mut angles, &mut viewable);
         let theta0: Vec<f64> = (0..m).map(|i| ini[(i * 3 + milp::ANGLE) * 2 + 1]).collect();
-        geometry::unwrap_azimuth(dims, &mut angles, &theta0);
+        geometry::local_angles(dims, &cams, &mnt, &objs, Some(&theta0), &mut angles, &mut viewable);
         milp::build(&milp::MilpInput {
             dims,
             dt,
@@ -204,7 +203,7 @@ fn kalman_predict<'py>(
     check_positive("accel_noise_var", accel_noise_var)?;
     let mut x = contiguous(&means).into_owned();
     let mut p = contiguous(&covs).into_owned();
-    py.detach(|| kalman::predict(&mut x, &mut p, &kalman::transition(dt), &kalman::process_noise(dt, accel_noise_var)));
+    py.detach(|| kalman::predict(&mut x, &mut p, dt, &kalman::process_noise(dt, accel_noise_var)));
     Ok((to_numpy(py, (n, 9), x)?, to_numpy(py, (n, 9, 9), p)?))
 }
 
@@ -255,8 +254,7 @@ fn kalman_forecast<'py>(
         let mut pos = vec![0.0; n * steps * 3];
         let mut pc = vec![0.0; n * steps * 9];
         let mut lam = vec![0.0; n * steps];
-        let (f, q) = (kalman::transition(dt), kalman::process_noise(dt, accel_noise_var));
-        kalman::forecast(&x, &p, &f, &q, steps, &mut pos, &mut pc, &mut lam);
+        kalman::forecast(&x, &p, dt, &kalman::process_noise(dt, accel_noise_var), steps, &mut pos, &mut pc, &mut lam);
         (pos, pc, lam)
     });
     Ok((to_numpy(py, (n, steps, 3), pos)?, to_numpy(py, (n, steps, 3, 3), pc)?, to_numpy(py, (n, steps), lam)?))
