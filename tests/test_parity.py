@@ -159,3 +159,13 @@ def test_parallel_paths_agree_above_the_threshold():
     close(banks[0].covs, banks[1].covs)
     for a, b in zip(banks[0].forecast(30, True), banks[1].forecast(30, True)):
         close(a, b)
+
+
+@pytest.mark.parametrize("m,n,p", SHAPES)
+def test_fused_unwrap_equals_separate_unwrap(m, n, p):
+    rig = paper_rig(m, seed=m)
+    obj = objects_near(rig, n, p, seed=n + p)
+    t0 = np.linspace(-7, 7, m)
+    fused = cc.local_angles(rig, obj, backend="rust", theta0=t0)
+    np.testing.assert_array_equal(fused, cc.unwrap_azimuth(cc.local_angles(rig, obj), t0))
+    close(fused, cc.local_angles(rig, obj, backend="numpy", theta0=t0))

@@ -11,7 +11,8 @@ from .horizon import RecedingHorizon
 from .layout import MilpLayout
 from .milp import MilpModel, build_milp
 from .rig import CameraRig, CameraState
-from .solve import Plan, braking_plan_accels, integrate, kinematic_violation, plan, plan_value, solve_model
+from .solve import (Plan, Problem, braking_plan_accels, integrate, kinematic_violation, plan, plan_batch, plan_value,
+                    solve_model)
 from .tracking import KalmanBank, lambda_max, paper_weights
 
 __version__ = "0.1.0"
@@ -23,6 +24,7 @@ __all__ = [
     "MilpLayout",
     "MilpModel",
     "Plan",
+    "Problem",
     "RecedingHorizon",
     "braking_plan_accels",
     "build_milp",
@@ -33,6 +35,7 @@ __all__ = [
     "local_angles",
     "paper_weights",
     "plan",
+    "plan_batch",
     "plan_value",
     "solve_model",
     "unwrap_azimuth",

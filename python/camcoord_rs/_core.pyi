@@ -9,8 +9,11 @@ import numpy.typing as npt
 
 F64 = npt.NDArray[np.float64]
 
-def local_angles(camera_positions: F64, mount: F64, objects: F64) -> tuple[F64, npt.NDArray[np.bool_]]:
-    """(m, p, 3), (m, 2), (n, p, 3) -> angles (m, n, p, 2), viewable (m, n, p)."""
+def local_angles(
+    camera_positions: F64, mount: F64, objects: F64, theta0: F64 | None = None
+) -> tuple[F64, npt.NDArray[np.bool_]]:
+    """(m, p, 3), (m, 2), (n, p, 3)[, (m,)] -> angles (m, n, p, 2), viewable (m, n, p); with
+    ``theta0`` the azimuths are unwrapped against it in the same pass."""
 
 def unwrap_azimuth(angles: F64, theta0: F64) -> F64:
     """(m, n, p, 2), (m,) -> (m, n, p, 2) with the azimuth unwrapped (SPEC §3)."""

@@ -57,6 +57,19 @@ def _plot(args) -> int:
     return 0
 
 
+def _bench(args) -> int:
+    from . import bench
+
+    if args.from_json:
+        medians = bench.from_pytest_benchmark(args.from_json)
+    else:
+        sizes = [s for s in bench.SIZES if args.size is None or "x".join(map(str, s)) in args.size]
+        medians = bench.run(sizes, with_filterpy=not args.no_filterpy, min_time=args.min_time,
+                            progress=None if args.quiet else (lambda line: print(line, file=sys.stderr)))
+    print(bench.table(medians))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="camcoord", description="Coordinated pan/tilt camera planning.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -85,6 +98,16 @@ def build_parser() -> argparse.ArgumentParser:
     ex.add_argument("--no-figures", action="store_true", help="write the data files only")
     ex.add_argument("--quiet", action="store_true", help="no progress bars")
     ex.set_defaults(func=_experiment)
+
+    be = sub.add_parser("bench", help="time the Rust kernels against their NumPy twins and print medians and ratios",
+                        description="Times every kernel of benches/ side by side in one run (median wall time) and "
+                                    "prints a markdown table; --from-json renders a pytest-benchmark JSON instead.")
+    be.add_argument("--size", nargs="+", metavar="MxNxP", help="only these sizes, e.g. 8x500x60")
+    be.add_argument("--min-time", type=float, default=0.3, help="seconds of rounds per measurement")
+    be.add_argument("--no-filterpy", action="store_true", help="skip the filterpy loops")
+    be.add_argument("--from-json", help="table from `pytest benches/ --benchmark-json FILE` instead of timing")
+    be.add_argument("--quiet", action="store_true", help="no per-measurement lines")
+    be.set_defaults(func=_bench)
 
     pl = sub.add_parser("plot", help="redraw the figures of an experiment folder")
     pl.add_argument("folder", help="a folder written by camcoord experiment")

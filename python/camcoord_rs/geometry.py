@@ -14,8 +14,8 @@ def _objects(objects) -> np.ndarray:
     return finite_array("objects", objects, (None, None, 3))
 
 
-def local_angles_and_mask(rig: CameraRig, objects, backend: str = "rust", camera_positions=None):
-    """Raw local angles (m, n, p, 2) and the (m, n, p) mask of viewable pairs.
+def local_angles_and_mask(rig: CameraRig, objects, backend: str = "rust", camera_positions=None, theta0=None):
+    """Local angles (m, n, p, 2) and the (m, n, p) mask of viewable pairs; see :func:`local_angles`.
 
     A pair is not viewable where the object sits exactly at the camera; its angles are
     finite (those of the zero direction).
@@ -23,12 +23,14 @@ def local_angles_and_mask(rig: CameraRig, objects, backend: str = "rust", camera
     backend_name(backend)
     obj = _objects(objects)
     cams = rig.camera_positions(obj.shape[1], camera_positions)
+    t0 = None if theta0 is None else finite_array("theta0", theta0, (rig.m,))
     if backend == "rust":
-        return _core.local_angles(cams, rig.mount, obj)
-    return _np_geometry.local_angles(cams, rig.mount, obj)
+        return _core.local_angles(cams, rig.mount, obj, t0)
+    angles, viewable = _np_geometry.local_angles(cams, rig.mount, obj)
+    return (angles if t0 is None else _np_geometry.unwrap_azimuth(angles, t0)), viewable
 
 
-def local_angles(rig: CameraRig, objects, backend: str = "rust", camera_positions=None) -> np.ndarray:
+def local_angles(rig: CameraRig, objects, backend: str = "rust", camera_positions=None, theta0=None) -> np.ndarray:
     """Each object's position in each camera's local angles, eqs. (31)–(35).
 
     Parameters
@@ -39,14 +41,17 @@ def local_angles(rig: CameraRig, objects, backend: str = "rust", camera_position
     backend : {"rust", "numpy"}
     camera_positions : (m, p, 3) array, optional
         Camera positions per step, for cameras on a known path (default: ``rig.positions``).
+    theta0 : (m,) array, optional
+        Current azimuth offsets: when given, the azimuths come unwrapped against them in the
+        same pass, as :func:`unwrap_azimuth` would.
 
     Returns
     -------
     (m, n, p, 2) array
-        ``(o_phi, o_theta)`` in radians relative to each camera's mount, azimuth in
-        (-π, π] − c_theta (not unwrapped; see :func:`unwrap_azimuth`).
+        ``(o_phi, o_theta)`` in radians relative to each camera's mount; without ``theta0`` the
+        azimuth lies in (-π, π] − c_theta (see :func:`unwrap_azimuth`).
     """
-    return local_angles_and_mask(rig, objects, backend, camera_positions)[0]
+    return local_angles_and_mask(rig, objects, backend, camera_positions, theta0)[0]
 
 
 def unwrap_azimuth(angles, theta0, backend: str = "rust") -> np.ndarray:

@@ -280,6 +280,69 @@ def _solve_glpk(model, time_limit, mip_rel_gap) -> SolverResult:
         glpk.glp_delete_prob(lp)
 
 
+@dataclass(frozen=True)
+class _Prepared:
+    """A cycle's model and its fallback, ready to hand to a solver."""
+
+    rig: CameraRig
+    state: CameraState
+    objects: np.ndarray
+    weights: np.ndarray
+    dt: float
+    camera_positions: np.ndarray | None
+    model: MilpModel
+    brake: tuple[np.ndarray, np.ndarray, np.ndarray]  # angles, rates, accels
+
+
+def _prepare(rig, state, objects, weights, dt, time_limit, mip_rel_gap, solver, backend, camera_positions,
+             fov_margin) -> _Prepared:
+    backend_name(backend)
+    positive_scalar("time_limit", time_limit)
+    if solver not in SOLVERS:
+        raise ValueError(f"solver: must be one of {SOLVERS}, got {solver!r}")
+    if not 0 <= float(mip_rel_gap) < 1:
+        raise ValueError(f"mip_rel_gap: must lie in [0, 1), got {mip_rel_gap}")
+    model = build_milp(rig, state, objects, weights, dt, backend=backend, camera_positions=camera_positions,
+                       fov_margin=fov_margin)
+    dt = float(dt)
+    # The braking plan is the fallback, and the proof that a valid plan exists at all: braking
+    # as hard as the limits allow is the best any plan can do to stay inside the bounds.
+    accels = braking_plan_accels(rig, state, model.layout.p, dt)
+    angles, rates = integrate(state, accels, dt)
+    if kinematic_violation(rig, state, angles, rates, accels, dt) > PLAN_TOLERANCE:
+        raise ValueError(_hopeless_state_message(rig, state, angles, rates))
+    cams = None if camera_positions is None else np.asarray(camera_positions, dtype=np.float64)
+    return _Prepared(rig, state, np.asarray(objects, dtype=np.float64), np.asarray(weights, dtype=np.float64), dt,
+                     cams, model, (angles, rates, accels))
+
+
+def _finish(prep: _Prepared, result: SolverResult) -> Plan:
+    """The plan from the solver's answer, or the braking plan when it has none."""
+    rig, state, dt, lay = prep.rig, prep.state, prep.dt, prep.model.layout
+    m, n, p = lay.m, lay.n, lay.p
+    if result.col_value is not None:
+        x = result.col_value
+        i, a, k = np.ix_(np.arange(m), np.arange(2), np.arange(p))
+        # Re-integrate from the solver's accelerations (clipped into their bounds): the
+        # dynamics then hold to rounding, not to the solver's feasibility tolerance.
+        accels = np.transpose(x[lay.cont(i, a, 2, k)], (0, 2, 1))
+        accels = np.clip(accels, rig.accel_limits[:, None, :, 0], rig.accel_limits[:, None, :, 1])
+        accels[:, 0] = state.accels
+        angles, rates = _clip_to_bounds(rig, *integrate(state, accels, dt))
+        looks = x[lay.b(*np.ix_(np.arange(m), np.arange(n), np.arange(p)))] > 0.5
+        if kinematic_violation(rig, state, angles, rates, accels, dt) <= PLAN_TOLERANCE:
+            sees = in_view(rig, angles, prep.objects, prep.camera_positions)
+            return Plan(angles, rates, accels, sees, looks, plan_value(sees, prep.weights), result.objective,
+                        result.bound, result.gap, result.status, "solver", result.solve_time, dt)
+        reason = "solution_violates_kinematics"
+    else:
+        reason = result.status
+    angles, rates, accels = prep.brake
+    sees = in_view(rig, angles, prep.objects, prep.camera_positions)
+    return Plan(angles, rates, accels, sees, np.zeros((m, n, p), dtype=bool), plan_value(sees, prep.weights),
+                result.objective, result.bound, result.gap, f"fallback:{reason}", "fallback", result.solve_time, dt)
+
+
 def plan(
     rig: CameraRig,
     state: CameraState,
@@ -326,47 +389,58 @@ def plan(
         For bad arguments, and for a state from which no valid plan exists at all (e.g. a rate
         so close to its bound that the fixed current acceleration pushes it out at step 1).
     """
-    backend_name(backend)
-    time_limit = positive_scalar("time_limit", time_limit)
-    if solver not in SOLVERS:
-        raise ValueError(f"solver: must be one of {SOLVERS}, got {solver!r}")
-    mip_rel_gap = float(mip_rel_gap)
-    if not 0 <= mip_rel_gap < 1:
-        raise ValueError(f"mip_rel_gap: must lie in [0, 1), got {mip_rel_gap}")
-    model = build_milp(rig, state, objects, weights, dt, backend=backend, camera_positions=camera_positions,
-                       fov_margin=fov_margin)
-    dt = float(dt)
-    # The braking plan is the fallback, and the proof that a valid plan exists at all: braking
-    # as hard as the limits allow is the best any plan can do to stay inside the bounds.
-    brake_accels = braking_plan_accels(rig, state, model.layout.p, dt)
-    brake_angles, brake_rates = integrate(state, brake_accels, dt)
-    if kinematic_violation(rig, state, brake_angles, brake_rates, brake_accels, dt) > PLAN_TOLERANCE:
-        raise ValueError(_hopeless_state_message(rig, state, brake_angles, brake_rates))
-    obj = np.asarray(objects, dtype=np.float64)
-    w = np.asarray(weights, dtype=np.float64)
-    lay = model.layout
-    m, n, p = lay.m, lay.n, lay.p
+    prep = _prepare(rig, state, objects, weights, dt, time_limit, mip_rel_gap, solver, backend, camera_positions,
+                    fov_margin)
+    result = solve_model(prep.model, time_limit, mip_rel_gap, threads, options=solver_options, solver=solver)
+    return _finish(prep, result)
 
-    result = solve_model(model, time_limit, mip_rel_gap, threads, options=solver_options, solver=solver)
-    if result.col_value is not None:
-        x = result.col_value
-        i, a, k = np.ix_(np.arange(m), np.arange(2), np.arange(p))
-        # Re-integrate from the solver's accelerations (clipped into their bounds): the
-        # dynamics then hold to rounding, not to the solver's feasibility tolerance.
-        accels = np.transpose(x[lay.cont(i, a, 2, k)], (0, 2, 1))
-        accels = np.clip(accels, rig.accel_limits[:, None, :, 0], rig.accel_limits[:, None, :, 1])
-        accels[:, 0] = state.accels
-        angles, rates = _clip_to_bounds(rig, *integrate(state, accels, dt))
-        looks = x[lay.b(*np.ix_(np.arange(m), np.arange(n), np.arange(p)))] > 0.5
-        if kinematic_violation(rig, state, angles, rates, accels, dt) <= PLAN_TOLERANCE:
-            sees = in_view(rig, angles, obj, camera_positions)
-            return Plan(angles, rates, accels, sees, looks, plan_value(sees, w), result.objective, result.bound,
-                        result.gap, result.status, "solver", result.solve_time, dt)
-        reason = "solution_violates_kinematics"
-    else:
-        reason = result.status
 
-    angles, rates, accels = brake_angles, brake_rates, brake_accels
-    sees = in_view(rig, angles, obj, camera_positions)
-    return Plan(angles, rates, accels, sees, np.zeros((m, n, p), dtype=bool), plan_value(sees, w),
-                result.objective, result.bound, result.gap, f"fallback:{reason}", "fallback", result.solve_time, dt)
+@dataclass(frozen=True)
+class Problem:
+    """One independent planning problem for :func:`plan_batch` (arguments as in :func:`plan`)."""
+
+    rig: CameraRig
+    state: CameraState
+    objects: np.ndarray
+    weights: np.ndarray
+    dt: float
+    camera_positions: np.ndarray | None = None
+
+
+def plan_batch(problems, time_limit: float = 10.0, workers: int | None = None, mip_rel_gap: float = 1e-4,
+               backend: str = "rust", solver_options: dict | None = None,
+               fov_margin: float = DEFAULT_FOV_MARGIN) -> list[Plan]:
+    """Plan B independent problems (B rigs, or B Monte-Carlo replicas) at once.
+
+    The models are assembled first (Rust, the GIL released), then solved concurrently by
+    ``workers`` threads (default: the machine's cores), each HiGHS instance on one thread —
+    HiGHS's ``run()`` releases the GIL. Returns the plans in the order of ``problems``.
+
+    HiGHS keeps one global thread scheduler, sized by the first solve; a batch resets it to one
+    thread per solve and back afterwards, so do not run other HiGHS solves at the same time.
+    """
+    import os
+    from concurrent.futures import ThreadPoolExecutor
+
+    import highspy
+
+    problems = list(problems)
+    for b, prob in enumerate(problems):
+        if not isinstance(prob, Problem):
+            raise ValueError(f"problems: item {b} is a {type(prob).__name__}, expected a Problem")
+    if workers is None:
+        workers = os.cpu_count() or 1
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"workers: must be an integer >= 1, got {workers!r}")
+    prepared = [_prepare(pr.rig, pr.state, pr.objects, pr.weights, pr.dt, time_limit, mip_rel_gap, "highs", backend,
+                         pr.camera_positions, fov_margin) for pr in problems]
+
+    def solve(prep):
+        return _finish(prep, solve_model(prep.model, time_limit, mip_rel_gap, threads=1, options=solver_options))
+
+    highspy.Highs.resetGlobalScheduler(True)
+    try:
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            return list(pool.map(solve, prepared))
+    finally:
+        highspy.Highs.resetGlobalScheduler(True)

@@ -73,22 +73,28 @@ fn dims_of(cameras: &PyReadonlyArray3<f64>, objects: &PyReadonlyArray3<f64>, mou
 }
 
 /// Local angles (m, n, p, 2) of objects (n, p, 3) seen from cameras (m, p, 3) with mount
-/// (m, 2); also the (m, n, p) mask of viewable pairs.
+/// (m, 2), unwrapped against `theta0` (m,) when given; also the (m, n, p) viewable mask.
 #[pyfunction]
+#[pyo3(signature = (camera_positions, mount, objects, theta0=None))]
 fn local_angles<'py>(
     py: Python<'py>,
     camera_positions: PyReadonlyArray3<'py, f64>,
     mount: PyReadonlyArray2<'py, f64>,
     objects: PyReadonlyArray3<'py, f64>,
+    theta0: Option<PyReadonlyArray1<'py, f64>>,
 ) -> PyResult<(Bound<'py, PyArray<f64, numpy::Ix4>>, Bound<'py, PyArray<bool, numpy::Ix3>>)> {
     check_shape("mount", mount.shape(), &[None, Some(2)])?;
     let dims = dims_of(&camera_positions, &objects, mount.shape()[0])?;
+    if let Some(t0) = &theta0 {
+        check_shape("theta0", t0.shape(), &[Some(dims.m)])?;
+    }
     let (cams, mnt, objs) = (contiguous(&camera_positions), contiguous(&mount), contiguous(&objects));
+    let t0 = theta0.as_ref().map(contiguous);
     let Dims { m, n, p } = dims;
     let (angles, viewable) = py.detach(|| {
         let mut out = vec![0.0; m * n * p * 2];
         let mut viewable = vec![false; m * n * p];
-        geometry::local_angles(dims, &cams, &mnt, &objs, None, &mut out, &mut viewable);
+        geometry::local_angles(dims, &cams, &mnt, &objs, t0.as_deref(), &mut out, &mut viewable);
         (out, viewable)
     });
     Ok((to_numpy(py, (m, n, p, 2), angles)?, to_numpy(py, (m, n, p), viewable)?))

@@ -1,0 +1,228 @@
+"""Benchmark cases shared by ``benches/`` (pytest-benchmark) and ``camcoord bench``.
+
+Every case is one kernel at one size (m cameras, n objects, p steps) with one callable per
+implementation (``rust``, ``numpy``, and where it applies ``filterpy`` or the ``copy``
+baseline), all on the same inputs, so ratios are measured side by side in one run.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from .geometry import local_angles
+from .milp import build_milp
+from .rig import CameraRig, CameraState
+from .tracking import KalmanBank, paper_weights
+
+#: (m, n, p) of the issue: the paper's size, a mid size, and far beyond the paper.
+SIZES = ((2, 20, 30), (4, 100, 30), (8, 500, 60))
+DT = 0.02
+
+
+@dataclass
+class Inputs:
+    rig: CameraRig
+    state: CameraState
+    means: np.ndarray
+    covs: np.ndarray
+    positions: np.ndarray
+    pos_cov: np.ndarray
+    weights: np.ndarray
+    mask: np.ndarray
+    z: np.ndarray
+
+
+def make_inputs(m: int, n: int, p: int, seed: int = 0) -> Inputs:
+    """A paper-like problem: cameras at height 100 looking down, objects in the air below them."""
+    rng = np.random.default_rng(seed)
+    positions = np.column_stack([rng.normal(0, 5.5, m), np.full(m, 100.0), rng.normal(0, 5.5, m)])
+    rig = CameraRig(positions, np.tile([-np.pi / 2, 0.0], (m, 1)), (np.pi / 12, np.pi / 12), 5 * np.pi, 10.0, 100.0)
+    state = CameraState(rng.uniform(-0.5, 0.5, (m, 2)), rng.uniform(-1, 1, (m, 2)), np.zeros((m, 2)))
+    means = np.zeros((n, 9))
+    means[:, [0, 6]] = rng.normal(0, 20, (n, 2))
+    means[:, 3] = rng.uniform(10, 90, n)
+    means[:, [1, 4, 7]] = rng.normal(0, 5, (n, 3))
+    means[:, 5] = -9.8
+    a = rng.normal(0, 0.3, (n, 9, 9))
+    covs = np.eye(9) + a @ np.swapaxes(a, 1, 2)
+    bank = KalmanBank(means, covs, DT)
+    pos, pos_cov = bank.forecast(p)
+    return Inputs(rig, state, means, covs, pos, pos_cov, paper_weights(pos_cov), rng.random(n) < 0.3,
+                  means[:, [0, 3, 6]] + rng.normal(0, 0.03, (n, 3)))
+
+
+def _filterpy_forecast(inp: Inputs, p: int):
+    from filterpy.kalman import predict
+
+    bank = KalmanBank(inp.means[:1], inp.covs[:1], DT)
+    f, q = bank.transition, bank.process_noise
+    out = np.empty((inp.means.shape[0], p, 3))
+    for j in range(inp.means.shape[0]):
+        x, cov = inp.means[j], inp.covs[j]
+        out[j, 0] = x[[0, 3, 6]]
+        for k in range(1, p):
+            x, cov = predict(x, cov, f, q)
+            out[j, k] = x[[0, 3, 6]]
+    return out
+
+
+def _filterpy_filters(inp: Inputs):
+    from filterpy.kalman import KalmanFilter
+
+    bank = KalmanBank(inp.means[:1], inp.covs[:1], DT)
+    filters = []
+    for j in range(inp.means.shape[0]):
+        kf = KalmanFilter(dim_x=9, dim_z=3)
+        kf.F, kf.Q = bank.transition, bank.process_noise
+        kf.H = np.zeros((3, 9))
+        kf.H[0, 0] = kf.H[1, 3] = kf.H[2, 6] = 1.0
+        kf.R = 1e-3 * np.eye(3)
+        kf.x, kf.P = inp.means[j].copy(), inp.covs[j].copy()
+        filters.append(kf)
+    return filters
+
+
+def _filterpy_step(filters, inp: Inputs):
+    for j, kf in enumerate(filters):
+        kf.predict()
+        if inp.mask[j]:
+            kf.update(inp.z[j])
+
+
+def _bank_step(inp: Inputs, backend: str):
+    bank = KalmanBank(inp.means, inp.covs, DT, backend=backend)
+
+    def step():
+        bank.predict()
+        bank.update(inp.mask, inp.z)
+
+    return step
+
+
+def _cycle(inp: Inputs, p: int, backend: str):
+    """One cycle's whole preprocessing: forecast, weights (41), angles + assembly, passModel."""
+    bank = KalmanBank(inp.means, inp.covs, DT, backend=backend)
+
+    def cycle():
+        pos, pos_cov = bank.forecast(p)
+        w = paper_weights(pos_cov, backend=backend)
+        model = build_milp(inp.rig, inp.state, pos, w, DT, backend=backend)
+        return model.to_highs()
+
+    return cycle
+
+
+def _copy_of_outputs(model):
+    arrays = [model.col_cost, model.col_lower, model.col_upper, model.integrality, model.row_lower,
+              model.row_upper, model.a_start, model.a_index, model.a_value]
+    return lambda: [np.copy(a) for a in arrays]
+
+
+def cases(m: int, n: int, p: int, with_filterpy: bool = True) -> dict[str, dict[str, Callable[[], object]]]:
+    """kernel group -> implementation -> zero-argument callable, for one size."""
+    inp = make_inputs(m, n, p)
+    theta0 = inp.state.angles[:, 1]
+    model = build_milp(inp.rig, inp.state, inp.positions, inp.weights, DT)
+    out = {
+        "local_angles": {
+            b: (lambda b=b: local_angles(inp.rig, inp.positions, backend=b, theta0=theta0)) for b in ("rust", "numpy")
+        },
+        "milp_assembly": {
+            **{b: (lambda b=b: build_milp(inp.rig, inp.state, inp.positions, inp.weights, DT, backend=b))
+               for b in ("rust", "numpy")},
+            "copy": _copy_of_outputs(model),
+        },
+        "kalman_forecast": {
+            b: (lambda b=b: KalmanBank(inp.means, inp.covs, DT, backend=b).forecast(p)) for b in ("rust", "numpy")
+        },
+        "kalman_step": {b: _bank_step(inp, b) for b in ("rust", "numpy")},
+        "cycle_preprocessing": {b: _cycle(inp, p, b) for b in ("rust", "numpy")},
+    }
+    if with_filterpy:
+        out["kalman_forecast"]["filterpy"] = lambda: _filterpy_forecast(inp, p)
+        filters = _filterpy_filters(inp)
+        out["kalman_step"]["filterpy"] = lambda: _filterpy_step(filters, inp)
+    return out
+
+
+def median_seconds(fn: Callable[[], object], min_time: float = 0.3, max_rounds: int = 200) -> float:
+    """Median wall time of ``fn`` over rounds until ``min_time`` has passed (at least 5)."""
+    fn()  # warm up
+    times = []
+    start = time.perf_counter()
+    while len(times) < 5 or (time.perf_counter() - start < min_time and len(times) < max_rounds):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return float(np.median(times))
+
+
+#: (group, slower implementation, faster implementation) ratios reported, and the issue's targets
+#: at (8, 500, 60) where there is one.
+RATIOS = (
+    ("local_angles", "numpy", "rust", 3.0),
+    ("milp_assembly", "numpy", "rust", 10.0),
+    ("kalman_forecast", "numpy", "rust", 5.0),
+    ("kalman_forecast", "filterpy", "rust", 100.0),
+    ("kalman_step", "numpy", "rust", None),
+    ("kalman_step", "filterpy", "rust", None),
+    ("cycle_preprocessing", "numpy", "rust", 10.0),
+)
+
+
+def table(medians: dict[tuple[int, int, int], dict[str, dict[str, float]]]) -> str:
+    """Markdown table of medians (ms) and ratios, one row per size and group."""
+    lines = ["| size (m, n, p) | kernel | rust (ms) | numpy (ms) | other (ms) | ratios |", "|---|---|---:|---:|---:|---|"]
+    for size, groups in medians.items():
+        for group, impls in groups.items():
+            other = ", ".join(f"{k} {v * 1e3:.3g}" for k, v in impls.items() if k not in ("rust", "numpy"))
+            ratios = []
+            for g, slow, fast, target in RATIOS:
+                if g == group and slow in impls and fast in impls:
+                    r = impls[slow] / impls[fast]
+                    mark = "" if target is None or size != SIZES[-1] else (" ✓" if r >= target else f" ✗ (target ≥ {target:g})")
+                    ratios.append(f"{slow}/{fast} {r:.1f}×{mark}")
+            if group == "milp_assembly" and "copy" in impls:
+                r = impls["rust"] / impls["copy"]
+                mark = "" if size != SIZES[-1] else (" ✓" if r <= 3 else " ✗ (target ≤ 3)")
+                ratios.append(f"rust/copy {r:.2f}{mark}")
+            if group == "cycle_preprocessing":
+                budget = 6e-3 if size == SIZES[0] else 30e-3 if size == SIZES[-1] else None
+                if budget:
+                    ok = " ✓" if impls["rust"] <= budget else " ✗"
+                    ratios.append(f"{impls['rust'] / 0.3:.1%} of the 0.3 s cycle (target ≤ {budget / 0.3:.0%}){ok}")
+            lines.append(f"| {size} | {group} | {impls.get('rust', float('nan')) * 1e3:.3g} | "
+                         f"{impls.get('numpy', float('nan')) * 1e3:.3g} | {other} | {'; '.join(ratios)} |")
+    return "\n".join(lines)
+
+
+def run(sizes=SIZES, with_filterpy: bool = True, min_time: float = 0.3, progress=print) -> dict:
+    """Median seconds per size, group and implementation (every group's implementations timed
+    back to back)."""
+    out = {}
+    for size in sizes:
+        out[size] = {}
+        for group, impls in cases(*size, with_filterpy=with_filterpy).items():
+            out[size][group] = {}
+            for name, fn in impls.items():
+                # filterpy at the big size takes ~1 s per call: fewer rounds
+                out[size][group][name] = median_seconds(fn, min_time if name != "filterpy" else 0.0, 200)
+                if progress:
+                    progress(f"{size} {group:>20} {name:>8}: {out[size][group][name] * 1e3:9.3f} ms")
+    return out
+
+
+def from_pytest_benchmark(path) -> dict:
+    """Medians from a ``pytest benches/ --benchmark-json FILE`` run, keyed like :func:`run`."""
+    data = json.loads(open(path).read())
+    out: dict = {}
+    for b in data["benchmarks"]:
+        size = tuple(b["params"]["size"])
+        group, impl = b["extra_info"]["group"], b["extra_info"]["impl"]
+        out.setdefault(size, {}).setdefault(group, {})[impl] = b["stats"]["median"]
+    return {s: out[s] for s in SIZES if s in out}

@@ -1,0 +1,44 @@
+"""The benchmark cases run and their table renders (nothing here is timed against a target)."""
+
+import json
+
+import numpy as np
+
+from camcoord_rs import bench
+from camcoord_rs.cli import main
+
+
+def test_every_case_runs_at_the_small_size():
+    groups = bench.cases(2, 20, 30)
+    assert set(groups) == {"local_angles", "milp_assembly", "kalman_forecast", "kalman_step", "cycle_preprocessing"}
+    for impls in groups.values():
+        for fn in impls.values():
+            fn()
+    # same inputs for both implementations: their outputs agree
+    r, q = groups["local_angles"]["rust"](), groups["local_angles"]["numpy"]()
+    np.testing.assert_allclose(r, q, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(groups["kalman_forecast"]["rust"]()[0], groups["kalman_forecast"]["filterpy"](),
+                               rtol=1e-12)
+
+
+def test_table_marks_targets_at_the_large_size(tmp_path, capsys):
+    fake = {"benchmarks": []}
+    for group, impls in {"local_angles": {"rust": 1.0, "numpy": 4.0}, "milp_assembly": {"rust": 1.0, "numpy": 5.0, "copy": 0.5},
+                         "cycle_preprocessing": {"rust": 0.02, "numpy": 0.3}}.items():
+        for impl, t in impls.items():
+            fake["benchmarks"].append({"params": {"size": [8, 500, 60]}, "extra_info": {"group": group, "impl": impl},
+                                       "stats": {"median": t}})
+    path = tmp_path / "b.json"
+    path.write_text(json.dumps(fake))
+    assert main(["bench", "--from-json", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "numpy/rust 4.0× ✓" in out
+    assert "numpy/rust 5.0× ✗ (target ≥ 10)" in out
+    assert "rust/copy 2.00 ✓" in out
+    assert "6.7% of the 0.3 s cycle (target ≤ 10%) ✓" in out
+
+
+def test_bench_command_times_a_size(capsys):
+    assert main(["bench", "--size", "2x20x30", "--min-time", "0", "--no-filterpy", "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert "| (2, 20, 30) | milp_assembly |" in out

@@ -1,0 +1,100 @@
+"""No needless copies or locks: zero-copy outputs, the GIL released around the kernels, and
+plan_batch solving independent problems concurrently."""
+
+import threading
+import time
+
+import numpy as np
+import pytest
+
+import camcoord_rs as cc
+from camcoord_rs import _core
+from scenarios import objects_near, paper_rig, weights_for
+
+
+def owned_by_rust(arr):
+    """The array's memory is a Rust buffer handed over without a copy (rust-numpy's container)."""
+    return not arr.flags.owndata and type(arr.base).__name__ == "PySliceContainer"
+
+
+def test_kernel_outputs_are_handed_over_without_copies():
+    rig = paper_rig(2)
+    obj = objects_near(rig, 5, 10)
+    angles, viewable = _core.local_angles(rig.camera_positions(10), rig.mount, obj)
+    assert owned_by_rust(angles) and owned_by_rust(viewable)
+    model = cc.build_milp(rig, cc.CameraState.zeros(2), obj, weights_for(5, 10), 0.02)
+    for name in ("col_cost", "col_lower", "col_upper", "integrality", "row_lower", "row_upper", "a_start", "a_index",
+                 "a_value"):
+        assert owned_by_rust(getattr(model, name)), name
+    bank = cc.KalmanBank(np.zeros((3, 9)), np.tile(np.eye(9), (3, 1, 1)), 0.02)
+    for arr in bank.forecast(5, return_lambda_max=True):
+        assert owned_by_rust(arr)
+    bank.predict()
+    assert owned_by_rust(bank.means) and owned_by_rust(bank.covs)
+
+
+def probe_ticks_during(call):
+    """Timestamps a pure-Python thread records while ``call`` runs in the main thread.
+
+    A Rust call that kept the GIL would run no bytecode, so the interpreter could never
+    switch to the probe: no tick would fall inside the call.
+    """
+    ticks, stop = [], threading.Event()
+
+    def probe():
+        while not stop.is_set():
+            ticks.append(time.perf_counter())
+
+    t = threading.Thread(target=probe)
+    t.start()
+    time.sleep(0.02)
+    t0 = time.perf_counter()
+    call()
+    t1 = time.perf_counter()
+    stop.set()
+    t.join()
+    inside = [x for x in ticks if t0 < x < t1]
+    return len(inside), t1 - t0
+
+
+def test_gil_is_released_around_the_kernels():
+    m, n, p = 4, 400, 60
+    rig = paper_rig(m)
+    obj = objects_near(rig, n, p)
+    cams = rig.camera_positions(p)
+    init = cc.CameraState.zeros(m).stacked()
+    w = weights_for(n, p)
+    means, covs = np.zeros((n, 9)), np.tile(np.eye(9), (n, 1, 1))
+    calls = {
+        "local_angles": lambda: [_core.local_angles(cams, rig.mount, obj) for _ in range(3)],
+        "build_milp": lambda: _core.build_milp(cams, rig.mount, rig.fov, rig.bounds, init, obj, w, 0.02, 1e-6),
+        "kalman_forecast": lambda: [_core.kalman_forecast(means, covs, 0.02, 0.1, p) for _ in range(3)],
+    }
+    for name, call in calls.items():
+        inside, duration = probe_ticks_during(call)
+        # a Python loop appends ~1e6-1e7 times a second; with the GIL released it keeps going
+        assert inside > 100, f"{name}: only {inside} probe ticks during a {duration * 1e3:.1f} ms call"
+
+
+def test_plan_batch_equals_one_by_one():
+    problems = []
+    for s in range(4):
+        rig = paper_rig(2, seed=s)
+        problems.append(cc.Problem(rig, cc.CameraState.zeros(2), objects_near(rig, 3, 20, seed=s), weights_for(3, 20, s),
+                                   0.02))
+    batch = cc.plan_batch(problems, time_limit=30, workers=2, mip_rel_gap=0.0)
+    for prob, got in zip(problems, batch):
+        want = cc.plan(prob.rig, prob.state, prob.objects, prob.weights, prob.dt, time_limit=30, mip_rel_gap=0.0)
+        assert got.status == want.status == "optimal"
+        assert got.solver_objective == pytest.approx(want.solver_objective, rel=1e-9)
+    # a solve with HiGHS's default threads still works after the batch reset its scheduler
+    assert cc.plan(prob.rig, prob.state, prob.objects, prob.weights, prob.dt, time_limit=5).source == "solver"
+
+
+def test_plan_batch_rejects_bad_arguments():
+    with pytest.raises(ValueError, match="problems"):
+        cc.plan_batch([object()])
+    rig = paper_rig(1)
+    prob = cc.Problem(rig, cc.CameraState.zeros(1), objects_near(rig, 1, 5), weights_for(1, 5), 0.02)
+    with pytest.raises(ValueError, match="workers"):
+        cc.plan_batch([prob], workers=0)
