@@ -94,3 +94,21 @@ def test_glpk_solver_runs_the_same_loop(tmp_path):
     doc = json.loads((tmp_path / "metrics.json").read_text())
     assert len(doc["max_lambda_max"]) == 16
     assert load_scenario(tmp_path / "scenario.toml").solver == "glpk"
+
+
+def test_report_states_measured_numbers_for_every_run(run_dir, tmp_path):
+    from camcoord_rs.report import TRACKED, summarize, write_report
+
+    out = write_report({"HiGHS": run_dir}, tmp_path / "report.md", command="camcoord experiment ...")
+    text = out.read_text()
+    _, rows = summarize(run_dir)
+    assert {(r["objects"], r["seed"]) for r in rows} == {(2, 0), (4, 0)}
+    lines = text.splitlines()
+    for r in rows:
+        (row,) = [ln for ln in lines if ln.startswith(f"| {r['objects']} | {r['seed']} | {r['track']:.3g} |")]
+        assert row.endswith("| yes |" if r["track"] <= TRACKED else "| no |")
+        assert r["cycles"] == r["optimal"] + r["limit"] + r["fallback"] == 3
+    assert "camcoord experiment ..." in text
+    figs = list((tmp_path / "figures" / "paper-reproduction").glob("highs_*.png"))
+    assert len(figs) == 6
+    assert "](figures/paper-reproduction/highs_fig6_max_lambda_max.png)" in text

@@ -70,6 +70,19 @@ def _bench(args) -> int:
     return 0
 
 
+def _report(args) -> int:
+    from .report import write_report
+
+    runs = {}
+    for item in args.run:
+        label, sep, folder = item.partition("=")
+        if not sep:
+            raise ValueError(f"--run {item!r}: expected LABEL=FOLDER")
+        runs[label] = Path(folder)
+    print(write_report(runs, Path(args.out), command=args.command_text or ""))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="camcoord", description="Coordinated pan/tilt camera planning.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -108,6 +121,13 @@ def build_parser() -> argparse.ArgumentParser:
     be.add_argument("--from-json", help="table from `pytest benches/ --benchmark-json FILE` instead of timing")
     be.add_argument("--quiet", action="store_true", help="no per-measurement lines")
     be.set_defaults(func=_bench)
+
+    rp = sub.add_parser("report", help="write the paper-reproduction report from experiment folders")
+    rp.add_argument("--run", action="append", required=True, metavar="LABEL=FOLDER",
+                    help="an experiment folder and its label, e.g. HiGHS=results/highs (repeatable)")
+    rp.add_argument("--out", default="docs/paper-reproduction.md", help="the markdown file to write")
+    rp.add_argument("--command-text", help="the commands that made the folders, quoted in the report")
+    rp.set_defaults(func=_report)
 
     pl = sub.add_parser("plot", help="redraw the figures of an experiment folder")
     pl.add_argument("folder", help="a folder written by camcoord experiment")

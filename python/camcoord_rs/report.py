@@ -1,0 +1,194 @@
+"""``docs/paper-reproduction.md`` from real experiment folders: the paper's claims beside what
+this package measures, per solver, object count and seed.
+
+    camcoord report --run HiGHS=results/highs --run GLPK=results/glpk --out docs/paper-reproduction.md
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import shutil
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+#: "tracked" threshold on the tracking metric (issue 5's): the 95th percentile of max λ_max(P).
+TRACKED = 10.0
+
+
+def tracking_metric(series, first: int) -> float:
+    """95th percentile of metric (52), max λ_max(P), over steps ``first``..end (1-based)."""
+    values = np.asarray(series[first - 1:], dtype=float)
+    return float(np.percentile(values, 95)) if values.size else float("nan")
+
+
+def summarize(folder: Path) -> tuple[dict, list[dict]]:
+    """Scenario and one row per (objects, seed) of an experiment folder."""
+    doc = json.loads((folder / "metrics.json").read_text())
+    scenario = tomllib.loads((folder / "scenario.toml").read_text())
+    with open(folder / "cycles.csv") as f:
+        cycles = list(csv.DictReader(f))
+    steps = scenario["run"]["steps"]
+    first = max(1, steps // 2)
+    rows = []
+    for run in doc["runs"]:
+        mine = [c for c in cycles if int(c["objects"]) == run["objects"] and int(c["seed"]) == run["seed"]]
+        statuses = [c["status"] for c in mine]
+        gaps = [float(c["gap"]) for c in mine if c["source"] == "solver" and np.isfinite(float(c["gap"]))]
+        rows.append({
+            "objects": run["objects"],
+            "seed": run["seed"],
+            "track": tracking_metric(run["max_lambda_max"], first),
+            "final_lam": run["max_lambda_max"][-1],
+            "peak_lam": max(run["max_lambda_max"]),
+            "final_err": run["max_error"][-1],
+            "median_err": float(np.median(run["max_error"][first - 1:])),
+            "cycles": len(mine),
+            "optimal": sum(s == "optimal" for s in statuses),
+            "limit": sum(c["source"] == "solver" and c["status"] != "optimal" for c in mine),
+            "fallback": sum(c["source"] == "fallback" for c in mine),
+            "median_solve": float(np.median([float(c["solve_time"]) for c in mine])),
+            "median_gap": float(np.median(gaps)) if gaps else float("nan"),
+            "seen": float(np.mean(run["in_view"])),
+            "first": first,
+        })
+    return scenario, rows
+
+
+def _fmt(v, digits=3):
+    if isinstance(v, float):
+        if not np.isfinite(v):
+            return "–"
+        return f"{v:.{digits}g}"
+    return str(v)
+
+
+def _pct(v: float) -> str:
+    return "–" if not np.isfinite(v) else f"{v:.1%}"
+
+
+def run_table(rows: list[dict]) -> str:
+    head = ("| objects | seed | 95th pct max λ_max (2nd half) | final max λ_max | final max error | "
+            "cycles optimal / limit / no solution | median solve (s) | median gap | objects in view / step | tracked |")
+    lines = [head, "|---:|---:|---:|---:|---:|---|---:|---:|---:|---|"]
+    for r in sorted(rows, key=lambda r: (r["objects"], r["seed"])):
+        lines.append(
+            f"| {r['objects']} | {r['seed']} | {_fmt(r['track'])} | {_fmt(r['final_lam'])} | {_fmt(r['final_err'])} | "
+            f"{r['optimal']} / {r['limit']} / {r['fallback']} | {_fmt(r['median_solve'], 2)} | "
+            f"{_pct(r['median_gap'])} | {r['seen']:.2f} | "
+            f"{'yes' if r['track'] <= TRACKED else 'no'} |")
+    return "\n".join(lines)
+
+
+def summary_table(results: dict[str, list[dict]]) -> str:
+    counts = sorted({r["objects"] for rows in results.values() for r in rows})
+    head = "| solver | " + " | ".join(f"{n} objects" for n in counts) + " |"
+    lines = [head, "|---|" + "---|" * len(counts)]
+    for label, rows in results.items():
+        cells = []
+        for n in counts:
+            mine = [r for r in rows if r["objects"] == n]
+            tracked = sum(r["track"] <= TRACKED for r in mine)
+            med = np.median([r["track"] for r in mine]) if mine else float("nan")
+            cells.append(f"tracked in {tracked}/{len(mine)} seeds; median {_fmt(float(med))}")
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def unobserved_steps_to(level: float, scenarios: dict) -> int:
+    """Steps after which a filter started at P0 = initial_var·I and never updated exceeds ``level``."""
+    from .tracking import KalmanBank
+
+    sc = next(iter(scenarios.values()))
+    bank = KalmanBank(np.zeros((1, 9)), sc["tracking"]["initial_var"] * np.eye(9)[None], sc["run"]["dt"],
+                      sc["objects"]["accel_noise_var"], sc["tracking"]["meas_var"])
+    lam = bank.forecast(5000, return_lambda_max=True)[2][0]
+    return int(np.argmax(lam > level)) if np.any(lam > level) else -1
+
+
+def write_report(runs: dict[str, Path], out: Path, figure_dir: Path | None = None, command: str = "") -> Path:
+    out = Path(out)
+    figure_dir = Path(figure_dir or out.parent / "figures" / "paper-reproduction")
+    figure_dir.mkdir(parents=True, exist_ok=True)
+    results, scenarios, figures = {}, {}, {}
+    for label, folder in runs.items():
+        folder = Path(folder)
+        scenarios[label], results[label] = summarize(folder)
+        slug = label.lower().replace(" ", "-")
+        figures[label] = []
+        for name in ("fig6_max_lambda_max.png", "fig4_max_error.png", "fig5_mean_lambda_max.png",
+                     "fig3_mean_rel_error.png", "solver.png", "fig2_snapshot.png"):
+            if (folder / name).exists():
+                shutil.copy(folder / name, figure_dir / f"{slug}_{name}")
+                figures[label].append(f"{slug}_{name}")
+    rel = figure_dir.relative_to(out.parent) if figure_dir.is_relative_to(out.parent) else figure_dir
+    first = next(iter(results.values()))[0]["first"]
+    parts = [
+        "# Reproducing the paper's experiment",
+        "",
+        "_Generated by `camcoord report` from real runs; rerun the commands below to check every number._",
+        "",
+        "## What the paper claims",
+        "",
+        "Section 5 of the paper simulates two downward-looking cameras tracking 5, 10, 15 and 20 objects thrown up from "
+        "the ground (SPEC §8), planning 30 steps and executing 15, with GLPK limited to 10 s per MILP. Its Figures 3–6 "
+        "show all four metrics staying small and bounded for 5, 10 and 15 objects and diverging for 20 objects, "
+        "\"because in 10 s GLPK could not improve on the free incumbent\" (the cameras hold still).",
+        "",
+        "## How these numbers were made",
+        "",
+        "```",
+        command.strip() or "(see the folders' scenario.toml)",
+        "```",
+        "",
+    ]
+    for label, sc in scenarios.items():
+        parts += [f"- **{label}**: solver `{sc['solver']['name']}`, time limit {sc['solver']['time_limit']} s, "
+                  f"threads {sc['solver']['threads'] or 'solver default'}, mode `{sc['planner']['mode']}`, "
+                  f"{sc['run']['steps']} steps, seeds {sc['run']['seeds']}, objects {sc['run']['objects']}."]
+    parts += [
+        "",
+        f"**Tracking metric**: the 95th percentile of metric (52), max λ_max(P) of the a-priori 3×3 position "
+        f"covariance, over steps {first}–end (the second half of the run); an object count is **tracked** for a seed "
+        f"when it is ≤ {TRACKED:g}. Freshly spawned objects start at P₀ = I (λ_max = 1); under the random-"
+        f"acceleration model an object that is never observed passes λ_max = {TRACKED:g} after "
+        f"{unobserved_steps_to(TRACKED, scenarios)} steps.",
+        "",
+        "## Summary",
+        "",
+        summary_table(results),
+        "",
+    ]
+    for label, rows in results.items():
+        parts += [f"## {label}: every run", "", run_table(rows), ""]
+        for fig in figures[label]:
+            parts += [f"![{label} {fig}]({rel}/{fig})", ""]
+    parts += [
+        "## Where our numbers differ from the paper's, and why",
+        "",
+        "- **The free incumbent.** GLPK often ends its 10 s without any integer solution at 15–20 objects; the "
+        "planner then returns the hold/braking plan (\"no solution\" column), exactly the paper's failure mode. "
+        "HiGHS finds incumbents in every cycle, but a HiGHS incumbent is not a good plan either: tracks diverge "
+        "already at the smaller counts (see the tables), because the formulation itself rewards one look per "
+        "object per cycle, placed at the edge of the field of view (next point).",
+        "- **Looks on the edge of the view.** The optimum puts planned looks exactly on |ε| = ν/2; a prediction "
+        "error of a few thousandths of a radian turns a planned observation into a miss. Uncertain objects are "
+        "looked for at their predicted mean and, once missed, their uncertainty grows and they are never "
+        "re-acquired (issue 5 addresses this with an improved mode; these runs are `mode = \"paper\"`).",
+        "- **SPEC decisions the paper leaves open** (each changes the numbers): cameras mounted straight down "
+        "(c_φ = −π/2) with zero initial offsets; \"variance\" read as variance; a new object's filter starts at its "
+        "true spawn state with P₀ = I₉; the azimuth is unwrapped and shifted next to the camera's azimuth instead of "
+        "the paper's extra integers; big-M is computed per row from the bounds (the paper's M = 10 is too small for "
+        "±5π); λ_max in metrics (51)–(52) is that of the 3×3 position block (the paper does not say which block).",
+        "- **Unstated details**: the paper does not give its random seeds, its camera placement, GLPK's options "
+        "(presolve, cuts, heuristics), or its machine; GLPK's best bound is not available through its API here, so "
+        "the GLPK gap column is measured against the root LP relaxation (an upper bound on the gap).",
+        "- **The random-acceleration model** (variance 0.1 per step on every axis, SPEC §6) lets the vertical "
+        "acceleration drift by ~±5 after 300 steps, so some objects fly much longer than a ballistic arc: object "
+        "counts in the air stay at n, respawns are fewer than a ballistic estimate suggests.",
+        "",
+    ]
+    out.write_text("\n".join(parts))
+    return out
