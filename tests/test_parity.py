@@ -64,14 +64,15 @@ def test_unwrap_agrees(m, n, p):
     close(cc.unwrap_azimuth(ang, t0, backend="rust"), cc.unwrap_azimuth(ang, t0, backend="numpy"))
 
 
+@pytest.mark.parametrize("tighten", [True, False])
 @pytest.mark.parametrize("m,n,p", SHAPES)
-def test_milp_agrees(m, n, p):
+def test_milp_agrees(m, n, p, tighten):
     rig = paper_rig(m, seed=m)
     obj = objects_near(rig, n, p, seed=n + p)
     w = weights_for(n, p, seed=p)
     state = random_state(rig, seed=m + n)
-    r = cc.build_milp(rig, state, obj, w, 0.02, backend="rust")
-    q = cc.build_milp(rig, state, obj, w, 0.02, backend="numpy")
+    r = cc.build_milp(rig, state, obj, w, 0.02, backend="rust", tighten=tighten)
+    q = cc.build_milp(rig, state, obj, w, 0.02, backend="numpy", tighten=tighten)
     assert (r.num_col, r.num_row) == (q.num_col, q.num_row)
     assert r.layout == q.layout
     # the structure is identical bit for bit
@@ -169,3 +170,10 @@ def test_fused_unwrap_equals_separate_unwrap(m, n, p):
     fused = cc.local_angles(rig, obj, backend="rust", theta0=t0)
     np.testing.assert_array_equal(fused, cc.unwrap_azimuth(cc.local_angles(rig, obj), t0))
     close(fused, cc.local_angles(rig, obj, backend="numpy", theta0=t0))
+
+
+@pytest.mark.parametrize("m,p", [(1, 2), (3, 30), (2, 61)])
+def test_reachable_angles_agree(m, p):
+    rig = paper_rig(m)
+    state = random_state(rig, seed=p)
+    close(cc.reachable_angles(rig, state, p, 0.02, backend="rust"), cc.reachable_angles(rig, state, p, 0.02, backend="numpy"))

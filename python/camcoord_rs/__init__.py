@@ -9,7 +9,7 @@ from . import _core  # the compiled extension is required: a missing build is an
 from .geometry import in_view, local_angles, unwrap_azimuth
 from .horizon import RecedingHorizon
 from .layout import MilpLayout
-from .milp import MilpModel, build_milp
+from .milp import MilpModel, build_milp, reachable_angles
 from .rig import CameraRig, CameraState
 from .solve import (Plan, Problem, braking_plan_accels, integrate, kinematic_violation, plan, plan_batch, plan_value,
                     solve_model)
@@ -37,6 +37,7 @@ __all__ = [
     "plan",
     "plan_batch",
     "plan_value",
+    "reachable_angles",
     "solve_model",
     "unwrap_azimuth",
 ]

@@ -28,6 +28,7 @@ def build_milp(
     weights: F64,
     dt: float,
     fov_margin: float,
+    tighten: bool = False,
 ) -> dict:
     """(m, p, 3), (m, 2), (m, 2), (m, 3, 2, 2), (m, 3, 2), (n, p, 3), (n, p) -> dict with
     ``num_col``, ``num_row`` and the HiGHS arrays ``col_cost``, ``col_lower``, ``col_upper``,
@@ -49,3 +50,6 @@ def kalman_forecast(
 
 def lambda_max(mats: F64) -> F64:
     """(N, 3, 3) symmetric -> (N,) largest eigenvalues."""
+
+def reachable_angles(bounds: F64, initial: F64, dt: float, steps: int) -> F64:
+    """(m, 3, 2, 2), (m, 3, 2) -> (m, 2, steps, 2) outer bounds [lo, hi] of reachable angles."""

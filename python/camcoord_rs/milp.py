@@ -93,6 +93,7 @@ def build_milp(
     backend: str = "rust",
     camera_positions=None,
     fov_margin: float = DEFAULT_FOV_MARGIN,
+    tighten: bool = True,
 ) -> MilpModel:
     """Assemble the MILP of SPEC §5 for one planning cycle.
 
@@ -113,6 +114,11 @@ def build_milp(
     fov_margin : float
         Planned looks keep ``|ε| <= ν/2 - fov_margin`` (rad). The default 1e-6 only absorbs
         the solver's feasibility tolerance, so that every planned look is a real one.
+    tighten : bool
+        Use what the cameras can reach (:func:`reachable_angles`): the angle columns' bounds and
+        the big-M of every field-of-view row come from the reachable range of that step, and
+        every b whose object no reachable angle can see is fixed to 0. The optimum is the same
+        as the paper's model as written (``tighten=False``); the LP relaxation is much tighter.
 
     Returns
     -------
@@ -132,9 +138,28 @@ def build_milp(
         raise ValueError(f"fov_margin: must lie in [0, {0.5 * rig.fov.min()}) (half the smallest view), got {fov_margin}")
     initial = state.stacked()
     if backend == "rust":
-        arrays = _core.build_milp(cams, rig.mount, rig.fov, rig.bounds, initial, obj, w, dt, fov_margin)
+        arrays = _core.build_milp(cams, rig.mount, rig.fov, rig.bounds, initial, obj, w, dt, fov_margin, bool(tighten))
     else:
         angles, viewable = _np_geometry.local_angles(cams, rig.mount, obj)
         angles = _np_geometry.unwrap_azimuth(angles, state.angles[:, 1])
-        arrays = _np_milp.build(angles, viewable, w, rig.fov, rig.bounds, initial, dt, fov_margin)
+        reach = _np_milp.reachable_angles(rig.bounds, initial, dt, p) if tighten else None
+        arrays = _np_milp.build(angles, viewable, w, rig.fov, rig.bounds, initial, dt, fov_margin, reach)
     return MilpModel(layout=MilpLayout(rig.m, n, p), **arrays)
+
+
+def reachable_angles(rig: CameraRig, state: CameraState, p: int, dt, backend: str = "rust") -> np.ndarray:
+    """Outer bounds of the angles each camera can reach, per axis and step: (m, 2, p, 2) [lo, hi].
+
+    From the current state, under the rig's rate and acceleration limits (accelerating as hard as
+    allowed toward one side maximises both rate and angle at every later step), clamped to the
+    angle bounds. Step 0 is the current angle; no kinematically valid plan leaves these ranges.
+    """
+    backend_name(backend)
+    rig.check_state(state)
+    dt = positive_scalar("dt", dt)
+    from ._validate import positive_int
+
+    p = positive_int("p", p)
+    if backend == "rust":
+        return _core.reachable_angles(rig.bounds, state.stacked(), dt, p)
+    return _np_milp.reachable_angles(rig.bounds, state.stacked(), dt, p)

@@ -295,7 +295,7 @@ class _Prepared:
 
 
 def _prepare(rig, state, objects, weights, dt, time_limit, mip_rel_gap, solver, backend, camera_positions,
-             fov_margin) -> _Prepared:
+             fov_margin, tighten=True) -> _Prepared:
     backend_name(backend)
     positive_scalar("time_limit", time_limit)
     if solver not in SOLVERS:
@@ -303,7 +303,7 @@ def _prepare(rig, state, objects, weights, dt, time_limit, mip_rel_gap, solver, 
     if not 0 <= float(mip_rel_gap) < 1:
         raise ValueError(f"mip_rel_gap: must lie in [0, 1), got {mip_rel_gap}")
     model = build_milp(rig, state, objects, weights, dt, backend=backend, camera_positions=camera_positions,
-                       fov_margin=fov_margin)
+                       fov_margin=fov_margin, tighten=tighten)
     dt = float(dt)
     # The braking plan is the fallback, and the proof that a valid plan exists at all: braking
     # as hard as the limits allow is the best any plan can do to stay inside the bounds.
@@ -357,6 +357,7 @@ def plan(
     solver_options: dict | None = None,
     fov_margin: float = DEFAULT_FOV_MARGIN,
     solver: str = "highs",
+    tighten: bool = True,
 ) -> Plan:
     """Plan every camera's pan/tilt trajectory for one cycle (SPEC §5).
 
@@ -376,6 +377,9 @@ def plan(
         Inner margin of planned looks (rad), see :func:`build_milp`.
     solver : {"highs", "glpk"}
         GLPK (the paper's solver) needs the optional ``glpk`` extra.
+    tighten : bool
+        The stronger model with the same optimum (see :func:`build_milp`); ``False`` solves the
+        paper's model exactly as written.
 
     Returns
     -------
@@ -390,7 +394,7 @@ def plan(
         so close to its bound that the fixed current acceleration pushes it out at step 1).
     """
     prep = _prepare(rig, state, objects, weights, dt, time_limit, mip_rel_gap, solver, backend, camera_positions,
-                    fov_margin)
+                    fov_margin, tighten)
     result = solve_model(prep.model, time_limit, mip_rel_gap, threads, options=solver_options, solver=solver)
     return _finish(prep, result)
 

@@ -110,6 +110,46 @@ pub struct MilpInput<'a> {
     pub bounds: &'a [f64],
     /// (m, 3, 2) current state: quantity × axis.
     pub initial: &'a [f64],
+    /// `Some((m, 2, p, 2))` outer bounds [lo, hi] of the angles each camera can reach at each
+    /// step ([`reachable_angles`]): they become the angle columns' bounds and the big-M ranges,
+    /// and fix to 0 every b whose object lies outside them. `None`: the rig's bounds (the
+    /// paper's model as written). Both models have the same optimum.
+    pub reach: Option<&'a [f64]>,
+}
+
+/// Outer bounds of the angles camera i can reach on each axis at each step, from its current
+/// state under its rate and acceleration limits, clamped to its angle bounds: (m, 2, p, 2).
+///
+/// Step 1 follows from the fixed current acceleration; from there on, accelerating as hard as
+/// allowed toward one side (until the rate limit) maximises both rate and angle at every later
+/// step, so no feasible plan leaves [lo, hi]. Clamping each step to the angle bounds keeps the
+/// bound valid: a feasible angle never exceeds the bound, nor the clamped value plus the largest
+/// feasible move.
+pub fn reachable_angles(dims: Dims, dt: f64, bounds: &[f64], initial: &[f64]) -> Vec<f64> {
+    let Dims { m, p, .. } = dims;
+    let mut out = vec![0.0; m * 2 * p * 2];
+    let b = |i: usize, q: usize, axis: usize, hi: usize| bounds[((i * 3 + q) * 2 + axis) * 2 + hi];
+    for i in 0..m {
+        for axis in 0..2 {
+            let (x0, v0, a0) = (initial[i * 6 + axis], initial[i * 6 + 2 + axis], initial[i * 6 + 4 + axis]);
+            let o = &mut out[(i * 2 + axis) * p * 2..(i * 2 + axis + 1) * p * 2];
+            for (side, dir) in [(0usize, -1.0f64), (1, 1.0)] {
+                // work in the direction `dir`: maximise dir·x
+                let x_lim = dir * b(i, ANGLE, axis, side);
+                let v_lim = dir * b(i, RATE, axis, side);
+                let a_lim = dir * b(i, ACCEL, axis, side);
+                let (mut x, mut v) = (dir * x0, dir * v0);
+                o[side] = x0;
+                for k in 1..p {
+                    let a = if k == 1 { dir * a0 } else { a_lim.min((v_lim - v) / dt) };
+                    x = (x + dt * v + 0.5 * dt * dt * a).min(x_lim);
+                    v = (v + dt * a).min(v_lim);
+                    o[2 * k + side] = dir * x;
+                }
+            }
+        }
+    }
+    out
 }
 
 /// The model in HiGHS's column-wise arrays. `a_start` has num_col + 1 entries.
@@ -221,10 +261,14 @@ fn initial(input: &MilpInput, i: usize, q: usize, axis: usize) -> f64 {
     input.initial[(i * 3 + q) * 2 + axis]
 }
 
-/// Bounds of angle column (i, axis, k): the fixed current value at k = 0.
+/// Bounds of angle column (i, axis, k): the fixed current value at k = 0, the reachable
+/// range when the model is tightened.
 #[inline]
 fn angle_bounds(input: &MilpInput, i: usize, axis: usize, k: usize) -> (f64, f64) {
-    if k == 0 {
+    if let Some(reach) = input.reach {
+        let t = ((i * 2 + axis) * input.dims.p + k) * 2;
+        (reach[t], reach[t + 1])
+    } else if k == 0 {
         let x0 = initial(input, i, ANGLE, axis);
         (x0, x0)
     } else {
@@ -292,7 +336,9 @@ fn continuous_columns(
         for q in 0..3 {
             for k in 0..p {
                 let c = q * p + k;
-                if k == 0 {
+                if q == ANGLE {
+                    (lower[c], upper[c]) = angle_bounds(input, i, axis, k);
+                } else if k == 0 {
                     lower[c] = initial(input, i, q, axis);
                     upper[c] = lower[c];
                 } else {
@@ -378,10 +424,12 @@ fn b_columns(
         for k in 0..p {
             let t = pair * p + k;
             integrality[k] = 1;
-            upper[k] = if input.viewable[t] { 1.0 } else { 0.0 };
+            let mut reachable = true;
             for axis in 0..2 {
                 let o = input.angles[2 * t + axis];
                 let (x_lo, x_hi) = angle_bounds(input, i, axis, k);
+                // no angle the camera can reach puts the object inside the (shrunk) view
+                reachable &= o - x_hi <= half[axis] && x_lo - o <= half[axis];
                 let (m_above, m_below) = big_m(o, x_lo, x_hi, half[axis]);
                 // side 0:  −x + M'·b ≤ ν/2 + M' − o      side 1:  x + M'·b ≤ ν/2 + M' + o
                 let r = 4 * k + 2 * axis;
@@ -392,6 +440,8 @@ fn b_columns(
                 row_upper[r] = half[axis] + m_above - o;
                 row_upper[r + 1] = half[axis] + m_below + o;
             }
+            // The paper's model (reach = None) keeps every geometrically viewable b free.
+            upper[k] = if input.viewable[t] && (input.reach.is_none() || reachable) { 1.0 } else { 0.0 };
             w.push(lay.couple_row(j, k), -1.0);
             ends[k] = w.end();
         }
@@ -477,7 +527,7 @@ mod tests {
     fn sizes_match_the_paper() {
         let dims = Dims { m: 2, n: 3, p: 5 };
         let (angles, viewable, weights, fov, bounds, initial) = small_input(dims);
-        let model = build(&MilpInput { dims, dt: 0.02, angles: &angles, viewable: &viewable, weights: &weights, fov: &fov, margin: 0.0, bounds: &bounds, initial: &initial });
+        let model = build(&MilpInput { dims, dt: 0.02, angles: &angles, viewable: &viewable, weights: &weights, fov: &fov, margin: 0.0, bounds: &bounds, initial: &initial, reach: None });
         let (m, n, p) = (2, 3, 5);
         assert_eq!(model.num_col, 6 * m * p + (m + 1) * n * p);
         assert_eq!(model.num_row, 4 * m * n * p + n * p + n + 4 * m * (p - 1));
@@ -492,6 +542,48 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn reachable_angles_contain_every_random_feasible_trajectory() {
+        let dims = Dims { m: 1, n: 0, p: 30 };
+        let bounds = [-1.0, 1.0, -15.7, 15.7, -10.0, 10.0, -10.0, 10.0, -100.0, 100.0, -100.0, 100.0];
+        let initial = [0.9, 0.0, 5.0, -2.0, 50.0, 0.0];
+        let dt = 0.02;
+        let reach = reachable_angles(dims, dt, &bounds, &initial);
+        let mut state = 7u64;
+        for _ in 0..2000 {
+            let (mut x, mut v) = ([initial[0], initial[1]], [initial[2], initial[3]]);
+            let mut a = [initial[4], initial[5]];
+            for k in 0..30 {
+                for axis in 0..2 {
+                    let (lo, hi) = (reach[(axis * 30 + k) * 2], reach[(axis * 30 + k) * 2 + 1]);
+                    assert!(x[axis] >= lo - 1e-12 && x[axis] <= hi + 1e-12, "k={k} axis={axis}");
+                }
+                let mut ok = true;
+                for axis in 0..2 {
+                    state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                    let u = (state >> 11) as f64 / (1u64 << 53) as f64;
+                    if k > 0 {
+                        a[axis] = if u < 0.4 { 100.0 } else if u < 0.8 { -100.0 } else { 200.0 * u - 100.0 };
+                    }
+                    // keep the rate and angle bounds by braking when needed (a feasible trajectory)
+                    let v_next = (v[axis] + dt * a[axis]).clamp(-10.0, 10.0);
+                    a[axis] = (v_next - v[axis]) / dt;
+                    let x_next = x[axis] + dt * v[axis] + 0.5 * dt * dt * a[axis];
+                    let (xl, xu) = (bounds[axis * 2], bounds[axis * 2 + 1]);
+                    ok &= x_next >= xl && x_next <= xu && a[axis].abs() <= 100.0 + 1e-9;
+                    x[axis] = x_next;
+                    v[axis] = v_next;
+                }
+                if !ok {
+                    break; // that random trajectory left the bounds: not a feasible plan
+                }
+            }
+        }
+        // the range grows with k and starts at the current angle
+        assert_eq!(reach[0], 0.9);
+        assert!(reach[2 * 29 + 1] - reach[2 * 29] > reach[2 * 5 + 1] - reach[2 * 5]);
     }
 
     #[test]
@@ -510,7 +602,7 @@ mod tests {
         // x = current state everywhere, all binaries 0: the free incumbent of SPEC §5.
         let dims = Dims { m: 2, n: 2, p: 4 };
         let (angles, viewable, weights, fov, bounds, initial) = small_input(dims);
-        let model = build(&MilpInput { dims, dt: 0.02, angles: &angles, viewable: &viewable, weights: &weights, fov: &fov, margin: 0.0, bounds: &bounds, initial: &initial });
+        let model = build(&MilpInput { dims, dt: 0.02, angles: &angles, viewable: &viewable, weights: &weights, fov: &fov, margin: 0.0, bounds: &bounds, initial: &initial, reach: None });
         let x = vec![0.0; model.num_col];
         let mut activity = vec![0.0; model.num_row];
         for c in 0..model.num_col {

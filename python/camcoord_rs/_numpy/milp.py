@@ -16,8 +16,33 @@ def big_m(o, x_lo, x_hi, half_fov):
     return np.maximum(o - x_lo - half_fov, half_fov), np.maximum(x_hi - o - half_fov, half_fov)
 
 
-def build(angles, viewable, weights, fov, bounds, initial, dt: float, fov_margin: float) -> dict:
-    """Arrays of the model; inputs as in ``milp::MilpInput`` (angles already unwrapped)."""
+def reachable_angles(bounds, initial, dt: float, p: int) -> np.ndarray:
+    """Outer bounds (m, 2, p, 2) of the reachable angles (see ``milp::reachable_angles``).
+
+    The recursion runs over the p steps (it is sequential in time), vectorised over cameras,
+    axes and both directions, with the Rust kernel's arithmetic.
+    """
+    m = bounds.shape[0]
+    out = np.empty((m, 2, p, 2))
+    direction = np.array([-1.0, 1.0])  # side 0: minimise, side 1: maximise
+    x_lim = direction * bounds[:, 0, :, :]  # (m, 2 axes, 2 sides)
+    v_lim = direction * bounds[:, 1, :, :]
+    a_lim = direction * bounds[:, 2, :, :]
+    x = direction * initial[:, 0, :, None]
+    v = direction * initial[:, 1, :, None]
+    a0 = direction * initial[:, 2, :, None]
+    out[:, :, 0, :] = initial[:, 0, :, None]
+    for k in range(1, p):
+        a = a0 if k == 1 else np.minimum(a_lim, (v_lim - v) / dt)
+        x = np.minimum(x + dt * v + 0.5 * dt * dt * a, x_lim)
+        v = np.minimum(v + dt * a, v_lim)
+        out[:, :, k, :] = direction * x
+    return out
+
+
+def build(angles, viewable, weights, fov, bounds, initial, dt: float, fov_margin: float, reach=None) -> dict:
+    """Arrays of the model; inputs as in ``milp::MilpInput`` (angles already unwrapped);
+    ``reach`` (m, 2, p, 2) tightens the angle bounds, big-M and b's as in Rust."""
     m, n, p = viewable.shape
     lay = MilpLayout(m, n, p)
     inf = np.inf
@@ -34,13 +59,15 @@ def build(angles, viewable, weights, fov, bounds, initial, dt: float, fov_margin
     init = np.transpose(initial, (0, 2, 1))  # (m, 2, 3)
     lo[..., 0] = init
     hi[..., 0] = init
+    if reach is not None:
+        lo[:, :, 0, :] = reach[..., 0]
+        hi[:, :, 0, :] = reach[..., 1]
     col_lower[c] = lo
     col_upper[c] = hi
 
     ib, jb, kb = np.ix_(np.arange(m), np.arange(n), np.arange(p))
     cb = lay.b(ib, jb, kb)
     integrality[cb] = 1
-    col_upper[cb] = viewable.astype(np.float64)
     jt, kt = np.ix_(np.arange(n), np.arange(p))
     ct = lay.bt(jt, kt)
     integrality[ct] = 1
@@ -63,7 +90,12 @@ def build(angles, viewable, weights, fov, bounds, initial, dt: float, fov_margin
     x_col = lay.cont(i4, a4, 0, k4)  # (m, 1, p, 2)
     x_col = np.broadcast_to(x_col, o.shape)
     half = 0.5 * fov[:, None, None, :] - fov_margin
-    m_above, m_below = big_m(o, col_lower[x_col], col_upper[x_col], half)
+    x_lo, x_hi = col_lower[x_col], col_upper[x_col]
+    m_above, m_below = big_m(o, x_lo, x_hi, half)
+    possible = viewable
+    if reach is not None:  # some reachable angle puts the object inside the (shrunk) view
+        possible = viewable & np.all((o - x_hi <= half) & (x_lo - o <= half), axis=-1)
+    col_upper[cb] = possible.astype(np.float64)
     r0 = lay.fov_row(i4, j4, k4, a4, 0)
     r1 = lay.fov_row(i4, j4, k4, a4, 1)
     b_col = np.broadcast_to(lay.b(i4, j4, k4), o.shape)

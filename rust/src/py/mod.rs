@@ -117,10 +117,12 @@ fn unwrap_azimuth<'py>(
     to_numpy(py, (s[0], s[1], s[2], 2), out)
 }
 
-/// Assembles the MILP of SPEC §5 (local angles, unwrapping and CSC assembly fused).
+/// Assembles the MILP of SPEC §5 (local angles, unwrapping and CSC assembly fused); with
+/// `tighten`, angle bounds and big-M from the reachable angles (same optimum, tighter model).
 ///
 /// Returns a dict with the HiGHS arrays, `num_col` and `num_row`.
 #[pyfunction]
+#[pyo3(signature = (camera_positions, mount, fov, bounds, initial, objects, weights, dt, fov_margin, tighten=false))]
 #[allow(clippy::too_many_arguments)]
 fn build_milp<'py>(
     py: Python<'py>,
@@ -133,6 +135,7 @@ fn build_milp<'py>(
     weights: PyReadonlyArray2<'py, f64>,
     dt: f64,
     fov_margin: f64,
+    tighten: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
     check_shape("mount", mount.shape(), &[None, Some(2)])?;
     let dims = dims_of(&camera_positions, &objects, mount.shape()[0])?;
@@ -159,6 +162,7 @@ fn build_milp<'py>(
         let mut viewable = vec![false; m * n * p];
         let theta0: Vec<f64> = (0..m).map(|i| ini[(i * 3 + milp::ANGLE) * 2 + 1]).collect();
         geometry::local_angles(dims, &cams, &mnt, &objs, Some(&theta0), &mut angles, &mut viewable);
+        let reach = tighten.then(|| milp::reachable_angles(dims, dt, &bnd, &ini));
         milp::build(&milp::MilpInput {
             dims,
             dt,
@@ -169,6 +173,7 @@ fn build_milp<'py>(
             margin: fov_margin,
             bounds: &bnd,
             initial: &ini,
+            reach: reach.as_deref(),
         })
     });
 
@@ -280,6 +285,24 @@ fn lambda_max<'py>(py: Python<'py>, mats: PyReadonlyArray3<'py, f64>) -> PyResul
     to_numpy(py, n, out)
 }
 
+/// Outer bounds (m, 2, p, 2) of the angles each camera can reach at each step.
+#[pyfunction]
+fn reachable_angles<'py>(
+    py: Python<'py>,
+    bounds: PyReadonlyArray4<'py, f64>,
+    initial: PyReadonlyArray3<'py, f64>,
+    dt: f64,
+    steps: usize,
+) -> PyResult<Bound<'py, PyArray<f64, numpy::Ix4>>> {
+    check_shape("bounds", bounds.shape(), &[None, Some(3), Some(2), Some(2)])?;
+    let m = bounds.shape()[0];
+    check_shape("initial", initial.shape(), &[Some(m), Some(3), Some(2)])?;
+    check_positive("dt", dt)?;
+    let dims = Dims { m, n: 0, p: steps };
+    let out = milp::reachable_angles(dims, dt, &contiguous(&bounds), &contiguous(&initial));
+    to_numpy(py, (m, 2, steps, 2), out)
+}
+
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(local_angles, m)?)?;
@@ -289,5 +312,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(kalman_update, m)?)?;
     m.add_function(wrap_pyfunction!(kalman_forecast, m)?)?;
     m.add_function(wrap_pyfunction!(lambda_max, m)?)?;
+    m.add_function(wrap_pyfunction!(reachable_angles, m)?)?;
     Ok(())
 }
