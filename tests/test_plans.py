@@ -151,3 +151,49 @@ def test_mps_export_round_trips(tmp_path):
     h.readModel(str(path))
     lp = h.getLp()
     assert (lp.num_col_, lp.num_row_) == (model.num_col, model.num_row)
+
+
+def test_time_limit_bounds_the_whole_call(monkeypatch):
+    """The solver gets the budget minus what preprocessing used (and a reserve to finish)."""
+    seen = {}
+    real = solve_mod.solve_model
+
+    def spy(model, time_limit, *args, **kwargs):
+        seen["limit"] = time_limit
+        return real(model, time_limit, *args, **kwargs)
+
+    monkeypatch.setattr(solve_mod, "solve_model", spy)
+    rig = paper_rig(2)
+    cc.plan(rig, cc.CameraState.zeros(2), objects_near(rig, 10, 30), weights_for(10, 30), DT, time_limit=0.3)
+    assert 0 < seen["limit"] <= 0.3 - solve_mod.FINISH_RESERVE
+
+
+def test_warm_start_is_kept_when_it_earns_more_and_handed_to_the_solver():
+    rig = paper_rig(2)
+    obj, w = objects_near(rig, 8, 30, seed=2), weights_for(8, 30, seed=2)
+    state = cc.CameraState.zeros(2)
+    good = cc.plan(rig, state, obj, w, DT, time_limit=20, mip_rel_gap=0.0)
+    # with no time to improve on it, the warm start comes back as the plan
+    again = cc.plan(rig, state, obj, w, DT, time_limit=0.012, warm_starts={"previous": good.accels})
+    assert again.objective >= good.objective - 1e-9
+    assert again.source in ("solver", "warm_start:previous")
+    assert_plan_valid(again, rig, state, obj, DT)
+    # an invalid warm start (accelerations beyond the limits are clipped; a wrong shape is an error)
+    with pytest.raises(ValueError, match="warm_starts"):
+        cc.plan(rig, state, obj, w, DT, warm_starts={"bad": np.zeros((2, 5, 2))})
+
+
+def test_realtime_horizon_warm_starts_from_the_shifted_plan():
+    from camcoord_rs.horizon import shifted_accels
+
+    rig = paper_rig(2)
+    obj, w = objects_near(rig, 5, 30, seed=3), weights_for(5, 30, seed=3)
+    first = cc.plan(rig, cc.CameraState.zeros(2), obj, w, DT, time_limit=5)
+    acc = shifted_accels(rig, first, 15, DT)
+    assert acc.shape == (2, 30, 2)
+    np.testing.assert_array_equal(acc[:, :14], first.accels[:, 15:-1])
+    # the shifted plan is a valid trajectory from the state the first plan reaches
+    start = first.state_at(15)
+    angles, rates = cc.integrate(start, acc, DT)
+    assert cc.kinematic_violation(rig, start, angles, rates, acc, DT) <= 1e-6
+    np.testing.assert_allclose(angles[:, :15], first.angles[:, 15:], atol=1e-9)

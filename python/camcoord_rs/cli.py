@@ -7,7 +7,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from .scenario import SOLVERS, ScenarioError, apply_overrides, load_scenario, paper_scenario_path
+from .scenario import MODES, SOLVERS, ScenarioError, apply_overrides, load_scenario, paper_scenario_path
 
 
 def _scenario_from_args(args):
@@ -24,6 +24,10 @@ def _scenario_from_args(args):
             overrides.append(f"{key}={getattr(args, flag)}")
     if args.solver:
         overrides.append(f'solver.name="{args.solver}"')
+    if args.mode:
+        overrides.append(f'planner.mode="{args.mode}"')
+    if args.realtime:
+        overrides.append("planner.realtime=true")
     return apply_overrides(scenario, overrides)
 
 
@@ -102,6 +106,9 @@ def build_parser() -> argparse.ArgumentParser:
     ex.add_argument("--mip-rel-gap", type=float, help="relative gap at which the solver stops (solver.mip_rel_gap)")
     ex.add_argument("--threads", type=int, help="solver threads, 0 = the solver's choice (solver.threads)")
     ex.add_argument("--solver", choices=SOLVERS, help="MILP solver (solver.name)")
+    ex.add_argument("--mode", choices=MODES, help="observation policy (planner.mode)")
+    ex.add_argument("--realtime", action="store_true",
+                    help="bound each cycle by the wall time of its executed segment, e·Δt s (planner.realtime)")
     ex.add_argument("--backend", choices=("rust", "numpy"), default="rust", help="preprocessing backend")
     ex.add_argument("--out", default=".", help="output folder (default: the working folder)")
     ex.add_argument("--snapshot-step", type=int, help="step shown in fig2_snapshot.png (default: the middle)")

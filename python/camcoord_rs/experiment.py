@@ -69,7 +69,8 @@ def simulate(scenario: Scenario, objects: int, seed: int, backend: str = "rust",
     bank = KalmanBank(world.states, np.tile(p0, (objects, 1, 1)), s.dt, s.accel_noise_var, s.meas_var,
                       backend=backend)
     ctrl = RecedingHorizon(world.rig, bank, s.dt, s.horizon, s.execute, time_limit=s.time_limit,
-                           mip_rel_gap=s.mip_rel_gap, threads=s.threads or None, backend=backend, solver=s.solver)
+                           mip_rel_gap=s.mip_rel_gap, threads=s.threads or None, backend=backend, solver=s.solver,
+                           realtime=s.realtime, tighten=s.tighten)
     series: dict[str, list] = {"step": [], "time": [], **{k: [] for k in METRIC_NAMES}, **{k: [] for k in EXTRA_SERIES}}
     m = world.rig.m
     traj = {

@@ -14,9 +14,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
 from ._validate import positive_int, positive_scalar
 from .rig import CameraRig, CameraState
-from .solve import Plan, plan
+from .solve import Plan, braking_plan_accels, plan
 from .tracking import KalmanBank, paper_weights
 
 
@@ -33,6 +35,17 @@ class CycleRecord:
     gap: float
     solve_time: float
     wall_time: float
+
+
+def shifted_accels(rig: CameraRig, previous: Plan, executed: int, dt: float):
+    """The previous plan's accelerations from step ``executed`` on, extended by braking to
+    the full horizon: the natural first guess for the next cycle (m, p, 2)."""
+    # The previous plan's last acceleration moved nothing there; here it would, so braking
+    # starts at that step already.
+    tail = previous.accels[:, executed:-1]
+    brake_now = np.clip(-previous.rates[:, -1] / dt, rig.accel_limits[..., 0], rig.accel_limits[..., 1])
+    end = CameraState(previous.angles[:, -1], previous.rates[:, -1], brake_now)
+    return np.concatenate([tail, braking_plan_accels(rig, end, executed + 1, dt)], axis=1)
 
 
 class RecedingHorizon:
@@ -53,11 +66,20 @@ class RecedingHorizon:
         Initial camera state (default: at rest at the mount orientation).
     time_limit, mip_rel_gap, threads, backend, solver
         Passed to :func:`plan` every cycle.
+    realtime : bool
+        Bound every cycle by the wall time its executed segment lasts, ``execute · dt``
+        seconds (preprocessing included), instead of ``time_limit``, and warm-start every
+        solve with the previous plan shifted by the executed steps.
+    warm_start : bool, optional
+        Warm-start with the shifted previous plan (default: on when ``realtime``).
+    tighten : bool
+        Solve the stronger model with the paper's optimum (see :func:`build_milp`).
     """
 
     def __init__(self, rig: CameraRig, bank: KalmanBank, dt, horizon: int = 30, execute: int = 15,
                  state: CameraState | None = None, time_limit: float = 10.0, mip_rel_gap: float = 1e-4,
-                 threads: int | None = None, backend: str = "rust", solver: str = "highs"):
+                 threads: int | None = None, backend: str = "rust", solver: str = "highs", realtime: bool = False,
+                 warm_start: bool | None = None, tighten: bool = True):
         self.rig, self.bank = rig, bank
         self.dt = positive_scalar("dt", dt)
         if abs(self.dt - bank.dt) > 1e-12 * self.dt:
@@ -68,8 +90,11 @@ class RecedingHorizon:
             raise ValueError(f"execute: must be < horizon ({self.horizon}), got {self.execute}")
         self.state = CameraState.zeros(rig.m) if state is None else state
         rig.check_state(self.state)
-        self.plan_options = dict(time_limit=time_limit, mip_rel_gap=mip_rel_gap, threads=threads, backend=backend,
-                                 solver=solver)
+        self.realtime = bool(realtime)
+        self.warm_start = self.realtime if warm_start is None else bool(warm_start)
+        budget = self.execute * self.dt if self.realtime else time_limit
+        self.plan_options = dict(time_limit=budget, mip_rel_gap=mip_rel_gap, threads=threads, backend=backend,
+                                 solver=solver, tighten=tighten)
         self.current_plan: Plan | None = None
         #: (state, positions, weights) the latest plan was made from, e.g. to export its model
         self.last_problem: tuple | None = None
@@ -85,7 +110,10 @@ class RecedingHorizon:
         pos, pos_cov = self.bank.forecast(self.horizon)
         weights = paper_weights(pos_cov, backend=self.bank.backend)
         self.last_problem = (self.state, pos, weights)
-        new = plan(self.rig, self.state, pos, weights, self.dt, **self.plan_options)
+        starts = None
+        if self.warm_start and self.current_plan is not None:
+            starts = {"previous": shifted_accels(self.rig, self.current_plan, self._k, self.dt)}
+        new = plan(self.rig, self.state, pos, weights, self.dt, warm_starts=starts, **self.plan_options)
         self.current_plan, self._k = new, 0
         self.cycles.append(CycleRecord(self.steps_done, new.status, new.source, new.objective, new.solver_objective,
                                        new.bound, new.gap, new.solve_time, time.perf_counter() - t0))

@@ -39,6 +39,10 @@ class MilpModel:
         CSC matrix; row indices increase within each column.
     layout : MilpLayout
         Index arithmetic of the columns and rows.
+    angles : (m, n, p, 2) float64
+        The local angles the field-of-view rows use (azimuth unwrapped near the current one).
+    viewable : (m, n, p) bool
+        False where an object sits exactly at a camera.
     """
 
     num_col: int
@@ -53,6 +57,8 @@ class MilpModel:
     a_index: np.ndarray
     a_value: np.ndarray
     layout: MilpLayout
+    angles: np.ndarray
+    viewable: np.ndarray
 
     @property
     def num_nz(self) -> int:
@@ -74,6 +80,28 @@ class MilpModel:
         if status == highspy.HighsStatus.kError:
             raise RuntimeError("HiGHS rejected the model in passModel")
         return h
+
+    def solution_from_trajectory(self, angles, rates, accels, weights, fov, fov_margin: float) -> np.ndarray:
+        """A full column vector for a camera trajectory (each (m, p, 2)): the continuous values,
+        every b that the trajectory's geometry allows (|ε| ≤ ν/2 − margin on this model's
+        angles), and b̃ = 1 at each object's best-weighted seen step. Feasible for the model
+        whenever the trajectory is kinematically valid and inside the column bounds."""
+        lay = self.layout
+        m, n, p = lay.m, lay.n, lay.p
+        x = np.zeros(self.num_col)
+        i, a, k = np.ix_(np.arange(m), np.arange(2), np.arange(p))
+        for q, values in enumerate((angles, rates, accels)):
+            x[lay.cont(i, a, q, k)] = np.transpose(values, (0, 2, 1))
+        half = 0.5 * np.asarray(fov)[:, None, None, :] - fov_margin
+        eps = np.abs(self.angles - angles[:, None, :, :])
+        b = np.all(eps <= half, axis=-1) & (self.col_upper[lay.b(*np.ix_(np.arange(m), np.arange(n), np.arange(p)))] > 0)
+        x[lay.b(*np.ix_(np.arange(m), np.arange(n), np.arange(p)))] = b
+        seen = b.any(axis=0)  # (n, p)
+        if n:
+            best = np.argmax(np.where(seen, weights, -np.inf), axis=1)
+            hit = seen.any(axis=1)
+            x[lay.bt(np.arange(n)[hit], best[hit])] = 1.0
+        return x
 
     def write_mps(self, path, minimize: bool = False) -> Path:
         """Write the model as free MPS for other solvers and return the path. Columns are named

@@ -61,6 +61,8 @@ _SCHEMA: dict[str, tuple[str, type, Any, str]] = {
     "tracking.meas_var": ("meas_var", float, _positive, "> 0"),
     "tracking.initial_var": ("initial_var", float, _positive, "> 0 (P0 = initial_var · I9)"),
     "planner.mode": ("mode", str, lambda v: v in MODES, f"one of {MODES}"),
+    "planner.realtime": ("realtime", bool, lambda v: isinstance(v, bool), "true or false"),
+    "planner.tighten": ("tighten", bool, lambda v: isinstance(v, bool), "true or false"),
     "solver.name": ("solver", str, lambda v: v in SOLVERS, f"one of {SOLVERS}"),
     "solver.time_limit": ("time_limit", float, _positive, "> 0 (seconds per planning cycle)"),
     "solver.mip_rel_gap": ("mip_rel_gap", float, lambda v: 0 <= v < 1, "in [0, 1)"),
@@ -96,6 +98,8 @@ class Scenario:
     meas_var: float = 1e-3
     initial_var: float = 1.0
     mode: str = "paper"
+    realtime: bool = False
+    tighten: bool = True
     solver: str = "highs"
     time_limit: float = 10.0
     mip_rel_gap: float = 1e-4
@@ -141,7 +145,7 @@ def _coerce(key: str, kind: type, value):
         return float(value)
     if kind is list and isinstance(value, list):
         return tuple(float(x) if isinstance(x, int) and key in ("cameras.mount", "cameras.fov") else x for x in value)
-    if not isinstance(value, kind) or isinstance(value, bool) and kind is not bool:
+    if not isinstance(value, kind) or (isinstance(value, bool) and kind is not bool):
         raise ScenarioError(f"{key}: expected {kind.__name__}, got {type(value).__name__} {value!r}")
     return value
 

@@ -43,7 +43,8 @@ class Plan:
         (``"iteration_limit"``, ``"solution_limit"``, ``"interrupt"``, ...), or
         ``"fallback:<reason>"`` when the braking plan was returned instead.
     source : str
-        ``"solver"`` or ``"fallback"``.
+        ``"solver"``; ``"warm_start:<name>"`` when a given starting trajectory earned more than
+        the solver's answer; ``"fallback"`` for the braking plan.
     solve_time : float
         Wall time of the solve in seconds (model hand-over included).
     """
@@ -182,14 +183,16 @@ SOLVERS = ("highs", "glpk")
 
 
 def solve_model(model: MilpModel, time_limit: float = 10.0, mip_rel_gap: float = 1e-4, threads: int | None = None,
-                random_seed: int = 0, options: dict | None = None, solver: str = "highs") -> SolverResult:
+                random_seed: int = 0, options: dict | None = None, solver: str = "highs",
+                start: np.ndarray | None = None) -> SolverResult:
     """Solve ``model`` with HiGHS (default) or GLPK (the paper's solver, optional extra).
 
+    ``start`` (num_col,) is a feasible solution handed to HiGHS as its first incumbent.
     Solver failures are reported in ``status`` (``"error: ..."``), never raised: the caller
     falls back to a valid plan. Bad options are a ``ValueError``.
     """
     if solver == "highs":
-        return _solve_highs(model, time_limit, mip_rel_gap, threads, random_seed, options)
+        return _solve_highs(model, time_limit, mip_rel_gap, threads, random_seed, options, start)
     if solver == "glpk":
         if options:
             raise ValueError("options: solver-specific options are only supported for HiGHS")
@@ -197,12 +200,14 @@ def solve_model(model: MilpModel, time_limit: float = 10.0, mip_rel_gap: float =
     raise ValueError(f"solver: must be one of {SOLVERS}, got {solver!r}")
 
 
-def _solve_highs(model, time_limit, mip_rel_gap, threads, random_seed, options) -> SolverResult:
+def _solve_highs(model, time_limit, mip_rel_gap, threads, random_seed, options, start=None) -> SolverResult:
     import highspy
 
     t0 = time.perf_counter()
     try:
         h = model.to_highs()
+        if start is not None:
+            h.setSolution(model.num_col, np.arange(model.num_col, dtype=np.int32), np.asarray(start, dtype=np.float64))
         h.setOptionValue("time_limit", float(time_limit))
         h.setOptionValue("mip_rel_gap", float(mip_rel_gap))
         h.setOptionValue("random_seed", int(random_seed))
@@ -281,8 +286,20 @@ def _solve_glpk(model, time_limit, mip_rel_gap) -> SolverResult:
 
 
 @dataclass(frozen=True)
+class _Candidate:
+    """A kinematically valid trajectory and what it earns in the paper objective."""
+
+    angles: np.ndarray
+    rates: np.ndarray
+    accels: np.ndarray
+    sees: np.ndarray
+    value: float
+    source: str
+
+
+@dataclass(frozen=True)
 class _Prepared:
-    """A cycle's model and its fallback, ready to hand to a solver."""
+    """A cycle's model, its best known valid trajectory and the start handed to the solver."""
 
     rig: CameraRig
     state: CameraState
@@ -291,11 +308,24 @@ class _Prepared:
     dt: float
     camera_positions: np.ndarray | None
     model: MilpModel
-    brake: tuple[np.ndarray, np.ndarray, np.ndarray]  # angles, rates, accels
+    incumbent: _Candidate
+    start: np.ndarray | None
+
+
+def _candidate(rig, state, accels, dt, objects, weights, camera_positions, source) -> _Candidate | None:
+    """The trajectory of ``accels`` (step 0 set to the state's), or None if it is not valid."""
+    accels = np.clip(np.array(accels, dtype=np.float64), rig.accel_limits[:, None, :, 0],
+                     rig.accel_limits[:, None, :, 1])
+    accels[:, 0] = state.accels
+    angles, rates = _clip_to_bounds(rig, *integrate(state, accels, dt))
+    if kinematic_violation(rig, state, angles, rates, accels, dt) > PLAN_TOLERANCE:
+        return None
+    sees = in_view(rig, angles, objects, camera_positions)
+    return _Candidate(angles, rates, accels, sees, plan_value(sees, weights), source)
 
 
 def _prepare(rig, state, objects, weights, dt, time_limit, mip_rel_gap, solver, backend, camera_positions,
-             fov_margin, tighten=True) -> _Prepared:
+             fov_margin, tighten=True, warm_starts=None) -> _Prepared:
     backend_name(backend)
     positive_scalar("time_limit", time_limit)
     if solver not in SOLVERS:
@@ -305,42 +335,57 @@ def _prepare(rig, state, objects, weights, dt, time_limit, mip_rel_gap, solver, 
     model = build_milp(rig, state, objects, weights, dt, backend=backend, camera_positions=camera_positions,
                        fov_margin=fov_margin, tighten=tighten)
     dt = float(dt)
+    lay = model.layout
+    objects = np.asarray(objects, dtype=np.float64)
+    weights = np.asarray(weights, dtype=np.float64)
+    cams = None if camera_positions is None else np.asarray(camera_positions, dtype=np.float64)
     # The braking plan is the fallback, and the proof that a valid plan exists at all: braking
     # as hard as the limits allow is the best any plan can do to stay inside the bounds.
-    accels = braking_plan_accels(rig, state, model.layout.p, dt)
-    angles, rates = integrate(state, accels, dt)
-    if kinematic_violation(rig, state, angles, rates, accels, dt) > PLAN_TOLERANCE:
-        raise ValueError(_hopeless_state_message(rig, state, angles, rates))
-    cams = None if camera_positions is None else np.asarray(camera_positions, dtype=np.float64)
-    return _Prepared(rig, state, np.asarray(objects, dtype=np.float64), np.asarray(weights, dtype=np.float64), dt,
-                     cams, model, (angles, rates, accels))
+    brake = _candidate(rig, state, braking_plan_accels(rig, state, lay.p, dt), dt, objects, weights, cams, "fallback")
+    if brake is None:
+        accels = braking_plan_accels(rig, state, lay.p, dt)
+        raise ValueError(_hopeless_state_message(rig, state, *integrate(state, accels, dt)))
+    best = brake
+    for name, accels in (warm_starts or {}).items():
+        accels = np.asarray(accels, dtype=np.float64)
+        if accels.shape != (lay.m, lay.p, 2):
+            raise ValueError(f"warm_starts: {name!r} must have shape {(lay.m, lay.p, 2)}, got {accels.shape}")
+        cand = _candidate(rig, state, accels, dt, objects, weights, cams, f"warm_start:{name}")
+        if cand is not None and cand.value > best.value:
+            best = cand
+    start = None
+    if best.value > 0:
+        start = model.solution_from_trajectory(best.angles, best.rates, best.accels, weights, rig.fov, fov_margin)
+    return _Prepared(rig, state, objects, weights, dt, cams, model, best, start)
 
 
 def _finish(prep: _Prepared, result: SolverResult) -> Plan:
-    """The plan from the solver's answer, or the braking plan when it has none."""
+    """The solver's plan, or the best known valid trajectory when it earns more (or the solver
+    has nothing): a warm start, else the braking plan."""
     rig, state, dt, lay = prep.rig, prep.state, prep.dt, prep.model.layout
     m, n, p = lay.m, lay.n, lay.p
+    inc = prep.incumbent
+    reason = result.status
     if result.col_value is not None:
         x = result.col_value
         i, a, k = np.ix_(np.arange(m), np.arange(2), np.arange(p))
         # Re-integrate from the solver's accelerations (clipped into their bounds): the
         # dynamics then hold to rounding, not to the solver's feasibility tolerance.
-        accels = np.transpose(x[lay.cont(i, a, 2, k)], (0, 2, 1))
-        accels = np.clip(accels, rig.accel_limits[:, None, :, 0], rig.accel_limits[:, None, :, 1])
-        accels[:, 0] = state.accels
-        angles, rates = _clip_to_bounds(rig, *integrate(state, accels, dt))
-        looks = x[lay.b(*np.ix_(np.arange(m), np.arange(n), np.arange(p)))] > 0.5
-        if kinematic_violation(rig, state, angles, rates, accels, dt) <= PLAN_TOLERANCE:
-            sees = in_view(rig, angles, prep.objects, prep.camera_positions)
-            return Plan(angles, rates, accels, sees, looks, plan_value(sees, prep.weights), result.objective,
+        cand = _candidate(rig, state, np.transpose(x[lay.cont(i, a, 2, k)], (0, 2, 1)), dt, prep.objects,
+                          prep.weights, prep.camera_positions, "solver")
+        if cand is not None and cand.value >= inc.value:
+            looks = x[lay.b(*np.ix_(np.arange(m), np.arange(n), np.arange(p)))] > 0.5
+            return Plan(cand.angles, cand.rates, cand.accels, cand.sees, looks, cand.value, result.objective,
                         result.bound, result.gap, result.status, "solver", result.solve_time, dt)
-        reason = "solution_violates_kinematics"
-    else:
-        reason = result.status
-    angles, rates, accels = prep.brake
-    sees = in_view(rig, angles, prep.objects, prep.camera_positions)
-    return Plan(angles, rates, accels, sees, np.zeros((m, n, p), dtype=bool), plan_value(sees, prep.weights),
-                result.objective, result.bound, result.gap, f"fallback:{reason}", "fallback", result.solve_time, dt)
+        if cand is None:
+            reason = "solution_violates_kinematics"
+    status = result.status if inc.source != "fallback" else f"fallback:{reason}"
+    return Plan(inc.angles, inc.rates, inc.accels, inc.sees, np.zeros((m, n, p), dtype=bool), inc.value,
+                result.objective, result.bound, result.gap, status, inc.source, result.solve_time, dt)
+
+
+#: Seconds of a plan() call's budget kept for turning the solver's answer into a Plan.
+FINISH_RESERVE = 0.005
 
 
 def plan(
@@ -358,6 +403,7 @@ def plan(
     fov_margin: float = DEFAULT_FOV_MARGIN,
     solver: str = "highs",
     tighten: bool = True,
+    warm_starts: dict | None = None,
 ) -> Plan:
     """Plan every camera's pan/tilt trajectory for one cycle (SPEC §5).
 
@@ -366,7 +412,8 @@ def plan(
     rig, state, objects, weights, dt, backend, camera_positions
         As in :func:`build_milp`: objects (n, p, 3) predicted positions, weights (n, p) > 0.
     time_limit : float
-        Solver wall-time limit in seconds (paper: 10); the incumbent is returned at the limit.
+        Wall-time budget of the whole call in seconds (paper: 10), preprocessing included: the
+        solver gets what is left, and its incumbent is returned at the limit.
     mip_rel_gap : float
         Relative optimality gap at which the solver stops.
     threads : int, optional
@@ -380,6 +427,10 @@ def plan(
     tighten : bool
         The stronger model with the same optimum (see :func:`build_milp`); ``False`` solves the
         paper's model exactly as written.
+    warm_starts : dict of name -> (m, p, 2) array, optional
+        Candidate accelerations (e.g. the previous plan shifted by the executed steps). The
+        best valid one is handed to the solver as its starting incumbent, and returned instead
+        of the solver's plan when it earns more (``plan.source == "warm_start:<name>"``).
 
     Returns
     -------
@@ -393,9 +444,15 @@ def plan(
         For bad arguments, and for a state from which no valid plan exists at all (e.g. a rate
         so close to its bound that the fixed current acceleration pushes it out at step 1).
     """
+    t0 = time.perf_counter()
     prep = _prepare(rig, state, objects, weights, dt, time_limit, mip_rel_gap, solver, backend, camera_positions,
-                    fov_margin, tighten)
-    result = solve_model(prep.model, time_limit, mip_rel_gap, threads, options=solver_options, solver=solver)
+                    fov_margin, tighten, warm_starts)
+    left = time_limit - (time.perf_counter() - t0) - FINISH_RESERVE
+    if left <= 1e-3:
+        result = SolverResult("skipped: no time left after preprocessing", None, np.nan, np.nan, np.inf, 0.0)
+    else:
+        result = solve_model(prep.model, left, mip_rel_gap, threads, options=solver_options, solver=solver,
+                             start=prep.start)
     return _finish(prep, result)
 
 
@@ -440,7 +497,8 @@ def plan_batch(problems, time_limit: float = 10.0, workers: int | None = None, m
                          pr.camera_positions, fov_margin) for pr in problems]
 
     def solve(prep):
-        return _finish(prep, solve_model(prep.model, time_limit, mip_rel_gap, threads=1, options=solver_options))
+        return _finish(prep, solve_model(prep.model, time_limit, mip_rel_gap, threads=1, options=solver_options,
+                                         start=prep.start))
 
     highspy.Highs.resetGlobalScheduler(True)
     try:

@@ -134,6 +134,8 @@ def build(angles, viewable, weights, fov, bounds, initial, dt: float, fov_margin
     a_start = np.zeros(lay.num_col + 1, dtype=np.int32)
     np.cumsum(np.bincount(cidx, minlength=lay.num_col), out=a_start[1:])
     return dict(
+        angles=angles,
+        viewable=viewable,
         num_col=lay.num_col,
         num_row=lay.num_row,
         col_cost=col_cost,

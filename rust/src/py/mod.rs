@@ -157,13 +157,13 @@ fn build_milp<'py>(
     }
     let (fov_s, bnd, ini, w) = (contiguous(&fov), contiguous(&bounds), contiguous(&initial), contiguous(&weights));
 
-    let model = py.detach(|| {
+    let (model, angles, viewable) = py.detach(|| {
         let mut angles = vec![0.0; m * n * p * 2];
         let mut viewable = vec![false; m * n * p];
         let theta0: Vec<f64> = (0..m).map(|i| ini[(i * 3 + milp::ANGLE) * 2 + 1]).collect();
         geometry::local_angles(dims, &cams, &mnt, &objs, Some(&theta0), &mut angles, &mut viewable);
         let reach = tighten.then(|| milp::reachable_angles(dims, dt, &bnd, &ini));
-        milp::build(&milp::MilpInput {
+        let model = milp::build(&milp::MilpInput {
             dims,
             dt,
             angles: &angles,
@@ -174,10 +174,14 @@ fn build_milp<'py>(
             bounds: &bnd,
             initial: &ini,
             reach: reach.as_deref(),
-        })
+        });
+        (model, angles, viewable)
     });
 
     let d = PyDict::new(py);
+    // the unwrapped angles the model was built from, e.g. to turn a trajectory into a start
+    d.set_item("angles", to_numpy(py, (m, n, p, 2), angles)?)?;
+    d.set_item("viewable", to_numpy(py, (m, n, p), viewable)?)?;
     d.set_item("num_col", model.num_col)?;
     d.set_item("num_row", model.num_row)?;
     d.set_item("col_cost", model.col_cost.into_pyarray(py))?;
