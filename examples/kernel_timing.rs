@@ -37,7 +37,7 @@ fn main() {
     let fov = vec![0.26; m * 2];
     let bounds: Vec<f64> = (0..m).flat_map(|_| [-15.7, 15.7, -15.7, 15.7, -10.0, 10.0, -10.0, 10.0, -100.0, 100.0, -100.0, 100.0]).collect();
     let initial = vec![0.0; m * 6];
-    let input = milp::MilpInput { dims, dt: 0.02, angles: &out, viewable: &ok, weights: &weights, fov: &fov, margin: 1e-6, bounds: &bounds, initial: &initial, reach: None };
+    let input = milp::MilpInput { dims, dt: 0.02, angles: &out, viewable: &ok, weights: &weights, fov: &fov, margin: 1e-6, look_margin: None, max_looks: 1.0, bounds: &bounds, initial: &initial, reach: None };
     let t_milp = median_ms(|| {
         std::hint::black_box(milp::build(&input));
     });

@@ -13,11 +13,13 @@ from camcoord_rs.sim import METRIC_NAMES, PaperWorld, step_metrics
 from checks import assert_plan_valid
 
 
-def test_every_cycle_plan_is_valid_and_starts_where_the_last_one_left_off():
+@pytest.mark.parametrize("mode,realtime", [("paper", False), ("paper", True), ("improved", True), ("improved", False)])
+def test_every_cycle_plan_is_valid_and_starts_where_the_last_one_left_off(mode, realtime):
     sc = Scenario(steps=60, time_limit=0.5)
     world = PaperWorld(sc, 6, seed=3)
     bank = cc.KalmanBank(world.states, np.tile(np.eye(9), (6, 1, 1)), sc.dt)
-    ctrl = cc.RecedingHorizon(world.rig, bank, sc.dt, sc.horizon, sc.execute, time_limit=0.5)
+    ctrl = cc.RecedingHorizon(world.rig, bank, sc.dt, sc.horizon, sc.execute, time_limit=0.5, mode=mode,
+                              realtime=realtime)
     seen_any = 0
     previous = None
     for t in range(sc.steps):

@@ -177,3 +177,18 @@ def test_reachable_angles_agree(m, p):
     rig = paper_rig(m)
     state = random_state(rig, seed=p)
     close(cc.reachable_angles(rig, state, p, 0.02, backend="rust"), cc.reachable_angles(rig, state, p, 0.02, backend="numpy"))
+
+
+@pytest.mark.parametrize("m,n,p", [(1, 1, 2), (2, 5, 30), (3, 4, 7)])
+def test_milp_with_look_margins_and_several_looks_agrees(m, n, p):
+    rig = paper_rig(m, seed=m)
+    obj = objects_near(rig, n, p, seed=n + p)
+    w = weights_for(n, p, seed=p)
+    state = random_state(rig, seed=m + n)
+    lm = np.random.default_rng(1).uniform(0, 0.2, (m, n, p))  # some beyond the half view
+    r = cc.build_milp(rig, state, obj, w, 0.02, backend="rust", look_margin=lm, max_looks=3)
+    q = cc.build_milp(rig, state, obj, w, 0.02, backend="numpy", look_margin=lm, max_looks=3)
+    np.testing.assert_array_equal(r.a_index, q.a_index)
+    for name in ("a_value", "col_lower", "col_upper", "row_lower", "row_upper", "col_cost"):
+        close(getattr(r, name), getattr(q, name))
+    assert np.all(r.row_upper[r.layout.once_row(np.arange(n))] == 3)

@@ -197,3 +197,17 @@ def test_realtime_horizon_warm_starts_from_the_shifted_plan():
     angles, rates = cc.integrate(start, acc, DT)
     assert cc.kinematic_violation(rig, start, angles, rates, acc, DT) <= 1e-6
     np.testing.assert_allclose(angles[:, :15], first.angles[:, 15:], atol=1e-9)
+
+
+def test_planned_looks_keep_their_margin_inside_the_view():
+    rig = paper_rig(2)
+    obj, w = objects_near(rig, 6, 30, seed=4), weights_for(6, 30, seed=4)
+    state = cc.CameraState.zeros(2)
+    lm = np.full((2, 6, 30), 0.05)
+    plan = cc.plan(rig, state, obj, w, DT, time_limit=10, look_margin=lm, max_looks=2)
+    assert plan.looks.any()
+    angles = cc.local_angles(rig, obj, theta0=state.angles[:, 1])
+    for i, j, k in zip(*np.nonzero(plan.looks)):
+        eps = np.abs(angles[i, j, k] - plan.angles[i, k])
+        assert np.all(eps <= rig.fov[i] / 2 - 0.05 + 1e-6), (i, j, k, eps)
+    assert_plan_valid(plan, rig, state, obj, DT)

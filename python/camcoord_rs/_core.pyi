@@ -29,6 +29,8 @@ def build_milp(
     dt: float,
     fov_margin: float,
     tighten: bool = False,
+    look_margin: F64 | None = None,
+    max_looks: int = 1,
 ) -> dict:
     """(m, p, 3), (m, 2), (m, 2), (m, 3, 2, 2), (m, 3, 2), (n, p, 3), (n, p) -> dict with
     ``num_col``, ``num_row`` and the HiGHS arrays ``col_cost``, ``col_lower``, ``col_upper``,

@@ -18,8 +18,9 @@ import numpy as np
 
 from ._validate import positive_int, positive_scalar
 from .rig import CameraRig, CameraState
+from .policy import MODES, ImprovedPolicy, cycle_inputs
 from .solve import Plan, braking_plan_accels, plan
-from .tracking import KalmanBank, paper_weights
+from .tracking import KalmanBank
 
 
 @dataclass(frozen=True)
@@ -74,12 +75,15 @@ class RecedingHorizon:
         Warm-start with the shifted previous plan (default: on when ``realtime``).
     tighten : bool
         Solve the stronger model with the paper's optimum (see :func:`build_milp`).
+    mode : {"paper", "improved"}
+        Observation policy (:mod:`camcoord_rs.policy`); ``policy`` tunes the improved one.
     """
 
     def __init__(self, rig: CameraRig, bank: KalmanBank, dt, horizon: int = 30, execute: int = 15,
                  state: CameraState | None = None, time_limit: float = 10.0, mip_rel_gap: float = 1e-4,
                  threads: int | None = None, backend: str = "rust", solver: str = "highs", realtime: bool = False,
-                 warm_start: bool | None = None, tighten: bool = True):
+                 warm_start: bool | None = None, tighten: bool = True, mode: str = "paper",
+                 policy: ImprovedPolicy | None = None):
         self.rig, self.bank = rig, bank
         self.dt = positive_scalar("dt", dt)
         if abs(self.dt - bank.dt) > 1e-12 * self.dt:
@@ -90,6 +94,9 @@ class RecedingHorizon:
             raise ValueError(f"execute: must be < horizon ({self.horizon}), got {self.execute}")
         self.state = CameraState.zeros(rig.m) if state is None else state
         rig.check_state(self.state)
+        if mode not in MODES:
+            raise ValueError(f"mode: must be one of {MODES}, got {mode!r}")
+        self.mode, self.policy = mode, policy
         self.realtime = bool(realtime)
         self.warm_start = self.realtime if warm_start is None else bool(warm_start)
         budget = self.execute * self.dt if self.realtime else time_limit
@@ -107,13 +114,14 @@ class RecedingHorizon:
         import time
 
         t0 = time.perf_counter()
-        pos, pos_cov = self.bank.forecast(self.horizon)
-        weights = paper_weights(pos_cov, backend=self.bank.backend)
+        pos, pos_cov, lam = self.bank.forecast(self.horizon, return_lambda_max=True)
+        inputs = cycle_inputs(self.mode, self.rig, pos, pos_cov, lam, self.execute, self.policy, self.bank.backend)
+        weights = inputs.pop("weights")
         self.last_problem = (self.state, pos, weights)
         starts = None
         if self.warm_start and self.current_plan is not None:
             starts = {"previous": shifted_accels(self.rig, self.current_plan, self._k, self.dt)}
-        new = plan(self.rig, self.state, pos, weights, self.dt, warm_starts=starts, **self.plan_options)
+        new = plan(self.rig, self.state, pos, weights, self.dt, warm_starts=starts, **inputs, **self.plan_options)
         self.current_plan, self._k = new, 0
         self.cycles.append(CycleRecord(self.steps_done, new.status, new.source, new.objective, new.solver_objective,
                                        new.bound, new.gap, new.solve_time, time.perf_counter() - t0))

@@ -10,7 +10,7 @@ import numpy as np
 from . import _core
 from ._numpy import geometry as _np_geometry
 from ._numpy import milp as _np_milp
-from ._validate import backend_name, positive_scalar, positive_weights
+from ._validate import backend_name, finite_array, positive_scalar, positive_weights
 from .geometry import _objects
 from .layout import MilpLayout
 from .rig import CameraRig, CameraState
@@ -81,7 +81,8 @@ class MilpModel:
             raise RuntimeError("HiGHS rejected the model in passModel")
         return h
 
-    def solution_from_trajectory(self, angles, rates, accels, weights, fov, fov_margin: float) -> np.ndarray:
+    def solution_from_trajectory(self, angles, rates, accels, weights, fov, fov_margin: float,
+                                 look_margin=None, max_looks: int = 1) -> np.ndarray:
         """A full column vector for a camera trajectory (each (m, p, 2)): the continuous values,
         every b that the trajectory's geometry allows (|ε| ≤ ν/2 − margin on this model's
         angles), and b̃ = 1 at each object's best-weighted seen step. Feasible for the model
@@ -93,14 +94,19 @@ class MilpModel:
         for q, values in enumerate((angles, rates, accels)):
             x[lay.cont(i, a, q, k)] = np.transpose(values, (0, 2, 1))
         half = 0.5 * np.asarray(fov)[:, None, None, :] - fov_margin
+        if look_margin is not None:
+            half = half - np.asarray(look_margin)[..., None]
         eps = np.abs(self.angles - angles[:, None, :, :])
         b = np.all(eps <= half, axis=-1) & (self.col_upper[lay.b(*np.ix_(np.arange(m), np.arange(n), np.arange(p)))] > 0)
         x[lay.b(*np.ix_(np.arange(m), np.arange(n), np.arange(p)))] = b
         seen = b.any(axis=0)  # (n, p)
         if n:
-            best = np.argmax(np.where(seen, weights, -np.inf), axis=1)
-            hit = seen.any(axis=1)
-            x[lay.bt(np.arange(n)[hit], best[hit])] = 1.0
+            # b̃ = 1 at each object's max_looks best-weighted seen steps, the (40) limit
+            order = np.argsort(-np.where(seen, weights, -np.inf), axis=1, kind="stable")[:, :max_looks]
+            j = np.repeat(np.arange(n), order.shape[1])
+            k = order.ravel()
+            keep = seen[j, k]
+            x[lay.bt(j[keep], k[keep])] = 1.0
         return x
 
     def write_mps(self, path, minimize: bool = False) -> Path:
@@ -122,6 +128,8 @@ def build_milp(
     camera_positions=None,
     fov_margin: float = DEFAULT_FOV_MARGIN,
     tighten: bool = True,
+    look_margin=None,
+    max_looks: int = 1,
 ) -> MilpModel:
     """Assemble the MILP of SPEC §5 for one planning cycle.
 
@@ -147,6 +155,12 @@ def build_milp(
         the big-M of every field-of-view row come from the reachable range of that step, and
         every b whose object no reachable angle can see is fixed to 0. The optimum is the same
         as the paper's model as written (``tighten=False``); the LP relaxation is much tighter.
+    look_margin : (m, n, p) array, optional
+        A further margin (rad, ≥ 0) per look, e.g. the object's predicted angular uncertainty
+        seen from that camera: planned looks then keep the object that far inside the view.
+        Looks whose view shrinks to nothing are fixed to 0.
+    max_looks : int
+        Steps at which each object may pay off per cycle, the right-hand side of (40) (paper: 1).
 
     Returns
     -------
@@ -165,13 +179,22 @@ def build_milp(
     if not 0 <= fov_margin < 0.5 * rig.fov.min():
         raise ValueError(f"fov_margin: must lie in [0, {0.5 * rig.fov.min()}) (half the smallest view), got {fov_margin}")
     initial = state.stacked()
+    lm = None
+    if look_margin is not None:
+        lm = finite_array("look_margin", look_margin, (rig.m, n, p))
+        if np.any(lm < 0):
+            raise ValueError("look_margin: must be >= 0")
+    from ._validate import positive_int
+
+    max_looks = positive_int("max_looks", max_looks)
     if backend == "rust":
-        arrays = _core.build_milp(cams, rig.mount, rig.fov, rig.bounds, initial, obj, w, dt, fov_margin, bool(tighten))
+        arrays = _core.build_milp(cams, rig.mount, rig.fov, rig.bounds, initial, obj, w, dt, fov_margin, bool(tighten), lm,
+                                  max_looks)
     else:
         angles, viewable = _np_geometry.local_angles(cams, rig.mount, obj)
         angles = _np_geometry.unwrap_azimuth(angles, state.angles[:, 1])
         reach = _np_milp.reachable_angles(rig.bounds, initial, dt, p) if tighten else None
-        arrays = _np_milp.build(angles, viewable, w, rig.fov, rig.bounds, initial, dt, fov_margin, reach)
+        arrays = _np_milp.build(angles, viewable, w, rig.fov, rig.bounds, initial, dt, fov_margin, reach, lm, max_looks)
     return MilpModel(layout=MilpLayout(rig.m, n, p), **arrays)
 
 

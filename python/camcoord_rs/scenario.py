@@ -16,8 +16,9 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from .policy import MODES
+
 SOLVERS = ("highs", "glpk")
-MODES = ("paper",)
 
 
 class ScenarioError(ValueError):
@@ -63,6 +64,10 @@ _SCHEMA: dict[str, tuple[str, type, Any, str]] = {
     "planner.mode": ("mode", str, lambda v: v in MODES, f"one of {MODES}"),
     "planner.realtime": ("realtime", bool, lambda v: isinstance(v, bool), "true or false"),
     "planner.tighten": ("tighten", bool, lambda v: isinstance(v, bool), "true or false"),
+    "planner.late_weight": ("late_weight", float, lambda v: 0 < v <= 1, "in (0, 1] (improved mode)"),
+    "planner.margin_sigmas": ("margin_sigmas", float, _non_negative, ">= 0 (improved mode)"),
+    "planner.max_margin_fraction": ("max_margin_fraction", float, lambda v: 0 <= v < 1, "in [0, 1) (improved mode)"),
+    "planner.max_looks": ("max_looks", int, _positive, ">= 1 (improved mode)"),
     "solver.name": ("solver", str, lambda v: v in SOLVERS, f"one of {SOLVERS}"),
     "solver.time_limit": ("time_limit", float, _positive, "> 0 (seconds per planning cycle)"),
     "solver.mip_rel_gap": ("mip_rel_gap", float, lambda v: 0 <= v < 1, "in [0, 1)"),
@@ -100,6 +105,10 @@ class Scenario:
     mode: str = "paper"
     realtime: bool = False
     tighten: bool = True
+    late_weight: float = 0.05
+    margin_sigmas: float = 1.0
+    max_margin_fraction: float = 0.6
+    max_looks: int = 1
     solver: str = "highs"
     time_limit: float = 10.0
     mip_rel_gap: float = 1e-4
@@ -131,6 +140,12 @@ class Scenario:
         import tomli_w
 
         return tomli_w.dumps(self.to_dict())
+
+    def policy(self):
+        """The improved mode's :class:`~camcoord_rs.policy.ImprovedPolicy` from the [planner] keys."""
+        from .policy import ImprovedPolicy
+
+        return ImprovedPolicy(self.late_weight, self.margin_sigmas, self.max_margin_fraction, self.max_looks)
 
     def override(self, **changes) -> "Scenario":
         """A copy with fields replaced (validated again)."""

@@ -304,7 +304,7 @@ class _Prepared:
     rig: CameraRig
     state: CameraState
     objects: np.ndarray
-    weights: np.ndarray
+    value: object  # sees -> objective
     dt: float
     camera_positions: np.ndarray | None
     model: MilpModel
@@ -312,7 +312,23 @@ class _Prepared:
     start: np.ndarray | None
 
 
-def _candidate(rig, state, accels, dt, objects, weights, camera_positions, source) -> _Candidate | None:
+def _plan_valuer(weights: np.ndarray, max_looks: int):
+    """sees (m, n, p) -> the objective of (28) with (40)'s limit: each object pays its
+    ``max_looks`` best weights among the steps some camera sees it."""
+
+    def value(sees):
+        seen = sees.any(axis=0)
+        if seen.size == 0:
+            return 0.0
+        paid = np.where(seen, weights, 0.0)
+        if max_looks == 1:
+            return float(paid.max(axis=1).sum())
+        return float(np.sort(paid, axis=1)[:, -max_looks:].sum())
+
+    return value
+
+
+def _candidate(rig, state, accels, dt, objects, value, camera_positions, source) -> _Candidate | None:
     """The trajectory of ``accels`` (step 0 set to the state's), or None if it is not valid."""
     accels = np.clip(np.array(accels, dtype=np.float64), rig.accel_limits[:, None, :, 0],
                      rig.accel_limits[:, None, :, 1])
@@ -321,11 +337,11 @@ def _candidate(rig, state, accels, dt, objects, weights, camera_positions, sourc
     if kinematic_violation(rig, state, angles, rates, accels, dt) > PLAN_TOLERANCE:
         return None
     sees = in_view(rig, angles, objects, camera_positions)
-    return _Candidate(angles, rates, accels, sees, plan_value(sees, weights), source)
+    return _Candidate(angles, rates, accels, sees, value(sees), source)
 
 
 def _prepare(rig, state, objects, weights, dt, time_limit, mip_rel_gap, solver, backend, camera_positions,
-             fov_margin, tighten=True, warm_starts=None) -> _Prepared:
+             fov_margin, tighten=True, warm_starts=None, look_margin=None, max_looks=1) -> _Prepared:
     backend_name(backend)
     positive_scalar("time_limit", time_limit)
     if solver not in SOLVERS:
@@ -333,7 +349,7 @@ def _prepare(rig, state, objects, weights, dt, time_limit, mip_rel_gap, solver, 
     if not 0 <= float(mip_rel_gap) < 1:
         raise ValueError(f"mip_rel_gap: must lie in [0, 1), got {mip_rel_gap}")
     model = build_milp(rig, state, objects, weights, dt, backend=backend, camera_positions=camera_positions,
-                       fov_margin=fov_margin, tighten=tighten)
+                       fov_margin=fov_margin, tighten=tighten, look_margin=look_margin, max_looks=max_looks)
     dt = float(dt)
     lay = model.layout
     objects = np.asarray(objects, dtype=np.float64)
@@ -341,7 +357,8 @@ def _prepare(rig, state, objects, weights, dt, time_limit, mip_rel_gap, solver, 
     cams = None if camera_positions is None else np.asarray(camera_positions, dtype=np.float64)
     # The braking plan is the fallback, and the proof that a valid plan exists at all: braking
     # as hard as the limits allow is the best any plan can do to stay inside the bounds.
-    brake = _candidate(rig, state, braking_plan_accels(rig, state, lay.p, dt), dt, objects, weights, cams, "fallback")
+    value = _plan_valuer(weights, max_looks)
+    brake = _candidate(rig, state, braking_plan_accels(rig, state, lay.p, dt), dt, objects, value, cams, "fallback")
     if brake is None:
         accels = braking_plan_accels(rig, state, lay.p, dt)
         raise ValueError(_hopeless_state_message(rig, state, *integrate(state, accels, dt)))
@@ -350,13 +367,14 @@ def _prepare(rig, state, objects, weights, dt, time_limit, mip_rel_gap, solver, 
         accels = np.asarray(accels, dtype=np.float64)
         if accels.shape != (lay.m, lay.p, 2):
             raise ValueError(f"warm_starts: {name!r} must have shape {(lay.m, lay.p, 2)}, got {accels.shape}")
-        cand = _candidate(rig, state, accels, dt, objects, weights, cams, f"warm_start:{name}")
+        cand = _candidate(rig, state, accels, dt, objects, value, cams, f"warm_start:{name}")
         if cand is not None and cand.value > best.value:
             best = cand
     start = None
     if best.value > 0:
-        start = model.solution_from_trajectory(best.angles, best.rates, best.accels, weights, rig.fov, fov_margin)
-    return _Prepared(rig, state, objects, weights, dt, cams, model, best, start)
+        start = model.solution_from_trajectory(best.angles, best.rates, best.accels, weights, rig.fov, fov_margin,
+                                               look_margin, max_looks)
+    return _Prepared(rig, state, objects, value, dt, cams, model, best, start)
 
 
 def _finish(prep: _Prepared, result: SolverResult) -> Plan:
@@ -372,7 +390,7 @@ def _finish(prep: _Prepared, result: SolverResult) -> Plan:
         # Re-integrate from the solver's accelerations (clipped into their bounds): the
         # dynamics then hold to rounding, not to the solver's feasibility tolerance.
         cand = _candidate(rig, state, np.transpose(x[lay.cont(i, a, 2, k)], (0, 2, 1)), dt, prep.objects,
-                          prep.weights, prep.camera_positions, "solver")
+                          prep.value, prep.camera_positions, "solver")
         if cand is not None and cand.value >= inc.value:
             looks = x[lay.b(*np.ix_(np.arange(m), np.arange(n), np.arange(p)))] > 0.5
             return Plan(cand.angles, cand.rates, cand.accels, cand.sees, looks, cand.value, result.objective,
@@ -404,6 +422,8 @@ def plan(
     solver: str = "highs",
     tighten: bool = True,
     warm_starts: dict | None = None,
+    look_margin=None,
+    max_looks: int = 1,
 ) -> Plan:
     """Plan every camera's pan/tilt trajectory for one cycle (SPEC §5).
 
@@ -431,6 +451,9 @@ def plan(
         Candidate accelerations (e.g. the previous plan shifted by the executed steps). The
         best valid one is handed to the solver as its starting incumbent, and returned instead
         of the solver's plan when it earns more (``plan.source == "warm_start:<name>"``).
+    look_margin, max_looks
+        Per-look margins inside the view and looks paid per object per cycle (see
+        :func:`build_milp`); ``plan.objective`` then counts ``max_looks`` looks per object.
 
     Returns
     -------
@@ -446,7 +469,7 @@ def plan(
     """
     t0 = time.perf_counter()
     prep = _prepare(rig, state, objects, weights, dt, time_limit, mip_rel_gap, solver, backend, camera_positions,
-                    fov_margin, tighten, warm_starts)
+                    fov_margin, tighten, warm_starts, look_margin, max_looks)
     left = time_limit - (time.perf_counter() - t0) - FINISH_RESERVE
     if left <= 1e-3:
         result = SolverResult("skipped: no time left after preprocessing", None, np.nan, np.nan, np.inf, 0.0)

@@ -106,6 +106,12 @@ pub struct MilpInput<'a> {
     /// Planned looks keep |ε| ≤ ν/2 − margin, so that the solver's feasibility tolerance and
     /// rounding never turn a planned look into one just outside the view (0 ≤ margin < ν/2).
     pub margin: f64,
+    /// `Some((m, n, p))` extra margin per look (e.g. the object's predicted angular
+    /// uncertainty), added to `margin` on both axes; a look whose view shrinks to nothing is
+    /// fixed to 0.
+    pub look_margin: Option<&'a [f64]>,
+    /// Right-hand side of (40): how many steps each object may pay off per cycle (paper: 1).
+    pub max_looks: f64,
     /// (m, 3, 2, 2) bounds: quantity (angle, rate, accel) × axis (φ, θ) × (lower, upper).
     pub bounds: &'a [f64],
     /// (m, 3, 2) current state: quantity × axis.
@@ -178,6 +184,9 @@ pub fn big_m(o: f64, x_lo: f64, x_hi: f64, half_fov: f64) -> (f64, f64) {
     let below = (x_hi - o - half_fov).max(half_fov);
     (above, below)
 }
+
+/// Smallest half view (rad) a look may be planned with.
+pub const MIN_HALF_VIEW: f64 = 1e-6;
 
 /// Minimum number of (camera, object) pairs per parallel task.
 const PAIRS_PER_TASK: usize = 32;
@@ -419,12 +428,15 @@ fn b_columns(
         (((&mut [i32], &mut [f64]), (&mut [i32], &mut [f64])), (&mut [i32], (&mut [f64], &mut [f64]))),
     )| {
         let (i, j) = (pair / n, pair % n);
-        let half = [0.5 * input.fov[2 * i] - input.margin, 0.5 * input.fov[2 * i + 1] - input.margin];
         let mut w = Writer { idx, val, pos: 0, base: base + pair * 5 * p };
         for k in 0..p {
             let t = pair * p + k;
             integrality[k] = 1;
-            let mut reachable = true;
+            let extra = input.look_margin.map_or(0.0, |lm| lm[t]);
+            let shrunk = [0.5 * input.fov[2 * i] - input.margin - extra, 0.5 * input.fov[2 * i + 1] - input.margin - extra];
+            // a view shrunk to (almost) nothing admits no look; its rows stay well scaled
+            let mut reachable = shrunk[0] > MIN_HALF_VIEW && shrunk[1] > MIN_HALF_VIEW;
+            let half = [shrunk[0].max(MIN_HALF_VIEW), shrunk[1].max(MIN_HALF_VIEW)];
             for axis in 0..2 {
                 let o = input.angles[2 * t + axis];
                 let (x_lo, x_hi) = angle_bounds(input, i, axis, k);
@@ -440,8 +452,9 @@ fn b_columns(
                 row_upper[r] = half[axis] + m_above - o;
                 row_upper[r + 1] = half[axis] + m_below + o;
             }
-            // The paper's model (reach = None) keeps every geometrically viewable b free.
-            upper[k] = if input.viewable[t] && (input.reach.is_none() || reachable) { 1.0 } else { 0.0 };
+            // The paper's model (no reach, no look margins) keeps every geometrically viewable b free.
+            let free = if input.reach.is_none() && input.look_margin.is_none() { true } else { reachable };
+            upper[k] = if input.viewable[t] && free { 1.0 } else { 0.0 };
             w.push(lay.couple_row(j, k), -1.0);
             ends[k] = w.end();
         }
@@ -497,7 +510,7 @@ fn bt_columns(
         row_lower[r] = f64::NEG_INFINITY;
     }
     for j in 0..n {
-        row_upper[lay.once_row(j) - first_row] = 1.0;
+        row_upper[lay.once_row(j) - first_row] = input.max_looks;
     }
 }
 
@@ -527,7 +540,7 @@ mod tests {
     fn sizes_match_the_paper() {
         let dims = Dims { m: 2, n: 3, p: 5 };
         let (angles, viewable, weights, fov, bounds, initial) = small_input(dims);
-        let model = build(&MilpInput { dims, dt: 0.02, angles: &angles, viewable: &viewable, weights: &weights, fov: &fov, margin: 0.0, bounds: &bounds, initial: &initial, reach: None });
+        let model = build(&MilpInput { dims, dt: 0.02, angles: &angles, viewable: &viewable, weights: &weights, fov: &fov, margin: 0.0, look_margin: None, max_looks: 1.0, bounds: &bounds, initial: &initial, reach: None });
         let (m, n, p) = (2, 3, 5);
         assert_eq!(model.num_col, 6 * m * p + (m + 1) * n * p);
         assert_eq!(model.num_row, 4 * m * n * p + n * p + n + 4 * m * (p - 1));
@@ -602,7 +615,7 @@ mod tests {
         // x = current state everywhere, all binaries 0: the free incumbent of SPEC §5.
         let dims = Dims { m: 2, n: 2, p: 4 };
         let (angles, viewable, weights, fov, bounds, initial) = small_input(dims);
-        let model = build(&MilpInput { dims, dt: 0.02, angles: &angles, viewable: &viewable, weights: &weights, fov: &fov, margin: 0.0, bounds: &bounds, initial: &initial, reach: None });
+        let model = build(&MilpInput { dims, dt: 0.02, angles: &angles, viewable: &viewable, weights: &weights, fov: &fov, margin: 0.0, look_margin: None, max_looks: 1.0, bounds: &bounds, initial: &initial, reach: None });
         let x = vec![0.0; model.num_col];
         let mut activity = vec![0.0; model.num_row];
         for c in 0..model.num_col {

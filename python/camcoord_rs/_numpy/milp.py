@@ -40,9 +40,15 @@ def reachable_angles(bounds, initial, dt: float, p: int) -> np.ndarray:
     return out
 
 
-def build(angles, viewable, weights, fov, bounds, initial, dt: float, fov_margin: float, reach=None) -> dict:
+#: Smallest half view (rad) a look may be planned with (``milp::MIN_HALF_VIEW``).
+MIN_HALF_VIEW = 1e-6
+
+
+def build(angles, viewable, weights, fov, bounds, initial, dt: float, fov_margin: float, reach=None,
+          look_margin=None, max_looks: int = 1) -> dict:
     """Arrays of the model; inputs as in ``milp::MilpInput`` (angles already unwrapped);
-    ``reach`` (m, 2, p, 2) tightens the angle bounds, big-M and b's as in Rust."""
+    ``reach`` (m, 2, p, 2) tightens the angle bounds, big-M and b's as in Rust; ``look_margin``
+    (m, n, p) shrinks each look's view further."""
     m, n, p = viewable.shape
     lay = MilpLayout(m, n, p)
     inf = np.inf
@@ -89,12 +95,17 @@ def build(angles, viewable, weights, fov, bounds, initial, dt: float, fov_margin
     o = angles  # (m, n, p, 2)
     x_col = lay.cont(i4, a4, 0, k4)  # (m, 1, p, 2)
     x_col = np.broadcast_to(x_col, o.shape)
-    half = 0.5 * fov[:, None, None, :] - fov_margin
+    shrunk = 0.5 * fov[:, None, None, :] - fov_margin
+    if look_margin is not None:
+        shrunk = shrunk - look_margin[..., None]
+    shrunk = np.broadcast_to(shrunk, o.shape)
+    half = np.maximum(shrunk, MIN_HALF_VIEW)
     x_lo, x_hi = col_lower[x_col], col_upper[x_col]
     m_above, m_below = big_m(o, x_lo, x_hi, half)
     possible = viewable
-    if reach is not None:  # some reachable angle puts the object inside the (shrunk) view
-        possible = viewable & np.all((o - x_hi <= half) & (x_lo - o <= half), axis=-1)
+    if reach is not None or look_margin is not None:
+        # a view shrunk to nothing admits no look; with reach, some reachable angle must see it
+        possible = viewable & np.all((o - x_hi <= half) & (x_lo - o <= half) & (shrunk > MIN_HALF_VIEW), axis=-1)
     col_upper[cb] = possible.astype(np.float64)
     r0 = lay.fov_row(i4, j4, k4, a4, 0)
     r1 = lay.fov_row(i4, j4, k4, a4, 1)
@@ -110,7 +121,7 @@ def build(angles, viewable, weights, fov, bounds, initial, dt: float, fov_margin
     add(lay.couple_row(jb, kb), cb, -1.0)
     add(lay.couple_row(jt, kt), ct, 1.0)
     add(lay.once_row(jt), ct, 1.0)
-    row_upper[lay.once_row(np.arange(n))] = 1.0
+    row_upper[lay.once_row(np.arange(n))] = float(max_looks)
 
     # --- dynamics (1)-(4): x[k+1] - x[k] - dt v[k] - dt²/2 a[k] = 0, v[k+1] - v[k] - dt a[k] = 0
     if p > 1:

@@ -122,7 +122,7 @@ fn unwrap_azimuth<'py>(
 ///
 /// Returns a dict with the HiGHS arrays, `num_col` and `num_row`.
 #[pyfunction]
-#[pyo3(signature = (camera_positions, mount, fov, bounds, initial, objects, weights, dt, fov_margin, tighten=false))]
+#[pyo3(signature = (camera_positions, mount, fov, bounds, initial, objects, weights, dt, fov_margin, tighten=false, look_margin=None, max_looks=1))]
 #[allow(clippy::too_many_arguments)]
 fn build_milp<'py>(
     py: Python<'py>,
@@ -136,6 +136,8 @@ fn build_milp<'py>(
     dt: f64,
     fov_margin: f64,
     tighten: bool,
+    look_margin: Option<PyReadonlyArray3<'py, f64>>,
+    max_looks: usize,
 ) -> PyResult<Bound<'py, PyDict>> {
     check_shape("mount", mount.shape(), &[None, Some(2)])?;
     let dims = dims_of(&camera_positions, &objects, mount.shape()[0])?;
@@ -156,6 +158,18 @@ fn build_milp<'py>(
         )));
     }
     let (fov_s, bnd, ini, w) = (contiguous(&fov), contiguous(&bounds), contiguous(&initial), contiguous(&weights));
+    if let Some(lm) = &look_margin {
+        check_shape("look_margin", lm.shape(), &[Some(m), Some(n), Some(p)])?;
+    }
+    let lm = look_margin.as_ref().map(contiguous);
+    if max_looks < 1 {
+        return Err(PyValueError::new_err("max_looks: must be >= 1"));
+    }
+    if let Some(lm) = &lm {
+        if let Some(bad) = lm.iter().find(|v| !(v.is_finite() && **v >= 0.0)) {
+            return Err(PyValueError::new_err(format!("look_margin: must be finite and >= 0, got {bad}")));
+        }
+    }
 
     let (model, angles, viewable) = py.detach(|| {
         let mut angles = vec![0.0; m * n * p * 2];
@@ -171,6 +185,8 @@ fn build_milp<'py>(
             weights: &w,
             fov: &fov_s,
             margin: fov_margin,
+            look_margin: lm.as_deref(),
+            max_looks: max_looks as f64,
             bounds: &bnd,
             initial: &ini,
             reach: reach.as_deref(),
