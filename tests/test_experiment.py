@@ -112,3 +112,15 @@ def test_report_states_measured_numbers_for_every_run(run_dir, tmp_path):
     figs = list((tmp_path / "figures" / "paper-reproduction").glob("highs_*.png"))
     assert len(figs) == 6
     assert "](figures/paper-reproduction/highs_fig6_max_lambda_max.png)" in text
+
+
+def test_capacity_study_writes_figure_table_and_json(tmp_path, capsys):
+    assert main(["capacity", "--objects", "2", "3", "--seeds", "0", "--steps", "32", "--first", "10",
+                 "--out", str(tmp_path), "--quiet"]) == 0
+    doc = json.loads((tmp_path / "capacity.json").read_text())
+    assert {(r["mode"], r["objects"]) for r in doc["rows"]} == {(m, n) for m in ("paper", "improved") for n in (2, 3)}
+    for r in doc["rows"]:
+        assert r["metric"] > 0 and r["cycles"] == 3
+        assert r["max_cycle_wall_time"] < 3 * 0.3  # the realtime budget, not the 10 s limit (noise allowed)
+    assert (tmp_path / "capacity.png").read_bytes()[:4] == b"\x89PNG"
+    assert "| 3 |" in (tmp_path / "capacity.md").read_text()

@@ -74,6 +74,25 @@ def _bench(args) -> int:
     return 0
 
 
+def _capacity(args) -> int:
+    from .capacity import capacity_table, run_capacity, write_capacity
+
+    scenario = load_scenario(args.scenario or paper_scenario_path())
+    scenario = apply_overrides(scenario, [f"run.steps={args.steps}", *(args.set or [])])
+
+    def progress(row):
+        if not args.quiet:
+            print(f"{row['mode']:>8} {row['objects']:>3} objects seed {row['seed']}: metric {row['metric']:.4g} "
+                  f"(median cycle {row['median_cycle_wall_time']:.3f} s)", file=sys.stderr, flush=True)
+
+    rows = run_capacity(scenario, args.objects, args.seeds, args.modes, first=args.first, jobs=args.jobs,
+                        progress=progress)
+    write_capacity(rows, Path(args.out))
+    print(capacity_table(rows))
+    print(f"wrote {Path(args.out) / 'capacity.png'}, capacity.json, capacity.md")
+    return 0
+
+
 def _report(args) -> int:
     from .report import write_report
 
@@ -128,6 +147,20 @@ def build_parser() -> argparse.ArgumentParser:
     be.add_argument("--from-json", help="table from `pytest benches/ --benchmark-json FILE` instead of timing")
     be.add_argument("--quiet", action="store_true", help="no per-measurement lines")
     be.set_defaults(func=_bench)
+
+    ca = sub.add_parser("capacity", help="tracking metric against the object count, paper vs improved mode, realtime",
+                        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    ca.add_argument("--objects", type=int, nargs="+", default=list(range(5, 65, 5)), help="object counts")
+    ca.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3], help="seeds per count")
+    ca.add_argument("--modes", nargs="+", choices=MODES, default=list(MODES), help="planner modes")
+    ca.add_argument("--steps", type=int, default=1000, help="simulated steps per run")
+    ca.add_argument("--first", type=int, default=200, help="first step of the metric window")
+    ca.add_argument("--jobs", type=int, default=1, help="simulations run in parallel (processes)")
+    ca.add_argument("--scenario", help="scenario TOML file (default: the shipped paper.toml)")
+    ca.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE", help="override a scenario key")
+    ca.add_argument("--out", default=".", help="output folder")
+    ca.add_argument("--quiet", action="store_true", help="no per-run lines")
+    ca.set_defaults(func=_capacity)
 
     rp = sub.add_parser("report", help="write the paper-reproduction report from experiment folders")
     rp.add_argument("--run", action="append", required=True, metavar="LABEL=FOLDER",

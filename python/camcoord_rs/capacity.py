@@ -1,0 +1,119 @@
+"""How many objects a rig keeps tracked: the paper scenario for many object counts, several
+seeds, paper vs improved mode, each cycle bounded by its real-time budget (``camcoord capacity``).
+
+Tracking metric: the 95th percentile over steps ``first``..``steps`` of metric (52), max λ_max(P);
+an object count is tracked for a seed when it is ≤ 10 (:data:`TRACKED`).
+"""
+
+from __future__ import annotations
+
+import json
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from .report import TRACKED
+from .scenario import Scenario
+
+
+def _one(args) -> dict:
+    from .experiment import simulate
+
+    scenario, mode, n, seed, first = args
+    sc = replace(scenario, mode=mode, realtime=True)
+    run = simulate(sc, n, seed)
+    lam = np.asarray(run.series["max_lambda_max"][first - 1:])
+    walls = [c.wall_time for c in run.cycles]
+    return {"mode": mode, "objects": n, "seed": seed, "metric": float(np.percentile(lam, 95)),
+            "median_cycle_wall_time": float(np.median(walls)), "max_cycle_wall_time": float(np.max(walls)),
+            "fallback_cycles": sum(c.source == "fallback" for c in run.cycles), "cycles": len(run.cycles)}
+
+
+def run_capacity(scenario: Scenario, counts, seeds, modes=("paper", "improved"), first: int = 200, jobs: int = 1,
+                 progress=None) -> list[dict]:
+    """One realtime closed-loop simulation per (mode, count, seed); returns a row for each."""
+    if first > scenario.steps:
+        raise ValueError(f"first: the metric window starts at step {first}, after the last step {scenario.steps}")
+    tasks = [(scenario, mode, int(n), int(seed), first) for mode in modes for n in counts for seed in seeds]
+    rows = []
+    if jobs > 1:
+        with ProcessPoolExecutor(max_workers=jobs) as pool:
+            for row in pool.map(_one, tasks):
+                rows.append(row)
+                if progress:
+                    progress(row)
+    else:
+        for t in tasks:
+            rows.append(_one(t))
+            if progress:
+                progress(rows[-1])
+    return rows
+
+
+def summary(rows: list[dict]) -> dict:
+    """mode -> count -> {median, min, max, tracked (seeds), seeds}."""
+    out: dict = {}
+    for r in rows:
+        out.setdefault(r["mode"], {}).setdefault(r["objects"], []).append(r["metric"])
+    return {mode: {n: {"median": float(np.median(v)), "min": float(min(v)), "max": float(max(v)),
+                       "tracked": int(sum(x <= TRACKED for x in v)), "seeds": len(v)}
+                   for n, v in sorted(by_n.items())}
+            for mode, by_n in out.items()}
+
+
+def capacity_figure(rows: list[dict], path: Path) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    summ = summary(rows)
+    fig, ax = plt.subplots(figsize=(7.5, 4.5), dpi=120)
+    for mode, color in zip(summ, ("tab:red", "tab:blue", "tab:green")):
+        ns = sorted(summ[mode])
+        med = [summ[mode][n]["median"] for n in ns]
+        lo = [summ[mode][n]["min"] for n in ns]
+        hi = [summ[mode][n]["max"] for n in ns]
+        ax.fill_between(ns, lo, hi, color=color, alpha=0.15)
+        ax.plot(ns, med, "o-", color=color, label=f"{mode} mode (median, band = min–max over seeds)")
+        xs = [r["objects"] for r in rows if r["mode"] == mode]
+        ys = [r["metric"] for r in rows if r["mode"] == mode]
+        ax.plot(xs, ys, ".", color=color, alpha=0.5, ms=4)
+    ax.axhline(TRACKED, color="grey", ls="--", lw=1, label=f"tracked: ≤ {TRACKED:g}")
+    ax.set_yscale("log")
+    ax.set_xlabel("objects")
+    ax.set_ylabel("95th percentile of max λ_max(P)")
+    ax.set_title("Tracking capacity of two cameras, real-time planning (0.3 s per cycle)")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
+def capacity_table(rows: list[dict]) -> str:
+    summ = summary(rows)
+    modes = list(summ)
+    counts = sorted({n for m in modes for n in summ[m]})
+    head = "| objects | " + " | ".join(f"{m}: median (min–max), tracked seeds" for m in modes) + " |"
+    lines = [head, "|---:|" + "---|" * len(modes)]
+    for n in counts:
+        cells = []
+        for m in modes:
+            c = summ[m].get(n)
+            cells.append("–" if c is None else f"{c['median']:.3g} ({c['min']:.3g}–{c['max']:.3g}), {c['tracked']}/{c['seeds']}")
+        lines.append(f"| {n} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def write_capacity(rows: list[dict], out_dir: Path) -> dict:
+    out_dir.mkdir(parents=True, exist_ok=True)
+    doc = {"rows": rows, "summary": {m: {str(n): v for n, v in s.items()} for m, s in summary(rows).items()},
+           "tracked_threshold": TRACKED}
+    (out_dir / "capacity.json").write_text(json.dumps(doc, indent=1))
+    capacity_figure(rows, out_dir / "capacity.png")
+    (out_dir / "capacity.md").write_text(capacity_table(rows) + "\n")
+    return doc
