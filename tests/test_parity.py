@@ -192,3 +192,19 @@ def test_milp_with_look_margins_and_several_looks_agrees(m, n, p):
     for name in ("a_value", "col_lower", "col_upper", "row_lower", "row_upper", "col_cost"):
         close(getattr(r, name), getattr(q, name))
     assert np.all(r.row_upper[r.layout.once_row(np.arange(n))] == 3)
+
+
+@pytest.mark.parametrize("m,n,p,restarts", [(1, 1, 2, 0), (2, 6, 30, 3), (3, 4, 9, 2), (2, 0, 5, 1)])
+def test_greedy_plan_agrees(m, n, p, restarts):
+    from camcoord_rs.solve import greedy_accels
+
+    rig = paper_rig(m, seed=m)
+    obj = objects_near(rig, n, p, seed=n + p)
+    w = weights_for(n, p, seed=p)
+    state = random_state(rig, seed=m + n)
+    model = cc.build_milp(rig, state, obj, w, 0.02)
+    lm = np.full((m, n, p), 0.01)
+    for look_margin in (None, lm):
+        a = greedy_accels(model, rig, state, w, 0.02, 1e-6, look_margin, 2, "rust", restarts=restarts, seed=7)
+        b = greedy_accels(model, rig, state, w, 0.02, 1e-6, look_margin, 2, "numpy", restarts=restarts, seed=7)
+        close(a, b)

@@ -82,7 +82,10 @@ def test_fallback_when_solver_fails_is_the_braking_plan(monkeypatch):
         return solve_mod.SolverResult("error: simulated crash", None, np.nan, np.nan, np.inf, 0.0)
 
     monkeypatch.setattr(solve_mod, "solve_model", broken)
-    plan = cc.plan(rig, state, obj, w, DT)
+    greedy = cc.plan(rig, state, obj, w, DT)  # the greedy start is the better fallback
+    assert greedy.status.startswith("fallback:error") and greedy.source in ("warm_start:greedy", "fallback")
+    assert_plan_valid(greedy, rig, state, obj, DT)
+    plan = cc.plan(rig, state, obj, w, DT, greedy=False)
     assert plan.status.startswith("fallback:error")
     assert plan.source == "fallback"
     assert_plan_valid(plan, rig, state, obj, DT)
@@ -211,3 +214,19 @@ def test_planned_looks_keep_their_margin_inside_the_view():
         eps = np.abs(angles[i, j, k] - plan.angles[i, k])
         assert np.all(eps <= rig.fov[i] / 2 - 0.05 + 1e-6), (i, j, k, eps)
     assert_plan_valid(plan, rig, state, obj, DT)
+
+
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(instances())
+def test_greedy_plan_is_kinematically_valid(instance):
+    from camcoord_rs.solve import greedy_accels
+
+    rig, state, objects, weights = instance
+    if hopeless(rig, state, objects.shape[1]) or objects.shape[0] == 0:
+        return
+    model = cc.build_milp(rig, state, objects, weights, DT)
+    acc = greedy_accels(model, rig, state, weights, DT, 1e-6, restarts=5)
+    angles, rates = cc.integrate(state, acc, DT)
+    # near an angle bound the greedy stops steering and brakes; braking can only fail where
+    # the state itself is hopeless, which is excluded above
+    assert cc.kinematic_violation(rig, state, angles, rates, acc, DT) <= 1e-6

@@ -55,3 +55,21 @@ def lambda_max(mats: F64) -> F64:
 
 def reachable_angles(bounds: F64, initial: F64, dt: float, steps: int) -> F64:
     """(m, 3, 2, 2), (m, 3, 2) -> (m, 2, steps, 2) outer bounds [lo, hi] of reachable angles."""
+
+def greedy_plan(
+    angles: F64,
+    allowed: npt.NDArray[np.bool_],
+    half: F64,
+    weights: F64,
+    max_looks: int,
+    bounds: F64,
+    initial: F64,
+    dt: float,
+    wait_penalty: float,
+    reverse: bool,
+    restarts: int,
+    alpha: float,
+    seed: int,
+) -> F64:
+    """(m, n, p, 2), (m, n, p), (m, n, p, 2), (n, p), int, (m, 3, 2, 2), (m, 3, 2), dt, penalty, reverse,
+    restarts, alpha, seed -> accelerations (m, p, 2) of the best greedy pass."""

@@ -10,6 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
+from . import _core
+from ._numpy import greedy as _np_greedy
 from ._validate import backend_name, positive_scalar
 from .geometry import in_view
 from .milp import DEFAULT_FOV_MARGIN, MilpModel, build_milp
@@ -41,7 +43,8 @@ class Plan:
     status : str
         ``"optimal"``, ``"time_limit"`` (incumbent at the time limit), another HiGHS limit
         (``"iteration_limit"``, ``"solution_limit"``, ``"interrupt"``, ...), or
-        ``"fallback:<reason>"`` when the braking plan was returned instead.
+        ``"fallback:<reason>"`` when the solver returned no usable solution and the best known
+        valid trajectory (``source``: a warm start, the greedy plan, or braking) was returned.
     source : str
         ``"solver"``; ``"warm_start:<name>"`` when a given starting trajectory earned more than
         the solver's answer; ``"fallback"`` for the braking plan.
@@ -340,8 +343,33 @@ def _candidate(rig, state, accels, dt, objects, value, camera_positions, source)
     return _Candidate(angles, rates, accels, sees, value(sees), source)
 
 
+#: Randomised greedy passes per cycle beside the deterministic one (~0.2 ms each at 2×20×30).
+GREEDY_RESTARTS = 100
+
+
+def greedy_accels(model: MilpModel, rig: CameraRig, state: CameraState, weights, dt: float, fov_margin: float,
+                  look_margin=None, max_looks: int = 1, backend: str = "rust", wait_penalty: float = 0.1,
+                  reverse: bool = False, restarts: int = GREEDY_RESTARTS, alpha: float = 0.3,
+                  seed: int = 0) -> np.ndarray:
+    """Accelerations (m, p, 2) of the greedy plan for ``model``'s cycle: camera by camera, steer to
+    the reachable look that pays most per step waited, repeat; then brake. The best of one
+    deterministic pass and ``restarts`` randomised ones (each pick among the looks within
+    ``alpha`` of the best). Computed in Rust in a few milliseconds at the paper's sizes."""
+    lay = model.layout
+    half = np.broadcast_to(0.5 * rig.fov[:, None, None, :] - fov_margin, (lay.m, lay.n, lay.p, 2))
+    if look_margin is not None:
+        half = half - np.asarray(look_margin)[..., None]
+    half = np.ascontiguousarray(half)
+    allowed = model.col_upper[lay.b(*np.ix_(np.arange(lay.m), np.arange(lay.n), np.arange(lay.p)))] > 0
+    args = (model.angles, allowed, half, np.asarray(weights, dtype=np.float64), int(max_looks), rig.bounds,
+            state.stacked(), float(dt), float(wait_penalty), bool(reverse), int(restarts), float(alpha), int(seed))
+    if backend == "rust":
+        return _core.greedy_plan(*args)
+    return _np_greedy.greedy_best(*args)
+
+
 def _prepare(rig, state, objects, weights, dt, time_limit, mip_rel_gap, solver, backend, camera_positions,
-             fov_margin, tighten=True, warm_starts=None, look_margin=None, max_looks=1) -> _Prepared:
+             fov_margin, tighten=True, warm_starts=None, look_margin=None, max_looks=1, greedy=True) -> _Prepared:
     backend_name(backend)
     positive_scalar("time_limit", time_limit)
     if solver not in SOLVERS:
@@ -363,7 +391,10 @@ def _prepare(rig, state, objects, weights, dt, time_limit, mip_rel_gap, solver, 
         accels = braking_plan_accels(rig, state, lay.p, dt)
         raise ValueError(_hopeless_state_message(rig, state, *integrate(state, accels, dt)))
     best = brake
-    for name, accels in (warm_starts or {}).items():
+    starts = dict(warm_starts or {})
+    if greedy and lay.n:
+        starts["greedy"] = greedy_accels(model, rig, state, weights, dt, fov_margin, look_margin, max_looks, backend)
+    for name, accels in starts.items():
         accels = np.asarray(accels, dtype=np.float64)
         if accels.shape != (lay.m, lay.p, 2):
             raise ValueError(f"warm_starts: {name!r} must have shape {(lay.m, lay.p, 2)}, got {accels.shape}")
@@ -397,13 +428,18 @@ def _finish(prep: _Prepared, result: SolverResult) -> Plan:
                         result.bound, result.gap, result.status, "solver", result.solve_time, dt)
         if cand is None:
             reason = "solution_violates_kinematics"
-    status = result.status if inc.source != "fallback" else f"fallback:{reason}"
+    # the solver answered but a warm start earns more: keep its status; it had nothing: fallback
+    status = result.status if result.col_value is not None and reason == result.status else f"fallback:{reason}"
     return Plan(inc.angles, inc.rates, inc.accels, inc.sees, np.zeros((m, n, p), dtype=bool), inc.value,
                 result.objective, result.bound, result.gap, status, inc.source, result.solve_time, dt)
 
 
 #: Seconds of a plan() call's budget kept for turning the solver's answer into a Plan.
-FINISH_RESERVE = 0.005
+FINISH_RESERVE = 0.02
+
+#: Budgets (s) up to which HiGHS's presolve is skipped: it does not check the time limit and
+#: takes ~0.4 s on the paper's 20-object model, more than a real-time cycle has.
+SHORT_BUDGET = 1.0
 
 
 def plan(
@@ -424,6 +460,7 @@ def plan(
     warm_starts: dict | None = None,
     look_margin=None,
     max_looks: int = 1,
+    greedy: bool = True,
 ) -> Plan:
     """Plan every camera's pan/tilt trajectory for one cycle (SPEC §5).
 
@@ -433,7 +470,8 @@ def plan(
         As in :func:`build_milp`: objects (n, p, 3) predicted positions, weights (n, p) > 0.
     time_limit : float
         Wall-time budget of the whole call in seconds (paper: 10), preprocessing included: the
-        solver gets what is left, and its incumbent is returned at the limit.
+        solver gets what is left, and its incumbent is returned at the limit. Budgets up to
+        :data:`SHORT_BUDGET` skip HiGHS's presolve, which does not watch the clock.
     mip_rel_gap : float
         Relative optimality gap at which the solver stops.
     threads : int, optional
@@ -454,6 +492,8 @@ def plan(
     look_margin, max_looks
         Per-look margins inside the view and looks paid per object per cycle (see
         :func:`build_milp`); ``plan.objective`` then counts ``max_looks`` looks per object.
+    greedy : bool
+        Also start from the fast greedy plan (:func:`greedy_accels`); changes no optimum.
 
     Returns
     -------
@@ -469,12 +509,15 @@ def plan(
     """
     t0 = time.perf_counter()
     prep = _prepare(rig, state, objects, weights, dt, time_limit, mip_rel_gap, solver, backend, camera_positions,
-                    fov_margin, tighten, warm_starts, look_margin, max_looks)
+                    fov_margin, tighten, warm_starts, look_margin, max_looks, greedy)
     left = time_limit - (time.perf_counter() - t0) - FINISH_RESERVE
     if left <= 1e-3:
         result = SolverResult("skipped: no time left after preprocessing", None, np.nan, np.nan, np.inf, 0.0)
     else:
-        result = solve_model(prep.model, left, mip_rel_gap, threads, options=solver_options, solver=solver,
+        options = dict(solver_options or {})
+        if solver == "highs" and time_limit <= SHORT_BUDGET:
+            options.setdefault("presolve", "off")
+        result = solve_model(prep.model, left, mip_rel_gap, threads, options=options, solver=solver,
                              start=prep.start)
     return _finish(prep, result)
 

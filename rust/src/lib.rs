@@ -6,6 +6,7 @@
 
 pub mod fastmath;
 pub mod geometry;
+pub mod greedy;
 pub mod kalman;
 pub mod milp;
 

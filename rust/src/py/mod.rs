@@ -17,7 +17,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::geometry::{self, Dims};
-use crate::{kalman, milp};
+use crate::{greedy, kalman, milp};
 
 /// The array's elements in C order, borrowed when already contiguous.
 fn contiguous<'a, T: numpy::Element + Copy, D: Dimension>(a: &'a PyReadonlyArray<'_, T, D>) -> Cow<'a, [T]> {
@@ -323,6 +323,53 @@ fn reachable_angles<'py>(
     to_numpy(py, (m, 2, steps, 2), out)
 }
 
+/// Accelerations (m, p, 2) of the greedy plan (see `greedy.rs`).
+#[pyfunction]
+#[allow(clippy::too_many_arguments)]
+fn greedy_plan<'py>(
+    py: Python<'py>,
+    angles: PyReadonlyArray4<'py, f64>,
+    allowed: PyReadonlyArray3<'py, bool>,
+    half: PyReadonlyArray4<'py, f64>,
+    weights: PyReadonlyArray2<'py, f64>,
+    max_looks: usize,
+    bounds: PyReadonlyArray4<'py, f64>,
+    initial: PyReadonlyArray3<'py, f64>,
+    dt: f64,
+    wait_penalty: f64,
+    reverse: bool,
+    restarts: usize,
+    alpha: f64,
+    seed: u64,
+) -> PyResult<Bound<'py, PyArray<f64, numpy::Ix3>>> {
+    let s = angles.shape().to_vec();
+    check_shape("angles", &s, &[None, None, None, Some(2)])?;
+    let dims = Dims { m: s[0], n: s[1], p: s[2] };
+    let Dims { m, n, p } = dims;
+    check_shape("allowed", allowed.shape(), &[Some(m), Some(n), Some(p)])?;
+    check_shape("half", half.shape(), &[Some(m), Some(n), Some(p), Some(2)])?;
+    check_shape("weights", weights.shape(), &[Some(n), Some(p)])?;
+    check_shape("bounds", bounds.shape(), &[Some(m), Some(3), Some(2), Some(2)])?;
+    check_shape("initial", initial.shape(), &[Some(m), Some(3), Some(2)])?;
+    check_positive("dt", dt)?;
+    if p == 0 {
+        return Err(PyValueError::new_err("angles: need at least one step"));
+    }
+    let (a, al, h, w, b, ini) = (contiguous(&angles), contiguous(&allowed), contiguous(&half), contiguous(&weights),
+                                 contiguous(&bounds), contiguous(&initial));
+    if !(0.0..=1.0).contains(&alpha) {
+        return Err(PyValueError::new_err(format!("alpha: must lie in [0, 1], got {alpha}")));
+    }
+    let out = py.detach(|| {
+        let g = greedy::GreedyInput {
+            dims, dt, angles: &a, allowed: &al, half: &h, weights: &w, max_looks, wait_penalty, reverse, bounds: &b,
+            initial: &ini,
+        };
+        greedy::greedy_best(&g, restarts, alpha, seed).0
+    });
+    to_numpy(py, (m, p, 2), out)
+}
+
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(local_angles, m)?)?;
@@ -333,5 +380,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(kalman_forecast, m)?)?;
     m.add_function(wrap_pyfunction!(lambda_max, m)?)?;
     m.add_function(wrap_pyfunction!(reachable_angles, m)?)?;
+    m.add_function(wrap_pyfunction!(greedy_plan, m)?)?;
     Ok(())
 }

@@ -1,0 +1,131 @@
+"""NumPy twin of ``rust/src/greedy.rs``: the greedy starting plan.
+
+The greedy is sequential by nature (each look decides where the camera is for the next), so
+the twin loops over cameras, greedy picks and, inside the fastest-trajectory recursion, steps;
+the scan for the best look is vectorised over objects and steps. The arithmetic follows the
+Rust kernel operation by operation, so both make the same picks.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def _extreme(direction, x, v, a_fixed, k0, p, dt, lim):
+    """Accelerations and angles (p,) of the fastest trajectory toward ``direction`` from step k0."""
+    (x_lo, x_hi), (v_lo, v_hi), (a_lo, a_hi) = lim
+    acc = np.zeros(p)
+    xs = np.zeros(p)
+    xs[k0] = x
+    ok = True
+    for k in range(k0, p):
+        if k == k0 and a_fixed is not None:
+            a = a_fixed
+        elif direction > 0:
+            a = max(min(a_hi, (v_hi - v) / dt), a_lo)
+        else:
+            a = min(max(a_lo, (v_lo - v) / dt), a_hi)
+        acc[k] = a
+        if k + 1 < p:
+            x = x + (dt * v + 0.5 * dt * dt * a)
+            v = v + dt * a
+            xs[k + 1] = x
+            ok = ok and x_lo <= x <= x_hi
+    return acc, xs, ok
+
+
+MASK64 = (1 << 64) - 1
+
+
+class SplitMix64:
+    """The Rust kernel's generator (``greedy::next_u64``), bit for bit."""
+
+    def __init__(self, seed: int):
+        self.state = seed & MASK64
+
+    def uniform(self) -> float:
+        self.state = (self.state + 0x9E3779B97F4A7C15) & MASK64
+        z = self.state
+        z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & MASK64
+        z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & MASK64
+        z ^= z >> 31
+        return (z >> 11) / float(1 << 53)
+
+
+def greedy_best(angles, allowed, half, weights, max_looks, bounds, initial, dt, wait_penalty, reverse, restarts,
+                alpha, seed) -> np.ndarray:
+    """Best of the deterministic pass and ``restarts`` randomised ones (see ``greedy::greedy_best``)."""
+    best = greedy_plan(angles, allowed, half, weights, max_looks, bounds, initial, dt, wait_penalty, reverse)
+    rng = SplitMix64(seed)
+    for _ in range(restarts):
+        penalty = 0.4 * rng.uniform()
+        rev = rng.uniform() < 0.5
+        cand = greedy_plan(angles, allowed, half, weights, max_looks, bounds, initial, dt, penalty, rev, (rng, alpha))
+        if cand[1] > best[1]:
+            best = cand
+    return best[0]
+
+
+def greedy_plan(angles, allowed, half, weights, max_looks, bounds, initial, dt, wait_penalty, reverse, random=None):
+    """One greedy pass: accelerations (m, p, 2) and the weight its targeted looks earn."""
+    m, n, p, _ = angles.shape
+    out = np.zeros((m, p, 2))
+    earned = 0.0
+    paid = np.zeros(n, dtype=int)
+    steps = np.arange(p)
+    for i in (range(m - 1, -1, -1) if reverse else range(m)):
+        lim = [[tuple(bounds[i, q, axis]) for q in range(3)] for axis in range(2)]
+        x = [initial[i, 0, 0], initial[i, 0, 1]]
+        v = [initial[i, 1, 0], initial[i, 1, 1]]
+        k0 = 0
+        while True:
+            ext = [[None, None], [None, None]]
+            ok = True
+            for axis in range(2):
+                a_fixed = initial[i, 2, axis] if k0 == 0 else None
+                for side, direction in ((0, -1.0), (1, 1.0)):
+                    acc, xs, good = _extreme(direction, x[axis], v[axis], a_fixed, k0, p, dt, lim[axis])
+                    ext[axis][side] = (acc, xs)
+                    ok = ok and good
+            if not ok:
+                break
+            o, h = angles[i], half[i]  # (n, p, 2)
+            lo = np.stack([ext[0][0][1], ext[1][0][1]], axis=-1)  # (p, 2)
+            hi = np.stack([ext[0][1][1], ext[1][1][1]], axis=-1)
+            reach = np.all((o - h <= hi[None]) & (o + h >= lo[None]), axis=-1) & allowed[i]
+            reach &= (steps > k0)[None, :] & (paid < max_looks)[:, None]
+            has = reach.any(axis=1)
+            if not has.any():
+                break
+            first = np.argmax(reach, axis=1)  # earliest reachable step per object
+            cand = np.flatnonzero(has)
+            score = weights[cand, first[cand]] / (1.0 + wait_penalty * (first[cand] - k0))
+            top = int(np.argmax(score))
+            if random is not None:
+                rng, alpha = random
+                good = np.flatnonzero(score >= (1.0 - alpha) * score[top])
+                top = int(good[min(int(rng.uniform() * good.size), good.size - 1)])
+            j = int(cand[top])
+            kk = int(first[j])
+            earned += weights[j, kk]
+            for axis in range(2):
+                lo_k, hi_k = ext[axis][0][1][kk], ext[axis][1][1][kk]
+                target = min(max(angles[i, j, kk, axis], lo_k), hi_k)
+                lam = min(max((target - lo_k) / (hi_k - lo_k), 0.0), 1.0) if hi_k > lo_k else 0.5
+                xa, va = x[axis], v[axis]
+                for k in range(k0, kk):
+                    a = lam * ext[axis][1][0][k] + (1.0 - lam) * ext[axis][0][0][k]
+                    out[i, k, axis] = a
+                    xa = xa + (dt * va + 0.5 * dt * dt * a)
+                    va = va + dt * a
+                x[axis], v[axis] = xa, va
+            paid[j] += 1
+            k0 = kk
+        for axis in range(2):
+            (a_lo, a_hi) = lim[axis][2]
+            va = v[axis]
+            for k in range(k0, p):
+                a = initial[i, 2, axis] if k == 0 else min(max(-va / dt, a_lo), a_hi)
+                out[i, k, axis] = a
+                va = va + dt * a
+    return out, earned

@@ -1,0 +1,229 @@
+//! A fast greedy plan, the MILP's starting incumbent (issue 5: anytime planning).
+//!
+//! Camera by camera, the greedy repeatedly picks the look (object j, step k) that pays most per
+//! step waited among those the camera can still reach, and steers there. Reachability is exact
+//! for the double integrator: from the current step, the fastest trajectories toward either side
+//! (`extreme`) bound every reachable angle, and any angle between them at step K is reached by the
+//! convex combination of their accelerations — the dynamics are linear, the limits convex. So
+//! every segment is kinematically valid by construction (the caller checks the whole plan anyway).
+
+use crate::geometry::Dims;
+use crate::milp::{ACCEL, ANGLE, RATE};
+
+/// Inputs of [`greedy_plan`]; flat C-ordered slices.
+pub struct GreedyInput<'a> {
+    pub dims: Dims,
+    pub dt: f64,
+    /// (m, n, p, 2) local angles (azimuth unwrapped), as the model uses them.
+    pub angles: &'a [f64],
+    /// (m, n, p) whether a look is allowed at all (the model's b upper bounds).
+    pub allowed: &'a [bool],
+    /// (m, n, p, 2) half widths of the view each look must keep the object within.
+    pub half: &'a [f64],
+    /// (n, p) weights.
+    pub weights: &'a [f64],
+    /// Looks each object pays per cycle.
+    pub max_looks: usize,
+    /// A look's score is its weight / (1 + wait_penalty · steps waited) (deterministic pass).
+    pub wait_penalty: f64,
+    /// Plan the cameras last to first instead of first to last (deterministic pass).
+    pub reverse: bool,
+    /// (m, 3, 2, 2) bounds and (m, 3, 2) current state, as for the MILP.
+    pub bounds: &'a [f64],
+    pub initial: &'a [f64],
+}
+
+/// Accelerations of the fastest trajectory toward `dir` (±1) from (x, v) at step `k0`, whose
+/// acceleration at `k0` is `a_fixed` if given; fills `acc[k0..p]` and the angles `x_out[k0..p]`.
+/// Returns false if it leaves the angle bounds (then it is no trajectory, and the caller skips).
+#[allow(clippy::too_many_arguments)]
+fn extreme(
+    dir: f64,
+    x: f64,
+    v: f64,
+    a_fixed: Option<f64>,
+    k0: usize,
+    p: usize,
+    dt: f64,
+    lim: [[f64; 2]; 3],
+    acc: &mut [f64],
+    x_out: &mut [f64],
+) -> bool {
+    let (x_lo, x_hi) = (lim[ANGLE][0], lim[ANGLE][1]);
+    let (v_lo, v_hi) = (lim[RATE][0], lim[RATE][1]);
+    let (a_lo, a_hi) = (lim[ACCEL][0], lim[ACCEL][1]);
+    let (mut x, mut v) = (x, v);
+    let mut ok = true;
+    x_out[k0] = x;
+    for k in k0..p {
+        let a = match (k == k0, a_fixed) {
+            (true, Some(a)) => a,
+            _ => {
+                if dir > 0.0 {
+                    a_hi.min((v_hi - v) / dt).max(a_lo)
+                } else {
+                    a_lo.max((v_lo - v) / dt).min(a_hi)
+                }
+            }
+        };
+        acc[k] = a;
+        if k + 1 < p {
+            x += dt * v + 0.5 * dt * dt * a;
+            v += dt * a;
+            x_out[k + 1] = x;
+            ok &= x >= x_lo && x <= x_hi;
+        }
+    }
+    ok
+}
+
+/// splitmix64: a tiny deterministic generator, mirrored bit for bit by the NumPy twin.
+#[inline]
+pub fn next_u64(state: &mut u64) -> u64 {
+    *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    let mut z = *state;
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+#[inline]
+fn uniform(state: &mut u64) -> f64 {
+    (next_u64(state) >> 11) as f64 / (1u64 << 53) as f64
+}
+
+/// The best of a deterministic greedy pass (`g`'s settings) and `restarts` randomised ones
+/// (GRASP: each pick uniformly among the looks scoring within `alpha` of the best, a random
+/// wait penalty in [0, 0.4) and camera order). Returns the accelerations (m, p, 2) flat and the
+/// weight the plan's targeted looks earn.
+pub fn greedy_best(g: &GreedyInput, restarts: usize, alpha: f64, seed: u64) -> (Vec<f64>, f64) {
+    let mut best = greedy_plan(g, g.wait_penalty, g.reverse, None);
+    let mut state = seed;
+    for _ in 0..restarts {
+        let penalty = 0.4 * uniform(&mut state);
+        let reverse = uniform(&mut state) < 0.5;
+        let cand = greedy_plan(g, penalty, reverse, Some((&mut state, alpha)));
+        if cand.1 > best.1 {
+            best = cand;
+        }
+    }
+    best
+}
+
+/// One greedy pass: accelerations (m, p, 2) flat and the weight its targeted looks earn.
+pub fn greedy_plan(
+    g: &GreedyInput,
+    wait_penalty: f64,
+    reverse: bool,
+    mut random: Option<(&mut u64, f64)>,
+) -> (Vec<f64>, f64) {
+    let Dims { m, n, p } = g.dims;
+    let dt = g.dt;
+    let mut earned = 0.0;
+    let mut candidates: Vec<(f64, usize, usize)> = Vec::with_capacity(n);
+    let mut out = vec![0.0; m * p * 2];
+    let mut paid = vec![0usize; n];
+    let mut tmp_acc = vec![0.0; p];
+    let mut tmp_x = vec![0.0; p];
+    for step in 0..m {
+        let i = if reverse { m - 1 - step } else { step };
+        let lim = |axis: usize| -> [[f64; 2]; 3] {
+            let b = |q: usize, side: usize| g.bounds[((i * 3 + q) * 2 + axis) * 2 + side];
+            [[b(ANGLE, 0), b(ANGLE, 1)], [b(RATE, 0), b(RATE, 1)], [b(ACCEL, 0), b(ACCEL, 1)]]
+        };
+        let ini = |q: usize, axis: usize| g.initial[(i * 3 + q) * 2 + axis];
+        let mut x = [ini(ANGLE, 0), ini(ANGLE, 1)];
+        let mut v = [ini(RATE, 0), ini(RATE, 1)];
+        let mut k0 = 0usize;
+        let acc = &mut out[i * p * 2..(i + 1) * p * 2];
+        // extremes per axis from the current segment start: [axis][side] -> (acc, x) series
+        let mut ext_acc = [[vec![0.0; p], vec![0.0; p]], [vec![0.0; p], vec![0.0; p]]];
+        let mut ext_x = [[vec![0.0; p], vec![0.0; p]], [vec![0.0; p], vec![0.0; p]]];
+        loop {
+            let mut ok = [[true; 2]; 2];
+            for axis in 0..2 {
+                let a_fixed = (k0 == 0).then(|| ini(ACCEL, axis));
+                for (side, dir) in [(0usize, -1.0f64), (1, 1.0)] {
+                    ok[axis][side] = extreme(
+                        dir, x[axis], v[axis], a_fixed, k0, p, dt, lim(axis), &mut tmp_acc, &mut tmp_x,
+                    );
+                    ext_acc[axis][side][k0..].copy_from_slice(&tmp_acc[k0..]);
+                    ext_x[axis][side][k0..].copy_from_slice(&tmp_x[k0..]);
+                }
+            }
+            if !(ok[0][0] && ok[0][1] && ok[1][0] && ok[1][1]) {
+                break; // near an angle bound: stop steering, brake below
+            }
+            // candidate looks: each object's earliest reachable step, scored by gain per step waited
+            candidates.clear();
+            for j in 0..n {
+                if paid[j] >= g.max_looks {
+                    continue;
+                }
+                for k in (k0 + 1)..p {
+                    let t = (i * n + j) * p + k;
+                    if !g.allowed[t] {
+                        continue;
+                    }
+                    let mut reachable = true;
+                    for axis in 0..2 {
+                        let (o, h) = (g.angles[2 * t + axis], g.half[2 * t + axis]);
+                        let (lo, hi) = (ext_x[axis][0][k], ext_x[axis][1][k]);
+                        reachable &= o - h <= hi && o + h >= lo;
+                    }
+                    if !reachable {
+                        continue;
+                    }
+                    candidates.push((g.weights[j * p + k] / (1.0 + wait_penalty * (k - k0) as f64), j, k));
+                    break; // the earliest reachable step of j is its best for this camera
+                }
+            }
+            if candidates.is_empty() {
+                break;
+            }
+            let mut top = 0;
+            for (c, cand) in candidates.iter().enumerate() {
+                if cand.0 > candidates[top].0 {
+                    top = c;
+                }
+            }
+            if let Some((state, alpha)) = random.as_mut() {
+                let threshold = (1.0 - *alpha) * candidates[top].0;
+                let good = candidates.iter().filter(|c| c.0 >= threshold).count();
+                let pick = ((uniform(state) * good as f64) as usize).min(good - 1);
+                top = candidates.iter().enumerate().filter(|(_, c)| c.0 >= threshold).nth(pick).map_or(top, |(c, _)| c);
+            }
+            let (_, j, kk) = candidates[top];
+            earned += g.weights[j * p + kk];
+            // steer to the reachable angle nearest the object at step kk, axis by axis
+            let t = (i * n + j) * p + kk;
+            for axis in 0..2 {
+                let (lo, hi) = (ext_x[axis][0][kk], ext_x[axis][1][kk]);
+                let target = g.angles[2 * t + axis].clamp(lo, hi);
+                let lam = if hi > lo { ((target - lo) / (hi - lo)).clamp(0.0, 1.0) } else { 0.5 };
+                let (mut xa, mut va) = (x[axis], v[axis]);
+                for k in k0..kk {
+                    let a = lam * ext_acc[axis][1][k] + (1.0 - lam) * ext_acc[axis][0][k];
+                    acc[2 * k + axis] = a;
+                    xa += dt * va + 0.5 * dt * dt * a;
+                    va += dt * a;
+                }
+                x[axis] = xa;
+                v[axis] = va;
+            }
+            paid[j] += 1;
+            k0 = kk;
+        }
+        // brake for the rest of the horizon
+        for axis in 0..2 {
+            let l = lim(axis);
+            let mut va = v[axis];
+            for k in k0..p {
+                let a = if k == 0 { ini(ACCEL, axis) } else { (-va / dt).clamp(l[ACCEL][0], l[ACCEL][1]) };
+                acc[2 * k + axis] = a;
+                va += dt * a;
+            }
+        }
+    }
+    (out, earned)
+}
