@@ -73,8 +73,9 @@ class RecedingHorizon:
         solve with the previous plan shifted by the executed steps.
     warm_start : bool, optional
         Warm-start with the shifted previous plan (default: on when ``realtime``).
-    tighten : bool
-        Solve the stronger model with the paper's optimum (see :func:`build_milp`).
+    tighten, greedy : bool
+        Solve the stronger model with the paper's optimum (see :func:`build_milp`); start every
+        solve from the greedy plan (see :func:`plan`).
     mode : {"paper", "improved"}
         Observation policy (:mod:`camcoord_rs.policy`); ``policy`` tunes the improved one.
     """
@@ -83,7 +84,7 @@ class RecedingHorizon:
                  state: CameraState | None = None, time_limit: float = 10.0, mip_rel_gap: float = 1e-4,
                  threads: int | None = None, backend: str = "rust", solver: str = "highs", realtime: bool = False,
                  warm_start: bool | None = None, tighten: bool = True, mode: str = "paper",
-                 policy: ImprovedPolicy | None = None):
+                 policy: ImprovedPolicy | None = None, greedy: bool = True):
         self.rig, self.bank = rig, bank
         self.dt = positive_scalar("dt", dt)
         if abs(self.dt - bank.dt) > 1e-12 * self.dt:
@@ -101,7 +102,7 @@ class RecedingHorizon:
         self.warm_start = self.realtime if warm_start is None else bool(warm_start)
         budget = self.execute * self.dt if self.realtime else time_limit
         self.plan_options = dict(time_limit=budget, mip_rel_gap=mip_rel_gap, threads=threads, backend=backend,
-                                 solver=solver, tighten=tighten)
+                                 solver=solver, tighten=tighten, greedy=greedy)
         self.current_plan: Plan | None = None
         #: (state, positions, weights) the latest plan was made from, e.g. to export its model
         self.last_problem: tuple | None = None

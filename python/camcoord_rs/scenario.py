@@ -64,6 +64,7 @@ _SCHEMA: dict[str, tuple[str, type, Any, str]] = {
     "planner.mode": ("mode", str, lambda v: v in MODES, f"one of {MODES}"),
     "planner.realtime": ("realtime", bool, lambda v: isinstance(v, bool), "true or false"),
     "planner.tighten": ("tighten", bool, lambda v: isinstance(v, bool), "true or false"),
+    "planner.greedy": ("greedy", bool, lambda v: isinstance(v, bool), "true or false"),
     "planner.late_weight": ("late_weight", float, lambda v: 0 < v <= 1, "in (0, 1] (improved mode)"),
     "planner.margin_sigmas": ("margin_sigmas", float, _non_negative, ">= 0 (improved mode)"),
     "planner.max_margin_fraction": ("max_margin_fraction", float, lambda v: 0 <= v < 1, "in [0, 1) (improved mode)"),
@@ -105,6 +106,7 @@ class Scenario:
     mode: str = "paper"
     realtime: bool = False
     tighten: bool = True
+    greedy: bool = True
     late_weight: float = 0.05
     margin_sigmas: float = 1.0
     max_margin_fraction: float = 0.6
