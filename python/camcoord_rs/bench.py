@@ -218,11 +218,31 @@ def run(sizes=SIZES, with_filterpy: bool = True, min_time: float = 0.3, progress
 
 
 def from_pytest_benchmark(path) -> dict:
-    """Medians from a ``pytest benches/ --benchmark-json FILE`` run, keyed like :func:`run`."""
+    """Kernel medians from a ``pytest benches/ --benchmark-json FILE`` run, keyed like :func:`run`."""
     data = json.loads(open(path).read())
     out: dict = {}
     for b in data["benchmarks"]:
+        if "size" not in b["params"]:
+            continue  # the plan_batch benchmark: see batch_from_pytest_benchmark
         size = tuple(b["params"]["size"])
         group, impl = b["extra_info"]["group"], b["extra_info"]["impl"]
         out.setdefault(size, {}).setdefault(group, {})[impl] = b["stats"]["median"]
     return {s: out[s] for s in SIZES if s in out}
+
+
+def batch_from_pytest_benchmark(path) -> dict[int, float]:
+    """plan_batch medians (s) by worker count from a pytest-benchmark JSON (empty if absent)."""
+    data = json.loads(open(path).read())
+    return {int(b["params"]["workers"]): b["stats"]["median"] for b in data["benchmarks"]
+            if b["extra_info"].get("group") == "plan_batch"}
+
+
+def batch_table(medians: dict[int, float]) -> str:
+    if not medians:
+        return ""
+    lines = ["| plan_batch, B = 8 at (2, 20, 30) | median wall (s) | vs 1 worker |", "|---|---:|---:|"]
+    one = medians.get(1)
+    for w, t in sorted(medians.items()):
+        ratio = "" if one is None else f"{t / one:.2f}" + (" ✓" if w == 2 and t / one <= 0.6 else " ✗ (target ≤ 0.6)" if w == 2 else "")
+        lines.append(f"| {w} worker{'s' if w > 1 else ''} | {t:.3g} | {ratio} |")
+    return "\n".join(lines)

@@ -66,6 +66,12 @@ def _bench(args) -> int:
 
     if args.from_json:
         medians = bench.from_pytest_benchmark(args.from_json)
+        batch = bench.batch_table(bench.batch_from_pytest_benchmark(args.from_json))
+        print(bench.table(medians))
+        if batch:
+            print()
+            print(batch)
+        return 0
     else:
         sizes = [s for s in bench.SIZES if args.size is None or "x".join(map(str, s)) in args.size]
         medians = bench.run(sizes, with_filterpy=not args.no_filterpy, min_time=args.min_time,
