@@ -64,11 +64,9 @@ def summary(rows: list[dict]) -> dict:
 
 
 def capacity_figure(rows: list[dict], path: Path) -> Path:
-    import matplotlib
+    from .plots import _pyplot, finish
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = _pyplot()
     summ = summary(rows)
     fig, ax = plt.subplots(figsize=(7.5, 4.5), dpi=120)
     for mode, color in zip(summ, ("tab:red", "tab:blue", "tab:green")):
@@ -86,12 +84,7 @@ def capacity_figure(rows: list[dict], path: Path) -> Path:
     ax.set_xlabel("objects")
     ax.set_ylabel("95th percentile of max λ_max(P)")
     ax.set_title("Tracking capacity of two cameras, real-time planning (0.3 s per cycle)")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return finish(fig, ax, path)
 
 
 def capacity_table(rows: list[dict]) -> str:

@@ -34,6 +34,17 @@ def _pyplot():
     return plt
 
 
+def finish(fig, ax, path: Path) -> Path:
+    """Grid, legend, layout; save as PNG and close."""
+    plt = _pyplot()
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
 def _spans_decades(values) -> bool:
     v = np.asarray([x for x in values if x is not None and np.isfinite(x) and x > 0])
     return v.size > 0 and v.max() / v.min() > 100
@@ -69,12 +80,7 @@ def metric_figure(runs: list[dict], metric: str, path: Path) -> Path:
     ax.set_xlabel("time (paper units; Δt per step)")
     ax.set_ylabel(ylabel)
     ax.set_title(title)
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return finish(fig, ax, path)
 
 
 def solver_figure(cycles: list[dict], dt: float, path: Path, time_limit: float | None = None) -> Path:

@@ -228,13 +228,19 @@ fn kalman_predict<'py>(
     covs: PyReadonlyArray3<'py, f64>,
     dt: f64,
     accel_noise_var: f64,
-) -> PyResult<(Bound<'py, PyArray<f64, numpy::Ix2>>, Bound<'py, PyArray<f64, numpy::Ix3>>)> {
+) -> PyResult<BankArrays<'py>> {
     let n = bank_size(&means, &covs)?;
     check_positive("dt", dt)?;
     check_positive("accel_noise_var", accel_noise_var)?;
-    let mut x = contiguous(&means).into_owned();
-    let mut p = contiguous(&covs).into_owned();
+    let (mut x, mut p) = (contiguous(&means).into_owned(), contiguous(&covs).into_owned());
     py.detach(|| kalman::predict(&mut x, &mut p, dt, &kalman::process_noise(dt, accel_noise_var)));
+    bank_arrays(py, n, x, p)
+}
+
+type BankArrays<'py> = (Bound<'py, PyArray<f64, numpy::Ix2>>, Bound<'py, PyArray<f64, numpy::Ix3>>);
+
+/// A bank's new (means (n, 9), covs (n, 9, 9)) handed to NumPy.
+fn bank_arrays<'py>(py: Python<'py>, n: usize, x: Vec<f64>, p: Vec<f64>) -> PyResult<BankArrays<'py>> {
     Ok((to_numpy(py, (n, 9), x)?, to_numpy(py, (n, 9, 9), p)?))
 }
 
@@ -247,19 +253,18 @@ fn kalman_update<'py>(
     mask: PyReadonlyArray1<'py, bool>,
     z: PyReadonlyArray2<'py, f64>,
     meas_var: f64,
-) -> PyResult<(Bound<'py, PyArray<f64, numpy::Ix2>>, Bound<'py, PyArray<f64, numpy::Ix3>>)> {
+) -> PyResult<BankArrays<'py>> {
     let n = bank_size(&means, &covs)?;
     check_shape("mask", mask.shape(), &[Some(n)])?;
     check_shape("z", z.shape(), &[Some(n), Some(3)])?;
     check_positive("meas_var", meas_var)?;
-    let mut x = contiguous(&means).into_owned();
-    let mut p = contiguous(&covs).into_owned();
+    let (mut x, mut p) = (contiguous(&means).into_owned(), contiguous(&covs).into_owned());
     let (mk, zs) = (contiguous(&mask), contiguous(&z));
     let ok = py.detach(|| kalman::update(&mut x, &mut p, &mk, &zs, meas_var));
     if !ok {
         return Err(PyValueError::new_err("covs: innovation covariance is singular for a masked filter"));
     }
-    Ok((to_numpy(py, (n, 9), x)?, to_numpy(py, (n, 9, 9), p)?))
+    bank_arrays(py, n, x, p)
 }
 
 /// Forecast over `steps` steps: positions (n, steps, 3), position covariances
