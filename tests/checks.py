@@ -64,3 +64,34 @@ def paper_value(sees, weights):
                 best = max(best, weights[j, k])
         total += best
     return total
+
+
+def kinematically_feasible(rig, state, p, dt):
+    """Whether any trajectory of p steps from ``state`` meets SPEC §2 and the bounds: an LP
+    over angles, rates and accelerations only, written here from the equations (scipy)."""
+    from scipy.optimize import linprog
+
+    for i in range(rig.m):
+        for a in range(2):  # the axes are independent
+            nv = 3 * p  # x_k, v_k, a_k
+            lims = [rig.angle_limits[i, a], rig.rate_limits[i, a], rig.accel_limits[i, a]]
+            init = [state.angles[i, a], state.rates[i, a], state.accels[i, a]]
+            bounds = []
+            for q in range(3):
+                for k in range(p):
+                    bounds.append((init[q], init[q]) if k == 0 else tuple(lims[q]))
+            rows, rhs = [], []
+            for k in range(p - 1):
+                r = np.zeros(nv)
+                r[k + 1], r[k], r[p + k], r[2 * p + k] = 1.0, -1.0, -dt, -0.5 * dt * dt
+                rows.append(r)
+                rhs.append(0.0)
+                r = np.zeros(nv)
+                r[p + k + 1], r[p + k], r[2 * p + k] = 1.0, -1.0, -dt
+                rows.append(r)
+                rhs.append(0.0)
+            res = linprog(np.zeros(nv), A_eq=np.array(rows) if rows else None, b_eq=rhs if rhs else None,
+                          bounds=bounds, method="highs")
+            if res.status != 0:
+                return False
+    return True

@@ -7,24 +7,10 @@ from hypothesis import strategies as st
 
 import camcoord_rs as cc
 import camcoord_rs.solve as solve_mod
-from checks import assert_plan_valid, paper_value
+from checks import assert_plan_valid, kinematically_feasible, paper_value
 from scenarios import objects_near, paper_rig, weights_for
 
 DT = 0.02
-
-
-def hopeless(rig, state, p):
-    """True if maximal braking (plain loops, per camera and axis) leaves a bound within p steps."""
-    for i in range(rig.m):
-        for a in range(2):
-            x, v, acc = state.angles[i, a], state.rates[i, a], state.accels[i, a]
-            (x_lo, x_hi), (v_lo, v_hi), (a_lo, a_hi) = rig.angle_limits[i, a], rig.rate_limits[i, a], rig.accel_limits[i, a]
-            for k in range(p - 1):
-                x, v = x + DT * v + 0.5 * DT * DT * acc, v + DT * acc
-                if not (x_lo - 1e-6 <= x <= x_hi + 1e-6 and v_lo - 1e-6 <= v <= v_hi + 1e-6):
-                    return True
-                acc = min(max(-v / DT, a_lo), a_hi)
-    return False
 
 
 @st.composite
@@ -50,11 +36,10 @@ def test_every_plan_satisfies_kinematics_bounds_and_geometry(instance):
     try:
         plan = cc.plan(rig, state, objects, weights, DT, time_limit=0.5)
     except ValueError as exc:
-        # only when no plan can exist: braking as hard as allowed still leaves the bounds
+        # only when no plan can exist at all (an independent LP over the kinematics agrees)
         assert "no kinematically valid plan exists" in str(exc)
-        assert hopeless(rig, state, p)
+        assert not kinematically_feasible(rig, state, p, DT)
         return
-    assert not hopeless(rig, state, p)
     assert_plan_valid(plan, rig, state, objects, DT)
     assert plan.objective == pytest.approx(paper_value(plan.sees, weights))
     # planned looks are real looks
@@ -222,7 +207,7 @@ def test_greedy_plan_is_kinematically_valid(instance):
     from camcoord_rs.solve import greedy_accels
 
     rig, state, objects, weights = instance
-    if hopeless(rig, state, objects.shape[1]) or objects.shape[0] == 0:
+    if objects.shape[0] == 0 or not kinematically_feasible(rig, state, objects.shape[1], DT):
         return
     model = cc.build_milp(rig, state, objects, weights, DT)
     acc = greedy_accels(model, rig, state, weights, DT, 1e-6, restarts=5)
@@ -230,3 +215,15 @@ def test_greedy_plan_is_kinematically_valid(instance):
     # near an angle bound the greedy stops steering and brakes; braking can only fail where
     # the state itself is hopeless, which is excluded above
     assert cc.kinematic_violation(rig, state, angles, rates, acc, DT) <= 1e-6
+
+
+def test_braking_near_an_angle_bound_decelerates_hard_enough_to_stay_inside():
+    """From the closed-loop state that once broke the fallback: rate -3.27 rad/s, 0.05 rad from the
+    bound, current acceleration +100. Stopping the rate in one step overshoots the bound;
+    the braking plan must keep decelerating at full strength instead."""
+    rig = paper_rig(1)
+    state = cc.CameraState(np.array([[-15.6573, 0.0]]), np.array([[-3.2665, 0.0]]), np.array([[100.0, 0.0]]))
+    acc = cc.braking_plan_accels(rig, state, 30, DT)
+    angles, rates = cc.integrate(state, acc, DT)
+    assert cc.kinematic_violation(rig, state, angles, rates, acc, DT) <= 1e-9
+    assert kinematically_feasible(rig, state, 30, DT)

@@ -103,15 +103,26 @@ def _clip_to_bounds(rig: CameraRig, angles: np.ndarray, rates: np.ndarray) -> tu
 def braking_plan_accels(rig: CameraRig, state: CameraState, p: int, dt: float) -> np.ndarray:
     """Accelerations (m, p, 2) that bring every camera to rest as fast as its limits allow.
 
-    With zero initial rates and accelerations this is the "hold still" plan of SPEC §5.
+    Each step takes the acceleration that stops the rate, unless the next angle would then leave
+    its bounds: near a bound it decelerates harder, as much as needed (and allowed) to stay
+    inside. With zero initial rates and accelerations this is the "hold still" plan of SPEC §5.
     """
     lo, hi = rig.accel_limits[..., 0], rig.accel_limits[..., 1]
+    x_lo, x_hi = rig.angle_limits[..., 0], rig.angle_limits[..., 1]
+    h = 0.5 * dt * dt
     accels = np.zeros((rig.m, p, 2))
     accels[:, 0] = state.accels
+    angle = state.angles + dt * state.rates + h * state.accels
     rate = state.rates + dt * state.accels
     for k in range(1, p):
-        accels[:, k] = np.clip(-rate / dt, lo, hi)
-        rate = rate + dt * accels[:, k]
+        a = np.clip(-rate / dt, lo, hi)
+        drift = angle + dt * rate
+        # the smallest / largest acceleration that keeps the next angle inside its bounds
+        a = np.maximum(a, np.minimum((x_lo - drift) / h, hi))
+        a = np.minimum(a, np.maximum((x_hi - drift) / h, lo))
+        accels[:, k] = a
+        angle = drift + h * a
+        rate = rate + dt * a
     return accels
 
 
@@ -138,8 +149,8 @@ def _hopeless_state_message(rig: CameraRig, state: CameraState, angles, rates) -
         bad = np.argwhere((values < lo - PLAN_TOLERANCE) | (values > hi + PLAN_TOLERANCE))
         if bad.size:
             i, k, a = bad[0]
-            return (f"state: no kinematically valid plan exists from this state: even braking as hard as the limits "
-                    f"allow, camera {i}'s {name} on axis {('phi', 'theta')[a]} reaches {values[i, k, a]:.6g} at "
+            return (f"state: no kinematically valid plan exists from this state: the solver found none, and braking "
+                    f"as hard as the limits allow, camera {i}'s {name} on axis {('phi', 'theta')[a]} reaches {values[i, k, a]:.6g} at "
                     f"step {k}, outside [{lim[i, a, 0]}, {lim[i, a, 1]}] (initial rate {state.rates[i, a]}, "
                     f"acceleration {state.accels[i, a]})")
     return "state: no kinematically valid plan exists from this state"
@@ -311,7 +322,7 @@ class _Prepared:
     dt: float
     camera_positions: np.ndarray | None
     model: MilpModel
-    incumbent: _Candidate
+    incumbent: _Candidate | None  # None: no valid trajectory known before solving
     start: np.ndarray | None
 
 
@@ -387,9 +398,6 @@ def _prepare(rig, state, objects, weights, dt, time_limit, mip_rel_gap, solver, 
     # as hard as the limits allow is the best any plan can do to stay inside the bounds.
     value = _plan_valuer(weights, max_looks)
     brake = _candidate(rig, state, braking_plan_accels(rig, state, lay.p, dt), dt, objects, value, cams, "fallback")
-    if brake is None:
-        accels = braking_plan_accels(rig, state, lay.p, dt)
-        raise ValueError(_hopeless_state_message(rig, state, *integrate(state, accels, dt)))
     best = brake
     starts = dict(warm_starts or {})
     if greedy and lay.n:
@@ -399,10 +407,10 @@ def _prepare(rig, state, objects, weights, dt, time_limit, mip_rel_gap, solver, 
         if accels.shape != (lay.m, lay.p, 2):
             raise ValueError(f"warm_starts: {name!r} must have shape {(lay.m, lay.p, 2)}, got {accels.shape}")
         cand = _candidate(rig, state, accels, dt, objects, value, cams, f"warm_start:{name}")
-        if cand is not None and cand.value > best.value:
+        if cand is not None and (best is None or cand.value > best.value):
             best = cand
     start = None
-    if best.value > 0:
+    if best is not None and best.value > 0:
         start = model.solution_from_trajectory(best.angles, best.rates, best.accels, weights, rig.fov, fov_margin,
                                                look_margin, max_looks)
     return _Prepared(rig, state, objects, value, dt, cams, model, best, start)
@@ -415,6 +423,10 @@ def _finish(prep: _Prepared, result: SolverResult) -> Plan:
     m, n, p = lay.m, lay.n, lay.p
     inc = prep.incumbent
     reason = result.status
+    if inc is None and result.col_value is None:
+        # neither braking, nor any start, nor the solver found a valid trajectory
+        accels = braking_plan_accels(rig, state, p, dt)
+        raise ValueError(_hopeless_state_message(rig, state, *integrate(state, accels, dt)))
     if result.col_value is not None:
         x = result.col_value
         i, a, k = np.ix_(np.arange(m), np.arange(2), np.arange(p))
@@ -422,12 +434,15 @@ def _finish(prep: _Prepared, result: SolverResult) -> Plan:
         # dynamics then hold to rounding, not to the solver's feasibility tolerance.
         cand = _candidate(rig, state, np.transpose(x[lay.cont(i, a, 2, k)], (0, 2, 1)), dt, prep.objects,
                           prep.value, prep.camera_positions, "solver")
-        if cand is not None and cand.value >= inc.value:
+        if cand is not None and (inc is None or cand.value >= inc.value):
             looks = x[lay.b(*np.ix_(np.arange(m), np.arange(n), np.arange(p)))] > 0.5
             return Plan(cand.angles, cand.rates, cand.accels, cand.sees, looks, cand.value, result.objective,
                         result.bound, result.gap, result.status, "solver", result.solve_time, dt)
         if cand is None:
             reason = "solution_violates_kinematics"
+            if inc is None:
+                accels = braking_plan_accels(rig, state, p, dt)
+                raise ValueError(_hopeless_state_message(rig, state, *integrate(state, accels, dt)))
     # the solver answered but a warm start earns more: keep its status; it had nothing: fallback
     status = result.status if result.col_value is not None and reason == result.status else f"fallback:{reason}"
     return Plan(inc.angles, inc.rates, inc.accels, inc.sees, np.zeros((m, n, p), dtype=bool), inc.value,
@@ -504,8 +519,9 @@ def plan(
     Raises
     ------
     ValueError
-        For bad arguments, and for a state from which no valid plan exists at all (e.g. a rate
-        so close to its bound that the fixed current acceleration pushes it out at step 1).
+        For bad arguments, and when no valid plan is found at all — neither braking, nor a start,
+        nor the solver (e.g. a rate so close to its bound that the fixed current acceleration
+        pushes it out at step 1).
     """
     t0 = time.perf_counter()
     prep = _prepare(rig, state, objects, weights, dt, time_limit, mip_rel_gap, solver, backend, camera_positions,
