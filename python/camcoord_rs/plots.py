@@ -89,6 +89,9 @@ def solver_figure(cycles: list[dict], dt: float, path: Path, time_limit: float |
     counts = sorted({int(c["objects"]) for c in cycles})
     colors = _colors(counts)
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7.5, 6), dpi=120, sharex=True)
+    gaps = [100 * float(c["gap"]) for c in cycles if np.isfinite(float(c["gap"]))]
+    # gaps against a weak bound (GLPK's root LP) can reach thousands of percent: clip the axis
+    cap = 200.0 if gaps and max(gaps) > 200 else max(gaps + [1.0]) * 1.05
     for n in counts:
         for seed in sorted({int(c["seed"]) for c in cycles if int(c["objects"]) == n}):
             rows = [c for c in cycles if int(c["objects"]) == n and int(c["seed"]) == seed]
@@ -98,17 +101,18 @@ def solver_figure(cycles: list[dict], dt: float, path: Path, time_limit: float |
             label = f"{n} objects" if seed == min(int(c["seed"]) for c in cycles) else None
             ax1.plot(t, st, ".-", color=colors[n], lw=0.8, ms=3, label=label)
             finite = np.isfinite(gap)
-            ax2.plot(t[finite], 100 * gap[finite], ".-", color=colors[n], lw=0.8, ms=3)
-            fallback = np.array([c["source"] == "fallback" for c in rows])
+            ax2.plot(t[finite], np.minimum(100 * gap[finite], cap), ".-", color=colors[n], lw=0.8, ms=3)
+            fallback = np.array([c["source"] != "solver" and c["status"].startswith("fallback") for c in rows])
             if fallback.any():
-                ax2.plot(t[fallback], np.full(fallback.sum(), 100.0), "x", color=colors[n], ms=6)
+                ax2.plot(t[fallback], np.full(fallback.sum(), cap), "x", color=colors[n], ms=7, mew=1.5)
+    ax2.set_ylim(-0.02 * cap, 1.08 * cap)
     if time_limit:
         ax1.axhline(time_limit, color="grey", ls="--", lw=0.8, label="time limit")
     ax1.set_ylabel("solve time per cycle (s)")
     ax1.set_title("Solver per planning cycle")
     ax1.legend(fontsize=8)
     ax1.grid(True, alpha=0.3)
-    ax2.set_ylabel("optimality gap (%)\n× = no solution (hold/brake)")
+    ax2.set_ylabel("optimality gap (%, clipped)\n× at the top = no solution")
     ax2.set_xlabel("time (paper units)")
     ax2.grid(True, alpha=0.3)
     fig.tight_layout()
