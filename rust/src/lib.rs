@@ -4,6 +4,7 @@
 //! The kernel modules are plain Rust over flat slices and never touch Python; the PyO3
 //! bindings live in `py` and are compiled only with the `python` feature (maturin sets it).
 
+pub mod alloc;
 pub mod fastmath;
 pub mod geometry;
 pub mod greedy;

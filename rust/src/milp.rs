@@ -21,6 +21,7 @@
 
 use rayon::prelude::*;
 
+use crate::alloc::zeroed;
 use crate::geometry::{Dims, PARALLEL_MIN_WORK};
 
 /// Quantities of the camera state, in column order.
@@ -204,15 +205,15 @@ pub fn build(input: &MilpInput) -> MilpModel {
     let num_cont = lay.num_cont();
     let mnp = m * n * p;
 
-    let mut col_cost = vec![0.0; num_col];
-    let mut col_lower = vec![0.0; num_col];
-    let mut col_upper = vec![0.0; num_col];
-    let mut integrality = vec![0i32; num_col];
-    let mut row_lower = vec![0.0; num_row];
-    let mut row_upper = vec![0.0; num_row];
-    let mut a_start = vec![0i32; num_col + 1];
-    let mut a_index = vec![0i32; nnz];
-    let mut a_value = vec![0.0f64; nnz];
+    let mut col_cost = zeroed::<f64>(num_col);
+    let mut col_lower = zeroed::<f64>(num_col);
+    let mut col_upper = zeroed::<f64>(num_col);
+    let mut integrality = zeroed::<i32>(num_col);
+    let mut row_lower = zeroed::<f64>(num_row);
+    let mut row_upper = zeroed::<f64>(num_row);
+    let mut a_start = zeroed::<i32>(num_col + 1);
+    let mut a_index = zeroed::<i32>(nnz);
+    let mut a_value = zeroed::<f64>(nnz);
 
     let block_nnz = 2 * n * p + 7 * (p - 1); // one (camera, axis) block of continuous columns
     let nnz_cont = 2 * m * block_nnz;

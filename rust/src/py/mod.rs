@@ -16,6 +16,7 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+use crate::alloc::zeroed;
 use crate::geometry::{self, Dims};
 use crate::{greedy, kalman, milp};
 
@@ -92,8 +93,8 @@ fn local_angles<'py>(
     let t0 = theta0.as_ref().map(contiguous);
     let Dims { m, n, p } = dims;
     let (angles, viewable) = py.detach(|| {
-        let mut out = vec![0.0; m * n * p * 2];
-        let mut viewable = vec![false; m * n * p];
+        let mut out = zeroed::<f64>(m * n * p * 2);
+        let mut viewable = zeroed::<bool>(m * n * p);
         geometry::local_angles(dims, &cams, &mnt, &objs, t0.as_deref(), &mut out, &mut viewable);
         (out, viewable)
     });
@@ -172,8 +173,8 @@ fn build_milp<'py>(
     }
 
     let (model, angles, viewable) = py.detach(|| {
-        let mut angles = vec![0.0; m * n * p * 2];
-        let mut viewable = vec![false; m * n * p];
+        let mut angles = zeroed::<f64>(m * n * p * 2);
+        let mut viewable = zeroed::<bool>(m * n * p);
         let theta0: Vec<f64> = (0..m).map(|i| ini[(i * 3 + milp::ANGLE) * 2 + 1]).collect();
         geometry::local_angles(dims, &cams, &mnt, &objs, Some(&theta0), &mut angles, &mut viewable);
         let reach = tighten.then(|| milp::reachable_angles(dims, dt, &bnd, &ini));
@@ -287,9 +288,9 @@ fn kalman_forecast<'py>(
     check_positive("accel_noise_var", accel_noise_var)?;
     let (x, p) = (contiguous(&means), contiguous(&covs));
     let (pos, pc, lam) = py.detach(|| {
-        let mut pos = vec![0.0; n * steps * 3];
-        let mut pc = vec![0.0; n * steps * 9];
-        let mut lam = vec![0.0; n * steps];
+        let mut pos = zeroed::<f64>(n * steps * 3);
+        let mut pc = zeroed::<f64>(n * steps * 9);
+        let mut lam = zeroed::<f64>(n * steps);
         kalman::forecast(&x, &p, dt, &kalman::process_noise(dt, accel_noise_var), steps, &mut pos, &mut pc, &mut lam);
         (pos, pc, lam)
     });
