@@ -156,13 +156,16 @@ def _hopeless_state_message(rig: CameraRig, state: CameraState, angles, rates) -
     return "state: no kinematically valid plan exists from this state"
 
 
-def plan_value(sees: np.ndarray, weights: np.ndarray) -> float:
-    """Paper objective of a plan: each object pays once (40), its best weight among the steps
-    at which some camera sees it."""
+def plan_value(sees: np.ndarray, weights: np.ndarray, max_looks: int = 1) -> float:
+    """Objective (28) of a plan: each object pays, per (40), its ``max_looks`` best weights among
+    the steps at which some camera sees it (paper: once, its best weight)."""
     seen = sees.any(axis=0)  # (n, p)
     if seen.size == 0:
         return 0.0
-    return float(np.where(seen, weights, 0.0).max(axis=1).sum())
+    paid = np.where(seen, weights, 0.0)
+    if max_looks == 1:
+        return float(paid.max(axis=1).sum())
+    return float(np.sort(paid, axis=1)[:, -max_looks:].sum())
 
 
 _STATUS_NAMES = {
@@ -327,19 +330,8 @@ class _Prepared:
 
 
 def _plan_valuer(weights: np.ndarray, max_looks: int):
-    """sees (m, n, p) -> the objective of (28) with (40)'s limit: each object pays its
-    ``max_looks`` best weights among the steps some camera sees it."""
-
-    def value(sees):
-        seen = sees.any(axis=0)
-        if seen.size == 0:
-            return 0.0
-        paid = np.where(seen, weights, 0.0)
-        if max_looks == 1:
-            return float(paid.max(axis=1).sum())
-        return float(np.sort(paid, axis=1)[:, -max_looks:].sum())
-
-    return value
+    """sees (m, n, p) -> :func:`plan_value` with these weights and (40)'s limit."""
+    return lambda sees: plan_value(sees, weights, max_looks)
 
 
 def _candidate(rig, state, accels, dt, objects, value, camera_positions, source) -> _Candidate | None:
