@@ -124,3 +124,18 @@ def test_capacity_study_writes_figure_table_and_json(tmp_path, capsys):
         assert r["max_cycle_wall_time"] < 3 * 0.3  # the realtime budget, not the 10 s limit (noise allowed)
     assert (tmp_path / "capacity.png").read_bytes()[:4] == b"\x89PNG"
     assert "| 3 |" in (tmp_path / "capacity.md").read_text()
+
+
+def test_improved_realtime_run_exports_the_model_it_solved(tmp_path):
+    assert main(["experiment", "--mode", "improved", "--realtime", "--objects", "2", "--steps", "16", "--seed", "3",
+                 "--out", str(tmp_path), "--quiet", "--no-figures", "--export-mps", "0"]) == 0
+    doc = json.loads((tmp_path / "metrics.json").read_text())
+    assert len(doc["max_lambda_max"]) == 16 and doc["runs"][0]["seed"] == 3
+    s = load_scenario(tmp_path / "scenario.toml")
+    assert s.mode == "improved" and s.realtime
+    import highspy
+
+    h = highspy.Highs()
+    h.setOptionValue("output_flag", False)
+    h.readModel(str(tmp_path / "runs" / "n2_seed3_cycle0.mps"))
+    assert h.getLp().num_col_ == 6 * 2 * 30 + 3 * 2 * 30

@@ -84,8 +84,8 @@ def simulate(scenario: Scenario, objects: int, seed: int, backend: str = "rust",
         planning = ctrl.replan_due
         command = ctrl.next_command()
         if planning and export_mps and len(ctrl.cycles) - 1 in export_mps:
-            state, pos, weights = ctrl.last_problem
-            build_milp(world.rig, state, pos, weights, s.dt, backend=backend).write_mps(export_mps[len(ctrl.cycles) - 1])
+            state, pos, weights, options = ctrl.last_problem
+            build_milp(world.rig, state, pos, weights, s.dt, **options).write_mps(export_mps[len(ctrl.cycles) - 1])
         respawned = world.step()
         ctrl.predict()
         if respawned.any():  # a new object is detected at its spawn: its filter restarts there

@@ -104,7 +104,8 @@ class RecedingHorizon:
         self.plan_options = dict(time_limit=budget, mip_rel_gap=mip_rel_gap, threads=threads, backend=backend,
                                  solver=solver, tighten=tighten, greedy=greedy)
         self.current_plan: Plan | None = None
-        #: (state, positions, weights) the latest plan was made from, e.g. to export its model
+        #: (state, positions, weights, model options) the latest plan was made from, e.g. to
+        #: export its model with build_milp(rig, state, positions, weights, dt, **options)
         self.last_problem: tuple | None = None
         self.cycles: list[CycleRecord] = []
         self.steps_done = 0
@@ -118,11 +119,15 @@ class RecedingHorizon:
         pos, pos_cov, lam = self.bank.forecast(self.horizon, return_lambda_max=True)
         inputs = cycle_inputs(self.mode, self.rig, pos, pos_cov, lam, self.execute, self.policy, self.bank.backend)
         weights = inputs.pop("weights")
-        self.last_problem = (self.state, pos, weights)
+        model_options = dict(inputs, tighten=self.plan_options["tighten"], backend=self.plan_options["backend"])
+        self.last_problem = (self.state, pos, weights, model_options)
         starts = None
         if self.warm_start and self.current_plan is not None:
             starts = {"previous": shifted_accels(self.rig, self.current_plan, self._k, self.dt)}
-        new = plan(self.rig, self.state, pos, weights, self.dt, warm_starts=starts, **inputs, **self.plan_options)
+        options = dict(self.plan_options)
+        if self.realtime:  # the forecast and weights above come out of the same budget
+            options["time_limit"] = max(options["time_limit"] - (time.perf_counter() - t0), 1e-3)
+        new = plan(self.rig, self.state, pos, weights, self.dt, warm_starts=starts, **inputs, **options)
         self.current_plan, self._k = new, 0
         self.cycles.append(CycleRecord(self.steps_done, new.status, new.source, new.objective, new.solver_objective,
                                        new.bound, new.gap, new.solve_time, time.perf_counter() - t0))
