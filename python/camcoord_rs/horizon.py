@@ -110,6 +110,10 @@ class RecedingHorizon:
         self.cycles: list[CycleRecord] = []
         self.steps_done = 0
         self._k = 0  # steps of the current plan executed so far
+        # Seconds by which recent cycles overran the real-time budget. HiGHS checks its clock
+        # only now and then (tens of ms late on large models), so the next cycles give it that
+        # much less: a feedback loop that keeps cycles on time.
+        self._overrun = 0.0
 
     def replan(self) -> Plan:
         """Forecast, weigh (41), solve the MILP; the new plan starts at the current state."""
@@ -125,9 +129,13 @@ class RecedingHorizon:
         if self.warm_start and self.current_plan is not None:
             starts = {"previous": shifted_accels(self.rig, self.current_plan, self._k, self.dt)}
         options = dict(self.plan_options)
+        budget = options["time_limit"]
         if self.realtime:  # the forecast and weights above come out of the same budget
-            options["time_limit"] = max(options["time_limit"] - (time.perf_counter() - t0), 1e-3)
+            options["time_limit"] = max(budget - (time.perf_counter() - t0) - self._overrun, 1e-3)
         new = plan(self.rig, self.state, pos, weights, self.dt, warm_starts=starts, **inputs, **options)
+        if self.realtime:
+            over = (time.perf_counter() - t0) - budget
+            self._overrun = min(max(self._overrun + 0.5 * over, 0.0), 0.5 * budget)
         self.current_plan, self._k = new, 0
         self.cycles.append(CycleRecord(self.steps_done, new.status, new.source, new.objective, new.solver_objective,
                                        new.bound, new.gap, new.solve_time, time.perf_counter() - t0))
