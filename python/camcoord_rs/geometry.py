@@ -100,7 +100,14 @@ def in_view(rig: CameraRig, camera_angles, objects, camera_positions=None) -> np
     """
     ang, ok = local_angles_and_mask(rig, objects, "numpy", camera_positions)
     cam = finite_array("camera_angles", camera_angles, (rig.m, ang.shape[2], 2))
-    eps_phi = ang[..., 0] - cam[:, None, :, 0]
-    eps_theta = wrap_angle(ang[..., 1] - cam[:, None, :, 1])
+    return in_view_of_angles(rig, ang, ok, cam)
+
+
+def in_view_of_angles(rig: CameraRig, object_angles, viewable, camera_angles) -> np.ndarray:
+    """The box test of :func:`in_view` on local angles already computed: ``object_angles``
+    (m, n, p, 2), wrapped or unwrapped (the azimuth is compared modulo 2π), ``viewable``
+    (m, n, p), ``camera_angles`` (m, p, 2)."""
+    eps_phi = object_angles[..., 0] - camera_angles[:, None, :, 0]
+    eps_theta = wrap_angle(object_angles[..., 1] - camera_angles[:, None, :, 1])
     half = 0.5 * rig.fov
-    return ok & (np.abs(eps_phi) <= half[:, None, None, 0]) & (np.abs(eps_theta) <= half[:, None, None, 1])
+    return viewable & (np.abs(eps_phi) <= half[:, None, None, 0]) & (np.abs(eps_theta) <= half[:, None, None, 1])

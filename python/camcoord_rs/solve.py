@@ -13,7 +13,7 @@ import numpy as np
 from . import _core
 from ._numpy import greedy as _np_greedy
 from ._validate import backend_name, positive_scalar
-from .geometry import in_view
+from .geometry import in_view_of_angles
 from .milp import DEFAULT_FOV_MARGIN, MilpModel, build_milp
 from .rig import CameraRig, CameraState
 
@@ -320,10 +320,8 @@ class _Prepared:
 
     rig: CameraRig
     state: CameraState
-    objects: np.ndarray
     value: object  # sees -> objective
     dt: float
-    camera_positions: np.ndarray | None
     model: MilpModel
     incumbent: _Candidate | None  # None: no valid trajectory known before solving
     start: np.ndarray | None
@@ -334,15 +332,16 @@ def _plan_valuer(weights: np.ndarray, max_looks: int):
     return lambda sees: plan_value(sees, weights, max_looks)
 
 
-def _candidate(rig, state, accels, dt, objects, value, camera_positions, source) -> _Candidate | None:
-    """The trajectory of ``accels`` (step 0 set to the state's), or None if it is not valid."""
+def _candidate(rig, state, accels, dt, model, value, source) -> _Candidate | None:
+    """The trajectory of ``accels`` (step 0 set to the state's), or None if it is not valid.
+    What it sees is judged on the local angles ``model`` was built from (no second transform)."""
     accels = np.clip(np.array(accels, dtype=np.float64), rig.accel_limits[:, None, :, 0],
                      rig.accel_limits[:, None, :, 1])
     accels[:, 0] = state.accels
     angles, rates = _clip_to_bounds(rig, *integrate(state, accels, dt))
     if kinematic_violation(rig, state, angles, rates, accels, dt) > PLAN_TOLERANCE:
         return None
-    sees = in_view(rig, angles, objects, camera_positions)
+    sees = in_view_of_angles(rig, model.angles, model.viewable, angles)
     return _Candidate(angles, rates, accels, sees, value(sees), source)
 
 
@@ -383,14 +382,11 @@ def _prepare(rig, state, objects, weights, dt, time_limit, mip_rel_gap, solver, 
                        fov_margin=fov_margin, tighten=tighten, look_margin=look_margin, max_looks=max_looks)
     dt = float(dt)
     lay = model.layout
-    objects = np.asarray(objects, dtype=np.float64)
     weights = np.asarray(weights, dtype=np.float64)
-    cams = None if camera_positions is None else np.asarray(camera_positions, dtype=np.float64)
-    # The braking plan is the fallback, and the proof that a valid plan exists at all: braking
-    # as hard as the limits allow is the best any plan can do to stay inside the bounds.
+    # The braking plan is the last-resort fallback; it can fail near a bound, where a start or
+    # the solver may still find a valid plan (_finish raises only when none does).
     value = _plan_valuer(weights, max_looks)
-    brake = _candidate(rig, state, braking_plan_accels(rig, state, lay.p, dt), dt, objects, value, cams, "fallback")
-    best = brake
+    best = _candidate(rig, state, braking_plan_accels(rig, state, lay.p, dt), dt, model, value, "fallback")
     starts = dict(warm_starts or {})
     if greedy and lay.n:
         starts["greedy"] = greedy_accels(model, rig, state, weights, dt, fov_margin, look_margin, max_looks, backend)
@@ -398,14 +394,14 @@ def _prepare(rig, state, objects, weights, dt, time_limit, mip_rel_gap, solver, 
         accels = np.asarray(accels, dtype=np.float64)
         if accels.shape != (lay.m, lay.p, 2):
             raise ValueError(f"warm_starts: {name!r} must have shape {(lay.m, lay.p, 2)}, got {accels.shape}")
-        cand = _candidate(rig, state, accels, dt, objects, value, cams, f"warm_start:{name}")
+        cand = _candidate(rig, state, accels, dt, model, value, f"warm_start:{name}")
         if cand is not None and (best is None or cand.value > best.value):
             best = cand
     start = None
     if best is not None and best.value > 0:
         start = model.solution_from_trajectory(best.angles, best.rates, best.accels, weights, rig.fov, fov_margin,
                                                look_margin, max_looks)
-    return _Prepared(rig, state, objects, value, dt, cams, model, best, start)
+    return _Prepared(rig, state, value, dt, model, best, start)
 
 
 def _finish(prep: _Prepared, result: SolverResult) -> Plan:
@@ -415,26 +411,24 @@ def _finish(prep: _Prepared, result: SolverResult) -> Plan:
     m, n, p = lay.m, lay.n, lay.p
     inc = prep.incumbent
     reason = result.status
-    if inc is None and result.col_value is None:
-        # neither braking, nor any start, nor the solver found a valid trajectory
-        accels = braking_plan_accels(rig, state, p, dt)
-        raise ValueError(_hopeless_state_message(rig, state, *integrate(state, accels, dt)))
+    cand = None
     if result.col_value is not None:
         x = result.col_value
         i, a, k = np.ix_(np.arange(m), np.arange(2), np.arange(p))
         # Re-integrate from the solver's accelerations (clipped into their bounds): the
         # dynamics then hold to rounding, not to the solver's feasibility tolerance.
-        cand = _candidate(rig, state, np.transpose(x[lay.cont(i, a, 2, k)], (0, 2, 1)), dt, prep.objects,
-                          prep.value, prep.camera_positions, "solver")
-        if cand is not None and (inc is None or cand.value >= inc.value):
-            looks = x[lay.b(*np.ix_(np.arange(m), np.arange(n), np.arange(p)))] > 0.5
-            return Plan(cand.angles, cand.rates, cand.accels, cand.sees, looks, cand.value, result.objective,
-                        result.bound, result.gap, result.status, "solver", result.solve_time, dt)
+        cand = _candidate(rig, state, np.transpose(x[lay.cont(i, a, 2, k)], (0, 2, 1)), dt, prep.model,
+                          prep.value, "solver")
         if cand is None:
             reason = "solution_violates_kinematics"
-            if inc is None:
-                accels = braking_plan_accels(rig, state, p, dt)
-                raise ValueError(_hopeless_state_message(rig, state, *integrate(state, accels, dt)))
+    if cand is None and inc is None:
+        # neither braking, nor any start, nor the solver found a valid trajectory
+        accels = braking_plan_accels(rig, state, p, dt)
+        raise ValueError(_hopeless_state_message(rig, state, *integrate(state, accels, dt)))
+    if cand is not None and (inc is None or cand.value >= inc.value):
+        looks = x[lay.b(*np.ix_(np.arange(m), np.arange(n), np.arange(p)))] > 0.5
+        return Plan(cand.angles, cand.rates, cand.accels, cand.sees, looks, cand.value, result.objective,
+                    result.bound, result.gap, result.status, "solver", result.solve_time, dt)
     # the solver answered but a warm start earns more: keep its status; it had nothing: fallback
     status = result.status if result.col_value is not None and reason == result.status else f"fallback:{reason}"
     return Plan(inc.angles, inc.rates, inc.accels, inc.sees, np.zeros((m, n, p), dtype=bool), inc.value,
