@@ -32,7 +32,8 @@ def build_milp(
     look_margin: F64 | None = None,
     max_looks: int = 1,
 ) -> dict:
-    """(m, p, 3), (m, 2), (m, 2), (m, 3, 2, 2), (m, 3, 2), (n, p, 3), (n, p) -> dict with
+    """(m, p, 3), (m, 2), (m, 2), (m, 3, 2, 2), (m, 3, 2), (n, p, 3), (n, p); ``look_margin``
+    (m, n, p, 2) -> dict with
     ``num_col``, ``num_row`` and the HiGHS arrays ``col_cost``, ``col_lower``, ``col_upper``,
     ``integrality`` (int32), ``row_lower``, ``row_upper``, ``a_start``/``a_index`` (int32),
     ``a_value``."""
@@ -70,6 +71,8 @@ def greedy_plan(
     restarts: int,
     alpha: float,
     seed: int,
+    max_seconds: float,
 ) -> F64:
     """(m, n, p, 2), (m, n, p), (m, n, p, 2), (n, p), int, (m, 3, 2, 2), (m, 3, 2), dt, penalty, reverse,
-    restarts, alpha, seed -> accelerations (m, p, 2) of the best greedy pass."""
+    restarts, alpha, seed, max_seconds (wall-time cap on the restarts) -> accelerations (m, p, 2)
+    of the best greedy pass."""

@@ -61,3 +61,22 @@ def positive_weights(weights, n: int, p: int) -> np.ndarray:
         bad = np.argwhere(w <= 0)[0]
         raise ValueError(f"weights: must be > 0 (weights{tuple(int(b) for b in bad)} = {w[tuple(bad)]})")
     return w
+
+
+def look_margins(look_margin, m: int, n: int, p: int) -> np.ndarray | None:
+    """Per-look margins as a contiguous (m, n, p, 2) array (one per axis, phi then theta).
+
+    ``look_margin`` may be (m, n, p) (the same margin on both axes) or (m, n, p, 2); every
+    value must be finite and >= 0. ``None`` stays ``None``.
+    """
+    if look_margin is None:
+        return None
+    lm = finite_array("look_margin", look_margin)
+    if lm.shape == (m, n, p):
+        lm = np.repeat(lm[..., None], 2, axis=-1)
+    elif lm.shape != (m, n, p, 2):
+        raise ValueError(f"look_margin: expected shape ({m}, {n}, {p}) or ({m}, {n}, {p}, 2), got {lm.shape}")
+    if np.any(lm < 0):
+        bad = np.argwhere(lm < 0)[0]
+        raise ValueError(f"look_margin: must be >= 0 (look_margin{tuple(int(b) for b in bad)} = {lm[tuple(bad)]})")
+    return np.ascontiguousarray(lm)

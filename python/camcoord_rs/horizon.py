@@ -18,7 +18,7 @@ import numpy as np
 
 from ._validate import positive_int, positive_scalar
 from .rig import CameraRig, CameraState
-from .policy import MODES, ImprovedPolicy, cycle_inputs
+from .policy import MODES, ImprovedPolicy, cycle_inputs, forecast_steps
 from .solve import Plan, braking_plan_accels, plan
 from .tracking import KalmanBank
 
@@ -107,6 +107,8 @@ class RecedingHorizon:
         #: (state, positions, weights, model options) the latest plan was made from, e.g. to
         #: export its model with build_milp(rig, state, positions, weights, dt, **options)
         self.last_problem: tuple | None = None
+        #: the latest cycle's targets (objects, then search points in the improved mode)
+        self.last_targets = None
         self.cycles: list[CycleRecord] = []
         self.steps_done = 0
         self._k = 0  # steps of the current plan executed so far
@@ -120,9 +122,11 @@ class RecedingHorizon:
         import time
 
         t0 = time.perf_counter()
-        pos, pos_cov, lam = self.bank.forecast(self.horizon, return_lambda_max=True)
+        steps = forecast_steps(self.mode, self.horizon, self.policy)
+        pos, pos_cov, lam = self.bank.forecast(steps, return_lambda_max=True)
         inputs = cycle_inputs(self.mode, self.rig, pos, pos_cov, lam, self.execute, self.policy, self.bank.backend)
-        weights = inputs.pop("weights")
+        self.last_targets = inputs.pop("targets")
+        weights, pos = inputs.pop("weights"), inputs.pop("objects")
         model_options = dict(inputs, tighten=self.plan_options["tighten"], backend=self.plan_options["backend"])
         self.last_problem = (self.state, pos, weights, model_options)
         starts = None

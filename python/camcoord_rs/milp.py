@@ -10,7 +10,7 @@ import numpy as np
 from . import _core
 from ._numpy import geometry as _np_geometry
 from ._numpy import milp as _np_milp
-from ._validate import backend_name, finite_array, positive_scalar, positive_weights
+from ._validate import backend_name, look_margins, positive_scalar, positive_weights
 from .geometry import _objects
 from .layout import MilpLayout
 from .rig import CameraRig, CameraState
@@ -94,8 +94,9 @@ class MilpModel:
         for q, values in enumerate((angles, rates, accels)):
             x[lay.cont(i, a, q, k)] = np.transpose(values, (0, 2, 1))
         half = 0.5 * np.asarray(fov)[:, None, None, :] - fov_margin
-        if look_margin is not None:
-            half = half - np.asarray(look_margin)[..., None]
+        lm = look_margins(look_margin, m, n, p)
+        if lm is not None:
+            half = half - lm
         eps = np.abs(self.angles - angles[:, None, :, :])
         b = np.all(eps <= half, axis=-1) & (self.col_upper[lay.b(*np.ix_(np.arange(m), np.arange(n), np.arange(p)))] > 0)
         x[lay.b(*np.ix_(np.arange(m), np.arange(n), np.arange(p)))] = b
@@ -155,9 +156,10 @@ def build_milp(
         the big-M of every field-of-view row come from the reachable range of that step, and
         every b whose object no reachable angle can see is fixed to 0. The optimum is the same
         as the paper's model as written (``tighten=False``); the LP relaxation is much tighter.
-    look_margin : (m, n, p) array, optional
-        A further margin (rad, ≥ 0) per look, e.g. the object's predicted angular uncertainty
-        seen from that camera: planned looks then keep the object that far inside the view.
+    look_margin : (m, n, p) or (m, n, p, 2) array, optional
+        A further margin (rad, ≥ 0) per look, the same on both axes or one per axis (phi,
+        theta), e.g. the object's predicted angular uncertainty seen from that camera: planned
+        looks then keep the object that far inside the view.
         Looks whose view shrinks to nothing are fixed to 0.
     max_looks : int
         Steps at which each object may pay off per cycle, the right-hand side of (40) (paper: 1).
@@ -179,11 +181,7 @@ def build_milp(
     if not 0 <= fov_margin < 0.5 * rig.fov.min():
         raise ValueError(f"fov_margin: must lie in [0, {0.5 * rig.fov.min()}) (half the smallest view), got {fov_margin}")
     initial = state.stacked()
-    lm = None
-    if look_margin is not None:
-        lm = finite_array("look_margin", look_margin, (rig.m, n, p))
-        if np.any(lm < 0):
-            raise ValueError("look_margin: must be >= 0")
+    lm = look_margins(look_margin, rig.m, n, p)
     from ._validate import positive_int
 
     max_looks = positive_int("max_looks", max_looks)

@@ -10,7 +10,19 @@ allowed up to the edge of the view. ``improved`` changes only what the planner a
   angular standard deviations inside the field of view (capped at ``max_margin_fraction`` of the
   half view), so that prediction errors of a few thousandths of a radian do not turn it into a
   miss, and very uncertain objects are looked for with the whole view rather than its edge;
-* **several looks per cycle** — each object may pay off at up to ``max_looks`` steps.
+* **several looks per cycle** — each object may pay off at up to ``max_looks`` steps;
+* **urgency** — a look at step k is weighed by λ_max ``lookahead`` steps later, the
+  uncertainty the object reaches if this look is not made: an object whose velocity is poorly
+  known is looked at while it is still easy to find, not once it is lost;
+* **bounded weights** — an object's weight is capped at ``weight_cap``: an object already lost
+  (λ_max in the thousands) must not make the planner give up every other object to look for it;
+* **re-acquisition** — an object whose predicted angular uncertainty exceeds
+  ``search_threshold`` of the half view is lost for a look at its mean. It is looked for over its
+  uncertainty region instead: besides the mean, six *search points* at ±``search_spread``
+  standard deviations along the principal axes of its position covariance become targets of
+  their own, each paying its share of the object's weight (the Gaussian mass it stands for), so
+  the plan sweeps the cameras across the region. At most ``max_searched`` objects (the most
+  uncertain) are searched per cycle.
 
 Modes change only the planner; the simulated world is the same in every mode.
 """
@@ -35,6 +47,12 @@ class ImprovedPolicy:
     margin_sigmas: float = 1.0
     max_margin_fraction: float = 0.6
     max_looks: int = 1
+    weight_cap: float = 3.0
+    weight_power: float = 1.0
+    lookahead: int = 30
+    search_spread: float = 1.5
+    search_threshold: float = 0.5
+    max_searched: int = 4
 
     def __post_init__(self):
         if not 0 < self.late_weight <= 1:
@@ -45,38 +63,157 @@ class ImprovedPolicy:
             raise ValueError(f"max_margin_fraction: must lie in [0, 1), got {self.max_margin_fraction}")
         if self.max_looks < 1:
             raise ValueError(f"max_looks: must be >= 1, got {self.max_looks}")
+        if not self.weight_cap > 0:
+            raise ValueError(f"weight_cap: must be > 0 (inf for none), got {self.weight_cap}")
+        if not 0 < self.weight_power <= 1:
+            raise ValueError(f"weight_power: must lie in (0, 1], got {self.weight_power}")
+        if self.lookahead < 0:
+            raise ValueError(f"lookahead: must be >= 0, got {self.lookahead}")
+        if not (np.isfinite(self.search_spread) and self.search_spread >= 0):
+            raise ValueError(f"search_spread: must be finite and >= 0 (0 = no search), got {self.search_spread}")
+        if not self.search_threshold > 0:
+            raise ValueError(f"search_threshold: must be > 0, got {self.search_threshold}")
+        if self.max_searched < 0:
+            raise ValueError(f"max_searched: must be >= 0, got {self.max_searched}")
+
+    @property
+    def searches(self) -> bool:
+        return self.search_spread > 0 and self.max_searched > 0
 
 
-def executed_weights(lam: np.ndarray, execute: int, late_weight: float) -> np.ndarray:
-    """(n, p) weights: λ_max of the predicted position covariance at each step, steps after
-    ``execute`` scaled by ``late_weight``."""
-    w = np.array(lam, dtype=np.float64, copy=True)
+def executed_weights(lam: np.ndarray, execute: int, late_weight: float, cap: float = np.inf,
+                     power: float = 1.0) -> np.ndarray:
+    """(n, p) weights: λ_max of the predicted position covariance at each step, at most ``cap``,
+    raised to ``power`` (< 1 evens out the objects), steps after ``execute`` scaled by
+    ``late_weight``."""
+    w = np.minimum(np.asarray(lam, dtype=np.float64), cap) ** power
     w[:, execute + 1:] *= late_weight
     return np.maximum(w, 1e-12)
 
 
 def angular_margin(rig: CameraRig, positions: np.ndarray, lam: np.ndarray, sigmas: float, max_fraction: float,
                    camera_positions=None) -> np.ndarray:
-    """(m, n, p) margins: ``sigmas`` · √λ_max / distance (the predicted angular standard
-    deviation seen from each camera), capped at ``max_fraction`` of the smaller half view."""
+    """(m, n, p, 2) margins: ``sigmas`` times the predicted angular standard deviation seen
+    from each camera, per axis, capped at ``max_fraction`` of that axis's half view.
+
+    A position error of standard deviation σ = √λ_max moves the elevation by about σ / l
+    (l the distance) but the azimuth by σ / r, r the horizontal distance: under a camera
+    looking down the azimuth of a nearby object is very uncertain, and the margin says so.
+    """
     cams = rig.camera_positions(positions.shape[1], camera_positions)
-    dist = np.linalg.norm(positions[None, :, :, :] - cams[:, None, :, :], axis=-1)
-    sigma = np.sqrt(np.maximum(lam, 0.0))[None, :, :] / np.maximum(dist, 1e-9)
-    cap = max_fraction * 0.5 * rig.fov.min(axis=1)[:, None, None]
+    delta = positions[None, :, :, :] - cams[:, None, :, :]
+    dist = np.linalg.norm(delta, axis=-1)
+    horizontal = np.hypot(delta[..., 0], delta[..., 2])
+    sigma = np.sqrt(np.maximum(lam, 0.0))[None, :, :, None] / np.maximum(np.stack([dist, horizontal], -1), 1e-9)
+    cap = max_fraction * 0.5 * rig.fov[:, None, None, :]
     return np.minimum(sigmas * sigma, cap)
+
+
+@dataclass(frozen=True)
+class SearchTargets:
+    """Targets of one cycle: the n objects' predicted means, then six search points for each
+    searched (lost) object.
+
+    Attributes
+    ----------
+    positions : (n + 6L, p, 3) array
+        Target positions over the planning steps (world units).
+    objects : (n + 6L,) int array
+        The object each target belongs to (the first n are the objects themselves).
+    share : (n + 6L,) float array
+        Fraction of the object's weight each target pays: 1 for an object that is not searched,
+        the Gaussian mass each point stands for (summing to 1 over an object) otherwise.
+    searched : (L,) int array
+        The searched objects.
+    """
+
+    positions: np.ndarray
+    objects: np.ndarray
+    share: np.ndarray
+    searched: np.ndarray
+
+
+def search_targets(rig: CameraRig, positions: np.ndarray, pos_cov: np.ndarray, lam: np.ndarray, execute: int,
+                   spread: float, threshold: float, max_searched: int, camera_positions=None) -> SearchTargets:
+    """Search points covering the uncertainty regions of the objects a look at the mean would miss.
+
+    An object is searched when √λ_max / distance to the nearest camera, at the middle executed
+    step, exceeds ``threshold`` of the smallest half view; the ``max_searched`` most uncertain
+    such objects are. Their points sit at ±``spread`` standard deviations along the principal
+    axes of the position covariance (axes fixed at the middle executed step, so the points move
+    smoothly; extent per step from that step's covariance).
+    """
+    n, p = lam.shape
+    everything = np.arange(n)
+    none = np.zeros(0, dtype=np.int64)
+    if n == 0 or spread <= 0 or max_searched <= 0:
+        return SearchTargets(positions, everything, np.ones(n), none)
+    ref = min(max(execute // 2, 0), p - 1)
+    cams = rig.camera_positions(p, camera_positions)
+    dist = np.linalg.norm(positions[None, :, ref, :] - cams[:, None, ref, :], axis=-1).min(axis=0)
+    sigma = np.sqrt(np.maximum(lam[:, ref], 0.0)) / np.maximum(dist, 1e-9)
+    lost = np.flatnonzero(sigma > threshold * 0.5 * rig.fov.min())
+    searched = lost[np.argsort(-lam[lost, ref], kind="stable")][:max_searched]
+    if searched.size == 0:
+        return SearchTargets(positions, everything, np.ones(n), none)
+    _, axes = np.linalg.eigh(pos_cov[searched, ref])  # (L, 3, 3), eigenvectors in columns
+    extent = np.sqrt(np.maximum(np.einsum("lia,lkij,lja->lka", axes, pos_cov[searched], axes), 0.0))  # (L, p, 3)
+    offsets = spread * extent[:, :, :, None] * np.transpose(axes, (0, 2, 1))[:, None, :, :]  # (L, p, axis, xyz)
+    points = positions[searched][:, :, None, :] + np.concatenate([offsets, -offsets], axis=2)  # (L, p, 6, 3)
+    points = np.transpose(points, (0, 2, 1, 3)).reshape(-1, p, 3)
+    # The mean and each point stand for the Gaussian mass around them (density ratio e^{-s²/2}).
+    q = np.exp(-0.5 * spread * spread)
+    share = np.ones(n)
+    share[searched] = 1.0 / (1.0 + 6.0 * q)
+    return SearchTargets(
+        positions=np.concatenate([positions, points], axis=0),
+        objects=np.concatenate([everything, np.repeat(searched, 6)]),
+        share=np.concatenate([share, np.full(6 * searched.size, q / (1.0 + 6.0 * q))]),
+        searched=searched,
+    )
+
+
+def forecast_steps(mode: str, horizon: int, policy: ImprovedPolicy | None = None) -> int:
+    """Steps the Kalman forecast must cover for :func:`cycle_inputs`: the horizon, plus the
+    improved mode's lookahead."""
+    return horizon + ((policy or ImprovedPolicy()).lookahead if mode == "improved" else 0)
 
 
 def cycle_inputs(mode: str, rig: CameraRig, positions, pos_cov, lam, execute: int,
                  policy: ImprovedPolicy | None = None, backend: str = "rust") -> dict:
-    """Keyword arguments for :func:`camcoord_rs.plan` besides the geometry: ``weights`` and,
-    in the improved mode, ``look_margin`` and ``max_looks``."""
+    """Keyword arguments for :func:`camcoord_rs.plan`: ``objects`` (the targets: the predicted
+    means, plus search points in the improved mode), ``weights`` and, in the improved mode,
+    ``look_margin`` and ``max_looks``; and ``targets`` (a :class:`SearchTargets`, not for plan).
+
+    ``positions`` (n, q, 3), ``pos_cov`` (n, q, 3, 3) and ``lam`` (n, q) come from a forecast
+    over q = :func:`forecast_steps` steps; the plan covers the first p = q − lookahead.
+    """
+    p = positions.shape[1] - (forecast_steps(mode, 0, policy) if mode in MODES else 0)
+    if p < 1:
+        raise ValueError(f"positions: the forecast must cover more than the lookahead, got {positions.shape[1]} steps")
+    lam_ahead = lam[:, positions.shape[1] - p:]
+    positions, pos_cov, lam = positions[:, :p], pos_cov[:, :p], lam[:, :p]
     if mode == "paper":
-        return {"weights": paper_weights(pos_cov, backend=backend)}
+        n = positions.shape[0]
+        return {"objects": positions, "weights": paper_weights(pos_cov, backend=backend),
+                "targets": SearchTargets(positions, np.arange(n), np.ones(n), np.zeros(0, dtype=np.int64))}
     if mode == "improved":
         pol = policy or ImprovedPolicy()
+        n = positions.shape[0]
+        targets = SearchTargets(positions, np.arange(n), np.ones(n), np.zeros(0, dtype=np.int64))
+        if pol.searches:
+            targets = search_targets(rig, positions, pos_cov, lam, execute, pol.search_spread, pol.search_threshold,
+                                     pol.max_searched)
+        weights = executed_weights(lam_ahead, execute, pol.late_weight, pol.weight_cap, pol.weight_power)
+        margin = angular_margin(rig, positions, lam, pol.margin_sigmas, pol.max_margin_fraction)
+        # A searched object's points cover its uncertainty: no margin on them or on its mean.
+        margin[:, targets.searched] = 0.0
+        margin = np.concatenate([margin, np.zeros((rig.m, targets.objects.size - n) + margin.shape[2:])], axis=1)
         return {
-            "weights": executed_weights(lam, execute, pol.late_weight),
-            "look_margin": angular_margin(rig, positions, lam, pol.margin_sigmas, pol.max_margin_fraction),
+            "objects": targets.positions,
+            "weights": np.maximum(weights[targets.objects] * targets.share[:, None], 1e-12),
+            "look_margin": margin,
             "max_looks": pol.max_looks,
+            "targets": targets,
         }
     raise ValueError(f"mode: must be one of {MODES}, got {mode!r}")

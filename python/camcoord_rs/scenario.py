@@ -69,6 +69,12 @@ _SCHEMA: dict[str, tuple[str, type, Any, str]] = {
     "planner.margin_sigmas": ("margin_sigmas", float, _non_negative, ">= 0 (improved mode)"),
     "planner.max_margin_fraction": ("max_margin_fraction", float, lambda v: 0 <= v < 1, "in [0, 1) (improved mode)"),
     "planner.max_looks": ("max_looks", int, _positive, ">= 1 (improved mode)"),
+    "planner.weight_cap": ("weight_cap", float, _positive, "> 0 (improved mode; inf = no cap)"),
+    "planner.weight_power": ("weight_power", float, lambda v: 0 < v <= 1, "in (0, 1] (improved mode)"),
+    "planner.lookahead": ("lookahead", int, _non_negative, ">= 0 (improved mode; steps)"),
+    "planner.search_spread": ("search_spread", float, lambda v: 0 <= v < math.inf, ">= 0 (improved mode; 0 = no search)"),
+    "planner.search_threshold": ("search_threshold", float, _positive, "> 0 (improved mode)"),
+    "planner.max_searched": ("max_searched", int, _non_negative, ">= 0 (improved mode)"),
     "solver.name": ("solver", str, lambda v: v in SOLVERS, f"one of {SOLVERS}"),
     "solver.time_limit": ("time_limit", float, _positive, "> 0 (seconds per planning cycle)"),
     "solver.mip_rel_gap": ("mip_rel_gap", float, lambda v: 0 <= v < 1, "in [0, 1)"),
@@ -111,6 +117,12 @@ class Scenario:
     margin_sigmas: float = 1.0
     max_margin_fraction: float = 0.6
     max_looks: int = 1
+    weight_cap: float = 3.0
+    weight_power: float = 1.0
+    lookahead: int = 30
+    search_spread: float = 1.5
+    search_threshold: float = 0.5
+    max_searched: int = 4
     solver: str = "highs"
     time_limit: float = 10.0
     mip_rel_gap: float = 1e-4
@@ -147,7 +159,7 @@ class Scenario:
         """The improved mode's :class:`~camcoord_rs.policy.ImprovedPolicy` from the [planner] keys."""
         from .policy import ImprovedPolicy
 
-        return ImprovedPolicy(self.late_weight, self.margin_sigmas, self.max_margin_fraction, self.max_looks)
+        return ImprovedPolicy(**{f.name: getattr(self, f.name) for f in fields(ImprovedPolicy)})
 
     def override(self, **changes) -> "Scenario":
         """A copy with fields replaced (validated again)."""

@@ -12,7 +12,7 @@ import numpy as np
 
 from . import _core
 from ._numpy import greedy as _np_greedy
-from ._validate import backend_name, positive_scalar
+from ._validate import backend_name, look_margins, positive_scalar
 from .geometry import in_view_of_angles
 from .milp import DEFAULT_FOV_MARGIN, MilpModel, build_milp
 from .rig import CameraRig, CameraState
@@ -345,26 +345,33 @@ def _candidate(rig, state, accels, dt, model, value, source) -> _Candidate | Non
     return _Candidate(angles, rates, accels, sees, value(sees), source)
 
 
-#: Randomised greedy passes per cycle beside the deterministic one (~0.2 ms each at 2×20×30).
-GREEDY_RESTARTS = 100
+#: Randomised greedy passes per cycle beside the deterministic one (~0.02 ms each at 2×20×30) ...
+GREEDY_RESTARTS = 5000
+#: ... cut short after this fraction of the cycle's time limit. Within a real-time budget HiGHS
+#: rarely improves on the start (its root cut loop outlasts 0.3 s), so restarts are the better use
+#: of the first part of the budget (2×20×30, 0.3 s: 100 restarts earn 0.80 of the 10 s paper-model
+#: result, 5000 restarts 0.86; docs/tracking.md).
+GREEDY_TIME_SHARE = 0.25
 
 
 def greedy_accels(model: MilpModel, rig: CameraRig, state: CameraState, weights, dt: float, fov_margin: float,
                   look_margin=None, max_looks: int = 1, backend: str = "rust", wait_penalty: float = 0.1,
                   reverse: bool = False, restarts: int = GREEDY_RESTARTS, alpha: float = 0.3,
-                  seed: int = 0) -> np.ndarray:
+                  seed: int = 0, max_seconds: float = np.inf) -> np.ndarray:
     """Accelerations (m, p, 2) of the greedy plan for ``model``'s cycle: camera by camera, steer to
     the reachable look that pays most per step waited, repeat; then brake. The best of one
     deterministic pass and ``restarts`` randomised ones (each pick among the looks within
-    ``alpha`` of the best). Computed in Rust in a few milliseconds at the paper's sizes."""
+    ``alpha`` of the best), the restarts cut short after ``max_seconds``. Computed in Rust."""
     lay = model.layout
     half = np.broadcast_to(0.5 * rig.fov[:, None, None, :] - fov_margin, (lay.m, lay.n, lay.p, 2))
-    if look_margin is not None:
-        half = half - np.asarray(look_margin)[..., None]
+    lm = look_margins(look_margin, lay.m, lay.n, lay.p)
+    if lm is not None:
+        half = half - lm
     half = np.ascontiguousarray(half)
     allowed = model.col_upper[lay.b(*np.ix_(np.arange(lay.m), np.arange(lay.n), np.arange(lay.p)))] > 0
     args = (model.angles, allowed, half, np.asarray(weights, dtype=np.float64), int(max_looks), rig.bounds,
-            state.stacked(), float(dt), float(wait_penalty), bool(reverse), int(restarts), float(alpha), int(seed))
+            state.stacked(), float(dt), float(wait_penalty), bool(reverse), int(restarts), float(alpha), int(seed),
+            float(max_seconds))
     if backend == "rust":
         return _core.greedy_plan(*args)
     return _np_greedy.greedy_best(*args)
@@ -389,7 +396,8 @@ def _prepare(rig, state, objects, weights, dt, time_limit, mip_rel_gap, solver, 
     best = _candidate(rig, state, braking_plan_accels(rig, state, lay.p, dt), dt, model, value, "fallback")
     starts = dict(warm_starts or {})
     if greedy and lay.n:
-        starts["greedy"] = greedy_accels(model, rig, state, weights, dt, fov_margin, look_margin, max_looks, backend)
+        starts["greedy"] = greedy_accels(model, rig, state, weights, dt, fov_margin, look_margin, max_looks, backend,
+                                         max_seconds=GREEDY_TIME_SHARE * time_limit)
     for name, accels in starts.items():
         accels = np.asarray(accels, dtype=np.float64)
         if accels.shape != (lay.m, lay.p, 2):

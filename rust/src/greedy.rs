@@ -95,11 +95,16 @@ fn uniform(state: &mut u64) -> f64 {
 /// The best of a deterministic greedy pass (`g`'s settings) and `restarts` randomised ones
 /// (GRASP: each pick uniformly among the looks scoring within `alpha` of the best, a random
 /// wait penalty in [0, 0.4) and camera order). Returns the accelerations (m, p, 2) flat and the
-/// weight the plan's targeted looks earn.
-pub fn greedy_best(g: &GreedyInput, restarts: usize, alpha: f64, seed: u64) -> (Vec<f64>, f64) {
+/// weight the plan's targeted looks earn. The restarts stop early once `max_seconds` of wall time
+/// have passed (the deterministic pass always runs), so a caller with a deadline stays on time.
+pub fn greedy_best(g: &GreedyInput, restarts: usize, alpha: f64, seed: u64, max_seconds: f64) -> (Vec<f64>, f64) {
+    let started = std::time::Instant::now();
     let mut best = greedy_plan(g, g.wait_penalty, g.reverse, None);
     let mut state = seed;
     for _ in 0..restarts {
+        if started.elapsed().as_secs_f64() > max_seconds {
+            break;
+        }
         let penalty = 0.4 * uniform(&mut state);
         let reverse = uniform(&mut state) < 0.5;
         let cand = greedy_plan(g, penalty, reverse, Some((&mut state, alpha)));

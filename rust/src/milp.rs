@@ -107,8 +107,8 @@ pub struct MilpInput<'a> {
     /// Planned looks keep |ε| ≤ ν/2 − margin, so that the solver's feasibility tolerance and
     /// rounding never turn a planned look into one just outside the view (0 ≤ margin < ν/2).
     pub margin: f64,
-    /// `Some((m, n, p))` extra margin per look (e.g. the object's predicted angular
-    /// uncertainty), added to `margin` on both axes; a look whose view shrinks to nothing is
+    /// `Some((m, n, p, 2))` extra margin per look and axis (e.g. the object's predicted
+    /// angular uncertainty), added to `margin`; a look whose view shrinks to nothing is
     /// fixed to 0.
     pub look_margin: Option<&'a [f64]>,
     /// Right-hand side of (40): how many steps each object may pay off per cycle (paper: 1).
@@ -433,8 +433,11 @@ fn b_columns(
         for k in 0..p {
             let t = pair * p + k;
             integrality[k] = 1;
-            let extra = input.look_margin.map_or(0.0, |lm| lm[t]);
-            let shrunk = [0.5 * input.fov[2 * i] - input.margin - extra, 0.5 * input.fov[2 * i + 1] - input.margin - extra];
+            let extra = input.look_margin.map_or([0.0, 0.0], |lm| [lm[2 * t], lm[2 * t + 1]]);
+            let shrunk = [
+                0.5 * input.fov[2 * i] - input.margin - extra[0],
+                0.5 * input.fov[2 * i + 1] - input.margin - extra[1],
+            ];
             // a view shrunk to (almost) nothing admits no look; its rows stay well scaled
             let mut reachable = shrunk[0] > MIN_HALF_VIEW && shrunk[1] > MIN_HALF_VIEW;
             let half = [shrunk[0].max(MIN_HALF_VIEW), shrunk[1].max(MIN_HALF_VIEW)];

@@ -53,11 +53,17 @@ class SplitMix64:
 
 
 def greedy_best(angles, allowed, half, weights, max_looks, bounds, initial, dt, wait_penalty, reverse, restarts,
-                alpha, seed) -> np.ndarray:
-    """Best of the deterministic pass and ``restarts`` randomised ones (see ``greedy::greedy_best``)."""
+                alpha, seed, max_seconds=float("inf")) -> np.ndarray:
+    """Best of the deterministic pass and ``restarts`` randomised ones, the restarts cut short
+    after ``max_seconds`` (see ``greedy::greedy_best``)."""
+    import time
+
+    started = time.perf_counter()
     best = greedy_plan(angles, allowed, half, weights, max_looks, bounds, initial, dt, wait_penalty, reverse)
     rng = SplitMix64(seed)
     for _ in range(restarts):
+        if time.perf_counter() - started > max_seconds:
+            break
         penalty = 0.4 * rng.uniform()
         rev = rng.uniform() < 0.5
         cand = greedy_plan(angles, allowed, half, weights, max_looks, bounds, initial, dt, penalty, rev, (rng, alpha))

@@ -48,7 +48,7 @@ def build(angles, viewable, weights, fov, bounds, initial, dt: float, fov_margin
           look_margin=None, max_looks: int = 1) -> dict:
     """Arrays of the model; inputs as in ``milp::MilpInput`` (angles already unwrapped);
     ``reach`` (m, 2, p, 2) tightens the angle bounds, big-M and b's as in Rust; ``look_margin``
-    (m, n, p) shrinks each look's view further."""
+    (m, n, p, 2) shrinks each look's view further, per axis."""
     m, n, p = viewable.shape
     lay = MilpLayout(m, n, p)
     inf = np.inf
@@ -97,7 +97,7 @@ def build(angles, viewable, weights, fov, bounds, initial, dt: float, fov_margin
     x_col = np.broadcast_to(x_col, o.shape)
     shrunk = 0.5 * fov[:, None, None, :] - fov_margin
     if look_margin is not None:
-        shrunk = shrunk - look_margin[..., None]
+        shrunk = shrunk - look_margin
     shrunk = np.broadcast_to(shrunk, o.shape)
     half = np.maximum(shrunk, MIN_HALF_VIEW)
     x_lo, x_hi = col_lower[x_col], col_upper[x_col]

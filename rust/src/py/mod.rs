@@ -137,7 +137,7 @@ fn build_milp<'py>(
     dt: f64,
     fov_margin: f64,
     tighten: bool,
-    look_margin: Option<PyReadonlyArray3<'py, f64>>,
+    look_margin: Option<PyReadonlyArray4<'py, f64>>,
     max_looks: usize,
 ) -> PyResult<Bound<'py, PyDict>> {
     check_shape("mount", mount.shape(), &[None, Some(2)])?;
@@ -160,7 +160,7 @@ fn build_milp<'py>(
     }
     let (fov_s, bnd, ini, w) = (contiguous(&fov), contiguous(&bounds), contiguous(&initial), contiguous(&weights));
     if let Some(lm) = &look_margin {
-        check_shape("look_margin", lm.shape(), &[Some(m), Some(n), Some(p)])?;
+        check_shape("look_margin", lm.shape(), &[Some(m), Some(n), Some(p), Some(2)])?;
     }
     let lm = look_margin.as_ref().map(contiguous);
     if max_looks < 1 {
@@ -347,6 +347,7 @@ fn greedy_plan<'py>(
     restarts: usize,
     alpha: f64,
     seed: u64,
+    max_seconds: f64,
 ) -> PyResult<Bound<'py, PyArray<f64, numpy::Ix3>>> {
     let s = angles.shape().to_vec();
     check_shape("angles", &s, &[None, None, None, Some(2)])?;
@@ -366,12 +367,15 @@ fn greedy_plan<'py>(
     if !(0.0..=1.0).contains(&alpha) {
         return Err(PyValueError::new_err(format!("alpha: must lie in [0, 1], got {alpha}")));
     }
+    if !(max_seconds >= 0.0) {
+        return Err(PyValueError::new_err(format!("max_seconds: must be >= 0 (inf for no limit), got {max_seconds}")));
+    }
     let out = py.detach(|| {
         let g = greedy::GreedyInput {
             dims, dt, angles: &a, allowed: &al, half: &h, weights: &w, max_looks, wait_penalty, reverse, bounds: &b,
             initial: &ini,
         };
-        greedy::greedy_best(&g, restarts, alpha, seed).0
+        greedy::greedy_best(&g, restarts, alpha, seed, max_seconds).0
     });
     to_numpy(py, (m, p, 2), out)
 }
