@@ -121,6 +121,9 @@ def test_capacity_study_writes_figure_table_and_json(tmp_path, capsys):
     assert {(r["mode"], r["objects"]) for r in doc["rows"]} == {(m, n) for m in ("paper", "improved") for n in (2, 3)}
     for r in doc["rows"]:
         assert r["metric"] > 0 and r["cycles"] == 3
+        assert 0 <= r["tracked_steps"] <= 1
+        # the share of steps agrees with the metric: a 95th percentile ≤ 10 means ≥ 95 % tracked
+        assert (r["tracked_steps"] >= 0.95) == (r["metric"] <= 10) or abs(r["tracked_steps"] - 0.95) < 0.05
         assert r["max_cycle_wall_time"] < 3 * 0.3  # the realtime budget, not the 10 s limit (noise allowed)
     assert (tmp_path / "capacity.png").read_bytes()[:4] == b"\x89PNG"
     assert "| 3 |" in (tmp_path / "capacity.md").read_text()

@@ -185,13 +185,20 @@ def test_milp_with_look_margins_and_several_looks_agrees(m, n, p):
     obj = objects_near(rig, n, p, seed=n + p)
     w = weights_for(n, p, seed=p)
     state = random_state(rig, seed=m + n)
-    lm = np.random.default_rng(1).uniform(0, 0.2, (m, n, p))  # some beyond the half view
-    r = cc.build_milp(rig, state, obj, w, 0.02, backend="rust", look_margin=lm, max_looks=3)
-    q = cc.build_milp(rig, state, obj, w, 0.02, backend="numpy", look_margin=lm, max_looks=3)
-    np.testing.assert_array_equal(r.a_index, q.a_index)
-    for name in ("a_value", "col_lower", "col_upper", "row_lower", "row_upper", "col_cost"):
-        close(getattr(r, name), getattr(q, name))
-    assert np.all(r.row_upper[r.layout.once_row(np.arange(n))] == 3)
+    rng = np.random.default_rng(1)
+    # the same margin on both axes, and one per axis; some beyond the half view
+    for lm in (rng.uniform(0, 0.2, (m, n, p)), rng.uniform(0, 0.2, (m, n, p, 2))):
+        r = cc.build_milp(rig, state, obj, w, 0.02, backend="rust", look_margin=lm, max_looks=3)
+        q = cc.build_milp(rig, state, obj, w, 0.02, backend="numpy", look_margin=lm, max_looks=3)
+        np.testing.assert_array_equal(r.a_index, q.a_index)
+        for name in ("a_value", "col_lower", "col_upper", "row_lower", "row_upper", "col_cost"):
+            close(getattr(r, name), getattr(q, name))
+        assert np.all(r.row_upper[r.layout.once_row(np.arange(n))] == 3)
+    # a (m, n, p) margin is the (m, n, p, 2) one with equal axes
+    same = cc.build_milp(rig, state, obj, w, 0.02, look_margin=np.repeat(lm[..., :1], 2, axis=-1))
+    once = cc.build_milp(rig, state, obj, w, 0.02, look_margin=lm[..., 0])
+    np.testing.assert_array_equal(same.row_upper, once.row_upper)
+    np.testing.assert_array_equal(same.col_upper, once.col_upper)
 
 
 @pytest.mark.parametrize("m,n,p,restarts", [(1, 1, 2, 0), (2, 6, 30, 3), (3, 4, 9, 2), (2, 0, 5, 1)])
@@ -208,3 +215,8 @@ def test_greedy_plan_agrees(m, n, p, restarts):
         a = greedy_accels(model, rig, state, w, 0.02, 1e-6, look_margin, 2, "rust", restarts=restarts, seed=7)
         b = greedy_accels(model, rig, state, w, 0.02, 1e-6, look_margin, 2, "numpy", restarts=restarts, seed=7)
         close(a, b)
+        # no time for restarts leaves the deterministic pass
+        for backend in ("rust", "numpy"):
+            quick = greedy_accels(model, rig, state, w, 0.02, 1e-6, look_margin, 2, backend, restarts=restarts, seed=7,
+                                  max_seconds=0.0)
+            close(quick, greedy_accels(model, rig, state, w, 0.02, 1e-6, look_margin, 2, backend, restarts=0))

@@ -80,6 +80,9 @@ def test_model_inputs_are_checked(backend):
         cc.build_milp(rig, st, obj, w, DT, backend=backend, camera_positions=np.zeros((2, 4, 3)))
     with pytest.raises(ValueError, match="fov_margin"):
         cc.build_milp(rig, st, obj, w, DT, backend=backend, fov_margin=1.0)
+    for lm in (np.zeros((2, 3, 5, 3)), np.zeros((2, 3)), np.full((2, 3, 5, 2), -0.1), np.full((2, 3, 5), np.nan)):
+        with pytest.raises(ValueError, match="look_margin"):
+            cc.build_milp(rig, st, obj, w, DT, backend=backend, look_margin=lm)
     with pytest.raises(ValueError, match="backend"):
         cc.build_milp(rig, st, obj, w, DT, backend="fortran")
 

@@ -27,6 +27,8 @@ def _one(args) -> dict:
     lam = np.asarray(run.series["max_lambda_max"][first - 1:])
     walls = [c.wall_time for c in run.cycles]
     return {"mode": mode, "objects": n, "seed": seed, "metric": float(np.percentile(lam, 95)),
+            # steadier than the 95th percentile, which one lost object decides
+            "tracked_steps": float(np.mean(lam <= TRACKED)),
             "median_cycle_wall_time": float(np.median(walls)), "max_cycle_wall_time": float(np.max(walls)),
             "fallback_cycles": sum(c.source == "fallback" for c in run.cycles), "cycles": len(run.cycles)}
 
@@ -53,14 +55,20 @@ def run_capacity(scenario: Scenario, counts, seeds, modes=("paper", "improved"),
 
 
 def summary(rows: list[dict]) -> dict:
-    """mode -> count -> {median, min, max, tracked (seeds), seeds}."""
+    """mode -> count -> {median, min, max, tracked (seeds), seeds, tracked_steps (median share of
+    the window's steps at which every object is tracked)}."""
     out: dict = {}
     for r in rows:
-        out.setdefault(r["mode"], {}).setdefault(r["objects"], []).append(r["metric"])
-    return {mode: {n: {"median": float(np.median(v)), "min": float(min(v)), "max": float(max(v)),
-                       "tracked": int(sum(x <= TRACKED for x in v)), "seeds": len(v)}
-                   for n, v in sorted(by_n.items())}
-            for mode, by_n in out.items()}
+        out.setdefault(r["mode"], {}).setdefault(r["objects"], []).append(r)
+    summ: dict = {}
+    for mode, by_n in out.items():
+        summ[mode] = {}
+        for n, rs in sorted(by_n.items()):
+            v = [r["metric"] for r in rs]
+            summ[mode][n] = {"median": float(np.median(v)), "min": float(min(v)), "max": float(max(v)),
+                             "tracked": int(sum(x <= TRACKED for x in v)), "seeds": len(v),
+                             "tracked_steps": float(np.median([r.get("tracked_steps", np.nan) for r in rs]))}
+    return summ
 
 
 def capacity_figure(rows: list[dict], path: Path) -> Path:
@@ -91,13 +99,14 @@ def capacity_table(rows: list[dict]) -> str:
     summ = summary(rows)
     modes = list(summ)
     counts = sorted({n for m in modes for n in summ[m]})
-    head = "| objects | " + " | ".join(f"{m}: median (min–max), tracked seeds" for m in modes) + " |"
+    head = "| objects | " + " | ".join(f"{m}: median (min–max), tracked seeds, steps all tracked" for m in modes) + " |"
     lines = [head, "|---:|" + "---|" * len(modes)]
     for n in counts:
         cells = []
         for m in modes:
             c = summ[m].get(n)
-            cells.append("–" if c is None else f"{c['median']:.3g} ({c['min']:.3g}–{c['max']:.3g}), {c['tracked']}/{c['seeds']}")
+            cells.append("–" if c is None else f"{c['median']:.3g} ({c['min']:.3g}–{c['max']:.3g}), {c['tracked']}/{c['seeds']}, "
+                                               f"{100 * c['tracked_steps']:.0f} %")
         lines.append(f"| {n} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -109,6 +109,28 @@ class MilpModel:
             keep = seen[j, k]
             x[lay.bt(j[keep], k[keep])] = 1.0
         return x
+
+    def restricted(self, camera_angles, radius: float) -> "MilpModel":
+        """A copy in which only looks near a camera path stay free: b(i, j, k) is fixed to 0 unless
+        the object's angles at step k lie within ``radius`` (rad, both axes, in this model's
+        unwrapped angles) of ``camera_angles`` (m, p, 2). Every solution of the copy is a solution
+        of this model (a neighbourhood of the path, for large-neighbourhood search)."""
+        lay = self.layout
+        cols = lay.b(*np.ix_(np.arange(lay.m), np.arange(lay.n), np.arange(lay.p)))
+        near = np.all(np.abs(self.angles - np.asarray(camera_angles)[:, None, :, :]) <= radius, axis=-1)
+        upper = self.col_upper.copy()
+        upper[cols] = np.where(near, upper[cols], 0.0)
+        return replace(self, col_upper=upper)
+
+    def trivial_bound(self, weights, max_looks: int = 1) -> float:
+        """An upper bound on this model's optimum: every object pays its ``max_looks`` best weights
+        among the steps some camera may look at it."""
+        lay = self.layout
+        if lay.n == 0:
+            return 0.0
+        free = (self.col_upper[lay.b(*np.ix_(np.arange(lay.m), np.arange(lay.n), np.arange(lay.p)))] > 0).any(axis=0)
+        paid = np.sort(np.where(free, np.asarray(weights, dtype=np.float64), 0.0), axis=1)[:, -max_looks:]
+        return float(paid.sum())
 
     def write_mps(self, path, minimize: bool = False) -> Path:
         """Write the model as free MPS for other solvers and return the path. Columns are named

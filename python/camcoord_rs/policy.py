@@ -14,8 +14,10 @@ allowed up to the edge of the view. ``improved`` changes only what the planner a
 * **urgency** — a look at step k is weighed by λ_max ``lookahead`` steps later, the
   uncertainty the object reaches if this look is not made: an object whose velocity is poorly
   known is looked at while it is still easy to find, not once it is lost;
-* **bounded weights** — an object's weight is capped at ``weight_cap``: an object already lost
-  (λ_max in the thousands) must not make the planner give up every other object to look for it;
+* **even weights** — ``weight_curve = "log"`` weighs a look by log(1 + λ_max / ``weight_scale``)
+  instead of λ_max, and at most ``weight_cap``: an object already lost (λ_max in the thousands)
+  must not make the planner give up every other object to look for it, yet the longer an object
+  waits, the more a look at it is worth;
 * **re-acquisition** — an object whose predicted angular uncertainty exceeds
   ``search_threshold`` of the half view is lost for a look at its mean. It is looked for over its
   uncertainty region instead: besides the mean, six *search points* at ±``search_spread``
@@ -37,19 +39,21 @@ from .rig import CameraRig
 from .tracking import paper_weights
 
 MODES = ("paper", "improved")
+WEIGHT_CURVES = ("linear", "log")
 
 
 @dataclass(frozen=True)
 class ImprovedPolicy:
     """Parameters of the ``improved`` mode (defaults chosen by the capacity study, docs/tracking.md)."""
 
-    late_weight: float = 0.05
+    late_weight: float = 0.6
     margin_sigmas: float = 1.0
     max_margin_fraction: float = 0.6
     max_looks: int = 1
-    weight_cap: float = 3.0
-    weight_power: float = 1.0
-    lookahead: int = 30
+    weight_cap: float = np.inf
+    weight_curve: str = "log"
+    weight_scale: float = 0.1
+    lookahead: int = 0
     search_spread: float = 1.5
     search_threshold: float = 0.5
     max_searched: int = 4
@@ -65,8 +69,10 @@ class ImprovedPolicy:
             raise ValueError(f"max_looks: must be >= 1, got {self.max_looks}")
         if not self.weight_cap > 0:
             raise ValueError(f"weight_cap: must be > 0 (inf for none), got {self.weight_cap}")
-        if not 0 < self.weight_power <= 1:
-            raise ValueError(f"weight_power: must lie in (0, 1], got {self.weight_power}")
+        if self.weight_curve not in WEIGHT_CURVES:
+            raise ValueError(f"weight_curve: must be one of {WEIGHT_CURVES}, got {self.weight_curve!r}")
+        if not (np.isfinite(self.weight_scale) and self.weight_scale > 0):
+            raise ValueError(f"weight_scale: must be finite and > 0, got {self.weight_scale}")
         if self.lookahead < 0:
             raise ValueError(f"lookahead: must be >= 0, got {self.lookahead}")
         if not (np.isfinite(self.search_spread) and self.search_spread >= 0):
@@ -82,11 +88,19 @@ class ImprovedPolicy:
 
 
 def executed_weights(lam: np.ndarray, execute: int, late_weight: float, cap: float = np.inf,
-                     power: float = 1.0) -> np.ndarray:
-    """(n, p) weights: λ_max of the predicted position covariance at each step, at most ``cap``,
-    raised to ``power`` (< 1 evens out the objects), steps after ``execute`` scaled by
-    ``late_weight``."""
-    w = np.minimum(np.asarray(lam, dtype=np.float64), cap) ** power
+                     curve: str = "linear", scale: float = 1.0) -> np.ndarray:
+    """(n, p) weights from λ_max of the predicted position covariance at each step: ``"linear"``
+    λ_max, or ``"log"`` log(1 + λ_max / scale) (every further growth still counts, but a lost
+    object weighs only a few times a tracked one); at most ``cap``; steps after ``execute``
+    scaled by ``late_weight``."""
+    lam = np.asarray(lam, dtype=np.float64)
+    if curve == "log":
+        w = np.log1p(np.maximum(lam, 0.0) / scale)
+    elif curve == "linear":
+        w = lam.copy()
+    else:
+        raise ValueError(f"curve: must be one of {WEIGHT_CURVES}, got {curve!r}")
+    w = np.minimum(w, cap)
     w[:, execute + 1:] *= late_weight
     return np.maximum(w, 1e-12)
 
@@ -204,7 +218,8 @@ def cycle_inputs(mode: str, rig: CameraRig, positions, pos_cov, lam, execute: in
         if pol.searches:
             targets = search_targets(rig, positions, pos_cov, lam, execute, pol.search_spread, pol.search_threshold,
                                      pol.max_searched)
-        weights = executed_weights(lam_ahead, execute, pol.late_weight, pol.weight_cap, pol.weight_power)
+        weights = executed_weights(lam_ahead, execute, pol.late_weight, pol.weight_cap, pol.weight_curve,
+                                   pol.weight_scale)
         margin = angular_margin(rig, positions, lam, pol.margin_sigmas, pol.max_margin_fraction)
         # A searched object's points cover its uncertainty: no margin on them or on its mean.
         margin[:, targets.searched] = 0.0

@@ -16,7 +16,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from .policy import MODES
+from .policy import MODES, WEIGHT_CURVES
 
 SOLVERS = ("highs", "glpk")
 
@@ -70,7 +70,8 @@ _SCHEMA: dict[str, tuple[str, type, Any, str]] = {
     "planner.max_margin_fraction": ("max_margin_fraction", float, lambda v: 0 <= v < 1, "in [0, 1) (improved mode)"),
     "planner.max_looks": ("max_looks", int, _positive, ">= 1 (improved mode)"),
     "planner.weight_cap": ("weight_cap", float, _positive, "> 0 (improved mode; inf = no cap)"),
-    "planner.weight_power": ("weight_power", float, lambda v: 0 < v <= 1, "in (0, 1] (improved mode)"),
+    "planner.weight_curve": ("weight_curve", str, lambda v: v in WEIGHT_CURVES, f"one of {WEIGHT_CURVES} (improved mode)"),
+    "planner.weight_scale": ("weight_scale", float, lambda v: 0 < v < math.inf, "> 0 (improved mode)"),
     "planner.lookahead": ("lookahead", int, _non_negative, ">= 0 (improved mode; steps)"),
     "planner.search_spread": ("search_spread", float, lambda v: 0 <= v < math.inf, ">= 0 (improved mode; 0 = no search)"),
     "planner.search_threshold": ("search_threshold", float, _positive, "> 0 (improved mode)"),
@@ -113,13 +114,14 @@ class Scenario:
     realtime: bool = False
     tighten: bool = True
     greedy: bool = True
-    late_weight: float = 0.05
+    late_weight: float = 0.6
     margin_sigmas: float = 1.0
     max_margin_fraction: float = 0.6
     max_looks: int = 1
-    weight_cap: float = 3.0
-    weight_power: float = 1.0
-    lookahead: int = 30
+    weight_cap: float = math.inf
+    weight_curve: str = "log"
+    weight_scale: float = 0.1
+    lookahead: int = 0
     search_spread: float = 1.5
     search_threshold: float = 0.5
     max_searched: int = 4

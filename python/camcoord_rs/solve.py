@@ -41,7 +41,8 @@ class Plan:
         Incumbent value, best bound and relative gap reported by the solver (NaN/inf where
         the solver returned nothing).
     status : str
-        ``"optimal"``, ``"time_limit"`` (incumbent at the time limit), another HiGHS limit
+        ``"optimal"``, ``"time_limit"`` (incumbent at the time limit), ``"neighbourhood"`` (the
+        best plan of a large-neighbourhood search, see :func:`plan`), another HiGHS limit
         (``"iteration_limit"``, ``"solution_limit"``, ``"interrupt"``, ...), or
         ``"fallback:<reason>"`` when the solver returned no usable solution and the best known
         valid trajectory (``source``: a warm start, the greedy plan, or braking) was returned.
@@ -325,6 +326,11 @@ class _Prepared:
     model: MilpModel
     incumbent: _Candidate | None  # None: no valid trajectory known before solving
     start: np.ndarray | None
+    # what solution_from_trajectory needs to turn a trajectory into a start for a restricted model
+    weights: np.ndarray
+    fov_margin: float
+    look_margin: np.ndarray | None
+    max_looks: int
 
 
 def _plan_valuer(weights: np.ndarray, max_looks: int):
@@ -409,7 +415,16 @@ def _prepare(rig, state, objects, weights, dt, time_limit, mip_rel_gap, solver, 
     if best is not None and best.value > 0:
         start = model.solution_from_trajectory(best.angles, best.rates, best.accels, weights, rig.fov, fov_margin,
                                                look_margin, max_looks)
-    return _Prepared(rig, state, value, dt, model, best, start)
+    return _Prepared(rig, state, value, dt, model, best, start, weights, fov_margin, look_margin, max_looks)
+
+
+def _solver_candidate(prep: _Prepared, x: np.ndarray) -> _Candidate | None:
+    """The trajectory of a solver's column vector, re-integrated from its accelerations (clipped
+    into their bounds): the dynamics then hold to rounding, not to the solver's tolerance."""
+    lay = prep.model.layout
+    i, a, k = np.ix_(np.arange(lay.m), np.arange(2), np.arange(lay.p))
+    accels = np.transpose(x[lay.cont(i, a, 2, k)], (0, 2, 1))
+    return _candidate(prep.rig, prep.state, accels, prep.dt, prep.model, prep.value, "solver")
 
 
 def _finish(prep: _Prepared, result: SolverResult) -> Plan:
@@ -422,11 +437,7 @@ def _finish(prep: _Prepared, result: SolverResult) -> Plan:
     cand = None
     if result.col_value is not None:
         x = result.col_value
-        i, a, k = np.ix_(np.arange(m), np.arange(2), np.arange(p))
-        # Re-integrate from the solver's accelerations (clipped into their bounds): the
-        # dynamics then hold to rounding, not to the solver's feasibility tolerance.
-        cand = _candidate(rig, state, np.transpose(x[lay.cont(i, a, 2, k)], (0, 2, 1)), dt, prep.model,
-                          prep.value, "solver")
+        cand = _solver_candidate(prep, x)
         if cand is None:
             reason = "solution_violates_kinematics"
     if cand is None and inc is None:
@@ -451,6 +462,63 @@ FINISH_RESERVE = 0.02
 SHORT_BUDGET = 1.0
 
 
+#: Large-neighbourhood search (budgets up to SHORT_BUDGET): the first neighbourhood keeps the
+#: looks whose object lies within this many radians of the start's camera path (both axes) ...
+NEIGHBOURHOOD_RADIUS = 0.3
+#: ... and a neighbourhood solved without improvement grows by this factor, up to the largest.
+NEIGHBOURHOOD_GROWTH = 1.5
+NEIGHBOURHOOD_MAX_RADIUS = 1.5
+
+
+def _solve_neighbourhoods(prep: _Prepared, deadline: float, mip_rel_gap, threads, options) -> SolverResult:
+    """Large-neighbourhood search around the best start, until ``deadline`` (perf_counter).
+
+    The full model is too big for HiGHS to finish its root node within a real-time budget (its
+    cut loop alone takes seconds at 20 objects), so it searches a restriction instead: only
+    looks near the best plan's camera path stay free (:meth:`MilpModel.restricted`), which its
+    presolve shrinks to a model it often solves to optimality in tens of milliseconds. An improved
+    plan becomes the next centre; an unimproved, solved neighbourhood grows. Every solution is
+    valid for the full model. The bound reported is :meth:`MilpModel.trivial_bound`, since a
+    neighbourhood's bound says nothing about the full model.
+    """
+    t0 = time.perf_counter()
+    centre = prep.incumbent
+    radius = NEIGHBOURHOOD_RADIUS
+    best: tuple[SolverResult, float] | None = None
+    opts = dict(options or {})
+    opts.setdefault("presolve", "on")
+    rounds = 0
+    while True:
+        left = deadline - time.perf_counter()
+        if left <= 1e-3:
+            break
+        sub = prep.model.restricted(centre.angles, radius)
+        start = sub.solution_from_trajectory(centre.angles, centre.rates, centre.accels, prep.weights, prep.rig.fov,
+                                             prep.fov_margin, prep.look_margin, prep.max_looks)
+        res = solve_model(sub, left, mip_rel_gap, threads, options=opts, solver="highs", start=start)
+        if res.col_value is None:
+            break
+        rounds += 1
+        cand = _solver_candidate(prep, res.col_value)
+        if cand is None:
+            break
+        if best is None or cand.value > best[1]:
+            best = (res, cand.value)
+        if cand.value > centre.value * (1.0 + 1e-9):
+            centre = cand
+        elif res.status == "optimal" and radius < NEIGHBOURHOOD_MAX_RADIUS:
+            radius = min(radius * NEIGHBOURHOOD_GROWTH, NEIGHBOURHOOD_MAX_RADIUS)
+        else:
+            break
+    bound = prep.model.trivial_bound(prep.weights, prep.max_looks)
+    elapsed = time.perf_counter() - t0
+    if best is None:
+        return SolverResult("neighbourhood: no solution", None, np.nan, bound, np.inf, elapsed)
+    res, value = best
+    gap = (bound - res.objective) / bound if bound > 0 else 0.0
+    return SolverResult("neighbourhood", res.col_value, res.objective, bound, max(gap, 0.0), elapsed)
+
+
 def plan(
     rig: CameraRig,
     state: CameraState,
@@ -470,6 +538,7 @@ def plan(
     look_margin=None,
     max_looks: int = 1,
     greedy: bool = True,
+    neighbourhood: bool | None = None,
 ) -> Plan:
     """Plan every camera's pan/tilt trajectory for one cycle (SPEC §5).
 
@@ -480,7 +549,8 @@ def plan(
     time_limit : float
         Wall-time budget of the whole call in seconds (paper: 10), preprocessing included: the
         solver gets what is left, and its incumbent is returned at the limit. Budgets up to
-        :data:`SHORT_BUDGET` skip HiGHS's presolve, which does not watch the clock.
+        :data:`SHORT_BUDGET` skip HiGHS's presolve on the whole model, which does not watch the
+        clock (see ``neighbourhood``).
     mip_rel_gap : float
         Relative optimality gap at which the solver stops.
     threads : int, optional
@@ -503,6 +573,13 @@ def plan(
         :func:`build_milp`); ``plan.objective`` then counts ``max_looks`` looks per object.
     greedy : bool
         Also start from the fast greedy plan (:func:`greedy_accels`); changes no optimum.
+    neighbourhood : bool, optional
+        Search neighbourhoods of the best start (:func:`_solve_neighbourhoods`: HiGHS solves
+        restrictions of the model to the looks near the start's camera path, re-centred on every
+        improvement, presolve on) instead of the whole model. Default: on for HiGHS budgets up to
+        :data:`SHORT_BUDGET`, where HiGHS does not get past the root node of the whole model.
+        Such plans have status ``"neighbourhood"`` and, as ``bound``, the trivial bound of
+        :meth:`MilpModel.trivial_bound` (every object paid its best weights).
 
     Returns
     -------
@@ -525,10 +602,16 @@ def plan(
         result = SolverResult("skipped: no time left after preprocessing", None, np.nan, np.nan, np.inf, 0.0)
     else:
         options = dict(solver_options or {})
-        if solver == "highs" and time_limit <= SHORT_BUDGET:
-            options.setdefault("presolve", "off")
-        result = solve_model(prep.model, left, mip_rel_gap, threads, options=options, solver=solver,
-                             start=prep.start)
+        short = solver == "highs" and time_limit <= SHORT_BUDGET
+        if neighbourhood is None:
+            neighbourhood = short
+        if neighbourhood and solver == "highs" and prep.start is not None:
+            result = _solve_neighbourhoods(prep, t0 + time_limit - FINISH_RESERVE, mip_rel_gap, threads, options)
+        else:
+            if short:
+                options.setdefault("presolve", "off")
+            result = solve_model(prep.model, left, mip_rel_gap, threads, options=options, solver=solver,
+                                 start=prep.start)
     return _finish(prep, result)
 
 

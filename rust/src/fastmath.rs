@@ -83,8 +83,20 @@ mod tests {
 
     #[test]
     fn axes_and_signed_zeros() {
-        for &(y, x) in &[(0.0, 1.0), (-0.0, 1.0), (0.0, -1.0), (-0.0, -1.0), (1.0, 0.0), (-1.0, 0.0), (0.0, 0.0)] {
-            assert_eq!(atan2(y, x).to_bits(), f64::atan2(y, x).to_bits(), "atan2({y}, {x})");
+        for &(y, x) in &[
+            (0.0, 1.0),
+            (-0.0, 1.0),
+            (0.0, -1.0),
+            (-0.0, -1.0),
+            (1.0, 0.0),
+            (-1.0, 0.0),
+            (0.0, 0.0),
+        ] {
+            assert_eq!(
+                atan2(y, x).to_bits(),
+                f64::atan2(y, x).to_bits(),
+                "atan2({y}, {x})"
+            );
         }
         assert!((atan2(1.0, -1.0) - 0.75 * PI).abs() < 1e-15);
         assert!((atan2(-1.0, -1.0) + 0.75 * PI).abs() < 1e-15);

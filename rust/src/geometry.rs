@@ -77,7 +77,11 @@ pub fn local_angles(
         let cam = &cameras[i * p * 3..(i + 1) * p * 3];
         let obj = &objects[j * p * 3..(j + 1) * p * 3];
         for k in 0..p {
-            let delta = [obj[3 * k] - cam[3 * k], obj[3 * k + 1] - cam[3 * k + 1], obj[3 * k + 2] - cam[3 * k + 2]];
+            let delta = [
+                obj[3 * k] - cam[3 * k],
+                obj[3 * k + 1] - cam[3 * k + 1],
+                obj[3 * k + 2] - cam[3 * k + 2],
+            ];
             let (a_phi, a_theta, v) = local_angle(delta, c_phi, c_theta);
             series[2 * k] = a_phi;
             series[2 * k + 1] = a_theta;
@@ -88,7 +92,10 @@ pub fn local_angles(
         }
     };
     if m * n * p < PARALLEL_MIN_WORK {
-        out.chunks_mut(2 * p).zip(viewable.chunks_mut(p)).enumerate().for_each(body);
+        out.chunks_mut(2 * p)
+            .zip(viewable.chunks_mut(p))
+            .enumerate()
+            .for_each(body);
     } else {
         out.par_chunks_mut(2 * p)
             .zip(viewable.par_chunks_mut(p))
@@ -119,7 +126,11 @@ pub fn unwrap_azimuth(dims: Dims, angles: &mut [f64], theta0: &[f64]) {
     if m * n * p < PARALLEL_MIN_WORK {
         angles.chunks_mut(2 * p).enumerate().for_each(body);
     } else {
-        angles.par_chunks_mut(2 * p).enumerate().with_min_len(PAIRS_PER_TASK).for_each(body);
+        angles
+            .par_chunks_mut(2 * p)
+            .enumerate()
+            .with_min_len(PAIRS_PER_TASK)
+            .for_each(body);
     }
 }
 
@@ -180,7 +191,11 @@ mod tests {
         unwrap_series(&mut s, 4.0 * PI);
         for k in 0..p {
             let want = 3.0 + 0.1 * k as f64 + 4.0 * PI;
-            assert!((s[2 * k + 1] - want).abs() < 1e-12, "k={k}: {} vs {want}", s[2 * k + 1]);
+            assert!(
+                (s[2 * k + 1] - want).abs() < 1e-12,
+                "k={k}: {} vs {want}",
+                s[2 * k + 1]
+            );
         }
     }
 

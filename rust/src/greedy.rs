@@ -1,7 +1,8 @@
 //! A fast greedy plan, the MILP's starting incumbent (issue 5: anytime planning).
 //!
 //! Camera by camera, the greedy repeatedly picks the look (object j, step k) that pays most per
-//! step waited among those the camera can still reach, and steers there. Reachability is exact
+//! step waited among those the camera can still reach — counting also the objects the camera
+//! passes over on its way there, so sweeps through several objects win — and steers there. Reachability is exact
 //! for the double integrator: from the current step, the fastest trajectories toward either side
 //! (`extreme`) bound every reachable angle, and any angle between them at step K is reached by the
 //! convex combination of their accelerations — the dynamics are linear, the limits convex. So
@@ -9,6 +10,10 @@
 
 use crate::geometry::Dims;
 use crate::milp::{ACCEL, ANGLE, RATE};
+
+/// Looks per pick (the best by their own weight per step waited) whose segments are scored with
+/// the objects they pass over as well.
+pub const PASSING_CANDIDATES: usize = 8;
 
 /// Inputs of [`greedy_plan`]; flat C-ordered slices.
 pub struct GreedyInput<'a> {
@@ -92,12 +97,91 @@ fn uniform(state: &mut u64) -> f64 {
     (next_u64(state) >> 11) as f64 / (1u64 << 53) as f64
 }
 
+/// Per axis, the mix λ ∈ [0, 1] of the two extremes (angle = (1 − λ)·lo + λ·hi at every step,
+/// the dynamics being linear) that reaches the angle nearest object `j` at step `k`.
+fn segment_mix(
+    g: &GreedyInput,
+    ext_x: &[[Vec<f64>; 2]; 2],
+    i: usize,
+    j: usize,
+    k: usize,
+) -> [f64; 2] {
+    let Dims { n, p, .. } = g.dims;
+    let t = (i * n + j) * p + k;
+    let mut mix = [0.5; 2];
+    for (axis, lam) in mix.iter_mut().enumerate() {
+        let (lo, hi) = (ext_x[axis][0][k], ext_x[axis][1][k]);
+        if hi > lo {
+            let target = g.angles[2 * t + axis].clamp(lo, hi);
+            *lam = ((target - lo) / (hi - lo)).clamp(0.0, 1.0);
+        }
+    }
+    mix
+}
+
+/// What the segment from `k0` to `k` with `mix` earns besides its target `j`: each other object
+/// that still pays and that the camera has in view at some step of (k0, k], at its best such
+/// step (objects in increasing order, so the sum is reproducible). With `passed`, those objects
+/// are collected there.
+#[allow(clippy::too_many_arguments)]
+fn passing_gain(
+    g: &GreedyInput,
+    ext_x: &[[Vec<f64>; 2]; 2],
+    paid: &[usize],
+    i: usize,
+    j: usize,
+    k0: usize,
+    k: usize,
+    mix: [f64; 2],
+    mut passed: Option<&mut Vec<usize>>,
+) -> f64 {
+    let Dims { n, p, .. } = g.dims;
+    if let Some(list) = passed.as_mut() {
+        list.clear();
+    }
+    let mut total = 0.0;
+    for jj in 0..n {
+        if jj == j || paid[jj] >= g.max_looks {
+            continue;
+        }
+        let mut best = 0.0f64;
+        for kk in (k0 + 1)..=k {
+            let t = (i * n + jj) * p + kk;
+            if !g.allowed[t] {
+                continue;
+            }
+            let mut inside = true;
+            for (axis, lam) in mix.iter().enumerate() {
+                let (lo, hi) = (ext_x[axis][0][kk], ext_x[axis][1][kk]);
+                let x = (1.0 - lam) * lo + lam * hi; // exact at either extreme
+                inside &= (g.angles[2 * t + axis] - x).abs() <= g.half[2 * t + axis];
+            }
+            if inside {
+                best = best.max(g.weights[jj * p + kk]);
+            }
+        }
+        if best > 0.0 {
+            total += best;
+            if let Some(list) = passed.as_mut() {
+                list.push(jj);
+            }
+        }
+    }
+    total
+}
+
 /// The best of a deterministic greedy pass (`g`'s settings) and `restarts` randomised ones
 /// (GRASP: each pick uniformly among the looks scoring within `alpha` of the best, a random
 /// wait penalty in [0, 0.4) and camera order). Returns the accelerations (m, p, 2) flat and the
 /// weight the plan's targeted looks earn. The restarts stop early once `max_seconds` of wall time
 /// have passed (the deterministic pass always runs), so a caller with a deadline stays on time.
-pub fn greedy_best(g: &GreedyInput, restarts: usize, alpha: f64, seed: u64, max_seconds: f64) -> (Vec<f64>, f64) {
+pub fn greedy_best(
+    g: &GreedyInput,
+    restarts: usize,
+    alpha: f64,
+    seed: u64,
+    max_seconds: f64,
+) -> (Vec<f64>, f64) {
     let started = std::time::Instant::now();
     let mut best = greedy_plan(g, g.wait_penalty, g.reverse, None);
     let mut state = seed;
@@ -115,7 +199,8 @@ pub fn greedy_best(g: &GreedyInput, restarts: usize, alpha: f64, seed: u64, max_
     best
 }
 
-/// One greedy pass: accelerations (m, p, 2) flat and the weight its targeted looks earn.
+/// One greedy pass: accelerations (m, p, 2) flat and the weight its segments earn (targeted looks
+/// and the objects passed over on the way).
 pub fn greedy_plan(
     g: &GreedyInput,
     wait_penalty: f64,
@@ -128,13 +213,18 @@ pub fn greedy_plan(
     let mut candidates: Vec<(f64, usize, usize)> = Vec::with_capacity(n);
     let mut out = vec![0.0; m * p * 2];
     let mut paid = vec![0usize; n];
+    let mut passed: Vec<usize> = Vec::with_capacity(n);
     let mut tmp_acc = vec![0.0; p];
     let mut tmp_x = vec![0.0; p];
     for step in 0..m {
         let i = if reverse { m - 1 - step } else { step };
         let lim = |axis: usize| -> [[f64; 2]; 3] {
             let b = |q: usize, side: usize| g.bounds[((i * 3 + q) * 2 + axis) * 2 + side];
-            [[b(ANGLE, 0), b(ANGLE, 1)], [b(RATE, 0), b(RATE, 1)], [b(ACCEL, 0), b(ACCEL, 1)]]
+            [
+                [b(ANGLE, 0), b(ANGLE, 1)],
+                [b(RATE, 0), b(RATE, 1)],
+                [b(ACCEL, 0), b(ACCEL, 1)],
+            ]
         };
         let ini = |q: usize, axis: usize| g.initial[(i * 3 + q) * 2 + axis];
         let mut x = [ini(ANGLE, 0), ini(ANGLE, 1)];
@@ -150,7 +240,16 @@ pub fn greedy_plan(
                 let a_fixed = (k0 == 0).then(|| ini(ACCEL, axis));
                 for (side, dir) in [(0usize, -1.0f64), (1, 1.0)] {
                     ok[axis][side] = extreme(
-                        dir, x[axis], v[axis], a_fixed, k0, p, dt, lim(axis), &mut tmp_acc, &mut tmp_x,
+                        dir,
+                        x[axis],
+                        v[axis],
+                        a_fixed,
+                        k0,
+                        p,
+                        dt,
+                        lim(axis),
+                        &mut tmp_acc,
+                        &mut tmp_x,
                     );
                     ext_acc[axis][side][k0..].copy_from_slice(&tmp_acc[k0..]);
                     ext_x[axis][side][k0..].copy_from_slice(&tmp_x[k0..]);
@@ -159,7 +258,9 @@ pub fn greedy_plan(
             if !(ok[0][0] && ok[0][1] && ok[1][0] && ok[1][1]) {
                 break; // near an angle bound: stop steering, brake below
             }
-            // candidate looks: each object's earliest reachable step, scored by gain per step waited
+            // candidate looks: each object's earliest reachable step, scored by what the segment
+            // there earns (the look, plus every unpaid object the camera passes over on the way)
+            // per step waited
             candidates.clear();
             for j in 0..n {
                 if paid[j] >= g.max_looks {
@@ -179,12 +280,26 @@ pub fn greedy_plan(
                     if !reachable {
                         continue;
                     }
-                    candidates.push((g.weights[j * p + k] / (1.0 + wait_penalty * (k - k0) as f64), j, k));
+                    candidates.push((
+                        g.weights[j * p + k] / (1.0 + wait_penalty * (k - k0) as f64),
+                        j,
+                        k,
+                    ));
                     break; // the earliest reachable step of j is its best for this camera
                 }
             }
             if candidates.is_empty() {
                 break;
+            }
+            // The objects passed over are counted for the best few looks only (O(n·p) each).
+            candidates.sort_by(|a, b| b.0.total_cmp(&a.0)); // stable: ties keep object order
+            candidates.truncate(PASSING_CANDIDATES);
+            for cand in candidates.iter_mut() {
+                let (j, k) = (cand.1, cand.2);
+                let mix = segment_mix(g, &ext_x, i, j, k);
+                let gain =
+                    g.weights[j * p + k] + passing_gain(g, &ext_x, &paid, i, j, k0, k, mix, None);
+                cand.0 = gain / (1.0 + wait_penalty * (k - k0) as f64);
             }
             let mut top = 0;
             for (c, cand) in candidates.iter().enumerate() {
@@ -196,16 +311,23 @@ pub fn greedy_plan(
                 let threshold = (1.0 - *alpha) * candidates[top].0;
                 let good = candidates.iter().filter(|c| c.0 >= threshold).count();
                 let pick = ((uniform(state) * good as f64) as usize).min(good - 1);
-                top = candidates.iter().enumerate().filter(|(_, c)| c.0 >= threshold).nth(pick).map_or(top, |(c, _)| c);
+                top = candidates
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, c)| c.0 >= threshold)
+                    .nth(pick)
+                    .map_or(top, |(c, _)| c);
             }
             let (_, j, kk) = candidates[top];
-            earned += g.weights[j * p + kk];
+            let mix = segment_mix(g, &ext_x, i, j, kk);
+            earned += g.weights[j * p + kk]
+                + passing_gain(g, &ext_x, &paid, i, j, k0, kk, mix, Some(&mut passed));
+            for &jj in &passed {
+                paid[jj] += 1;
+            }
             // steer to the reachable angle nearest the object at step kk, axis by axis
-            let t = (i * n + j) * p + kk;
             for axis in 0..2 {
-                let (lo, hi) = (ext_x[axis][0][kk], ext_x[axis][1][kk]);
-                let target = g.angles[2 * t + axis].clamp(lo, hi);
-                let lam = if hi > lo { ((target - lo) / (hi - lo)).clamp(0.0, 1.0) } else { 0.5 };
+                let lam = mix[axis];
                 let (mut xa, mut va) = (x[axis], v[axis]);
                 for k in k0..kk {
                     let a = lam * ext_acc[axis][1][k] + (1.0 - lam) * ext_acc[axis][0][k];
@@ -224,11 +346,134 @@ pub fn greedy_plan(
             let l = lim(axis);
             let mut va = v[axis];
             for k in k0..p {
-                let a = if k == 0 { ini(ACCEL, axis) } else { (-va / dt).clamp(l[ACCEL][0], l[ACCEL][1]) };
+                let a = if k == 0 {
+                    ini(ACCEL, axis)
+                } else {
+                    (-va / dt).clamp(l[ACCEL][0], l[ACCEL][1])
+                };
                 acc[2 * k + axis] = a;
                 va += dt * a;
             }
         }
     }
     (out, earned)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// One camera at rest at angle 0, objects standing still at fixed (phi, theta); views ±0.1.
+    fn input<'a>(
+        angles: &'a [f64],
+        allowed: &'a [bool],
+        half: &'a [f64],
+        weights: &'a [f64],
+        bounds: &'a [f64],
+        initial: &'a [f64],
+        n: usize,
+        p: usize,
+    ) -> GreedyInput<'a> {
+        GreedyInput {
+            dims: Dims { m: 1, n, p },
+            dt: 0.02,
+            angles,
+            allowed,
+            half,
+            weights,
+            max_looks: 1,
+            wait_penalty: 0.1,
+            reverse: false,
+            bounds,
+            initial,
+        }
+    }
+
+    fn fixture(
+        objects: &[(f64, f64)],
+        p: usize,
+    ) -> (Vec<f64>, Vec<bool>, Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>) {
+        let n = objects.len();
+        let mut angles = vec![0.0; n * p * 2];
+        for (j, &(phi, theta)) in objects.iter().enumerate() {
+            for k in 0..p {
+                angles[(j * p + k) * 2] = phi;
+                angles[(j * p + k) * 2 + 1] = theta;
+            }
+        }
+        let mut bounds = vec![0.0; 3 * 2 * 2];
+        for (q, lim) in [(ANGLE, 15.0), (RATE, 10.0), (ACCEL, 100.0)] {
+            for axis in 0..2 {
+                bounds[(q * 2 + axis) * 2] = -lim;
+                bounds[(q * 2 + axis) * 2 + 1] = lim;
+            }
+        }
+        (
+            angles,
+            vec![true; n * p],
+            vec![0.1; n * p * 2],
+            vec![1.0; n * p],
+            bounds,
+            vec![0.0; 3 * 2],
+        )
+    }
+
+    #[test]
+    fn objects_passed_over_are_earned_and_paid_once() {
+        // on the way to the object at 0.5 the camera passes the one at 0.3: one segment earns
+        // both, and the passed object is not targeted again (that would earn 3)
+        let p = 20;
+        let (a, al, h, w, b, ini) = fixture(&[(0.3, 0.0), (0.5, 0.0)], p);
+        let g = input(&a, &al, &h, &w, &b, &ini, 2, p);
+        let (_, earned) = greedy_plan(&g, 0.1, false, None);
+        assert_eq!(earned, 2.0);
+        // apart, each needs its own segment (and time to turn) and both are still earned once
+        let p = 40;
+        let (a, al, h, w, b, ini) = fixture(&[(0.5, 0.0), (-0.5, 0.3)], p);
+        let g = input(&a, &al, &h, &w, &b, &ini, 2, p);
+        let (acc, earned) = greedy_plan(&g, 0.1, false, None);
+        assert_eq!(earned, 2.0);
+        assert!(acc.iter().all(|v| v.abs() <= 100.0));
+    }
+
+    #[test]
+    fn a_sweep_through_several_objects_beats_the_nearest_single_one() {
+        // a near object off the line, and three in a row farther out along phi: the segment to
+        // the farthest of the row passes the other two, so it is chosen first
+        let p = 30;
+        let (a, al, h, w, b, ini) = fixture(&[(0.0, 0.25), (0.3, 0.0), (0.6, 0.0), (0.9, 0.0)], p);
+        let g = input(&a, &al, &h, &w, &b, &ini, 4, p);
+        let (_, earned) = greedy_plan(&g, 0.1, false, None);
+        assert!(earned >= 3.0, "earned {earned}");
+        let (passed_best, _) = {
+            let paid = vec![0usize; 4];
+            let mut ext_x = [[vec![0.0; p], vec![0.0; p]], [vec![0.0; p], vec![0.0; p]]];
+            let (mut acc, mut x) = (vec![0.0; p], vec![0.0; p]);
+            for axis in 0..2 {
+                let lim = [[-15.0, 15.0], [-10.0, 10.0], [-100.0, 100.0]];
+                for (side, dir) in [(0usize, -1.0f64), (1, 1.0)] {
+                    assert!(extreme(
+                        dir,
+                        0.0,
+                        0.0,
+                        Some(0.0),
+                        0,
+                        p,
+                        0.02,
+                        lim,
+                        &mut acc,
+                        &mut x
+                    ));
+                    ext_x[axis][side].copy_from_slice(&x);
+                }
+            }
+            let mix = segment_mix(&g, &ext_x, 0, 3, 25);
+            let mut list = Vec::new();
+            (
+                passing_gain(&g, &ext_x, &paid, 0, 3, 0, 25, mix, Some(&mut list)),
+                list,
+            )
+        };
+        assert_eq!(passed_best, 2.0); // objects 1 and 2 lie on the way to object 3
+    }
 }

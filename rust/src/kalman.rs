@@ -80,7 +80,8 @@ pub fn lambda_max3(a: &Mat3) -> f64 {
     let (e0, e1, e2) = (d0 - q, d1 - q, d2 - q);
     let p = ((e0 * e0 + e1 * e1 + e2 * e2 + 2.0 * off) / 6.0).sqrt();
     // det(B) / 2 with B = (A − qI) / p
-    let det = e0 * (e1 * e2 - a[(1, 2)] * a[(1, 2)]) - a[(0, 1)] * (a[(0, 1)] * e2 - a[(1, 2)] * a[(0, 2)])
+    let det = e0 * (e1 * e2 - a[(1, 2)] * a[(1, 2)])
+        - a[(0, 1)] * (a[(0, 1)] * e2 - a[(1, 2)] * a[(0, 2)])
         + a[(0, 2)] * (a[(0, 1)] * a[(1, 2)] - e1 * a[(0, 2)]);
     let r = (det / (2.0 * p * p * p)).clamp(-1.0, 1.0);
     // Near r = −1 (two largest eigenvalues equal) d cos(acos(r)/3)/dr blows up like
@@ -160,14 +161,24 @@ pub fn predict(means: &mut [f64], covs: &mut [f64], dt: f64, q: &Mat9) {
     if means.len() / 9 < PARALLEL_MIN_FILTERS {
         means.chunks_mut(9).zip(covs.chunks_mut(81)).for_each(body);
     } else {
-        means.par_chunks_mut(9).zip(covs.par_chunks_mut(81)).with_min_len(FILTERS_PER_TASK).for_each(body);
+        means
+            .par_chunks_mut(9)
+            .zip(covs.par_chunks_mut(81))
+            .with_min_len(FILTERS_PER_TASK)
+            .for_each(body);
     }
 }
 
 /// Position measurement update of the filters with `mask[j]`, in place; `z` (n, 3).
 /// Returns false (and leaves that filter unchanged) where the innovation covariance is
 /// singular, which a positive measurement variance rules out.
-pub fn update(means: &mut [f64], covs: &mut [f64], mask: &[bool], z: &[f64], meas_var: f64) -> bool {
+pub fn update(
+    means: &mut [f64],
+    covs: &mut [f64],
+    mask: &[bool],
+    z: &[f64],
+    meas_var: f64,
+) -> bool {
     let n = means.len() / 9;
     let mut all_ok = true;
     for j in 0..n {
@@ -258,11 +269,16 @@ pub fn forecast(
 
 /// λ_max of a batch of symmetric 3×3 matrices, `mats` (N, 3, 3) row-major.
 pub fn lambda_max_batch(mats: &[f64], out: &mut [f64]) {
-    let body = |(t, o): (usize, &mut f64)| *o = lambda_max3(&Mat3::from_row_slice(&mats[9 * t..9 * t + 9]));
+    let body = |(t, o): (usize, &mut f64)| {
+        *o = lambda_max3(&Mat3::from_row_slice(&mats[9 * t..9 * t + 9]))
+    };
     if out.len() < PARALLEL_MIN_FILTERS * 30 {
         out.iter_mut().enumerate().for_each(body);
     } else {
-        out.par_iter_mut().enumerate().with_min_len(1024).for_each(body);
+        out.par_iter_mut()
+            .enumerate()
+            .with_min_len(1024)
+            .for_each(body);
     }
 }
 
@@ -291,7 +307,13 @@ mod tests {
         covs.extend_from_slice(Mat9::identity().as_slice());
         covs.extend_from_slice(Mat9::identity().as_slice());
         let (mut m2, mut c2) = (means.clone(), covs.clone());
-        assert!(update(&mut m2, &mut c2, &[true, false], &[1.0, 2.0, 3.0, 0.0, 0.0, 0.0], 1e-3));
+        assert!(update(
+            &mut m2,
+            &mut c2,
+            &[true, false],
+            &[1.0, 2.0, 3.0, 0.0, 0.0, 0.0],
+            1e-3
+        ));
         assert!(c2[0] < 1e-2);
         assert_eq!(&c2[81..], &covs[81..]);
         assert!((m2[0] - 1.0 / 1.001).abs() < 1e-12);
@@ -322,7 +344,9 @@ mod tests {
     fn lambda_max_closed_form_matches_the_iterative_solver() {
         let mut state = 12345u64;
         let mut next = || {
-            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
         };
         for case in 0..5000 {
@@ -335,7 +359,10 @@ mod tests {
             }
             let want = a.symmetric_eigenvalues().max();
             let got = lambda_max3(&a);
-            assert!((got - want).abs() <= 1e-13 * want.abs().max(1e-300), "case {case}: {got} vs {want}");
+            assert!(
+                (got - want).abs() <= 1e-13 * want.abs().max(1e-300),
+                "case {case}: {got} vs {want}"
+            );
         }
     }
 

@@ -138,7 +138,11 @@ pub fn reachable_angles(dims: Dims, dt: f64, bounds: &[f64], initial: &[f64]) ->
     let b = |i: usize, q: usize, axis: usize, hi: usize| bounds[((i * 3 + q) * 2 + axis) * 2 + hi];
     for i in 0..m {
         for axis in 0..2 {
-            let (x0, v0, a0) = (initial[i * 6 + axis], initial[i * 6 + 2 + axis], initial[i * 6 + 4 + axis]);
+            let (x0, v0, a0) = (
+                initial[i * 6 + axis],
+                initial[i * 6 + 2 + axis],
+                initial[i * 6 + 4 + axis],
+            );
             let o = &mut out[(i * 2 + axis) * p * 2..(i * 2 + axis + 1) * p * 2];
             for (side, dir) in [(0usize, -1.0f64), (1, 1.0)] {
                 // work in the direction `dir`: maximise dir·x
@@ -148,7 +152,11 @@ pub fn reachable_angles(dims: Dims, dt: f64, bounds: &[f64], initial: &[f64]) ->
                 let (mut x, mut v) = (dir * x0, dir * v0);
                 o[side] = x0;
                 for k in 1..p {
-                    let a = if k == 1 { dir * a0 } else { a_lim.min((v_lim - v) / dt) };
+                    let a = if k == 1 {
+                        dir * a0
+                    } else {
+                        a_lim.min((v_lim - v) / dt)
+                    };
                     x = (x + dt * v + 0.5 * dt * dt * a).min(x_lim);
                     v = (v + dt * a).min(v_lim);
                     o[2 * k + side] = dir * x;
@@ -235,9 +243,21 @@ pub fn build(input: &MilpInput) -> MilpModel {
     let (rup_fov, rup_rest) = row_upper.split_at_mut(4 * mnp);
 
     let parallel = mnp >= PARALLEL_MIN_WORK;
-    let mut cont = move || continuous_columns(&lay, input, idx_cont, val_cont, end_cont, lo_cont, up_cont, parallel);
-    let mut bt = move || bt_columns(&lay, input, idx_bt, val_bt, end_bt, up_bt, int_bt, cost_bt, rlo_rest, rup_rest);
-    let mut b = move || b_columns(&lay, input, idx_b, val_b, end_b, up_b, int_b, rlo_fov, rup_fov, parallel);
+    let mut cont = move || {
+        continuous_columns(
+            &lay, input, idx_cont, val_cont, end_cont, lo_cont, up_cont, parallel,
+        )
+    };
+    let mut bt = move || {
+        bt_columns(
+            &lay, input, idx_bt, val_bt, end_bt, up_bt, int_bt, cost_bt, rlo_rest, rup_rest,
+        )
+    };
+    let mut b = move || {
+        b_columns(
+            &lay, input, idx_b, val_b, end_b, up_b, int_b, rlo_fov, rup_fov, parallel,
+        )
+    };
     if parallel {
         rayon::join(|| rayon::join(cont, bt), b);
     } else {
@@ -282,7 +302,10 @@ fn angle_bounds(input: &MilpInput, i: usize, axis: usize, k: usize) -> (f64, f64
         let x0 = initial(input, i, ANGLE, axis);
         (x0, x0)
     } else {
-        (bound(input, i, ANGLE, axis, 0), bound(input, i, ANGLE, axis, 1))
+        (
+            bound(input, i, ANGLE, axis, 0),
+            bound(input, i, ANGLE, axis, 1),
+        )
     }
 }
 
@@ -339,10 +362,18 @@ fn continuous_columns(
     #[allow(clippy::type_complexity)]
     let body = |(block, (((idx, val), ends), (lower, upper))): (
         usize,
-        (((&mut [i32], &mut [f64]), &mut [i32]), (&mut [f64], &mut [f64])),
+        (
+            ((&mut [i32], &mut [f64]), &mut [i32]),
+            (&mut [f64], &mut [f64]),
+        ),
     )| {
         let (i, axis) = (block / 2, block % 2);
-        let mut w = Writer { idx, val, pos: 0, base: block * block_nnz };
+        let mut w = Writer {
+            idx,
+            val,
+            pos: 0,
+            base: block * block_nnz,
+        };
         for q in 0..3 {
             for k in 0..p {
                 let c = q * p + k;
@@ -389,7 +420,10 @@ fn continuous_columns(
         }
         debug_assert_eq!(w.pos, block_nnz);
     };
-    let (idx, val) = (split_blocks(idx, block_nnz, blocks), split_blocks(val, block_nnz, blocks));
+    let (idx, val) = (
+        split_blocks(idx, block_nnz, blocks),
+        split_blocks(val, block_nnz, blocks),
+    );
     if parallel {
         idx.into_par_iter()
             .zip(val)
@@ -426,14 +460,24 @@ fn b_columns(
     #[allow(clippy::type_complexity)]
     let body = |(pair, (((idx, val), (ends, upper)), (integrality, (row_lower, row_upper)))): (
         usize,
-        (((&mut [i32], &mut [f64]), (&mut [i32], &mut [f64])), (&mut [i32], (&mut [f64], &mut [f64]))),
+        (
+            ((&mut [i32], &mut [f64]), (&mut [i32], &mut [f64])),
+            (&mut [i32], (&mut [f64], &mut [f64])),
+        ),
     )| {
         let (i, j) = (pair / n, pair % n);
-        let mut w = Writer { idx, val, pos: 0, base: base + pair * 5 * p };
+        let mut w = Writer {
+            idx,
+            val,
+            pos: 0,
+            base: base + pair * 5 * p,
+        };
         for k in 0..p {
             let t = pair * p + k;
             integrality[k] = 1;
-            let extra = input.look_margin.map_or([0.0, 0.0], |lm| [lm[2 * t], lm[2 * t + 1]]);
+            let extra = input
+                .look_margin
+                .map_or([0.0, 0.0], |lm| [lm[2 * t], lm[2 * t + 1]]);
             let shrunk = [
                 0.5 * input.fov[2 * i] - input.margin - extra[0],
                 0.5 * input.fov[2 * i + 1] - input.margin - extra[1],
@@ -457,7 +501,11 @@ fn b_columns(
                 row_upper[r + 1] = half[axis] + m_below + o;
             }
             // The paper's model (no reach, no look margins) keeps every geometrically viewable b free.
-            let free = if input.reach.is_none() && input.look_margin.is_none() { true } else { reachable };
+            let free = if input.reach.is_none() && input.look_margin.is_none() {
+                true
+            } else {
+                reachable
+            };
             upper[k] = if input.viewable[t] && free { 1.0 } else { 0.0 };
             w.push(lay.couple_row(j, k), -1.0);
             ends[k] = w.end();
@@ -467,7 +515,13 @@ fn b_columns(
         idx.par_chunks_mut(5 * p)
             .zip(val.par_chunks_mut(5 * p))
             .zip(ends.par_chunks_mut(p).zip(upper.par_chunks_mut(p)))
-            .zip(integrality.par_chunks_mut(p).zip(row_lower.par_chunks_mut(4 * p).zip(row_upper.par_chunks_mut(4 * p))))
+            .zip(
+                integrality.par_chunks_mut(p).zip(
+                    row_lower
+                        .par_chunks_mut(4 * p)
+                        .zip(row_upper.par_chunks_mut(4 * p)),
+                ),
+            )
             .enumerate()
             .with_min_len(PAIRS_PER_TASK)
             .for_each(body);
@@ -475,7 +529,11 @@ fn b_columns(
         idx.chunks_mut(5 * p)
             .zip(val.chunks_mut(5 * p))
             .zip(ends.chunks_mut(p).zip(upper.chunks_mut(p)))
-            .zip(integrality.chunks_mut(p).zip(row_lower.chunks_mut(4 * p).zip(row_upper.chunks_mut(4 * p))))
+            .zip(
+                integrality
+                    .chunks_mut(p)
+                    .zip(row_lower.chunks_mut(4 * p).zip(row_upper.chunks_mut(4 * p))),
+            )
             .enumerate()
             .for_each(body);
     }
@@ -497,7 +555,12 @@ fn bt_columns(
 ) {
     let Dims { m, n, p } = lay.dims;
     let first_row = 4 * m * n * p; // rows before these slices
-    let mut w = Writer { idx, val, pos: 0, base: lay.num_nz_cont() + 5 * m * n * p };
+    let mut w = Writer {
+        idx,
+        val,
+        pos: 0,
+        base: lay.num_nz_cont() + 5 * m * n * p,
+    };
     for j in 0..n {
         for k in 0..p {
             let c = j * p + k;
@@ -544,7 +607,20 @@ mod tests {
     fn sizes_match_the_paper() {
         let dims = Dims { m: 2, n: 3, p: 5 };
         let (angles, viewable, weights, fov, bounds, initial) = small_input(dims);
-        let model = build(&MilpInput { dims, dt: 0.02, angles: &angles, viewable: &viewable, weights: &weights, fov: &fov, margin: 0.0, look_margin: None, max_looks: 1.0, bounds: &bounds, initial: &initial, reach: None });
+        let model = build(&MilpInput {
+            dims,
+            dt: 0.02,
+            angles: &angles,
+            viewable: &viewable,
+            weights: &weights,
+            fov: &fov,
+            margin: 0.0,
+            look_margin: None,
+            max_looks: 1.0,
+            bounds: &bounds,
+            initial: &initial,
+            reach: None,
+        });
         let (m, n, p) = (2, 3, 5);
         assert_eq!(model.num_col, 6 * m * p + (m + 1) * n * p);
         assert_eq!(model.num_row, 4 * m * n * p + n * p + n + 4 * m * (p - 1));
@@ -564,7 +640,9 @@ mod tests {
     #[test]
     fn reachable_angles_contain_every_random_feasible_trajectory() {
         let dims = Dims { m: 1, n: 0, p: 30 };
-        let bounds = [-1.0, 1.0, -15.7, 15.7, -10.0, 10.0, -10.0, 10.0, -100.0, 100.0, -100.0, 100.0];
+        let bounds = [
+            -1.0, 1.0, -15.7, 15.7, -10.0, 10.0, -10.0, 10.0, -100.0, 100.0, -100.0, 100.0,
+        ];
         let initial = [0.9, 0.0, 5.0, -2.0, 50.0, 0.0];
         let dt = 0.02;
         let reach = reachable_angles(dims, dt, &bounds, &initial);
@@ -575,14 +653,25 @@ mod tests {
             for k in 0..30 {
                 for axis in 0..2 {
                     let (lo, hi) = (reach[(axis * 30 + k) * 2], reach[(axis * 30 + k) * 2 + 1]);
-                    assert!(x[axis] >= lo - 1e-12 && x[axis] <= hi + 1e-12, "k={k} axis={axis}");
+                    assert!(
+                        x[axis] >= lo - 1e-12 && x[axis] <= hi + 1e-12,
+                        "k={k} axis={axis}"
+                    );
                 }
                 let mut ok = true;
                 for axis in 0..2 {
-                    state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                    state = state
+                        .wrapping_mul(6364136223846793005)
+                        .wrapping_add(1442695040888963407);
                     let u = (state >> 11) as f64 / (1u64 << 53) as f64;
                     if k > 0 {
-                        a[axis] = if u < 0.4 { 100.0 } else if u < 0.8 { -100.0 } else { 200.0 * u - 100.0 };
+                        a[axis] = if u < 0.4 {
+                            100.0
+                        } else if u < 0.8 {
+                            -100.0
+                        } else {
+                            200.0 * u - 100.0
+                        };
                     }
                     // keep the rate and angle bounds by braking when needed (a feasible trajectory)
                     let v_next = (v[axis] + dt * a[axis]).clamp(-10.0, 10.0);
@@ -605,7 +694,11 @@ mod tests {
 
     #[test]
     fn big_m_keeps_every_reachable_angle_feasible() {
-        for &(o, lo, hi, h) in &[(0.3, -15.7, 15.7, 0.13), (-20.0, -15.7, 15.7, 0.13), (1.0, 1.0, 1.0, 0.1)] {
+        for &(o, lo, hi, h) in &[
+            (0.3, -15.7, 15.7, 0.13),
+            (-20.0, -15.7, 15.7, 0.13),
+            (1.0, 1.0, 1.0, 0.1),
+        ] {
             let (ma, mb) = big_m(o, lo, hi, h);
             for x in [lo, 0.5 * (lo + hi), hi] {
                 assert!(o - x <= h + ma + 1e-12);
@@ -619,7 +712,20 @@ mod tests {
         // x = current state everywhere, all binaries 0: the free incumbent of SPEC §5.
         let dims = Dims { m: 2, n: 2, p: 4 };
         let (angles, viewable, weights, fov, bounds, initial) = small_input(dims);
-        let model = build(&MilpInput { dims, dt: 0.02, angles: &angles, viewable: &viewable, weights: &weights, fov: &fov, margin: 0.0, look_margin: None, max_looks: 1.0, bounds: &bounds, initial: &initial, reach: None });
+        let model = build(&MilpInput {
+            dims,
+            dt: 0.02,
+            angles: &angles,
+            viewable: &viewable,
+            weights: &weights,
+            fov: &fov,
+            margin: 0.0,
+            look_margin: None,
+            max_looks: 1.0,
+            bounds: &bounds,
+            initial: &initial,
+            reach: None,
+        });
         let x = vec![0.0; model.num_col];
         let mut activity = vec![0.0; model.num_row];
         for c in 0..model.num_col {
@@ -628,7 +734,11 @@ mod tests {
             }
         }
         for r in 0..model.num_row {
-            assert!(activity[r] >= model.row_lower[r] - 1e-12 && activity[r] <= model.row_upper[r] + 1e-12, "row {r}");
+            assert!(
+                activity[r] >= model.row_lower[r] - 1e-12
+                    && activity[r] <= model.row_upper[r] + 1e-12,
+                "row {r}"
+            );
         }
     }
 }

@@ -72,8 +72,34 @@ def greedy_best(angles, allowed, half, weights, max_looks, bounds, initial, dt, 
     return best[0]
 
 
+#: As ``greedy::PASSING_CANDIDATES``.
+PASSING_CANDIDATES = 8
+
+
+def _segment_mix(target_angles, lo, hi):
+    """(C, 2) mixes λ of the extremes reaching the angles nearest ``target_angles`` (C, 2) within
+    [lo, hi] (C, 2), as ``greedy::segment_mix``."""
+    span = hi - lo
+    target = np.minimum(np.maximum(target_angles, lo), hi)
+    return np.where(span > 0, np.clip((target - lo) / np.where(span > 0, span, 1.0), 0.0, 1.0), 0.5)
+
+
+def _passing(o, h, allowed, weights, pays, cand, k0, kc, mix, lo, hi):
+    """(C, n) what each candidate's segment earns from every other object that still ``pays``:
+    its best weight among the steps of (k0, kc] it is in view (0 if none), as ``greedy::passing_gain``."""
+    p = o.shape[1]
+    x = (1.0 - mix[:, None, :]) * lo[None, :, :] + mix[:, None, :] * hi[None, :, :]  # (C, p, 2) camera angles
+    inside = np.all(np.abs(o[None, :, :, :] - x[:, None, :, :]) <= h[None], axis=-1) & allowed[None]  # (C, n, p)
+    steps = np.arange(p)
+    inside &= ((steps > k0)[None, :] & (steps[None, :] <= kc[:, None]))[:, None, :]
+    inside &= pays[None, :, None]
+    inside[np.arange(cand.size), cand, :] = False
+    return np.where(inside, weights[None], 0.0).max(axis=2, initial=0.0)
+
+
 def greedy_plan(angles, allowed, half, weights, max_looks, bounds, initial, dt, wait_penalty, reverse, random=None):
-    """One greedy pass: accelerations (m, p, 2) and the weight its targeted looks earn."""
+    """One greedy pass: accelerations (m, p, 2) and the weight its segments earn (targeted looks
+    and the objects passed over on the way)."""
     m, n, p, _ = angles.shape
     out = np.zeros((m, p, 2))
     earned = 0.0
@@ -106,18 +132,25 @@ def greedy_plan(angles, allowed, half, weights, max_looks, bounds, initial, dt, 
             first = np.argmax(reach, axis=1)  # earliest reachable step per object
             cand = np.flatnonzero(has)
             score = weights[cand, first[cand]] / (1.0 + wait_penalty * (first[cand] - k0))
+            # the best few looks (stable: ties keep object order) are scored with what they pass over
+            order = np.argsort(-score, kind="stable")[:PASSING_CANDIDATES]
+            cand = cand[order]
+            kc = first[cand]
+            mix = _segment_mix(angles[i, cand, kc], lo[kc], hi[kc])  # (C, 2)
+            passing = _passing(o, h, allowed[i], weights, paid < max_looks, cand, k0, kc, mix, lo, hi)  # (C, n)
+            gain = weights[cand, kc] + np.cumsum(passing, axis=1)[:, -1]  # sequential sum, as in Rust
+            score = gain / (1.0 + wait_penalty * (kc - k0))
             top = int(np.argmax(score))
             if random is not None:
                 rng, alpha = random
                 good = np.flatnonzero(score >= (1.0 - alpha) * score[top])
                 top = int(good[min(int(rng.uniform() * good.size), good.size - 1)])
             j = int(cand[top])
-            kk = int(first[j])
-            earned += weights[j, kk]
+            kk = int(kc[top])
+            earned += gain[top]
+            paid[passing[top] > 0] += 1
             for axis in range(2):
-                lo_k, hi_k = ext[axis][0][1][kk], ext[axis][1][1][kk]
-                target = min(max(angles[i, j, kk, axis], lo_k), hi_k)
-                lam = min(max((target - lo_k) / (hi_k - lo_k), 0.0), 1.0) if hi_k > lo_k else 0.5
+                lam = mix[top, axis]
                 xa, va = x[axis], v[axis]
                 for k in range(k0, kk):
                     a = lam * ext[axis][1][0][k] + (1.0 - lam) * ext[axis][0][0][k]

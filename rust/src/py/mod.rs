@@ -21,7 +21,9 @@ use crate::geometry::{self, Dims};
 use crate::{greedy, kalman, milp};
 
 /// The array's elements in C order, borrowed when already contiguous.
-fn contiguous<'a, T: numpy::Element + Copy, D: Dimension>(a: &'a PyReadonlyArray<'_, T, D>) -> Cow<'a, [T]> {
+fn contiguous<'a, T: numpy::Element + Copy, D: Dimension>(
+    a: &'a PyReadonlyArray<'_, T, D>,
+) -> Cow<'a, [T]> {
     match a.as_slice() {
         Ok(s) => Cow::Borrowed(s),
         Err(_) => Cow::Owned(a.as_array().iter().copied().collect()),
@@ -30,11 +32,15 @@ fn contiguous<'a, T: numpy::Element + Copy, D: Dimension>(a: &'a PyReadonlyArray
 
 /// Checks `a.shape()` against `want`, where `None` accepts any extent.
 fn check_shape(name: &str, got: &[usize], want: &[Option<usize>]) -> PyResult<()> {
-    let ok = got.len() == want.len() && got.iter().zip(want).all(|(g, w)| w.is_none_or(|w| *g == w));
+    let ok =
+        got.len() == want.len() && got.iter().zip(want).all(|(g, w)| w.is_none_or(|w| *g == w));
     if ok {
         return Ok(());
     }
-    let want: Vec<String> = want.iter().map(|w| w.map_or("*".to_string(), |w| w.to_string())).collect();
+    let want: Vec<String> = want
+        .iter()
+        .map(|w| w.map_or("*".to_string(), |w| w.to_string()))
+        .collect();
     Err(PyValueError::new_err(format!(
         "{name}: expected shape ({}), got {:?}",
         want.join(", "),
@@ -46,7 +52,9 @@ fn check_positive(name: &str, v: f64) -> PyResult<()> {
     if v.is_finite() && v > 0.0 {
         Ok(())
     } else {
-        Err(PyValueError::new_err(format!("{name}: must be a finite number > 0, got {v}")))
+        Err(PyValueError::new_err(format!(
+            "{name}: must be a finite number > 0, got {v}"
+        )))
     }
 }
 
@@ -55,12 +63,17 @@ fn to_numpy<'py, T: numpy::Element, Sh: IntoDimension>(
     shape: Sh,
     data: Vec<T>,
 ) -> PyResult<Bound<'py, PyArray<T, Sh::Dim>>> {
-    let arr = Array::from_shape_vec(shape, data).map_err(|e| PyValueError::new_err(format!("internal shape error: {e}")))?;
+    let arr = Array::from_shape_vec(shape, data)
+        .map_err(|e| PyValueError::new_err(format!("internal shape error: {e}")))?;
     Ok(arr.into_pyarray(py))
 }
 
 /// Sizes (m, n, p) from camera positions (m, p, 3) and objects (n, p, 3).
-fn dims_of(cameras: &PyReadonlyArray3<f64>, objects: &PyReadonlyArray3<f64>, mount_rows: usize) -> PyResult<Dims> {
+fn dims_of(
+    cameras: &PyReadonlyArray3<f64>,
+    objects: &PyReadonlyArray3<f64>,
+    mount_rows: usize,
+) -> PyResult<Dims> {
     let cs = cameras.shape();
     check_shape("camera_positions", cs, &[None, None, Some(3)])?;
     let (m, p) = (cs[0], cs[1]);
@@ -70,7 +83,11 @@ fn dims_of(cameras: &PyReadonlyArray3<f64>, objects: &PyReadonlyArray3<f64>, mou
             "mount: expected {m} rows (one per camera), got {mount_rows}"
         )));
     }
-    Ok(Dims { m, n: objects.shape()[0], p })
+    Ok(Dims {
+        m,
+        n: objects.shape()[0],
+        p,
+    })
 }
 
 /// Local angles (m, n, p, 2) of objects (n, p, 3) seen from cameras (m, p, 3) with mount
@@ -83,22 +100,40 @@ fn local_angles<'py>(
     mount: PyReadonlyArray2<'py, f64>,
     objects: PyReadonlyArray3<'py, f64>,
     theta0: Option<PyReadonlyArray1<'py, f64>>,
-) -> PyResult<(Bound<'py, PyArray<f64, numpy::Ix4>>, Bound<'py, PyArray<bool, numpy::Ix3>>)> {
+) -> PyResult<(
+    Bound<'py, PyArray<f64, numpy::Ix4>>,
+    Bound<'py, PyArray<bool, numpy::Ix3>>,
+)> {
     check_shape("mount", mount.shape(), &[None, Some(2)])?;
     let dims = dims_of(&camera_positions, &objects, mount.shape()[0])?;
     if let Some(t0) = &theta0 {
         check_shape("theta0", t0.shape(), &[Some(dims.m)])?;
     }
-    let (cams, mnt, objs) = (contiguous(&camera_positions), contiguous(&mount), contiguous(&objects));
+    let (cams, mnt, objs) = (
+        contiguous(&camera_positions),
+        contiguous(&mount),
+        contiguous(&objects),
+    );
     let t0 = theta0.as_ref().map(contiguous);
     let Dims { m, n, p } = dims;
     let (angles, viewable) = py.detach(|| {
         let mut out = zeroed::<f64>(m * n * p * 2);
         let mut viewable = zeroed::<bool>(m * n * p);
-        geometry::local_angles(dims, &cams, &mnt, &objs, t0.as_deref(), &mut out, &mut viewable);
+        geometry::local_angles(
+            dims,
+            &cams,
+            &mnt,
+            &objs,
+            t0.as_deref(),
+            &mut out,
+            &mut viewable,
+        );
         (out, viewable)
     });
-    Ok((to_numpy(py, (m, n, p, 2), angles)?, to_numpy(py, (m, n, p), viewable)?))
+    Ok((
+        to_numpy(py, (m, n, p, 2), angles)?,
+        to_numpy(py, (m, n, p), viewable)?,
+    ))
 }
 
 /// Azimuth unwrapping of SPEC §3 on a copy of `angles` (m, n, p, 2); `theta0` (m,).
@@ -111,7 +146,11 @@ fn unwrap_azimuth<'py>(
     let s = angles.shape().to_vec();
     check_shape("angles", &s, &[None, None, None, Some(2)])?;
     check_shape("theta0", theta0.shape(), &[Some(s[0])])?;
-    let dims = Dims { m: s[0], n: s[1], p: s[2] };
+    let dims = Dims {
+        m: s[0],
+        n: s[1],
+        p: s[2],
+    };
     let mut out = contiguous(&angles).into_owned();
     let t0 = contiguous(&theta0);
     py.detach(|| geometry::unwrap_azimuth(dims, &mut out, &t0));
@@ -144,23 +183,45 @@ fn build_milp<'py>(
     let dims = dims_of(&camera_positions, &objects, mount.shape()[0])?;
     let Dims { m, n, p } = dims;
     if p < 1 {
-        return Err(PyValueError::new_err("objects: need at least one planning step (p >= 1)"));
+        return Err(PyValueError::new_err(
+            "objects: need at least one planning step (p >= 1)",
+        ));
     }
     check_shape("fov", fov.shape(), &[Some(m), Some(2)])?;
-    check_shape("bounds", bounds.shape(), &[Some(m), Some(3), Some(2), Some(2)])?;
+    check_shape(
+        "bounds",
+        bounds.shape(),
+        &[Some(m), Some(3), Some(2), Some(2)],
+    )?;
     check_shape("initial", initial.shape(), &[Some(m), Some(3), Some(2)])?;
     check_shape("weights", weights.shape(), &[Some(n), Some(p)])?;
     check_positive("dt", dt)?;
-    let (cams, mnt, objs) = (contiguous(&camera_positions), contiguous(&mount), contiguous(&objects));
-    let min_half_fov = fov.as_array().iter().fold(f64::INFINITY, |a, &b| a.min(0.5 * b));
+    let (cams, mnt, objs) = (
+        contiguous(&camera_positions),
+        contiguous(&mount),
+        contiguous(&objects),
+    );
+    let min_half_fov = fov
+        .as_array()
+        .iter()
+        .fold(f64::INFINITY, |a, &b| a.min(0.5 * b));
     if !(fov_margin >= 0.0 && fov_margin < min_half_fov) {
         return Err(PyValueError::new_err(format!(
             "fov_margin: must lie in [0, half the smallest field of view = {min_half_fov}), got {fov_margin}"
         )));
     }
-    let (fov_s, bnd, ini, w) = (contiguous(&fov), contiguous(&bounds), contiguous(&initial), contiguous(&weights));
+    let (fov_s, bnd, ini, w) = (
+        contiguous(&fov),
+        contiguous(&bounds),
+        contiguous(&initial),
+        contiguous(&weights),
+    );
     if let Some(lm) = &look_margin {
-        check_shape("look_margin", lm.shape(), &[Some(m), Some(n), Some(p), Some(2)])?;
+        check_shape(
+            "look_margin",
+            lm.shape(),
+            &[Some(m), Some(n), Some(p), Some(2)],
+        )?;
     }
     let lm = look_margin.as_ref().map(contiguous);
     if max_looks < 1 {
@@ -168,7 +229,9 @@ fn build_milp<'py>(
     }
     if let Some(lm) = &lm {
         if let Some(bad) = lm.iter().find(|v| !(v.is_finite() && **v >= 0.0)) {
-            return Err(PyValueError::new_err(format!("look_margin: must be finite and >= 0, got {bad}")));
+            return Err(PyValueError::new_err(format!(
+                "look_margin: must be finite and >= 0, got {bad}"
+            )));
         }
     }
 
@@ -176,7 +239,15 @@ fn build_milp<'py>(
         let mut angles = zeroed::<f64>(m * n * p * 2);
         let mut viewable = zeroed::<bool>(m * n * p);
         let theta0: Vec<f64> = (0..m).map(|i| ini[(i * 3 + milp::ANGLE) * 2 + 1]).collect();
-        geometry::local_angles(dims, &cams, &mnt, &objs, Some(&theta0), &mut angles, &mut viewable);
+        geometry::local_angles(
+            dims,
+            &cams,
+            &mnt,
+            &objs,
+            Some(&theta0),
+            &mut angles,
+            &mut viewable,
+        );
         let reach = tighten.then(|| milp::reachable_angles(dims, dt, &bnd, &ini));
         let model = milp::build(&milp::MilpInput {
             dims,
@@ -233,15 +304,33 @@ fn kalman_predict<'py>(
     let n = bank_size(&means, &covs)?;
     check_positive("dt", dt)?;
     check_positive("accel_noise_var", accel_noise_var)?;
-    let (mut x, mut p) = (contiguous(&means).into_owned(), contiguous(&covs).into_owned());
-    py.detach(|| kalman::predict(&mut x, &mut p, dt, &kalman::process_noise(dt, accel_noise_var)));
+    let (mut x, mut p) = (
+        contiguous(&means).into_owned(),
+        contiguous(&covs).into_owned(),
+    );
+    py.detach(|| {
+        kalman::predict(
+            &mut x,
+            &mut p,
+            dt,
+            &kalman::process_noise(dt, accel_noise_var),
+        )
+    });
     bank_arrays(py, n, x, p)
 }
 
-type BankArrays<'py> = (Bound<'py, PyArray<f64, numpy::Ix2>>, Bound<'py, PyArray<f64, numpy::Ix3>>);
+type BankArrays<'py> = (
+    Bound<'py, PyArray<f64, numpy::Ix2>>,
+    Bound<'py, PyArray<f64, numpy::Ix3>>,
+);
 
 /// A bank's new (means (n, 9), covs (n, 9, 9)) handed to NumPy.
-fn bank_arrays<'py>(py: Python<'py>, n: usize, x: Vec<f64>, p: Vec<f64>) -> PyResult<BankArrays<'py>> {
+fn bank_arrays<'py>(
+    py: Python<'py>,
+    n: usize,
+    x: Vec<f64>,
+    p: Vec<f64>,
+) -> PyResult<BankArrays<'py>> {
     Ok((to_numpy(py, (n, 9), x)?, to_numpy(py, (n, 9, 9), p)?))
 }
 
@@ -259,11 +348,16 @@ fn kalman_update<'py>(
     check_shape("mask", mask.shape(), &[Some(n)])?;
     check_shape("z", z.shape(), &[Some(n), Some(3)])?;
     check_positive("meas_var", meas_var)?;
-    let (mut x, mut p) = (contiguous(&means).into_owned(), contiguous(&covs).into_owned());
+    let (mut x, mut p) = (
+        contiguous(&means).into_owned(),
+        contiguous(&covs).into_owned(),
+    );
     let (mk, zs) = (contiguous(&mask), contiguous(&z));
     let ok = py.detach(|| kalman::update(&mut x, &mut p, &mk, &zs, meas_var));
     if !ok {
-        return Err(PyValueError::new_err("covs: innovation covariance is singular for a masked filter"));
+        return Err(PyValueError::new_err(
+            "covs: innovation covariance is singular for a masked filter",
+        ));
     }
     bank_arrays(py, n, x, p)
 }
@@ -291,15 +385,31 @@ fn kalman_forecast<'py>(
         let mut pos = zeroed::<f64>(n * steps * 3);
         let mut pc = zeroed::<f64>(n * steps * 9);
         let mut lam = zeroed::<f64>(n * steps);
-        kalman::forecast(&x, &p, dt, &kalman::process_noise(dt, accel_noise_var), steps, &mut pos, &mut pc, &mut lam);
+        kalman::forecast(
+            &x,
+            &p,
+            dt,
+            &kalman::process_noise(dt, accel_noise_var),
+            steps,
+            &mut pos,
+            &mut pc,
+            &mut lam,
+        );
         (pos, pc, lam)
     });
-    Ok((to_numpy(py, (n, steps, 3), pos)?, to_numpy(py, (n, steps, 3, 3), pc)?, to_numpy(py, (n, steps), lam)?))
+    Ok((
+        to_numpy(py, (n, steps, 3), pos)?,
+        to_numpy(py, (n, steps, 3, 3), pc)?,
+        to_numpy(py, (n, steps), lam)?,
+    ))
 }
 
 /// Largest eigenvalue of each symmetric 3×3 matrix in `mats` (N, 3, 3).
 #[pyfunction]
-fn lambda_max<'py>(py: Python<'py>, mats: PyReadonlyArray3<'py, f64>) -> PyResult<Bound<'py, PyArray<f64, numpy::Ix1>>> {
+fn lambda_max<'py>(
+    py: Python<'py>,
+    mats: PyReadonlyArray3<'py, f64>,
+) -> PyResult<Bound<'py, PyArray<f64, numpy::Ix1>>> {
     check_shape("mats", mats.shape(), &[None, Some(3), Some(3)])?;
     let n = mats.shape()[0];
     let a = contiguous(&mats);
@@ -351,28 +461,55 @@ fn greedy_plan<'py>(
 ) -> PyResult<Bound<'py, PyArray<f64, numpy::Ix3>>> {
     let s = angles.shape().to_vec();
     check_shape("angles", &s, &[None, None, None, Some(2)])?;
-    let dims = Dims { m: s[0], n: s[1], p: s[2] };
+    let dims = Dims {
+        m: s[0],
+        n: s[1],
+        p: s[2],
+    };
     let Dims { m, n, p } = dims;
     check_shape("allowed", allowed.shape(), &[Some(m), Some(n), Some(p)])?;
     check_shape("half", half.shape(), &[Some(m), Some(n), Some(p), Some(2)])?;
     check_shape("weights", weights.shape(), &[Some(n), Some(p)])?;
-    check_shape("bounds", bounds.shape(), &[Some(m), Some(3), Some(2), Some(2)])?;
+    check_shape(
+        "bounds",
+        bounds.shape(),
+        &[Some(m), Some(3), Some(2), Some(2)],
+    )?;
     check_shape("initial", initial.shape(), &[Some(m), Some(3), Some(2)])?;
     check_positive("dt", dt)?;
     if p == 0 {
         return Err(PyValueError::new_err("angles: need at least one step"));
     }
-    let (a, al, h, w, b, ini) = (contiguous(&angles), contiguous(&allowed), contiguous(&half), contiguous(&weights),
-                                 contiguous(&bounds), contiguous(&initial));
+    let (a, al, h, w, b, ini) = (
+        contiguous(&angles),
+        contiguous(&allowed),
+        contiguous(&half),
+        contiguous(&weights),
+        contiguous(&bounds),
+        contiguous(&initial),
+    );
     if !(0.0..=1.0).contains(&alpha) {
-        return Err(PyValueError::new_err(format!("alpha: must lie in [0, 1], got {alpha}")));
+        return Err(PyValueError::new_err(format!(
+            "alpha: must lie in [0, 1], got {alpha}"
+        )));
     }
     if !(max_seconds >= 0.0) {
-        return Err(PyValueError::new_err(format!("max_seconds: must be >= 0 (inf for no limit), got {max_seconds}")));
+        return Err(PyValueError::new_err(format!(
+            "max_seconds: must be >= 0 (inf for no limit), got {max_seconds}"
+        )));
     }
     let out = py.detach(|| {
         let g = greedy::GreedyInput {
-            dims, dt, angles: &a, allowed: &al, half: &h, weights: &w, max_looks, wait_penalty, reverse, bounds: &b,
+            dims,
+            dt,
+            angles: &a,
+            allowed: &al,
+            half: &h,
+            weights: &w,
+            max_looks,
+            wait_penalty,
+            reverse,
+            bounds: &b,
             initial: &ini,
         };
         greedy::greedy_best(&g, restarts, alpha, seed, max_seconds).0

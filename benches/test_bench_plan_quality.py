@@ -1,0 +1,57 @@
+"""Plan quality at the real-time budget (issue 5): single planning cycles of the paper-like
+instance, 2 cameras × 20 objects × 30 steps (``bench.make_inputs``, seeds 0–5).
+
+Each instance is solved twice: the paper's formulation as written (``tighten=False``, no greedy
+start) by HiGHS in 10 s, the reference; and plain ``cc.plan(..., time_limit=0.3)``, timed whole.
+Both objectives are the paper objective recomputed from the plan's geometry (``Plan.objective``).
+The ratios land in the benchmark's ``extra_info`` (``camcoord bench --from-json`` does not read
+them; see docs/tracking.md). Target: median ratio ≥ 1. GLPK's 10 s result is recorded beside it
+when swiglpk is installed.
+"""
+
+import time
+
+import numpy as np
+import pytest
+
+import camcoord_rs as cc
+from camcoord_rs import bench
+
+SEEDS = range(6)
+INPUTS = {s: bench.make_inputs(2, 20, 30, seed=s) for s in SEEDS}
+_REFERENCE: dict = {}
+
+
+def reference(seed: int, solver: str = "highs") -> float:
+    key = (seed, solver)
+    if key not in _REFERENCE:
+        i = INPUTS[seed]
+        _REFERENCE[key] = cc.plan(i.rig, i.state, i.positions, i.weights, bench.DT, time_limit=10.0, tighten=False,
+                                  greedy=False, solver=solver).objective
+    return _REFERENCE[key]
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_plan_at_real_time_budget(benchmark, seed):
+    i = INPUTS[seed]
+    ref = reference(seed)
+    benchmark.group = "plan-quality-(2x20x30)-0.3s"
+    walls: list[float] = []
+
+    def once():
+        t0 = time.perf_counter()
+        out = cc.plan(i.rig, i.state, i.positions, i.weights, bench.DT, time_limit=0.3)
+        walls.append(time.perf_counter() - t0)
+        return out
+
+    result = benchmark.pedantic(once, rounds=1, iterations=1, warmup_rounds=0)
+    info = {"ratio_to_highs_10s": result.objective / ref, "highs_10s": ref, "objective": result.objective,
+            "wall_time": walls[-1], "source": result.source}
+    try:
+        import swiglpk  # noqa: F401
+
+        info["glpk_10s"] = reference(seed, "glpk")
+    except ImportError:
+        pass
+    benchmark.extra_info.update(info)
+    assert np.isfinite(result.objective)

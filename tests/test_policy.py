@@ -1,0 +1,142 @@
+"""The improved mode's pieces (camcoord_rs.policy), each pinned against hand-computed values."""
+
+import numpy as np
+import pytest
+
+import camcoord_rs as cc
+from camcoord_rs.policy import (ImprovedPolicy, angular_margin, cycle_inputs, executed_weights, forecast_steps,
+                                search_targets)
+from checks import assert_plan_valid
+from scenarios import paper_rig
+
+DT = 0.02
+
+
+def one_camera_above_origin():
+    return cc.CameraRig([[0.0, 100.0, 0.0]], [[-np.pi / 2, 0.0]], (np.pi / 12, np.pi / 12), 5 * np.pi, 10.0, 100.0)
+
+
+def test_azimuth_margin_uses_the_horizontal_distance():
+    rig = one_camera_above_origin()
+    # one object 30 below and 40 to the side: distance 50, horizontal distance 40; λ = 0.25 (σ = 0.5)
+    pos = np.array([[[40.0, 70.0, 0.0]]])
+    lam = np.array([[0.25]])
+    m = angular_margin(rig, pos, lam, sigmas=2.0, max_fraction=0.99)
+    np.testing.assert_allclose(m[0, 0, 0], [2 * 0.5 / 50, 2 * 0.5 / 40])
+    # right under the camera the azimuth is hopeless: the margin saturates at the cap
+    under = angular_margin(rig, np.array([[[0.1, 70.0, 0.0]]]), lam, 1.0, 0.6)
+    assert under[0, 0, 0, 1] == pytest.approx(0.6 * np.pi / 24)
+    assert under[0, 0, 0, 0] == pytest.approx(0.5 / np.hypot(0.1, 30.0))
+
+
+def test_executed_weights_curves_cap_and_late_steps():
+    lam = np.array([[0.5, 2.0, 8.0, 100.0]])
+    w = executed_weights(lam, execute=2, late_weight=0.1, cap=4.0, curve="linear")
+    np.testing.assert_allclose(w, [[0.5, 2.0, 4.0, 0.4]])
+    w = executed_weights(lam, execute=2, late_weight=0.5, curve="log", scale=0.1)
+    np.testing.assert_allclose(w, [[np.log(6.0), np.log(21.0), np.log(81.0), 0.5 * np.log(1001.0)]])
+    # a lost object weighs a few times a tracked one, not thousands
+    assert w[0, 2] / w[0, 0] < 3
+    with pytest.raises(ValueError, match="curve"):
+        executed_weights(lam, 2, 0.5, curve="cubic")
+
+
+def test_search_points_cover_the_principal_axes_and_share_the_weight():
+    rig = one_camera_above_origin()
+    n, p = 3, 6
+    pos = np.zeros((n, p, 3))
+    pos[:, :, 1] = 50.0
+    pos[:, :, 0] = [[-20.0], [0.0], [20.0]]
+    cov = np.tile(1e-4 * np.eye(3), (n, p, 1, 1))
+    # object 1 is lost: σ = 8 along a tilted axis, growing over the steps
+    axis = np.array([1.0, 0.0, 1.0]) / np.sqrt(2)
+    grow = np.linspace(1.0, 2.0, p)
+    cov[1] += (64.0 * grow)[:, None, None] * np.outer(axis, axis)
+    lam = np.linalg.eigvalsh(cov)[..., -1]
+    t = search_targets(rig, pos, cov, lam, execute=4, spread=1.5, threshold=0.5, max_searched=4)
+    np.testing.assert_array_equal(t.searched, [1])
+    np.testing.assert_array_equal(t.objects, [0, 1, 2, 1, 1, 1, 1, 1, 1])
+    assert t.positions.shape == (9, p, 3)
+    np.testing.assert_array_equal(t.positions[:3], pos)
+    # each object's shares sum to one; the mean keeps the largest
+    np.testing.assert_allclose(np.bincount(t.objects, weights=t.share), 1.0)
+    assert t.share[1] > t.share[3]
+    # the point pair along the lost axis sits at ±1.5 σ(k) from the mean at every step
+    offsets = t.positions[3:] - pos[1][None]
+    along = np.abs(offsets @ axis)
+    largest = along.max(axis=0)
+    np.testing.assert_allclose(largest, 1.5 * np.sqrt(64.0 * grow + 1e-4), rtol=1e-9)
+    # the other points stay within 1.5 σ of the tiny axes
+    assert np.sum(along > 1.0, axis=0).tolist() == [2] * p
+
+
+def test_at_most_max_searched_objects_are_searched_most_uncertain_first():
+    rig = one_camera_above_origin()
+    n, p = 4, 3
+    pos = np.zeros((n, p, 3))
+    pos[:, :, 1] = 50.0
+    cov = np.tile(np.eye(3), (n, p, 1, 1)) * np.array([100.0, 400.0, 1e-4, 900.0])[:, None, None, None]
+    lam = np.linalg.eigvalsh(cov)[..., -1]
+    t = search_targets(rig, pos, cov, lam, execute=2, spread=1.0, threshold=0.5, max_searched=2)
+    np.testing.assert_array_equal(t.searched, [3, 1])
+    assert t.positions.shape[0] == n + 12
+    none = search_targets(rig, pos, cov, lam, execute=2, spread=0.0, threshold=0.5, max_searched=2)
+    assert none.positions.shape[0] == n and none.searched.size == 0
+
+
+def test_cycle_inputs_split_a_searched_objects_weight_and_weigh_by_the_lookahead():
+    rig = paper_rig(2)
+    pol = ImprovedPolicy(lookahead=5, weight_cap=np.inf, late_weight=1.0, weight_curve="linear")
+    n, p = 2, 8
+    q = forecast_steps("improved", p, pol)
+    assert q == 13 and forecast_steps("paper", p, pol) == p
+    pos = np.zeros((n, q, 3))
+    pos[:, :, 1] = 40.0
+    pos[1, :, 0] = 10.0
+    cov = np.tile(1e-4 * np.eye(3), (n, q, 1, 1))
+    cov[0] *= np.linspace(1.0, 5.0, q)[:, None, None] * 1e6  # lost, growing
+    lam = np.linalg.eigvalsh(cov)[..., -1]
+    inp = cycle_inputs("improved", rig, pos, cov, lam, execute=4, policy=pol, backend="numpy")
+    t = inp["targets"]
+    assert inp["objects"].shape == (n + 6, p, 3)
+    assert inp["look_margin"].shape == (2, n + 6, p, 2)
+    assert np.all(inp["look_margin"][:, [0, 2, 3, 4, 5, 6, 7]] == 0)  # the searched object's targets
+    # the weights come from λ five steps later, and a searched object's add up to its own
+    np.testing.assert_allclose(inp["weights"][1], lam[1, 5:])
+    np.testing.assert_allclose(inp["weights"][t.objects == 0].sum(axis=0), lam[0, 5:])
+
+
+def test_improved_policy_rejects_bad_values():
+    for change, needle in [(dict(weight_cap=0.0), "weight_cap"), (dict(weight_curve="cubic"), "weight_curve"),
+                           (dict(weight_scale=0.0), "weight_scale"),
+                           (dict(lookahead=-1), "lookahead"), (dict(search_spread=-1.0), "search_spread"),
+                           (dict(search_threshold=0.0), "search_threshold"), (dict(max_searched=-1), "max_searched")]:
+        with pytest.raises(ValueError, match=needle):
+            ImprovedPolicy(**change)
+
+
+def test_lost_objects_are_searched_and_every_cycle_is_valid():
+    """Closed loop with objects whose filters start very uncertain: the search points are in the
+    model from the first cycle, and every plan still meets the kinematics."""
+    from camcoord_rs.scenario import Scenario
+    from camcoord_rs.sim import PaperWorld
+
+    sc = Scenario(steps=45, mode="improved")
+    world = PaperWorld(sc, 5, seed=2)
+    bank = cc.KalmanBank(world.states, np.tile(400.0 * np.eye(9), (5, 1, 1)), sc.dt)
+    ctrl = cc.RecedingHorizon(world.rig, bank, sc.dt, sc.horizon, sc.execute, time_limit=0.5, mode="improved",
+                              policy=sc.policy())
+    searched = 0
+    for _ in range(sc.steps):
+        if ctrl.replan_due:
+            start = ctrl.state
+            plan = ctrl.replan()
+            targets = ctrl.last_problem[1]
+            assert_plan_valid(plan, world.rig, start, targets, sc.dt)
+            searched += ctrl.last_targets.searched.size
+        command = ctrl.next_command()
+        world.step()
+        ctrl.predict()
+        _, seen, z = world.observe(command.angles)
+        ctrl.update(seen, z)
+    assert searched > 0
