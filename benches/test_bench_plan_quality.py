@@ -4,6 +4,8 @@ instance, 2 cameras × 20 objects × 30 steps (``bench.make_inputs``, seeds 0–
 Each instance is solved twice: the paper's formulation as written (``tighten=False``, no greedy
 start) by HiGHS in 10 s, the reference; and plain ``cc.plan(..., time_limit=0.3)``, timed whole.
 Both objectives are the paper objective recomputed from the plan's geometry (``Plan.objective``).
+The best plan known (10 s of neighbourhood search, or the reference) stands in for the optimum,
+which HiGHS cannot prove at this size (gaps above 30 % after 90 s).
 The ratios land in the benchmark's ``extra_info`` (``camcoord bench --from-json`` does not read
 them; see docs/tracking.md). Target: median ratio ≥ 1. GLPK's 10 s result is recorded beside it
 when swiglpk is installed.
@@ -22,19 +24,28 @@ INPUTS = {s: bench.make_inputs(2, 20, 30, seed=s) for s in SEEDS}
 _REFERENCE: dict = {}
 
 
-def reference(seed: int, solver: str = "highs") -> float:
+def reference(seed: int, solver: str = "highs") -> cc.Plan:
+    """The paper's model as written, 10 s of ``solver``."""
     key = (seed, solver)
     if key not in _REFERENCE:
         i = INPUTS[seed]
         _REFERENCE[key] = cc.plan(i.rig, i.state, i.positions, i.weights, bench.DT, time_limit=10.0, tighten=False,
-                                  greedy=False, solver=solver).objective
+                                  greedy=False, neighbourhood=False, solver=solver)
     return _REFERENCE[key]
+
+
+def best_known(seed: int) -> float:
+    """The best plan found offline: the 10 s reference, or 10 s of neighbourhood search."""
+    i = INPUTS[seed]
+    long = cc.plan(i.rig, i.state, i.positions, i.weights, bench.DT, time_limit=10.0, neighbourhood=True)
+    return max(long.objective, reference(seed).objective)
 
 
 @pytest.mark.parametrize("seed", SEEDS)
 def test_plan_at_real_time_budget(benchmark, seed):
     i = INPUTS[seed]
-    ref = reference(seed)
+    ref = reference(seed).objective
+    best = best_known(seed)
     benchmark.group = "plan-quality-(2x20x30)-0.3s"
     walls: list[float] = []
 
@@ -46,11 +57,12 @@ def test_plan_at_real_time_budget(benchmark, seed):
 
     result = benchmark.pedantic(once, rounds=1, iterations=1, warmup_rounds=0)
     info = {"ratio_to_highs_10s": result.objective / ref, "highs_10s": ref, "objective": result.objective,
-            "wall_time": walls[-1], "source": result.source}
+            "highs_10s_bound": reference(seed).bound, "best_known": best, "ratio_to_best_known": result.objective / best,
+            "wall_time": walls[-1], "source": result.source, "status": result.status}
     try:
         import swiglpk  # noqa: F401
 
-        info["glpk_10s"] = reference(seed, "glpk")
+        info["glpk_10s"] = reference(seed, "glpk").objective
     except ImportError:
         pass
     benchmark.extra_info.update(info)

@@ -76,6 +76,11 @@ class RecedingHorizon:
     tighten, greedy : bool
         Solve the stronger model with the paper's optimum (see :func:`build_milp`); start every
         solve from the greedy plan (see :func:`plan`).
+    neighbourhood : bool or None
+        Large-neighbourhood search instead of the whole model (see :func:`plan`; None: on for
+        short budgets). Off by default: its plans earn more per cycle but put looks at the edge
+        of the view, which miss more often in closed loop (docs/tracking.md: 83 % vs 94 % of
+        planned looks hit at 5 objects), and tracking suffers.
     mode : {"paper", "improved"}
         Observation policy (:mod:`camcoord_rs.policy`); ``policy`` tunes the improved one.
     """
@@ -84,7 +89,7 @@ class RecedingHorizon:
                  state: CameraState | None = None, time_limit: float = 10.0, mip_rel_gap: float = 1e-4,
                  threads: int | None = None, backend: str = "rust", solver: str = "highs", realtime: bool = False,
                  warm_start: bool | None = None, tighten: bool = True, mode: str = "paper",
-                 policy: ImprovedPolicy | None = None, greedy: bool = True):
+                 policy: ImprovedPolicy | None = None, greedy: bool = True, neighbourhood: bool | None = False):
         self.rig, self.bank = rig, bank
         self.dt = positive_scalar("dt", dt)
         if abs(self.dt - bank.dt) > 1e-12 * self.dt:
@@ -102,7 +107,7 @@ class RecedingHorizon:
         self.warm_start = self.realtime if warm_start is None else bool(warm_start)
         budget = self.execute * self.dt if self.realtime else time_limit
         self.plan_options = dict(time_limit=budget, mip_rel_gap=mip_rel_gap, threads=threads, backend=backend,
-                                 solver=solver, tighten=tighten, greedy=greedy)
+                                 solver=solver, tighten=tighten, greedy=greedy, neighbourhood=neighbourhood)
         self.current_plan: Plan | None = None
         #: (state, positions, weights, model options) the latest plan was made from, e.g. to
         #: export its model with build_milp(rig, state, positions, weights, dt, **options)

@@ -65,6 +65,7 @@ _SCHEMA: dict[str, tuple[str, type, Any, str]] = {
     "planner.realtime": ("realtime", bool, lambda v: isinstance(v, bool), "true or false"),
     "planner.tighten": ("tighten", bool, lambda v: isinstance(v, bool), "true or false"),
     "planner.greedy": ("greedy", bool, lambda v: isinstance(v, bool), "true or false"),
+    "planner.neighbourhood": ("neighbourhood", str, lambda v: v in ("auto", "on", "off"), '"auto", "on" or "off"'),
     "planner.late_weight": ("late_weight", float, lambda v: 0 < v <= 1, "in (0, 1] (improved mode)"),
     "planner.margin_sigmas": ("margin_sigmas", float, _non_negative, ">= 0 (improved mode)"),
     "planner.max_margin_fraction": ("max_margin_fraction", float, lambda v: 0 <= v < 1, "in [0, 1) (improved mode)"),
@@ -114,6 +115,7 @@ class Scenario:
     realtime: bool = False
     tighten: bool = True
     greedy: bool = True
+    neighbourhood: str = "off"
     late_weight: float = 0.6
     margin_sigmas: float = 1.0
     max_margin_fraction: float = 0.6
@@ -156,6 +158,11 @@ class Scenario:
         import tomli_w
 
         return tomli_w.dumps(self.to_dict())
+
+    @property
+    def neighbourhood_search(self) -> bool | None:
+        """``planner.neighbourhood`` as :func:`~camcoord_rs.plan` takes it (None = auto)."""
+        return {"auto": None, "on": True, "off": False}[self.neighbourhood]
 
     def policy(self):
         """The improved mode's :class:`~camcoord_rs.policy.ImprovedPolicy` from the [planner] keys."""

@@ -1,0 +1,77 @@
+"""Large-neighbourhood search for real-time budgets (solve._solve_neighbourhoods)."""
+
+import numpy as np
+import pytest
+
+import camcoord_rs as cc
+from camcoord_rs import bench
+from checks import assert_plan_valid
+from scenarios import objects_near, paper_rig, weights_for
+
+DT = 0.02
+
+
+def test_restriction_keeps_exactly_the_looks_near_the_path():
+    rig = paper_rig(2)
+    obj = objects_near(rig, 5, 12, seed=3)
+    w = weights_for(5, 12)
+    state = cc.CameraState.zeros(2)
+    model = cc.build_milp(rig, state, obj, w, DT)
+    path = np.zeros((2, 12, 2))
+    sub = model.restricted(path, 0.2)
+    lay = model.layout
+    cols = lay.b(*np.ix_(np.arange(2), np.arange(5), np.arange(12)))
+    near = np.all(np.abs(model.angles) <= 0.2, axis=-1)
+    np.testing.assert_array_equal(sub.col_upper[cols], np.where(near, model.col_upper[cols], 0.0))
+    rest = np.ones(model.num_col, dtype=bool)
+    rest[cols.ravel()] = False
+    np.testing.assert_array_equal(sub.col_upper[rest], model.col_upper[rest])  # nothing else changes
+    assert sub.a_value is model.a_value  # the matrix is shared, not copied
+
+
+def test_restricted_optimum_is_feasible_and_no_better_and_the_trivial_bound_holds():
+    rig = paper_rig(2)
+    obj = objects_near(rig, 6, 30, seed=1)
+    w = weights_for(6, 30, seed=1)
+    state = cc.CameraState.zeros(2)
+    model = cc.build_milp(rig, state, obj, w, DT)
+    full = cc.solve_model(model, 30.0, 0.0)
+    assert full.status == "optimal"
+    assert model.trivial_bound(w) >= full.objective - 1e-6
+    assert model.trivial_bound(w, max_looks=2) >= model.trivial_bound(w)
+    sub = model.restricted(np.zeros((2, 30, 2)), 0.3)
+    part = cc.solve_model(sub, 30.0, 0.0)
+    assert part.status == "optimal"
+    assert part.objective <= full.objective + 1e-6
+    # a solution of the restriction satisfies every row and bound of the full model
+    x = part.col_value
+    assert np.all(x >= model.col_lower - 1e-6) and np.all(x <= model.col_upper + 1e-6)
+    import scipy.sparse as sp
+
+    a = sp.csc_matrix((model.a_value, model.a_index, model.a_start), shape=(model.num_row, model.num_col))
+    rows = a @ x
+    assert np.all(rows <= model.row_upper + 1e-6) and np.all(rows >= model.row_lower - 1e-6)
+
+
+def test_real_time_plan_searches_neighbourhoods_and_beats_its_start():
+    i = bench.make_inputs(2, 20, 30, seed=5)
+    greedy_only = cc.plan(i.rig, i.state, i.positions, i.weights, DT, time_limit=0.3, neighbourhood=False)
+    searched = cc.plan(i.rig, i.state, i.positions, i.weights, DT, time_limit=0.3)
+    assert searched.status == "neighbourhood" and searched.source == "solver"
+    assert_plan_valid(searched, i.rig, i.state, i.positions, DT)
+    assert searched.objective >= greedy_only.objective - 1e-9
+    assert searched.bound >= searched.objective
+    assert 0 <= searched.gap < 1
+    # the whole model for a long budget is still the default
+    assert cc.plan(i.rig, i.state, i.positions, i.weights, DT, time_limit=1.5,
+                   solver_options={"mip_max_nodes": 1}).status != "neighbourhood"
+
+
+def test_neighbourhood_needs_a_start_and_falls_back_to_the_whole_model():
+    rig = paper_rig(1)
+    obj = objects_near(rig, 2, 10)
+    # objects far overhead cannot be reached within 10 steps: no start earns anything, so the
+    # whole model is solved
+    far = obj + np.array([0.0, 500.0, 0.0])
+    plan = cc.plan(rig, cc.CameraState.zeros(1), far, weights_for(2, 10), DT, time_limit=0.3)
+    assert plan.status != "neighbourhood"
