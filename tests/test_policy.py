@@ -27,6 +27,9 @@ def test_azimuth_margin_uses_the_horizontal_distance():
     under = angular_margin(rig, np.array([[[0.1, 70.0, 0.0]]]), lam, 1.0, 0.6)
     assert under[0, 0, 0, 1] == pytest.approx(0.6 * np.pi / 24)
     assert under[0, 0, 0, 0] == pytest.approx(0.5 / np.hypot(0.1, 30.0))
+    # a fixed minimum margin lifts the small one only
+    floor = angular_margin(rig, pos, lam, sigmas=2.0, max_fraction=0.99, min_fraction=0.18)
+    np.testing.assert_allclose(floor[0, 0, 0], [0.18 * np.pi / 24, 2 * 0.5 / 40])
 
 
 def test_executed_weights_curves_cap_and_late_steps():
@@ -110,7 +113,8 @@ def test_improved_policy_rejects_bad_values():
     for change, needle in [(dict(weight_cap=0.0), "weight_cap"), (dict(weight_curve="cubic"), "weight_curve"),
                            (dict(weight_scale=0.0), "weight_scale"),
                            (dict(lookahead=-1), "lookahead"), (dict(search_spread=-1.0), "search_spread"),
-                           (dict(search_threshold=0.0), "search_threshold"), (dict(max_searched=-1), "max_searched")]:
+                           (dict(search_threshold=0.0), "search_threshold"), (dict(max_searched=-1), "max_searched"),
+                           (dict(min_margin_fraction=0.7), "min_margin_fraction")]:
         with pytest.raises(ValueError, match=needle):
             ImprovedPolicy(**change)
 

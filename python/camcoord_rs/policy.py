@@ -7,8 +7,8 @@ allowed up to the edge of the view. ``improved`` changes only what the planner a
   removes, but only steps 1..e are ever executed (the plan is replaced after e steps), so later
   steps pay a small fraction (``late_weight``) that only steers the cameras toward what comes next;
 * **a margin inside the view** — each planned look keeps the object ``margin_sigmas`` predicted
-  angular standard deviations inside the field of view (capped at ``max_margin_fraction`` of the
-  half view), so that prediction errors of a few thousandths of a radian do not turn it into a
+  angular standard deviations inside the field of view (at least ``min_margin_fraction``, at most
+  ``max_margin_fraction`` of the half view), so that prediction errors of a few thousandths of a radian do not turn it into a
   miss, and very uncertain objects are looked for with the whole view rather than its edge;
 * **several looks per cycle** — each object may pay off at up to ``max_looks`` steps;
 * **urgency** — a look at step k is weighed by λ_max ``lookahead`` steps later, the
@@ -49,6 +49,7 @@ class ImprovedPolicy:
     late_weight: float = 0.6
     margin_sigmas: float = 1.0
     max_margin_fraction: float = 0.6
+    min_margin_fraction: float = 0.0
     max_looks: int = 1
     weight_cap: float = np.inf
     weight_curve: str = "log"
@@ -65,6 +66,9 @@ class ImprovedPolicy:
             raise ValueError(f"margin_sigmas: must be >= 0, got {self.margin_sigmas}")
         if not 0 <= self.max_margin_fraction < 1:
             raise ValueError(f"max_margin_fraction: must lie in [0, 1), got {self.max_margin_fraction}")
+        if not 0 <= self.min_margin_fraction <= self.max_margin_fraction:
+            raise ValueError(f"min_margin_fraction: must lie in [0, max_margin_fraction = {self.max_margin_fraction}], "
+                             f"got {self.min_margin_fraction}")
         if self.max_looks < 1:
             raise ValueError(f"max_looks: must be >= 1, got {self.max_looks}")
         if not self.weight_cap > 0:
@@ -106,9 +110,10 @@ def executed_weights(lam: np.ndarray, execute: int, late_weight: float, cap: flo
 
 
 def angular_margin(rig: CameraRig, positions: np.ndarray, lam: np.ndarray, sigmas: float, max_fraction: float,
-                   camera_positions=None) -> np.ndarray:
+                   camera_positions=None, min_fraction: float = 0.0) -> np.ndarray:
     """(m, n, p, 2) margins: ``sigmas`` times the predicted angular standard deviation seen
-    from each camera, per axis, capped at ``max_fraction`` of that axis's half view.
+    from each camera, per axis, at least ``min_fraction`` and at most ``max_fraction`` of that
+    axis's half view.
 
     A position error of standard deviation σ = √λ_max moves the elevation by about σ / l
     (l the distance) but the azimuth by σ / r, r the horizontal distance: under a camera
@@ -119,8 +124,8 @@ def angular_margin(rig: CameraRig, positions: np.ndarray, lam: np.ndarray, sigma
     dist = np.linalg.norm(delta, axis=-1)
     horizontal = np.hypot(delta[..., 0], delta[..., 2])
     sigma = np.sqrt(np.maximum(lam, 0.0))[None, :, :, None] / np.maximum(np.stack([dist, horizontal], -1), 1e-9)
-    cap = max_fraction * 0.5 * rig.fov[:, None, None, :]
-    return np.minimum(sigmas * sigma, cap)
+    half = 0.5 * rig.fov[:, None, None, :]
+    return np.clip(sigmas * sigma, min_fraction * half, max_fraction * half)
 
 
 @dataclass(frozen=True)
@@ -220,7 +225,8 @@ def cycle_inputs(mode: str, rig: CameraRig, positions, pos_cov, lam, execute: in
                                      pol.max_searched)
         weights = executed_weights(lam_ahead, execute, pol.late_weight, pol.weight_cap, pol.weight_curve,
                                    pol.weight_scale)
-        margin = angular_margin(rig, positions, lam, pol.margin_sigmas, pol.max_margin_fraction)
+        margin = angular_margin(rig, positions, lam, pol.margin_sigmas, pol.max_margin_fraction,
+                                min_fraction=pol.min_margin_fraction)
         # A searched object's points cover its uncertainty: no margin on them or on its mean.
         margin[:, targets.searched] = 0.0
         margin = np.concatenate([margin, np.zeros((rig.m, targets.objects.size - n) + margin.shape[2:])], axis=1)

@@ -69,6 +69,7 @@ _SCHEMA: dict[str, tuple[str, type, Any, str]] = {
     "planner.late_weight": ("late_weight", float, lambda v: 0 < v <= 1, "in (0, 1] (improved mode)"),
     "planner.margin_sigmas": ("margin_sigmas", float, _non_negative, ">= 0 (improved mode)"),
     "planner.max_margin_fraction": ("max_margin_fraction", float, lambda v: 0 <= v < 1, "in [0, 1) (improved mode)"),
+    "planner.min_margin_fraction": ("min_margin_fraction", float, lambda v: 0 <= v < 1, "in [0, 1) (improved mode)"),
     "planner.max_looks": ("max_looks", int, _positive, ">= 1 (improved mode)"),
     "planner.weight_cap": ("weight_cap", float, _positive, "> 0 (improved mode; inf = no cap)"),
     "planner.weight_curve": ("weight_curve", str, lambda v: v in WEIGHT_CURVES, f"one of {WEIGHT_CURVES} (improved mode)"),
@@ -119,6 +120,7 @@ class Scenario:
     late_weight: float = 0.6
     margin_sigmas: float = 1.0
     max_margin_fraction: float = 0.6
+    min_margin_fraction: float = 0.0
     max_looks: int = 1
     weight_cap: float = math.inf
     weight_curve: str = "log"
