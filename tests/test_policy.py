@@ -42,6 +42,9 @@ def test_executed_weights_curves_cap_and_late_steps():
     assert w[0, 2] / w[0, 0] < 3
     with pytest.raises(ValueError, match="curve"):
         executed_weights(lam, 2, 0.5, curve="cubic")
+    # decay: step k of p weighs 1 - d·k/(p - 1) more
+    d = executed_weights(lam, execute=3, late_weight=1.0, curve="linear", decay=0.6)
+    np.testing.assert_allclose(d, lam * [1.0, 0.8, 0.6, 0.4])
 
 
 def test_search_points_cover_the_principal_axes_and_share_the_weight():
@@ -114,7 +117,7 @@ def test_improved_policy_rejects_bad_values():
                            (dict(weight_scale=0.0), "weight_scale"),
                            (dict(lookahead=-1), "lookahead"), (dict(search_spread=-1.0), "search_spread"),
                            (dict(search_threshold=0.0), "search_threshold"), (dict(max_searched=-1), "max_searched"),
-                           (dict(min_margin_fraction=0.7), "min_margin_fraction")]:
+                           (dict(min_margin_fraction=0.7), "min_margin_fraction"), (dict(weight_decay=1.0), "weight_decay")]:
         with pytest.raises(ValueError, match=needle):
             ImprovedPolicy(**change)
 

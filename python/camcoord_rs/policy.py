@@ -54,6 +54,7 @@ class ImprovedPolicy:
     weight_cap: float = np.inf
     weight_curve: str = "log"
     weight_scale: float = 0.1
+    weight_decay: float = 0.0
     lookahead: int = 0
     search_spread: float = 1.5
     search_threshold: float = 0.5
@@ -77,6 +78,8 @@ class ImprovedPolicy:
             raise ValueError(f"weight_curve: must be one of {WEIGHT_CURVES}, got {self.weight_curve!r}")
         if not (np.isfinite(self.weight_scale) and self.weight_scale > 0):
             raise ValueError(f"weight_scale: must be finite and > 0, got {self.weight_scale}")
+        if not 0 <= self.weight_decay < 1:
+            raise ValueError(f"weight_decay: must lie in [0, 1), got {self.weight_decay}")
         if self.lookahead < 0:
             raise ValueError(f"lookahead: must be >= 0, got {self.lookahead}")
         if not (np.isfinite(self.search_spread) and self.search_spread >= 0):
@@ -92,11 +95,12 @@ class ImprovedPolicy:
 
 
 def executed_weights(lam: np.ndarray, execute: int, late_weight: float, cap: float = np.inf,
-                     curve: str = "linear", scale: float = 1.0) -> np.ndarray:
+                     curve: str = "linear", scale: float = 1.0, decay: float = 0.0) -> np.ndarray:
     """(n, p) weights from λ_max of the predicted position covariance at each step: ``"linear"``
     λ_max, or ``"log"`` log(1 + λ_max / scale) (every further growth still counts, but a lost
     object weighs only a few times a tracked one); at most ``cap``; steps after ``execute``
-    scaled by ``late_weight``."""
+    scaled by ``late_weight``; with ``decay`` d, step k of p also by 1 − d·k/(p − 1), so that of two
+    looks at an object the earlier pays more (as the paper's (p + 1 − k) factor does)."""
     lam = np.asarray(lam, dtype=np.float64)
     if curve == "log":
         w = np.log1p(np.maximum(lam, 0.0) / scale)
@@ -105,6 +109,8 @@ def executed_weights(lam: np.ndarray, execute: int, late_weight: float, cap: flo
     else:
         raise ValueError(f"curve: must be one of {WEIGHT_CURVES}, got {curve!r}")
     w = np.minimum(w, cap)
+    if decay and w.shape[1] > 1:
+        w = w * (1.0 - decay * np.arange(w.shape[1]) / (w.shape[1] - 1))
     w[:, execute + 1:] *= late_weight
     return np.maximum(w, 1e-12)
 
@@ -224,7 +230,7 @@ def cycle_inputs(mode: str, rig: CameraRig, positions, pos_cov, lam, execute: in
             targets = search_targets(rig, positions, pos_cov, lam, execute, pol.search_spread, pol.search_threshold,
                                      pol.max_searched)
         weights = executed_weights(lam_ahead, execute, pol.late_weight, pol.weight_cap, pol.weight_curve,
-                                   pol.weight_scale)
+                                   pol.weight_scale, pol.weight_decay)
         margin = angular_margin(rig, positions, lam, pol.margin_sigmas, pol.max_margin_fraction,
                                 min_fraction=pol.min_margin_fraction)
         # A searched object's points cover its uncertainty: no margin on them or on its mean.

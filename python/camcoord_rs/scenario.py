@@ -74,6 +74,7 @@ _SCHEMA: dict[str, tuple[str, type, Any, str]] = {
     "planner.weight_cap": ("weight_cap", float, _positive, "> 0 (improved mode; inf = no cap)"),
     "planner.weight_curve": ("weight_curve", str, lambda v: v in WEIGHT_CURVES, f"one of {WEIGHT_CURVES} (improved mode)"),
     "planner.weight_scale": ("weight_scale", float, lambda v: 0 < v < math.inf, "> 0 (improved mode)"),
+    "planner.weight_decay": ("weight_decay", float, lambda v: 0 <= v < 1, "in [0, 1) (improved mode)"),
     "planner.lookahead": ("lookahead", int, _non_negative, ">= 0 (improved mode; steps)"),
     "planner.search_spread": ("search_spread", float, lambda v: 0 <= v < math.inf, ">= 0 (improved mode; 0 = no search)"),
     "planner.search_threshold": ("search_threshold", float, _positive, "> 0 (improved mode)"),
@@ -125,6 +126,7 @@ class Scenario:
     weight_cap: float = math.inf
     weight_curve: str = "log"
     weight_scale: float = 0.1
+    weight_decay: float = 0.0
     lookahead: int = 0
     search_spread: float = 1.5
     search_threshold: float = 0.5
