@@ -227,3 +227,31 @@ def test_braking_near_an_angle_bound_decelerates_hard_enough_to_stay_inside():
     angles, rates = cc.integrate(state, acc, DT)
     assert cc.kinematic_violation(rig, state, angles, rates, acc, DT) <= 1e-9
     assert kinematically_feasible(rig, state, 30, DT)
+
+
+def test_a_camera_wound_up_near_its_azimuth_bound_still_plans_looks():
+    """Regression: the greedy's fastest trajectories used to give up when flat-out acceleration
+    for the whole horizon would cross an angle bound, so a camera whose azimuth had wound up past
+    ~11 rad (bound 5π) planned nothing; at 35 objects the solver found nothing in 0.3 s either,
+    and the cameras froze for good."""
+    from camcoord_rs import bench
+    from camcoord_rs.geometry import in_view_of_angles
+    from camcoord_rs.solve import greedy_accels, integrate, plan_value
+
+    i = bench.make_inputs(2, 20, 30, seed=0)
+    wound = cc.CameraState(np.array([[0.3, 11.2], [0.5, -11.7]]), np.zeros((2, 2)), np.zeros((2, 2)))
+    model = cc.build_milp(i.rig, wound, i.positions, i.weights, DT)
+
+    def value(accels):
+        angles, rates = integrate(wound, accels, DT)
+        assert np.all(np.abs(angles) <= 5 * np.pi) and np.all(np.abs(rates) <= 10.0 + 1e-9)
+        return plan_value(in_view_of_angles(i.rig, model.angles, model.viewable, angles), i.weights)
+
+    hold = value(np.zeros((2, 30, 2)))  # what the frozen cameras saw of objects passing by
+    for backend in ("rust", "numpy"):
+        accels = greedy_accels(model, i.rig, wound, i.weights, DT, 1e-6, backend=backend, restarts=0)
+        assert np.abs(accels).max(axis=(1, 2)).min() > 0, backend  # both cameras move
+        assert value(accels) > 1.5 * hold, backend
+    plan = cc.plan(i.rig, wound, i.positions, i.weights, DT, time_limit=0.3)
+    assert_plan_valid(plan, i.rig, wound, i.positions, DT)
+    assert plan.source != "fallback" and plan.objective > 0

@@ -3,13 +3,14 @@
 ``paper`` is the paper's formulation: weights (41), each object paid once per cycle, looks
 allowed up to the edge of the view. ``improved`` changes only what the planner asks for:
 
-* **weights for what gets executed** — a look at step k pays λ_max(P[k]), the uncertainty it
-  removes, but only steps 1..e are ever executed (the plan is replaced after e steps), so later
-  steps pay a small fraction (``late_weight``) that only steers the cameras toward what comes next;
+* **weights for what gets executed** — a look at step k pays for the uncertainty it removes,
+  λ_max(P[k]) (see *even weights*); only steps 1..e are ever executed (the plan is replaced after
+  e steps), so later steps pay ``late_weight`` of that: enough to leave the cameras well placed
+  for the next cycle;
 * **a margin inside the view** — each planned look keeps the object ``margin_sigmas`` predicted
-  angular standard deviations inside the field of view (at least ``min_margin_fraction``, at most
-  ``max_margin_fraction`` of the half view), so that prediction errors of a few thousandths of a radian do not turn it into a
-  miss, and very uncertain objects are looked for with the whole view rather than its edge;
+  angular standard deviations inside the field of view (at least ``min_margin_fraction``, at
+  most ``max_margin_fraction`` of the half view), so that prediction errors of a few
+  thousandths of a radian do not turn it into a miss;
 * **several looks per cycle** — each object may pay off at up to ``max_looks`` steps;
 * **urgency** — a look at step k is weighed by λ_max ``lookahead`` steps later, the
   uncertainty the object reaches if this look is not made: an object whose velocity is poorly
@@ -44,7 +45,33 @@ WEIGHT_CURVES = ("linear", "log")
 
 @dataclass(frozen=True)
 class ImprovedPolicy:
-    """Parameters of the ``improved`` mode (defaults chosen by the capacity study, docs/tracking.md)."""
+    """Parameters of the ``improved`` mode (the module docstring says what each does; the
+    defaults were chosen by closed-loop measurements, docs/tracking.md).
+
+    Attributes
+    ----------
+    late_weight : float in (0, 1]
+        Weight of looks after the executed steps, relative to the executed ones.
+    margin_sigmas : float >= 0
+        Planned looks keep the object this many predicted angular std devs inside the view ...
+    max_margin_fraction, min_margin_fraction : float in [0, 1)
+        ... at most / at least this fraction of the half view (per axis).
+    max_looks : int >= 1
+        Steps each object may pay off per cycle, the right-hand side of (40).
+    weight_cap : float > 0
+        Largest weight of a look (inf: no cap).
+    weight_curve : {"log", "linear"}; weight_scale : float > 0
+        A look weighs log(1 + λ_max / weight_scale), or λ_max.
+    weight_decay : float in [0, 1)
+        Step k of p also weighs 1 − weight_decay · k / (p − 1).
+    lookahead : int >= 0
+        Steps ahead at which λ_max is taken for the weight of a look.
+    search_spread : float >= 0 (std devs; 0 = no search); search_threshold : float > 0
+        Lost objects (angular std dev above search_threshold of the half view) get search points
+        at ± search_spread std devs along the principal axes of their position covariance ...
+    max_searched : int >= 0
+        ... for at most this many objects per cycle, the most uncertain first.
+    """
 
     late_weight: float = 0.6
     margin_sigmas: float = 1.0

@@ -64,11 +64,40 @@ fn extreme(
         let a = match (k == k0, a_fixed) {
             (true, Some(a)) => a,
             _ => {
-                if dir > 0.0 {
-                    a_hi.min((v_hi - v) / dt).max(a_lo)
+                // in the frame where `dir` points up: full acceleration, unless the camera could
+                // then no longer stop before the angle bound ahead (so a camera near its cable
+                // limit still has a fastest trajectory, along the bound, instead of none)
+                let (xs, vs) = (dir * x, dir * v);
+                let (bound, v_max) = if dir > 0.0 { (x_hi, v_hi) } else { (-x_lo, -v_lo) };
+                let (a_up, a_down) = if dir > 0.0 { (a_hi, a_lo) } else { (-a_lo, -a_hi) };
+                let top = a_up.min((v_max - vs) / dt).max(a_down);
+                let stops = |a: f64| {
+                    let (x1, v1) = (xs + dt * vs + 0.5 * dt * dt * a, vs + dt * a);
+                    let run_out = if v1 <= 0.0 {
+                        0.0
+                    } else if a_down < 0.0 {
+                        v1 * dt + v1 * v1 / (-2.0 * a_down)
+                    } else {
+                        f64::INFINITY
+                    };
+                    x1 + run_out <= bound
+                };
+                let a = if stops(top) || !stops(a_down) {
+                    if stops(top) { top } else { a_down }
                 } else {
-                    a_lo.max((v_lo - v) / dt).min(a_hi)
-                }
+                    // the largest acceleration that still stops in time, by bisection
+                    let (mut lo, mut hi) = (a_down, top);
+                    for _ in 0..BISECTIONS {
+                        let mid = 0.5 * (lo + hi);
+                        if stops(mid) {
+                            lo = mid;
+                        } else {
+                            hi = mid;
+                        }
+                    }
+                    lo
+                };
+                dir * a
             }
         };
         acc[k] = a;
@@ -81,6 +110,9 @@ fn extreme(
     }
     ok
 }
+
+/// Bisection steps of [`extreme`]'s braking-aware acceleration (to ~1e-12 of the range).
+const BISECTIONS: usize = 48;
 
 /// splitmix64: a tiny deterministic generator, mirrored bit for bit by the NumPy twin.
 #[inline]
@@ -475,5 +507,30 @@ mod tests {
             )
         };
         assert_eq!(passed_best, 2.0); // objects 1 and 2 lie on the way to object 3
+    }
+
+    #[test]
+    fn a_camera_near_its_angle_bound_still_plans_and_stays_inside() {
+        // at rest 0.5 rad from the +15 bound: accelerating flat out toward it for the whole
+        // horizon would cross it, so the fastest trajectory brakes in time
+        let p = 30;
+        let (a, al, h, w, b, mut ini) = fixture(&[(0.0, 13.0), (0.0, 14.8)], p);
+        ini[(ANGLE * 2) + 1] = 14.5;
+        let g = input(&a, &al, &h, &w, &b, &ini, 2, p);
+        let (acc, earned) = greedy_plan(&g, 0.1, false, None);
+        assert_eq!(earned, 2.0);
+        let (mut x, mut v) = (14.5f64, 0.0f64);
+        for k in 0..p - 1 {
+            let a = acc[2 * k + 1];
+            x += 0.02 * v + 0.5 * 0.02 * 0.02 * a;
+            v += 0.02 * a;
+            assert!(x <= 15.0 && x >= -15.0 && v.abs() <= 10.0 + 1e-9, "step {k}: x {x}, v {v}");
+        }
+        // and the extreme toward the bound never crosses it
+        let (mut acc1, mut x1) = (vec![0.0; p], vec![0.0; p]);
+        let lim = [[-15.0, 15.0], [-10.0, 10.0], [-100.0, 100.0]];
+        assert!(extreme(1.0, 14.5, 5.0, None, 0, p, 0.02, lim, &mut acc1, &mut x1));
+        assert!(x1.iter().all(|&x| x <= 15.0));
+        assert!(x1[p - 1] > 14.9); // and gets close to it
     }
 }

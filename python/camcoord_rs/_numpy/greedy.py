@@ -11,20 +11,53 @@ from __future__ import annotations
 import numpy as np
 
 
+#: As ``greedy::BISECTIONS``.
+BISECTIONS = 48
+
+
 def _extreme(direction, x, v, a_fixed, k0, p, dt, lim):
-    """Accelerations and angles (p,) of the fastest trajectory toward ``direction`` from step k0."""
+    """Accelerations and angles (p,) of the fastest trajectory toward ``direction`` from step k0
+    that can still stop before the angle bound ahead (as ``greedy::extreme``)."""
     (x_lo, x_hi), (v_lo, v_hi), (a_lo, a_hi) = lim
     acc = np.zeros(p)
     xs = np.zeros(p)
     xs[k0] = x
     ok = True
+    if direction > 0:
+        bound, v_max, a_up, a_down = x_hi, v_hi, a_hi, a_lo
+    else:
+        bound, v_max, a_up, a_down = -x_lo, -v_lo, -a_lo, -a_hi
     for k in range(k0, p):
         if k == k0 and a_fixed is not None:
             a = a_fixed
-        elif direction > 0:
-            a = max(min(a_hi, (v_hi - v) / dt), a_lo)
         else:
-            a = min(max(a_lo, (v_lo - v) / dt), a_hi)
+            x_s, v_s = direction * x, direction * v
+
+            def stops(a):
+                x1, v1 = x_s + dt * v_s + 0.5 * dt * dt * a, v_s + dt * a
+                if v1 <= 0.0:
+                    run_out = 0.0
+                elif a_down < 0.0:
+                    run_out = v1 * dt + v1 * v1 / (-2.0 * a_down)
+                else:
+                    run_out = np.inf
+                return x1 + run_out <= bound
+
+            top = max(min(a_up, (v_max - v_s) / dt), a_down)
+            if stops(top):
+                a_s = top
+            elif not stops(a_down):
+                a_s = a_down
+            else:
+                lo, hi = a_down, top
+                for _ in range(BISECTIONS):
+                    mid = 0.5 * (lo + hi)
+                    if stops(mid):
+                        lo = mid
+                    else:
+                        hi = mid
+                a_s = lo
+            a = direction * a_s
         acc[k] = a
         if k + 1 < p:
             x = x + (dt * v + 0.5 * dt * dt * a)
