@@ -11,6 +11,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
 
 @dataclass(frozen=True)
 class MilpLayout:
@@ -41,6 +43,11 @@ class MilpLayout:
 
     def b(self, i, j, k):
         return self.num_cont + (i * self.n + j) * self.p + k
+
+    @property
+    def b_all(self) -> np.ndarray:
+        """(m, n, p) column indices of every b(i, j, k)."""
+        return self.b(*np.ix_(np.arange(self.m), np.arange(self.n), np.arange(self.p)))
 
     def bt(self, j, k):
         return self.num_cont + self.m * self.n * self.p + j * self.p + k

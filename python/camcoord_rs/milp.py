@@ -10,13 +10,21 @@ import numpy as np
 from . import _core
 from ._numpy import geometry as _np_geometry
 from ._numpy import milp as _np_milp
-from ._validate import backend_name, look_margins, positive_scalar, positive_weights
+from ._validate import backend_name, look_margins, positive_int, positive_scalar, positive_weights
 from .geometry import _objects
 from .layout import MilpLayout
 from .rig import CameraRig, CameraState
 
 #: Default inner margin (rad) of planned looks; see :func:`build_milp`.
 DEFAULT_FOV_MARGIN = 1e-6
+
+
+def look_half_views(fov, fov_margin: float, look_margin, m: int, n: int, p: int) -> np.ndarray:
+    """(m, n, p, 2) half widths of the view each planned look must keep its object within:
+    ν/2 − ``fov_margin`` − the look's own margin (``look_margin`` as in :func:`build_milp`)."""
+    half = np.broadcast_to(0.5 * np.asarray(fov, dtype=np.float64)[:, None, None, :] - fov_margin, (m, n, p, 2))
+    lm = look_margins(look_margin, m, n, p)
+    return np.ascontiguousarray(half if lm is None else half - lm)
 
 
 @dataclass(frozen=True)
@@ -93,13 +101,10 @@ class MilpModel:
         i, a, k = np.ix_(np.arange(m), np.arange(2), np.arange(p))
         for q, values in enumerate((angles, rates, accels)):
             x[lay.cont(i, a, q, k)] = np.transpose(values, (0, 2, 1))
-        half = 0.5 * np.asarray(fov)[:, None, None, :] - fov_margin
-        lm = look_margins(look_margin, m, n, p)
-        if lm is not None:
-            half = half - lm
+        half = look_half_views(fov, fov_margin, look_margin, m, n, p)
         eps = np.abs(self.angles - angles[:, None, :, :])
-        b = np.all(eps <= half, axis=-1) & (self.col_upper[lay.b(*np.ix_(np.arange(m), np.arange(n), np.arange(p)))] > 0)
-        x[lay.b(*np.ix_(np.arange(m), np.arange(n), np.arange(p)))] = b
+        b = np.all(eps <= half, axis=-1) & (self.col_upper[lay.b_all] > 0)
+        x[lay.b_all] = b
         seen = b.any(axis=0)  # (n, p)
         if n:
             # b̃ = 1 at each object's max_looks best-weighted seen steps, the (40) limit
@@ -115,8 +120,7 @@ class MilpModel:
         the object's angles at step k lie within ``radius`` (rad, both axes, in this model's
         unwrapped angles) of ``camera_angles`` (m, p, 2). Every solution of the copy is a solution
         of this model (a neighbourhood of the path, for large-neighbourhood search)."""
-        lay = self.layout
-        cols = lay.b(*np.ix_(np.arange(lay.m), np.arange(lay.n), np.arange(lay.p)))
+        cols = self.layout.b_all
         near = np.all(np.abs(self.angles - np.asarray(camera_angles)[:, None, :, :]) <= radius, axis=-1)
         upper = self.col_upper.copy()
         upper[cols] = np.where(near, upper[cols], 0.0)
@@ -128,7 +132,7 @@ class MilpModel:
         lay = self.layout
         if lay.n == 0:
             return 0.0
-        free = (self.col_upper[lay.b(*np.ix_(np.arange(lay.m), np.arange(lay.n), np.arange(lay.p)))] > 0).any(axis=0)
+        free = (self.col_upper[lay.b_all] > 0).any(axis=0)
         paid = np.sort(np.where(free, np.asarray(weights, dtype=np.float64), 0.0), axis=1)[:, -max_looks:]
         return float(paid.sum())
 
@@ -204,8 +208,6 @@ def build_milp(
         raise ValueError(f"fov_margin: must lie in [0, {0.5 * rig.fov.min()}) (half the smallest view), got {fov_margin}")
     initial = state.stacked()
     lm = look_margins(look_margin, rig.m, n, p)
-    from ._validate import positive_int
-
     max_looks = positive_int("max_looks", max_looks)
     if backend == "rust":
         arrays = _core.build_milp(cams, rig.mount, rig.fov, rig.bounds, initial, obj, w, dt, fov_margin, bool(tighten), lm,
@@ -228,8 +230,6 @@ def reachable_angles(rig: CameraRig, state: CameraState, p: int, dt, backend: st
     backend_name(backend)
     rig.check_state(state)
     dt = positive_scalar("dt", dt)
-    from ._validate import positive_int
-
     p = positive_int("p", p)
     if backend == "rust":
         return _core.reachable_angles(rig.bounds, state.stacked(), dt, p)

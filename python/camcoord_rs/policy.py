@@ -116,10 +116,6 @@ class ImprovedPolicy:
         if self.max_searched < 0:
             raise ValueError(f"max_searched: must be >= 0, got {self.max_searched}")
 
-    @property
-    def searches(self) -> bool:
-        return self.search_spread > 0 and self.max_searched > 0
-
 
 def executed_weights(lam: np.ndarray, execute: int, late_weight: float, cap: float = np.inf,
                      curve: str = "linear", scale: float = 1.0, decay: float = 0.0) -> np.ndarray:
@@ -184,6 +180,12 @@ class SearchTargets:
     share: np.ndarray
     searched: np.ndarray
 
+    @classmethod
+    def plain(cls, positions: np.ndarray) -> "SearchTargets":
+        """The objects themselves and nothing searched."""
+        n = positions.shape[0]
+        return cls(positions, np.arange(n), np.ones(n), np.zeros(0, dtype=np.int64))
+
 
 def search_targets(rig: CameraRig, positions: np.ndarray, pos_cov: np.ndarray, lam: np.ndarray, execute: int,
                    spread: float, threshold: float, max_searched: int, camera_positions=None) -> SearchTargets:
@@ -196,10 +198,8 @@ def search_targets(rig: CameraRig, positions: np.ndarray, pos_cov: np.ndarray, l
     smoothly; extent per step from that step's covariance).
     """
     n, p = lam.shape
-    everything = np.arange(n)
-    none = np.zeros(0, dtype=np.int64)
     if n == 0 or spread <= 0 or max_searched <= 0:
-        return SearchTargets(positions, everything, np.ones(n), none)
+        return SearchTargets.plain(positions)
     ref = min(max(execute // 2, 0), p - 1)
     cams = rig.camera_positions(p, camera_positions)
     dist = np.linalg.norm(positions[None, :, ref, :] - cams[:, None, ref, :], axis=-1).min(axis=0)
@@ -207,7 +207,7 @@ def search_targets(rig: CameraRig, positions: np.ndarray, pos_cov: np.ndarray, l
     lost = np.flatnonzero(sigma > threshold * 0.5 * rig.fov.min())
     searched = lost[np.argsort(-lam[lost, ref], kind="stable")][:max_searched]
     if searched.size == 0:
-        return SearchTargets(positions, everything, np.ones(n), none)
+        return SearchTargets.plain(positions)
     _, axes = np.linalg.eigh(pos_cov[searched, ref])  # (L, 3, 3), eigenvectors in columns
     extent = np.sqrt(np.maximum(np.einsum("lia,lkij,lja->lka", axes, pos_cov[searched], axes), 0.0))  # (L, p, 3)
     offsets = spread * extent[:, :, :, None] * np.transpose(axes, (0, 2, 1))[:, None, :, :]  # (L, p, axis, xyz)
@@ -219,7 +219,7 @@ def search_targets(rig: CameraRig, positions: np.ndarray, pos_cov: np.ndarray, l
     share[searched] = 1.0 / (1.0 + 6.0 * q)
     return SearchTargets(
         positions=np.concatenate([positions, points], axis=0),
-        objects=np.concatenate([everything, np.repeat(searched, 6)]),
+        objects=np.concatenate([np.arange(n), np.repeat(searched, 6)]),
         share=np.concatenate([share, np.full(6 * searched.size, q / (1.0 + 6.0 * q))]),
         searched=searched,
     )
@@ -240,34 +240,31 @@ def cycle_inputs(mode: str, rig: CameraRig, positions, pos_cov, lam, execute: in
     ``positions`` (n, q, 3), ``pos_cov`` (n, q, 3, 3) and ``lam`` (n, q) come from a forecast
     over q = :func:`forecast_steps` steps; the plan covers the first p = q − lookahead.
     """
-    p = positions.shape[1] - (forecast_steps(mode, 0, policy) if mode in MODES else 0)
+    if mode not in MODES:
+        raise ValueError(f"mode: must be one of {MODES}, got {mode!r}")
+    p = positions.shape[1] - forecast_steps(mode, 0, policy)
     if p < 1:
         raise ValueError(f"positions: the forecast must cover more than the lookahead, got {positions.shape[1]} steps")
     lam_ahead = lam[:, positions.shape[1] - p:]
     positions, pos_cov, lam = positions[:, :p], pos_cov[:, :p], lam[:, :p]
     if mode == "paper":
-        n = positions.shape[0]
         return {"objects": positions, "weights": paper_weights(pos_cov, backend=backend),
-                "targets": SearchTargets(positions, np.arange(n), np.ones(n), np.zeros(0, dtype=np.int64))}
-    if mode == "improved":
-        pol = policy or ImprovedPolicy()
-        n = positions.shape[0]
-        targets = SearchTargets(positions, np.arange(n), np.ones(n), np.zeros(0, dtype=np.int64))
-        if pol.searches:
-            targets = search_targets(rig, positions, pos_cov, lam, execute, pol.search_spread, pol.search_threshold,
-                                     pol.max_searched)
-        weights = executed_weights(lam_ahead, execute, pol.late_weight, pol.weight_cap, pol.weight_curve,
-                                   pol.weight_scale, pol.weight_decay)
-        margin = angular_margin(rig, positions, lam, pol.margin_sigmas, pol.max_margin_fraction,
-                                min_fraction=pol.min_margin_fraction)
-        # A searched object's points cover its uncertainty: no margin on them or on its mean.
-        margin[:, targets.searched] = 0.0
-        margin = np.concatenate([margin, np.zeros((rig.m, targets.objects.size - n) + margin.shape[2:])], axis=1)
-        return {
-            "objects": targets.positions,
-            "weights": np.maximum(weights[targets.objects] * targets.share[:, None], 1e-12),
-            "look_margin": margin,
-            "max_looks": pol.max_looks,
-            "targets": targets,
-        }
-    raise ValueError(f"mode: must be one of {MODES}, got {mode!r}")
+                "targets": SearchTargets.plain(positions)}
+    pol = policy or ImprovedPolicy()
+    n = positions.shape[0]
+    targets = search_targets(rig, positions, pos_cov, lam, execute, pol.search_spread, pol.search_threshold,
+                             pol.max_searched)
+    weights = executed_weights(lam_ahead, execute, pol.late_weight, pol.weight_cap, pol.weight_curve,
+                               pol.weight_scale, pol.weight_decay)
+    margin = angular_margin(rig, positions, lam, pol.margin_sigmas, pol.max_margin_fraction,
+                            min_fraction=pol.min_margin_fraction)
+    # A searched object's points cover its uncertainty: no margin on them or on its mean.
+    margin[:, targets.searched] = 0.0
+    margin = np.concatenate([margin, np.zeros((rig.m, targets.objects.size - n) + margin.shape[2:])], axis=1)
+    return {
+        "objects": targets.positions,
+        "weights": np.maximum(weights[targets.objects] * targets.share[:, None], 1e-12),
+        "look_margin": margin,
+        "max_looks": pol.max_looks,
+        "targets": targets,
+    }

@@ -16,7 +16,9 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from .policy import MODES, WEIGHT_CURVES
+from .policy import MODES, WEIGHT_CURVES, ImprovedPolicy
+
+_POLICY = ImprovedPolicy()  # defaults of the [planner] keys of the improved mode
 
 SOLVERS = ("highs", "glpk")
 
@@ -118,19 +120,20 @@ class Scenario:
     tighten: bool = True
     greedy: bool = True
     neighbourhood: str = "off"
-    late_weight: float = 0.6
-    margin_sigmas: float = 1.0
-    max_margin_fraction: float = 0.6
-    min_margin_fraction: float = 0.0
-    max_looks: int = 1
-    weight_cap: float = math.inf
-    weight_curve: str = "log"
-    weight_scale: float = 0.1
-    weight_decay: float = 0.0
-    lookahead: int = 0
-    search_spread: float = 1.5
-    search_threshold: float = 0.5
-    max_searched: int = 4
+    # the improved mode's keys (Scenario.policy()); their defaults are ImprovedPolicy's
+    late_weight: float = _POLICY.late_weight
+    margin_sigmas: float = _POLICY.margin_sigmas
+    max_margin_fraction: float = _POLICY.max_margin_fraction
+    min_margin_fraction: float = _POLICY.min_margin_fraction
+    max_looks: int = _POLICY.max_looks
+    weight_cap: float = _POLICY.weight_cap
+    weight_curve: str = _POLICY.weight_curve
+    weight_scale: float = _POLICY.weight_scale
+    weight_decay: float = _POLICY.weight_decay
+    lookahead: int = _POLICY.lookahead
+    search_spread: float = _POLICY.search_spread
+    search_threshold: float = _POLICY.search_threshold
+    max_searched: int = _POLICY.max_searched
     solver: str = "highs"
     time_limit: float = 10.0
     mip_rel_gap: float = 1e-4
@@ -170,8 +173,6 @@ class Scenario:
 
     def policy(self):
         """The improved mode's :class:`~camcoord_rs.policy.ImprovedPolicy` from the [planner] keys."""
-        from .policy import ImprovedPolicy
-
         return ImprovedPolicy(**{f.name: getattr(self, f.name) for f in fields(ImprovedPolicy)})
 
     def override(self, **changes) -> "Scenario":

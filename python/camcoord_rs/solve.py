@@ -12,9 +12,9 @@ import numpy as np
 
 from . import _core
 from ._numpy import greedy as _np_greedy
-from ._validate import backend_name, look_margins, positive_scalar
+from ._validate import backend_name, positive_scalar
 from .geometry import in_view_of_angles
-from .milp import DEFAULT_FOV_MARGIN, MilpModel, build_milp
+from .milp import DEFAULT_FOV_MARGIN, MilpModel, build_milp, look_half_views
 from .rig import CameraRig, CameraState
 
 #: Absolute tolerance to which every returned plan meets the kinematics and the bounds.
@@ -369,12 +369,8 @@ def greedy_accels(model: MilpModel, rig: CameraRig, state: CameraState, weights,
     deterministic pass and ``restarts`` randomised ones (each pick among the looks within
     ``alpha`` of the best), the restarts cut short after ``max_seconds``. Computed in Rust."""
     lay = model.layout
-    half = np.broadcast_to(0.5 * rig.fov[:, None, None, :] - fov_margin, (lay.m, lay.n, lay.p, 2))
-    lm = look_margins(look_margin, lay.m, lay.n, lay.p)
-    if lm is not None:
-        half = half - lm
-    half = np.ascontiguousarray(half)
-    allowed = model.col_upper[lay.b(*np.ix_(np.arange(lay.m), np.arange(lay.n), np.arange(lay.p)))] > 0
+    half = look_half_views(rig.fov, fov_margin, look_margin, lay.m, lay.n, lay.p)
+    allowed = model.col_upper[lay.b_all] > 0
     args = (model.angles, allowed, half, np.asarray(weights, dtype=np.float64), int(max_looks), rig.bounds,
             state.stacked(), float(dt), float(wait_penalty), bool(reverse), int(restarts), float(alpha), int(seed),
             float(max_seconds))
@@ -445,7 +441,7 @@ def _finish(prep: _Prepared, result: SolverResult) -> Plan:
         accels = braking_plan_accels(rig, state, p, dt)
         raise ValueError(_hopeless_state_message(rig, state, *integrate(state, accels, dt)))
     if cand is not None and (inc is None or cand.value >= inc.value):
-        looks = x[lay.b(*np.ix_(np.arange(m), np.arange(n), np.arange(p)))] > 0.5
+        looks = x[lay.b_all] > 0.5
         return Plan(cand.angles, cand.rates, cand.accels, cand.sees, looks, cand.value, result.objective,
                     result.bound, result.gap, result.status, "solver", result.solve_time, dt)
     # the solver answered but a warm start earns more: keep its status; it had nothing: fallback
@@ -484,10 +480,10 @@ def _solve_neighbourhoods(prep: _Prepared, deadline: float, mip_rel_gap, threads
     t0 = time.perf_counter()
     centre = prep.incumbent
     radius = NEIGHBOURHOOD_RADIUS
-    best: tuple[SolverResult, float] | None = None
+    best: SolverResult | None = None  # the answer whose plan earns most so far
+    best_value = -np.inf
     opts = dict(options or {})
     opts.setdefault("presolve", "on")
-    rounds = 0
     while True:
         left = deadline - time.perf_counter()
         if left <= 1e-3:
@@ -498,12 +494,11 @@ def _solve_neighbourhoods(prep: _Prepared, deadline: float, mip_rel_gap, threads
         res = solve_model(sub, left, mip_rel_gap, threads, options=opts, solver="highs", start=start)
         if res.col_value is None:
             break
-        rounds += 1
         cand = _solver_candidate(prep, res.col_value)
         if cand is None:
             break
-        if best is None or cand.value > best[1]:
-            best = (res, cand.value)
+        if cand.value > best_value:
+            best, best_value = res, cand.value
         if cand.value > centre.value * (1.0 + 1e-9):
             centre = cand
         elif res.status == "optimal" and radius < NEIGHBOURHOOD_MAX_RADIUS:
@@ -514,9 +509,8 @@ def _solve_neighbourhoods(prep: _Prepared, deadline: float, mip_rel_gap, threads
     elapsed = time.perf_counter() - t0
     if best is None:
         return SolverResult("neighbourhood: no solution", None, np.nan, bound, np.inf, elapsed)
-    res, value = best
-    gap = (bound - res.objective) / bound if bound > 0 else 0.0
-    return SolverResult("neighbourhood", res.col_value, res.objective, bound, max(gap, 0.0), elapsed)
+    gap = (bound - best.objective) / bound if bound > 0 else 0.0
+    return SolverResult("neighbourhood", best.col_value, best.objective, bound, max(gap, 0.0), elapsed)
 
 
 def plan(

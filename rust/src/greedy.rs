@@ -68,8 +68,16 @@ fn extreme(
                 // then no longer stop before the angle bound ahead (so a camera near its cable
                 // limit still has a fastest trajectory, along the bound, instead of none)
                 let (xs, vs) = (dir * x, dir * v);
-                let (bound, v_max) = if dir > 0.0 { (x_hi, v_hi) } else { (-x_lo, -v_lo) };
-                let (a_up, a_down) = if dir > 0.0 { (a_hi, a_lo) } else { (-a_lo, -a_hi) };
+                let (bound, v_max) = if dir > 0.0 {
+                    (x_hi, v_hi)
+                } else {
+                    (-x_lo, -v_lo)
+                };
+                let (a_up, a_down) = if dir > 0.0 {
+                    (a_hi, a_lo)
+                } else {
+                    (-a_lo, -a_hi)
+                };
                 let top = a_up.min((v_max - vs) / dt).max(a_down);
                 let stops = |a: f64| {
                     let (x1, v1) = (xs + dt * vs + 0.5 * dt * dt * a, vs + dt * a);
@@ -82,8 +90,10 @@ fn extreme(
                     };
                     x1 + run_out <= bound
                 };
-                let a = if stops(top) || !stops(a_down) {
-                    if stops(top) { top } else { a_down }
+                let a = if stops(top) {
+                    top
+                } else if !stops(a_down) {
+                    a_down // cannot stop in time whatever it does: brake as hard as allowed
                 } else {
                     // the largest acceleration that still stops in time, by bisection
                     let (mut lo, mut hi) = (a_down, top);
@@ -524,12 +534,17 @@ mod tests {
             let a = acc[2 * k + 1];
             x += 0.02 * v + 0.5 * 0.02 * 0.02 * a;
             v += 0.02 * a;
-            assert!(x <= 15.0 && x >= -15.0 && v.abs() <= 10.0 + 1e-9, "step {k}: x {x}, v {v}");
+            assert!(
+                x <= 15.0 && x >= -15.0 && v.abs() <= 10.0 + 1e-9,
+                "step {k}: x {x}, v {v}"
+            );
         }
         // and the extreme toward the bound never crosses it
         let (mut acc1, mut x1) = (vec![0.0; p], vec![0.0; p]);
         let lim = [[-15.0, 15.0], [-10.0, 10.0], [-100.0, 100.0]];
-        assert!(extreme(1.0, 14.5, 5.0, None, 0, p, 0.02, lim, &mut acc1, &mut x1));
+        assert!(extreme(
+            1.0, 14.5, 5.0, None, 0, p, 0.02, lim, &mut acc1, &mut x1
+        ));
         assert!(x1.iter().all(|&x| x <= 15.0));
         assert!(x1[p - 1] > 14.9); // and gets close to it
     }

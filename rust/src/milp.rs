@@ -603,11 +603,10 @@ mod tests {
         (angles, viewable, weights, fov, bounds, initial)
     }
 
-    #[test]
-    fn sizes_match_the_paper() {
-        let dims = Dims { m: 2, n: 3, p: 5 };
+    /// The paper's model as written (no reach, no margins) of [`small_input`].
+    fn small_paper_model(dims: Dims) -> MilpModel {
         let (angles, viewable, weights, fov, bounds, initial) = small_input(dims);
-        let model = build(&MilpInput {
+        build(&MilpInput {
             dims,
             dt: 0.02,
             angles: &angles,
@@ -620,7 +619,13 @@ mod tests {
             bounds: &bounds,
             initial: &initial,
             reach: None,
-        });
+        })
+    }
+
+    #[test]
+    fn sizes_match_the_paper() {
+        let dims = Dims { m: 2, n: 3, p: 5 };
+        let model = small_paper_model(dims);
         let (m, n, p) = (2, 3, 5);
         assert_eq!(model.num_col, 6 * m * p + (m + 1) * n * p);
         assert_eq!(model.num_row, 4 * m * n * p + n * p + n + 4 * m * (p - 1));
@@ -711,21 +716,7 @@ mod tests {
     fn hold_plan_satisfies_every_row() {
         // x = current state everywhere, all binaries 0: the free incumbent of SPEC §5.
         let dims = Dims { m: 2, n: 2, p: 4 };
-        let (angles, viewable, weights, fov, bounds, initial) = small_input(dims);
-        let model = build(&MilpInput {
-            dims,
-            dt: 0.02,
-            angles: &angles,
-            viewable: &viewable,
-            weights: &weights,
-            fov: &fov,
-            margin: 0.0,
-            look_margin: None,
-            max_looks: 1.0,
-            bounds: &bounds,
-            initial: &initial,
-            reach: None,
-        });
+        let model = small_paper_model(dims);
         let x = vec![0.0; model.num_col];
         let mut activity = vec![0.0; model.num_row];
         for c in 0..model.num_col {
