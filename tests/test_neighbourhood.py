@@ -75,3 +75,17 @@ def test_neighbourhood_needs_a_start_and_falls_back_to_the_whole_model():
     far = obj + np.array([0.0, 500.0, 0.0])
     plan = cc.plan(rig, cc.CameraState.zeros(1), far, weights_for(2, 10), DT, time_limit=0.3)
     assert plan.status != "neighbourhood"
+
+
+def test_restriction_and_bound_reject_bad_arguments():
+    rig = paper_rig(2)
+    obj, w = objects_near(rig, 3, 8), weights_for(3, 8)
+    model = cc.build_milp(rig, cc.CameraState.zeros(2), obj, w, DT)
+    for args, needle in [((np.zeros((2, 7, 2)), 0.3), "camera_angles"), ((np.full((2, 8, 2), np.nan), 0.3), "camera_angles"),
+                         ((np.zeros((2, 8, 2)), 0.0), "radius"), ((np.zeros((2, 8, 2)), -1.0), "radius")]:
+        with pytest.raises(ValueError, match=needle):
+            model.restricted(*args)
+    with pytest.raises(ValueError, match="weights"):
+        model.trivial_bound(w[:, :5])
+    with pytest.raises(ValueError, match="max_looks"):
+        model.trivial_bound(w, max_looks=0)

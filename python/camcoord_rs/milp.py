@@ -10,7 +10,7 @@ import numpy as np
 from . import _core
 from ._numpy import geometry as _np_geometry
 from ._numpy import milp as _np_milp
-from ._validate import backend_name, look_margins, positive_int, positive_scalar, positive_weights
+from ._validate import backend_name, finite_array, look_margins, positive_int, positive_scalar, positive_weights
 from .geometry import _objects
 from .layout import MilpLayout
 from .rig import CameraRig, CameraState
@@ -120,8 +120,11 @@ class MilpModel:
         the object's angles at step k lie within ``radius`` (rad, both axes, in this model's
         unwrapped angles) of ``camera_angles`` (m, p, 2). Every solution of the copy is a solution
         of this model (a neighbourhood of the path, for large-neighbourhood search)."""
-        cols = self.layout.b_all
-        near = np.all(np.abs(self.angles - np.asarray(camera_angles)[:, None, :, :]) <= radius, axis=-1)
+        lay = self.layout
+        path = finite_array("camera_angles", camera_angles, (lay.m, lay.p, 2))
+        radius = positive_scalar("radius", radius)
+        cols = lay.b_all
+        near = np.all(np.abs(self.angles - path[:, None, :, :]) <= radius, axis=-1)
         upper = self.col_upper.copy()
         upper[cols] = np.where(near, upper[cols], 0.0)
         return replace(self, col_upper=upper)
@@ -130,10 +133,12 @@ class MilpModel:
         """An upper bound on this model's optimum: every object pays its ``max_looks`` best weights
         among the steps some camera may look at it."""
         lay = self.layout
+        w = positive_weights(weights, lay.n, lay.p)
+        max_looks = positive_int("max_looks", max_looks)
         if lay.n == 0:
             return 0.0
         free = (self.col_upper[lay.b_all] > 0).any(axis=0)
-        paid = np.sort(np.where(free, np.asarray(weights, dtype=np.float64), 0.0), axis=1)[:, -max_looks:]
+        paid = np.sort(np.where(free, w, 0.0), axis=1)[:, -max_looks:]
         return float(paid.sum())
 
     def write_mps(self, path, minimize: bool = False) -> Path:
