@@ -68,6 +68,7 @@ fn main() {
         bounds: &bounds,
         initial: &initial,
         reach: None,
+        pair_gap: None,
     };
     let t_milp = median_ms(|| {
         std::hint::black_box(milp::build(&input));

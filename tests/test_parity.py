@@ -64,17 +64,19 @@ def test_unwrap_agrees(m, n, p):
     close(cc.unwrap_azimuth(ang, t0, backend="rust"), cc.unwrap_azimuth(ang, t0, backend="numpy"))
 
 
-@pytest.mark.parametrize("tighten", [True, False])
+@pytest.mark.parametrize("tighten,pair_gap", [(True, None), (False, None), (True, 2), (False, 0)])
 @pytest.mark.parametrize("m,n,p", SHAPES)
-def test_milp_agrees(m, n, p, tighten):
+def test_milp_agrees(m, n, p, tighten, pair_gap):
     rig = paper_rig(m, seed=m)
     obj = objects_near(rig, n, p, seed=n + p)
     w = weights_for(n, p, seed=p)
     state = random_state(rig, seed=m + n)
-    r = cc.build_milp(rig, state, obj, w, 0.02, backend="rust", tighten=tighten)
-    q = cc.build_milp(rig, state, obj, w, 0.02, backend="numpy", tighten=tighten)
+    r = cc.build_milp(rig, state, obj, w, 0.02, backend="rust", tighten=tighten, pair_gap=pair_gap)
+    q = cc.build_milp(rig, state, obj, w, 0.02, backend="numpy", tighten=tighten, pair_gap=pair_gap)
     assert (r.num_col, r.num_row) == (q.num_col, q.num_row)
     assert r.layout == q.layout
+    if pair_gap is not None and (m, n, p) == (2, 5, 30):
+        assert r.num_row > r.layout.num_row  # pair rows were compared, not just an empty block
     # the structure is identical bit for bit
     for name in ("a_start", "a_index", "integrality"):
         assert getattr(r, name).dtype == np.int32

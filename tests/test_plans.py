@@ -255,3 +255,23 @@ def test_a_camera_wound_up_near_its_azimuth_bound_still_plans_looks():
     plan = cc.plan(i.rig, wound, i.positions, i.weights, DT, time_limit=0.3)
     assert_plan_valid(plan, i.rig, wound, i.positions, DT)
     assert plan.source != "fallback" and plan.objective > 0
+
+
+def test_changing_the_thread_count_between_calls_still_solves():
+    """Regression: HiGHS keeps one task scheduler per calling thread with the first solve's thread
+    count and fails every later solve asking for another (kNotset, no solution), so a second call
+    with other ``threads`` silently returned a fallback plan."""
+    rig = paper_rig(2)
+    obj = objects_near(rig, 3, 10, seed=4)
+    w = weights_for(3, 10)
+    state = cc.CameraState.zeros(2)
+    for threads in (None, 1, 2, 1):
+        plan = cc.plan(rig, state, obj, w, DT, time_limit=10, threads=threads, greedy=False)
+        assert plan.status == "optimal", threads
+
+
+def test_neighbourhood_search_with_glpk_is_refused():
+    rig = paper_rig(1)
+    obj = objects_near(rig, 2, 6)
+    with pytest.raises(ValueError, match="neighbourhood.*highs"):
+        cc.plan(rig, cc.CameraState.zeros(1), obj, weights_for(2, 6), DT, solver="glpk", neighbourhood=True)

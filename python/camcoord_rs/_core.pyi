@@ -31,9 +31,11 @@ def build_milp(
     tighten: bool = False,
     look_margin: F64 | None = None,
     max_looks: int = 1,
+    pair_gap: int | None = None,
 ) -> dict:
     """(m, p, 3), (m, 2), (m, 2), (m, 3, 2, 2), (m, 3, 2), (n, p, 3), (n, p); ``look_margin``
-    (m, n, p, 2) -> dict with
+    (m, n, p, 2); ``pair_gap``: append rows b + b' <= 1 for looks at most that many steps apart
+    that one camera cannot both make (after the layout's rows) -> dict with
     ``num_col``, ``num_row`` and the HiGHS arrays ``col_cost``, ``col_lower``, ``col_upper``,
     ``integrality`` (int32), ``row_lower``, ``row_upper``, ``a_start``/``a_index`` (int32),
     ``a_value``."""

@@ -81,6 +81,8 @@ class RecedingHorizon:
         short budgets). Off by default: its plans earn more per cycle but put looks at the edge
         of the view, which miss more often in closed loop (docs/tracking.md: 83 % vs 94 % of
         planned looks hit at 5 objects), and tracking suffers.
+    pair_gap : int, optional
+        Valid inequalities for pairs of looks one camera cannot both make (see :func:`build_milp`).
     mode : {"paper", "improved"}
         Observation policy (:mod:`camcoord_rs.policy`); ``policy`` tunes the improved one.
     """
@@ -89,7 +91,8 @@ class RecedingHorizon:
                  state: CameraState | None = None, time_limit: float = 10.0, mip_rel_gap: float = 1e-4,
                  threads: int | None = None, backend: str = "rust", solver: str = "highs", realtime: bool = False,
                  warm_start: bool | None = None, tighten: bool = True, mode: str = "paper",
-                 policy: ImprovedPolicy | None = None, greedy: bool = True, neighbourhood: bool | None = False):
+                 policy: ImprovedPolicy | None = None, greedy: bool = True, neighbourhood: bool | None = False,
+                 pair_gap: int | None = None):
         self.rig, self.bank = rig, bank
         self.dt = positive_scalar("dt", dt)
         if abs(self.dt - bank.dt) > 1e-12 * self.dt:
@@ -107,7 +110,8 @@ class RecedingHorizon:
         self.warm_start = self.realtime if warm_start is None else bool(warm_start)
         budget = self.execute * self.dt if self.realtime else time_limit
         self.plan_options = dict(time_limit=budget, mip_rel_gap=mip_rel_gap, threads=threads, backend=backend,
-                                 solver=solver, tighten=tighten, greedy=greedy, neighbourhood=neighbourhood)
+                                 solver=solver, tighten=tighten, greedy=greedy, neighbourhood=neighbourhood,
+                                 pair_gap=pair_gap)
         self.current_plan: Plan | None = None
         #: (state, positions, weights, model options) the latest plan was made from, e.g. to
         #: export its model with build_milp(rig, state, positions, weights, dt, **options)
@@ -132,7 +136,7 @@ class RecedingHorizon:
         inputs = cycle_inputs(self.mode, self.rig, pos, pos_cov, lam, self.execute, self.policy, self.bank.backend)
         self.last_targets = inputs.pop("targets")
         weights, pos = inputs.pop("weights"), inputs.pop("objects")
-        model_options = dict(inputs, tighten=self.plan_options["tighten"], backend=self.plan_options["backend"])
+        model_options = dict(inputs, **{k: self.plan_options[k] for k in ("tighten", "backend", "pair_gap")})
         self.last_problem = (self.state, pos, weights, model_options)
         starts = None
         if self.warm_start and self.current_plan is not None:

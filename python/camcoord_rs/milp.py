@@ -162,6 +162,7 @@ def build_milp(
     tighten: bool = True,
     look_margin=None,
     max_looks: int = 1,
+    pair_gap: int | None = None,
 ) -> MilpModel:
     """Assemble the MILP of SPEC §5 for one planning cycle.
 
@@ -194,6 +195,13 @@ def build_milp(
         Looks whose view shrinks to nothing are fixed to 0.
     max_looks : int
         Steps at which each object may pay off per cycle, the right-hand side of (40) (paper: 1).
+    pair_gap : int, optional
+        Append the valid inequalities b + b' <= 1 for every pair of looks by one camera at
+        steps at most ``pair_gap`` apart (0: the same step) that it cannot both make: objects
+        farther apart on some axis than the two views' half widths plus what the camera can
+        turn in between (Δt·max|rate| per step). They come after the :attr:`MilpModel.layout`
+        rows. The optimum is unchanged and the LP relaxation tighter, but only slightly on the
+        paper scenario (docs/tracking.md), so ``None`` (no such rows) is the default.
 
     Returns
     -------
@@ -214,14 +222,17 @@ def build_milp(
     initial = state.stacked()
     lm = look_margins(look_margin, rig.m, n, p)
     max_looks = positive_int("max_looks", max_looks)
+    if pair_gap is not None:
+        pair_gap = positive_int("pair_gap", pair_gap, minimum=0)
     if backend == "rust":
         arrays = _core.build_milp(cams, rig.mount, rig.fov, rig.bounds, initial, obj, w, dt, fov_margin, bool(tighten), lm,
-                                  max_looks)
+                                  max_looks, pair_gap)
     else:
         angles, viewable = _np_geometry.local_angles(cams, rig.mount, obj)
         angles = _np_geometry.unwrap_azimuth(angles, state.angles[:, 1])
         reach = _np_milp.reachable_angles(rig.bounds, initial, dt, p) if tighten else None
-        arrays = _np_milp.build(angles, viewable, w, rig.fov, rig.bounds, initial, dt, fov_margin, reach, lm, max_looks)
+        arrays = _np_milp.build(angles, viewable, w, rig.fov, rig.bounds, initial, dt, fov_margin, reach, lm, max_looks,
+                                pair_gap)
     return MilpModel(layout=MilpLayout(rig.m, n, p), **arrays)
 
 

@@ -68,6 +68,7 @@ _SCHEMA: dict[str, tuple[str, type, Any, str]] = {
     "planner.tighten": ("tighten", bool, lambda v: isinstance(v, bool), "true or false"),
     "planner.greedy": ("greedy", bool, lambda v: isinstance(v, bool), "true or false"),
     "planner.neighbourhood": ("neighbourhood", str, lambda v: v in ("auto", "on", "off"), '"auto", "on" or "off"'),
+    "planner.pair_gap": ("pair_gap", int, lambda v: v >= -1, ">= -1 (-1 = no pair rows; d: pairs of looks up to d steps apart)"),
     "planner.late_weight": ("late_weight", float, lambda v: 0 < v <= 1, "in (0, 1] (improved mode)"),
     "planner.margin_sigmas": ("margin_sigmas", float, _non_negative, ">= 0 (improved mode)"),
     "planner.max_margin_fraction": ("max_margin_fraction", float, lambda v: 0 <= v < 1, "in [0, 1) (improved mode)"),
@@ -120,6 +121,7 @@ class Scenario:
     tighten: bool = True
     greedy: bool = True
     neighbourhood: str = "off"
+    pair_gap: int = -1
     # the improved mode's keys (Scenario.policy()); their defaults are ImprovedPolicy's
     late_weight: float = _POLICY.late_weight
     margin_sigmas: float = _POLICY.margin_sigmas
@@ -148,6 +150,8 @@ class Scenario:
                 raise ScenarioError(f"{key}: must be {meaning}, got {value!r}")
         if self.execute >= self.horizon:
             raise ScenarioError(f"run.execute: must be < run.horizon ({self.horizon}), got {self.execute}")
+        if self.neighbourhood == "on" and self.solver != "highs":
+            raise ScenarioError(f'planner.neighbourhood: "on" needs solver.name = "highs", got {self.solver!r}')
         if self.spawn_vy_max < self.spawn_vy_min:
             raise ScenarioError(f"objects.spawn_vy_max: must be >= objects.spawn_vy_min ({self.spawn_vy_min}), "
                                 f"got {self.spawn_vy_max}")

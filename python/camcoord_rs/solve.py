@@ -4,6 +4,7 @@ SPEC §5 when the solver has nothing)."""
 
 from __future__ import annotations
 
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -218,6 +219,21 @@ def solve_model(model: MilpModel, time_limit: float = 10.0, mip_rel_gap: float =
     raise ValueError(f"solver: must be one of {SOLVERS}, got {solver!r}")
 
 
+_highs_thread = threading.local()
+
+
+def _use_highs_threads(threads: int) -> None:
+    """HiGHS sets up one task scheduler per calling thread, with the thread count of that thread's
+    first solve, and fails every later solve that asks for another count (status kNotset, no
+    solution). Reset this thread's scheduler when the count changes (0 = HiGHS's choice), and
+    before this module's first solve in a thread, which may follow the caller's own solves."""
+    import highspy
+
+    if getattr(_highs_thread, "threads", None) != threads:
+        highspy.Highs.resetThreadScheduler(True)
+    _highs_thread.threads = threads
+
+
 def _solve_highs(model, time_limit, mip_rel_gap, threads, random_seed, options, start=None) -> SolverResult:
     import highspy
 
@@ -234,6 +250,7 @@ def _solve_highs(model, time_limit, mip_rel_gap, threads, random_seed, options, 
         for key, value in (options or {}).items():
             if h.setOptionValue(key, value) == highspy.HighsStatus.kError:
                 raise ValueError(f"options: HiGHS rejected option {key!r} = {value!r}")
+        _use_highs_threads(int((options or {}).get("threads", threads or 0)))
         h.run()  # releases the GIL
     except ValueError:
         raise
@@ -380,7 +397,8 @@ def greedy_accels(model: MilpModel, rig: CameraRig, state: CameraState, weights,
 
 
 def _prepare(rig, state, objects, weights, dt, time_limit, mip_rel_gap, solver, backend, camera_positions,
-             fov_margin, tighten=True, warm_starts=None, look_margin=None, max_looks=1, greedy=True) -> _Prepared:
+             fov_margin, tighten=True, warm_starts=None, look_margin=None, max_looks=1, greedy=True,
+             pair_gap=None) -> _Prepared:
     backend_name(backend)
     positive_scalar("time_limit", time_limit)
     if solver not in SOLVERS:
@@ -388,7 +406,8 @@ def _prepare(rig, state, objects, weights, dt, time_limit, mip_rel_gap, solver, 
     if not 0 <= float(mip_rel_gap) < 1:
         raise ValueError(f"mip_rel_gap: must lie in [0, 1), got {mip_rel_gap}")
     model = build_milp(rig, state, objects, weights, dt, backend=backend, camera_positions=camera_positions,
-                       fov_margin=fov_margin, tighten=tighten, look_margin=look_margin, max_looks=max_looks)
+                       fov_margin=fov_margin, tighten=tighten, look_margin=look_margin, max_looks=max_looks,
+                       pair_gap=pair_gap)
     dt = float(dt)
     lay = model.layout
     weights = np.asarray(weights, dtype=np.float64)
@@ -533,6 +552,7 @@ def plan(
     max_looks: int = 1,
     greedy: bool = True,
     neighbourhood: bool | None = None,
+    pair_gap: int | None = None,
 ) -> Plan:
     """Plan every camera's pan/tilt trajectory for one cycle (SPEC §5).
 
@@ -573,7 +593,11 @@ def plan(
         improvement, presolve on) instead of the whole model. Default: on for HiGHS budgets up to
         :data:`SHORT_BUDGET`, where HiGHS does not get past the root node of the whole model.
         Such plans have status ``"neighbourhood"`` and, as ``bound``, the trivial bound of
-        :meth:`MilpModel.trivial_bound` (every object paid its best weights).
+        :meth:`MilpModel.trivial_bound` (every object paid its best weights). HiGHS only:
+        ``neighbourhood=True`` with ``solver="glpk"`` is refused.
+    pair_gap : int, optional
+        Add the valid inequalities excluding pairs of looks one camera cannot both make, for
+        looks at most this many steps apart (see :func:`build_milp`); changes no optimum.
 
     Returns
     -------
@@ -589,8 +613,10 @@ def plan(
         pushes it out at step 1).
     """
     t0 = time.perf_counter()
+    if neighbourhood and solver != "highs":
+        raise ValueError(f"neighbourhood: the neighbourhood search needs solver='highs', got solver={solver!r}")
     prep = _prepare(rig, state, objects, weights, dt, time_limit, mip_rel_gap, solver, backend, camera_positions,
-                    fov_margin, tighten, warm_starts, look_margin, max_looks, greedy)
+                    fov_margin, tighten, warm_starts, look_margin, max_looks, greedy, pair_gap)
     left = time_limit - (time.perf_counter() - t0) - FINISH_RESERVE
     if left <= 1e-3:
         result = SolverResult("skipped: no time left after preprocessing", None, np.nan, np.nan, np.inf, 0.0)

@@ -122,6 +122,9 @@ pub struct MilpInput<'a> {
     /// and fix to 0 every b whose object lies outside them. `None`: the rig's bounds (the
     /// paper's model as written). Both models have the same optimum.
     pub reach: Option<&'a [f64]>,
+    /// `Some(d)`: append the valid inequalities b + b' ≤ 1 of [`conflicting_looks`] for looks
+    /// at most d steps apart (0: same step only). Same optimum, tighter relaxation.
+    pub pair_gap: Option<usize>,
 }
 
 /// Outer bounds of the angles camera i can reach on each axis at each step, from its current
@@ -197,6 +200,120 @@ pub fn big_m(o: f64, x_lo: f64, x_hi: f64, half_fov: f64) -> (f64, f64) {
 /// Smallest half view (rad) a look may be planned with.
 pub const MIN_HALF_VIEW: f64 = 1e-6;
 
+/// Half widths (rad, per axis) of the view that look t = (i·n + j)·p + k of camera i must keep
+/// its object within — ν/2 − margin − the look's own margin — floored at [`MIN_HALF_VIEW`] so
+/// that its rows stay well scaled, and whether the view is still open (a view shrunk to
+/// (almost) nothing admits no look).
+#[inline]
+fn look_half_view(input: &MilpInput, i: usize, t: usize) -> ([f64; 2], bool) {
+    let extra = input
+        .look_margin
+        .map_or([0.0, 0.0], |lm| [lm[2 * t], lm[2 * t + 1]]);
+    let shrunk = [
+        0.5 * input.fov[2 * i] - input.margin - extra[0],
+        0.5 * input.fov[2 * i + 1] - input.margin - extra[1],
+    ];
+    let open = shrunk[0] > MIN_HALF_VIEW && shrunk[1] > MIN_HALF_VIEW;
+    (
+        [shrunk[0].max(MIN_HALF_VIEW), shrunk[1].max(MIN_HALF_VIEW)],
+        open,
+    )
+}
+
+/// Slack (rad) by which two looks must be too far apart before [`conflicting_looks`] calls them
+/// incompatible: keeps rounding from ever cutting off a feasible plan.
+pub const CONFLICT_TOLERANCE: f64 = 1e-9;
+
+/// Pairs of looks one camera cannot both make: (i, j, k) and (i, j', k + d) with 0 ≤ d ≤
+/// `max_gap`, both free in `col_upper`, whose objects lie farther apart on some axis than the
+/// two half views plus the farthest the camera can turn in d steps. Each step moves the angle
+/// by Δt times the mean of two consecutive rates, so d steps move it at most d·Δt·max|rate|.
+/// Every feasible plan sees at most one look of each pair, so the rows b + b' ≤ 1 change no
+/// optimum. Ordered by d, then i, k, j, j' (j < j' when d = 0); entries are b column indices.
+pub fn conflicting_looks(input: &MilpInput, col_upper: &[f64], max_gap: usize) -> Vec<[i32; 2]> {
+    let lay = Layout { dims: input.dims };
+    let Dims { m, n, p } = input.dims;
+    let free = |i: usize, j: usize, k: usize| col_upper[lay.b(i, j, k)] > 0.0;
+    let tasks: Vec<(usize, usize, usize)> = (0..=max_gap.min(p.saturating_sub(1)))
+        .flat_map(|d| (0..m).flat_map(move |i| (0..p - d).map(move |k| (d, i, k))))
+        .collect();
+    let body = |&(d, i, k): &(usize, usize, usize)| {
+        let slew: [f64; 2] = std::array::from_fn(|axis| {
+            let (lo, hi) = (
+                bound(input, i, RATE, axis, 0),
+                bound(input, i, RATE, axis, 1),
+            );
+            d as f64 * input.dt * lo.abs().max(hi.abs())
+        });
+        let look = |j: usize, k: usize| {
+            let t = (i * n + j) * p + k;
+            let o = [input.angles[2 * t], input.angles[2 * t + 1]];
+            (o, look_half_view(input, i, t).0)
+        };
+        let mut out = Vec::new();
+        for j in (0..n).filter(|&j| free(i, j, k)) {
+            let (o, h) = look(j, k);
+            let first = if d == 0 { j + 1 } else { 0 };
+            for j2 in (first..n).filter(|&j2| free(i, j2, k + d)) {
+                let (o2, h2) = look(j2, k + d);
+                if (0..2)
+                    .any(|a| (o[a] - o2[a]).abs() > h[a] + h2[a] + slew[a] + CONFLICT_TOLERANCE)
+                {
+                    out.push([lay.b(i, j, k) as i32, lay.b(i, j2, k + d) as i32]);
+                }
+            }
+        }
+        out
+    };
+    if m * n * p >= PARALLEL_MIN_WORK {
+        tasks.par_iter().flat_map_iter(body).collect()
+    } else {
+        tasks.iter().flat_map(body).collect()
+    }
+}
+
+/// Appends one row x_a + x_b ≤ 1 per pair after the model's rows, keeping every column's row
+/// indices increasing.
+pub fn append_pair_rows(model: &mut MilpModel, pairs: &[[i32; 2]]) {
+    let (num_col, first_row) = (model.num_col, model.num_row);
+    let mut extra = vec![0usize; num_col];
+    for pair in pairs {
+        for &c in pair {
+            extra[c as usize] += 1;
+        }
+    }
+    let nnz = model.a_index.len() + 2 * pairs.len();
+    let mut start = Vec::with_capacity(num_col + 1);
+    start.push(0i32);
+    for c in 0..num_col {
+        let own = (model.a_start[c + 1] - model.a_start[c]) as usize;
+        start.push(start[c] + (own + extra[c]) as i32);
+    }
+    let (mut index, mut value) = (vec![0i32; nnz], vec![0.0f64; nnz]);
+    let mut cursor: Vec<usize> = Vec::with_capacity(num_col);
+    for c in 0..num_col {
+        let (s, e) = (model.a_start[c] as usize, model.a_start[c + 1] as usize);
+        let to = start[c] as usize;
+        index[to..to + e - s].copy_from_slice(&model.a_index[s..e]);
+        value[to..to + e - s].copy_from_slice(&model.a_value[s..e]);
+        cursor.push(to + e - s);
+    }
+    for (t, pair) in pairs.iter().enumerate() {
+        for &c in pair {
+            let at = &mut cursor[c as usize];
+            index[*at] = (first_row + t) as i32;
+            value[*at] = 1.0;
+            *at += 1;
+        }
+    }
+    model.a_start = start;
+    model.a_index = index;
+    model.a_value = value;
+    model.num_row += pairs.len();
+    model.row_lower.resize(model.num_row, f64::NEG_INFINITY);
+    model.row_upper.resize(model.num_row, 1.0);
+}
+
 /// Minimum number of (camera, object) pairs per parallel task.
 const PAIRS_PER_TASK: usize = 32;
 
@@ -266,7 +383,7 @@ pub fn build(input: &MilpInput) -> MilpModel {
         b();
     }
 
-    MilpModel {
+    let mut model = MilpModel {
         num_col,
         num_row,
         col_cost,
@@ -278,7 +395,12 @@ pub fn build(input: &MilpInput) -> MilpModel {
         a_start,
         a_index,
         a_value,
+    };
+    if let Some(gap) = input.pair_gap {
+        let pairs = conflicting_looks(input, &model.col_upper, gap);
+        append_pair_rows(&mut model, &pairs);
     }
+    model
 }
 
 #[inline]
@@ -475,16 +597,8 @@ fn b_columns(
         for k in 0..p {
             let t = pair * p + k;
             integrality[k] = 1;
-            let extra = input
-                .look_margin
-                .map_or([0.0, 0.0], |lm| [lm[2 * t], lm[2 * t + 1]]);
-            let shrunk = [
-                0.5 * input.fov[2 * i] - input.margin - extra[0],
-                0.5 * input.fov[2 * i + 1] - input.margin - extra[1],
-            ];
-            // a view shrunk to (almost) nothing admits no look; its rows stay well scaled
-            let mut reachable = shrunk[0] > MIN_HALF_VIEW && shrunk[1] > MIN_HALF_VIEW;
-            let half = [shrunk[0].max(MIN_HALF_VIEW), shrunk[1].max(MIN_HALF_VIEW)];
+            let (half, open) = look_half_view(input, i, t);
+            let mut reachable = open;
             for axis in 0..2 {
                 let o = input.angles[2 * t + axis];
                 let (x_lo, x_hi) = angle_bounds(input, i, axis, k);
@@ -619,6 +733,7 @@ mod tests {
             bounds: &bounds,
             initial: &initial,
             reach: None,
+            pair_gap: None,
         })
     }
 
@@ -639,6 +754,60 @@ mod tests {
                     assert!(model.a_index[t] > model.a_index[t - 1]);
                 }
             }
+        }
+    }
+
+    #[test]
+    fn pair_rows_are_appended_as_sorted_two_entry_rows() {
+        let dims = Dims { m: 2, n: 4, p: 6 };
+        let (angles, viewable, weights, fov, bounds, initial) = small_input(dims);
+        let mut input = MilpInput {
+            dims,
+            dt: 0.02,
+            angles: &angles,
+            viewable: &viewable,
+            weights: &weights,
+            fov: &fov,
+            margin: 0.0,
+            look_margin: None,
+            max_looks: 1.0,
+            bounds: &bounds,
+            initial: &initial,
+            reach: None,
+            pair_gap: None,
+        };
+        let plain = build(&input);
+        input.pair_gap = Some(1);
+        let paired = build(&input);
+        let pairs = conflicting_looks(&input, &plain.col_upper, 1);
+        assert!(!pairs.is_empty());
+        assert_eq!(paired.num_row, plain.num_row + pairs.len());
+        assert_eq!(paired.a_value.len(), plain.a_value.len() + 2 * pairs.len());
+        let mut per_row = vec![0usize; paired.num_row];
+        for c in 0..paired.num_col {
+            let (s, e) = (paired.a_start[c] as usize, paired.a_start[c + 1] as usize);
+            let (ps, pe) = (plain.a_start[c] as usize, plain.a_start[c + 1] as usize);
+            // the plain column comes first, unchanged, then its pair rows in increasing order
+            assert_eq!(&paired.a_index[s..s + pe - ps], &plain.a_index[ps..pe]);
+            for t in s..e {
+                per_row[paired.a_index[t] as usize] += 1;
+                if t > s {
+                    assert!(paired.a_index[t] > paired.a_index[t - 1]);
+                }
+            }
+        }
+        assert!(per_row[plain.num_row..].iter().all(|&k| k == 2));
+        assert!(paired.row_upper[plain.num_row..].iter().all(|&u| u == 1.0));
+        // a pair's looks are farther apart than the views plus one step's turn (ν/2 = 0.13, 0.2 rad)
+        let lay = Layout { dims };
+        for &[a, b] in &pairs {
+            let (a, b) = (a as usize - lay.num_cont(), b as usize - lay.num_cont());
+            let (ka, kb) = (a % dims.p, b % dims.p);
+            assert!(kb == ka || kb == ka + 1);
+            let gap = (0..2)
+                .map(|x| (angles[2 * a + x] - angles[2 * b + x]).abs())
+                .fold(0.0, f64::max);
+            assert!(gap > 0.26 + 0.2 * (kb - ka) as f64);
         }
     }
 

@@ -162,7 +162,7 @@ fn unwrap_azimuth<'py>(
 ///
 /// Returns a dict with the HiGHS arrays, `num_col` and `num_row`.
 #[pyfunction]
-#[pyo3(signature = (camera_positions, mount, fov, bounds, initial, objects, weights, dt, fov_margin, tighten=false, look_margin=None, max_looks=1))]
+#[pyo3(signature = (camera_positions, mount, fov, bounds, initial, objects, weights, dt, fov_margin, tighten=false, look_margin=None, max_looks=1, pair_gap=None))]
 #[allow(clippy::too_many_arguments)]
 fn build_milp<'py>(
     py: Python<'py>,
@@ -178,6 +178,7 @@ fn build_milp<'py>(
     tighten: bool,
     look_margin: Option<PyReadonlyArray4<'py, f64>>,
     max_looks: usize,
+    pair_gap: Option<usize>,
 ) -> PyResult<Bound<'py, PyDict>> {
     check_shape("mount", mount.shape(), &[None, Some(2)])?;
     let dims = dims_of(&camera_positions, &objects, mount.shape()[0])?;
@@ -262,6 +263,7 @@ fn build_milp<'py>(
             bounds: &bnd,
             initial: &ini,
             reach: reach.as_deref(),
+            pair_gap,
         });
         (model, angles, viewable)
     });
