@@ -38,7 +38,9 @@ def test_restricted_optimum_is_feasible_and_no_better_and_the_trivial_bound_hold
     full = cc.solve_model(model, 30.0, 0.0)
     assert full.status == "optimal"
     assert model.trivial_bound(w) >= full.objective - 1e-6
-    assert model.trivial_bound(w, max_looks=2) >= model.trivial_bound(w)
+    two = cc.build_milp(rig, state, obj, w, DT, max_looks=2)
+    assert two.trivial_bound(w) >= model.trivial_bound(w)
+    assert cc.solve_model(two, 30.0, 0.0).objective <= two.trivial_bound(w) + 1e-6
     sub = model.restricted(np.zeros((2, 30, 2)), 0.3)
     part = cc.solve_model(sub, 30.0, 0.0)
     assert part.status == "optimal"
@@ -87,5 +89,3 @@ def test_restriction_and_bound_reject_bad_arguments():
             model.restricted(*args)
     with pytest.raises(ValueError, match="weights"):
         model.trivial_bound(w[:, :5])
-    with pytest.raises(ValueError, match="max_looks"):
-        model.trivial_bound(w, max_looks=0)

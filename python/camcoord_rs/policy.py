@@ -11,7 +11,9 @@ allowed up to the edge of the view. ``improved`` changes only what the planner a
   angular standard deviations inside the field of view (at least ``min_margin_fraction``, at
   most ``max_margin_fraction`` of the half view), so that prediction errors of a few
   thousandths of a radian do not turn it into a miss;
-* **several looks per cycle** — each object may pay off at up to ``max_looks`` steps;
+* **several looks per cycle** — each object may pay off at up to ``max_looks`` steps, its r-th
+  look earning ``look_decay``^(r−1) of its best weight (a diminishing reward: a second look
+  mostly refines the velocity; 1 pays every look in full);
 * **urgency** — a look at step k is weighed by λ_max ``lookahead`` steps later, the
   uncertainty the object reaches if this look is not made: an object whose velocity is poorly
   known is looked at while it is still easy to find, not once it is lost;
@@ -58,6 +60,8 @@ class ImprovedPolicy:
         ... at most / at least this fraction of the half view (per axis).
     max_looks : int >= 1
         Steps each object may pay off per cycle, the right-hand side of (40).
+    look_decay : float in [0, 1]
+        The r-th of those looks earns look_decay^(r−1) of the object's best weight.
     weight_cap : float > 0
         Largest weight of a look (inf: no cap).
     weight_curve : {"log", "linear"}; weight_scale : float > 0
@@ -78,6 +82,7 @@ class ImprovedPolicy:
     max_margin_fraction: float = 0.6
     min_margin_fraction: float = 0.0
     max_looks: int = 1
+    look_decay: float = 1.0
     weight_cap: float = np.inf
     weight_curve: str = "log"
     weight_scale: float = 0.1
@@ -99,6 +104,8 @@ class ImprovedPolicy:
                              f"got {self.min_margin_fraction}")
         if self.max_looks < 1:
             raise ValueError(f"max_looks: must be >= 1, got {self.max_looks}")
+        if not 0 <= self.look_decay <= 1:
+            raise ValueError(f"look_decay: must lie in [0, 1], got {self.look_decay}")
         if not self.weight_cap > 0:
             raise ValueError(f"weight_cap: must be > 0 (inf for none), got {self.weight_cap}")
         if self.weight_curve not in WEIGHT_CURVES:
@@ -235,7 +242,7 @@ def cycle_inputs(mode: str, rig: CameraRig, positions, pos_cov, lam, execute: in
                  policy: ImprovedPolicy | None = None, backend: str = "rust") -> dict:
     """Keyword arguments for :func:`camcoord_rs.plan`: ``objects`` (the targets: the predicted
     means, plus search points in the improved mode), ``weights`` and, in the improved mode,
-    ``look_margin`` and ``max_looks``; and ``targets`` (a :class:`SearchTargets`, not for plan).
+    ``look_margin``, ``max_looks`` and ``look_decay``; and ``targets`` (a :class:`SearchTargets`, not for plan).
 
     ``positions`` (n, q, 3), ``pos_cov`` (n, q, 3, 3) and ``lam`` (n, q) come from a forecast
     over q = :func:`forecast_steps` steps; the plan covers the first p = q − lookahead.
@@ -266,5 +273,6 @@ def cycle_inputs(mode: str, rig: CameraRig, positions, pos_cov, lam, execute: in
         "weights": np.maximum(weights[targets.objects] * targets.share[:, None], 1e-12),
         "look_margin": margin,
         "max_looks": pol.max_looks,
+        "look_decay": pol.look_decay,
         "targets": targets,
     }

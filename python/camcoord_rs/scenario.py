@@ -74,6 +74,7 @@ _SCHEMA: dict[str, tuple[str, type, Any, str]] = {
     "planner.max_margin_fraction": ("max_margin_fraction", float, lambda v: 0 <= v < 1, "in [0, 1) (improved mode)"),
     "planner.min_margin_fraction": ("min_margin_fraction", float, lambda v: 0 <= v < 1, "in [0, 1) (improved mode)"),
     "planner.max_looks": ("max_looks", int, _positive, ">= 1 (improved mode)"),
+    "planner.look_decay": ("look_decay", float, lambda v: 0 <= v <= 1, "in [0, 1] (improved mode; 1 = every look pays fully)"),
     "planner.weight_cap": ("weight_cap", float, _positive, "> 0 (improved mode; inf = no cap)"),
     "planner.weight_curve": ("weight_curve", str, lambda v: v in WEIGHT_CURVES, f"one of {WEIGHT_CURVES} (improved mode)"),
     "planner.weight_scale": ("weight_scale", float, lambda v: 0 < v < math.inf, "> 0 (improved mode)"),
@@ -128,6 +129,7 @@ class Scenario:
     max_margin_fraction: float = _POLICY.max_margin_fraction
     min_margin_fraction: float = _POLICY.min_margin_fraction
     max_looks: int = _POLICY.max_looks
+    look_decay: float = _POLICY.look_decay
     weight_cap: float = _POLICY.weight_cap
     weight_curve: str = _POLICY.weight_curve
     weight_scale: float = _POLICY.weight_scale

@@ -15,7 +15,7 @@ from . import _core
 from ._numpy import greedy as _np_greedy
 from ._validate import backend_name, positive_scalar
 from .geometry import in_view_of_angles
-from .milp import DEFAULT_FOV_MARGIN, MilpModel, build_milp, look_half_views
+from .milp import DEFAULT_FOV_MARGIN, MilpModel, best_looks, build_milp, look_costs, look_half_views
 from .rig import CameraRig, CameraState
 
 #: Absolute tolerance to which every returned plan meets the kinematics and the bounds.
@@ -158,16 +158,20 @@ def _hopeless_state_message(rig: CameraRig, state: CameraState, angles, rates) -
     return "state: no kinematically valid plan exists from this state"
 
 
-def plan_value(sees: np.ndarray, weights: np.ndarray, max_looks: int = 1) -> float:
+def plan_value(sees: np.ndarray, weights: np.ndarray, max_looks: int = 1, look_decay: float = 1.0) -> float:
     """Objective (28) of a plan: each object pays, per (40), its ``max_looks`` best weights among
-    the steps at which some camera sees it (paper: once, its best weight)."""
+    the steps at which some camera sees it (paper: once, its best weight); with ``look_decay``
+    < 1 its r-th look earns less (:func:`~camcoord_rs.milp.look_costs`)."""
     seen = sees.any(axis=0)  # (n, p)
     if seen.size == 0:
         return 0.0
-    paid = np.where(seen, weights, 0.0)
-    if max_looks == 1:
-        return float(paid.max(axis=1).sum())
-    return float(np.sort(paid, axis=1)[:, -max_looks:].sum())
+    return _value_of_seen(seen, weights, look_costs(weights, max_looks, look_decay))
+
+
+def _value_of_seen(seen: np.ndarray, weights: np.ndarray, costs: np.ndarray) -> float:
+    if costs.shape[1] == 1:  # the paper's (40): each object's best seen weight (fast path)
+        return float(np.where(seen, weights, 0.0).max(axis=1, initial=0.0).sum())
+    return best_looks(np.where(seen, weights, -np.inf), costs)[2]
 
 
 _STATUS_NAMES = {
@@ -347,12 +351,12 @@ class _Prepared:
     weights: np.ndarray
     fov_margin: float
     look_margin: np.ndarray | None
-    max_looks: int
 
 
-def _plan_valuer(weights: np.ndarray, max_looks: int):
-    """sees (m, n, p) -> :func:`plan_value` with these weights and (40)'s limit."""
-    return lambda sees: plan_value(sees, weights, max_looks)
+def _plan_valuer(weights: np.ndarray, model: MilpModel):
+    """sees (m, n, p) -> :func:`plan_value` with these weights and the model's (40)."""
+    costs = model.look_costs
+    return lambda sees: _value_of_seen(sees.any(axis=0), weights, costs) if sees.size else 0.0
 
 
 def _candidate(rig, state, accels, dt, model, value, source) -> _Candidate | None:
@@ -398,7 +402,7 @@ def greedy_accels(model: MilpModel, rig: CameraRig, state: CameraState, weights,
 
 def _prepare(rig, state, objects, weights, dt, time_limit, mip_rel_gap, solver, backend, camera_positions,
              fov_margin, tighten=True, warm_starts=None, look_margin=None, max_looks=1, greedy=True,
-             pair_gap=None) -> _Prepared:
+             pair_gap=None, look_decay=1.0) -> _Prepared:
     backend_name(backend)
     positive_scalar("time_limit", time_limit)
     if solver not in SOLVERS:
@@ -407,13 +411,13 @@ def _prepare(rig, state, objects, weights, dt, time_limit, mip_rel_gap, solver, 
         raise ValueError(f"mip_rel_gap: must lie in [0, 1), got {mip_rel_gap}")
     model = build_milp(rig, state, objects, weights, dt, backend=backend, camera_positions=camera_positions,
                        fov_margin=fov_margin, tighten=tighten, look_margin=look_margin, max_looks=max_looks,
-                       pair_gap=pair_gap)
+                       pair_gap=pair_gap, look_decay=look_decay)
     dt = float(dt)
     lay = model.layout
     weights = np.asarray(weights, dtype=np.float64)
     # The braking plan is the last-resort fallback; it can fail near a bound, where a start or
     # the solver may still find a valid plan (_finish raises only when none does).
-    value = _plan_valuer(weights, max_looks)
+    value = _plan_valuer(weights, model)
     best = _candidate(rig, state, braking_plan_accels(rig, state, lay.p, dt), dt, model, value, "fallback")
     starts = dict(warm_starts or {})
     if greedy and lay.n:
@@ -429,8 +433,8 @@ def _prepare(rig, state, objects, weights, dt, time_limit, mip_rel_gap, solver, 
     start = None
     if best is not None and best.value > 0:
         start = model.solution_from_trajectory(best.angles, best.rates, best.accels, weights, rig.fov, fov_margin,
-                                               look_margin, max_looks)
-    return _Prepared(rig, state, value, dt, model, best, start, weights, fov_margin, look_margin, max_looks)
+                                               look_margin)
+    return _Prepared(rig, state, value, dt, model, best, start, weights, fov_margin, look_margin)
 
 
 def _solver_candidate(prep: _Prepared, x: np.ndarray) -> _Candidate | None:
@@ -509,7 +513,7 @@ def _solve_neighbourhoods(prep: _Prepared, deadline: float, mip_rel_gap, threads
             break
         sub = prep.model.restricted(centre.angles, radius)
         start = sub.solution_from_trajectory(centre.angles, centre.rates, centre.accels, prep.weights, prep.rig.fov,
-                                             prep.fov_margin, prep.look_margin, prep.max_looks)
+                                             prep.fov_margin, prep.look_margin)
         res = solve_model(sub, left, mip_rel_gap, threads, options=opts, solver="highs", start=start)
         if res.col_value is None:
             break
@@ -524,7 +528,7 @@ def _solve_neighbourhoods(prep: _Prepared, deadline: float, mip_rel_gap, threads
             radius = min(radius * NEIGHBOURHOOD_GROWTH, NEIGHBOURHOOD_MAX_RADIUS)
         else:
             break
-    bound = prep.model.trivial_bound(prep.weights, prep.max_looks)
+    bound = prep.model.trivial_bound(prep.weights)
     elapsed = time.perf_counter() - t0
     if best is None:
         return SolverResult("neighbourhood: no solution", None, np.nan, bound, np.inf, elapsed)
@@ -553,6 +557,7 @@ def plan(
     greedy: bool = True,
     neighbourhood: bool | None = None,
     pair_gap: int | None = None,
+    look_decay: float = 1.0,
 ) -> Plan:
     """Plan every camera's pan/tilt trajectory for one cycle (SPEC §5).
 
@@ -582,9 +587,10 @@ def plan(
         Candidate accelerations (e.g. the previous plan shifted by the executed steps). The
         best valid one is handed to the solver as its starting incumbent, and returned instead
         of the solver's plan when it earns more (``plan.source == "warm_start:<name>"``).
-    look_margin, max_looks
-        Per-look margins inside the view and looks paid per object per cycle (see
-        :func:`build_milp`); ``plan.objective`` then counts ``max_looks`` looks per object.
+    look_margin, max_looks, look_decay
+        Per-look margins inside the view, looks paid per object per cycle, and how much less
+        each further look earns (see :func:`build_milp`); ``plan.objective`` then counts them
+        the same way.
     greedy : bool
         Also start from the fast greedy plan (:func:`greedy_accels`); changes no optimum.
     neighbourhood : bool, optional
@@ -616,7 +622,7 @@ def plan(
     if neighbourhood and solver != "highs":
         raise ValueError(f"neighbourhood: the neighbourhood search needs solver='highs', got solver={solver!r}")
     prep = _prepare(rig, state, objects, weights, dt, time_limit, mip_rel_gap, solver, backend, camera_positions,
-                    fov_margin, tighten, warm_starts, look_margin, max_looks, greedy, pair_gap)
+                    fov_margin, tighten, warm_starts, look_margin, max_looks, greedy, pair_gap, look_decay)
     left = time_limit - (time.perf_counter() - t0) - FINISH_RESERVE
     if left <= 1e-3:
         result = SolverResult("skipped: no time left after preprocessing", None, np.nan, np.nan, np.inf, 0.0)
