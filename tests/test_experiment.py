@@ -124,6 +124,8 @@ def test_capacity_study_writes_figure_table_and_json(tmp_path, capsys):
         assert 0 <= r["tracked_steps"] <= 1
         # the share of steps agrees with the metric: a 95th percentile ≤ 10 means ≥ 95 % tracked
         assert (r["tracked_steps"] >= 0.95) == (r["metric"] <= 10) or abs(r["tracked_steps"] - 0.95) < 0.05
+        # every object tracked at a step makes that step's share 1: the object share is never lower
+        assert r["tracked_steps"] <= r["tracked_objects"] <= 1
         assert r["max_cycle_wall_time"] < 3 * 0.3  # the realtime budget, not the 10 s limit (noise allowed)
     assert (tmp_path / "capacity.png").read_bytes()[:4] == b"\x89PNG"
     assert "| 3 |" in (tmp_path / "capacity.md").read_text()

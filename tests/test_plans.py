@@ -275,3 +275,32 @@ def test_neighbourhood_search_with_glpk_is_refused():
     obj = objects_near(rig, 2, 6)
     with pytest.raises(ValueError, match="neighbourhood.*highs"):
         cc.plan(rig, cc.CameraState.zeros(1), obj, weights_for(2, 6), DT, solver="glpk", neighbourhood=True)
+
+
+def test_a_solver_that_overruns_its_time_limit_is_not_waited_for(monkeypatch):
+    """HiGHS checks its clock only between long steps; a solve still running a little after its
+    limit is dropped and the best start is returned, so the call keeps its budget."""
+    import time
+
+    real_to_highs = cc.MilpModel.to_highs
+
+    class Slow:
+        def __init__(self, h):
+            self.h = h
+
+        def run(self):
+            time.sleep(1.0)  # a root LP that does not look at the clock
+            return self.h.run()
+
+        def __getattr__(self, name):
+            return getattr(self.h, name)
+
+    monkeypatch.setattr(cc.MilpModel, "to_highs", lambda self, minimize=False: Slow(real_to_highs(self, minimize)))
+    rig = paper_rig(2)
+    obj, w = objects_near(rig, 6, 30), weights_for(6, 30)
+    state = cc.CameraState.zeros(2)
+    t0 = time.perf_counter()
+    plan = cc.plan(rig, state, obj, w, DT, time_limit=0.3, neighbourhood=False)
+    assert time.perf_counter() - t0 < 0.8  # well before the slow solve could have answered
+    assert plan.status == "fallback:deadline" and plan.source == "warm_start:greedy"
+    assert_plan_valid(plan, rig, state, obj, DT)

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .report import TRACKED
+from .sim.metrics import TRACKED
 from .scenario import Scenario
 
 
@@ -29,6 +29,7 @@ def _one(args) -> dict:
     return {"mode": mode, "objects": n, "seed": seed, "metric": float(np.percentile(lam, 95)),
             # steadier than the 95th percentile, which one lost object decides
             "tracked_steps": float(np.mean(lam <= TRACKED)),
+            "tracked_objects": float(np.mean(run.series["tracked_share"][first - 1:])),
             "median_cycle_wall_time": float(np.median(walls)), "max_cycle_wall_time": float(np.max(walls)),
             "fallback_cycles": sum(c.source == "fallback" for c in run.cycles), "cycles": len(run.cycles)}
 
@@ -56,7 +57,8 @@ def run_capacity(scenario: Scenario, counts, seeds, modes=("paper", "improved"),
 
 def summary(rows: list[dict]) -> dict:
     """mode -> count -> {median, min, max, tracked (seeds), seeds, tracked_steps (median share of
-    the window's steps at which every object is tracked)}."""
+    the window's steps at which every object is tracked), tracked_objects (median share of the
+    window's object-steps that are tracked)}."""
     out: dict = {}
     for r in rows:
         out.setdefault(r["mode"], {}).setdefault(r["objects"], []).append(r)
@@ -67,7 +69,8 @@ def summary(rows: list[dict]) -> dict:
             v = [r["metric"] for r in rs]
             summ[mode][n] = {"median": float(np.median(v)), "min": float(min(v)), "max": float(max(v)),
                              "tracked": int(sum(x <= TRACKED for x in v)), "seeds": len(v),
-                             "tracked_steps": float(np.median([r.get("tracked_steps", np.nan) for r in rs]))}
+                             "tracked_steps": float(np.median([r.get("tracked_steps", np.nan) for r in rs])),
+                             "tracked_objects": float(np.median([r.get("tracked_objects", np.nan) for r in rs]))}
     return summ
 
 
@@ -99,14 +102,15 @@ def capacity_table(rows: list[dict]) -> str:
     summ = summary(rows)
     modes = list(summ)
     counts = sorted({n for m in modes for n in summ[m]})
-    head = "| objects | " + " | ".join(f"{m}: median (min–max), tracked seeds, steps all tracked" for m in modes) + " |"
+    head = ("| objects | " + " | ".join(f"{m}: median (min–max), tracked seeds, steps all tracked, object-steps tracked"
+                                       for m in modes) + " |")
     lines = [head, "|---:|" + "---|" * len(modes)]
     for n in counts:
         cells = []
         for m in modes:
             c = summ[m].get(n)
             cells.append("–" if c is None else f"{c['median']:.3g} ({c['min']:.3g}–{c['max']:.3g}), {c['tracked']}/{c['seeds']}, "
-                                               f"{100 * c['tracked_steps']:.0f} %")
+                                               f"{100 * c['tracked_steps']:.0f} %, {100 * c['tracked_objects']:.0f} %")
         lines.append(f"| {n} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 

@@ -88,7 +88,9 @@ def _capacity(args) -> int:
 
     def progress(row):
         if not args.quiet:
-            print(f"{row['mode']:>8} {row['objects']:>3} objects seed {row['seed']}: metric {row['metric']:.4g} "
+            print(f"{row['mode']:>8} {row['objects']:>3} objects seed {row['seed']}: metric {row['metric']:.4g}, "
+                  f"all tracked at {100 * row['tracked_steps']:.0f} % of steps, "
+                  f"{100 * row['tracked_objects']:.0f} % of object-steps tracked "
                   f"(median cycle {row['median_cycle_wall_time']:.3f} s)", file=sys.stderr, flush=True)
 
     rows = run_capacity(scenario, args.objects, args.seeds, args.modes, first=args.first, jobs=args.jobs,

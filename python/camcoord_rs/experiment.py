@@ -16,12 +16,12 @@ import numpy as np
 from .horizon import CycleRecord, RecedingHorizon
 from .milp import build_milp
 from .scenario import Scenario
-from .sim.metrics import METRIC_NAMES, step_metrics
+from .sim.metrics import METRIC_NAMES, step_metrics, tracked_share
 from .sim.world import PaperWorld
 from .tracking import KalmanBank
 
 #: Per-step series recorded besides the metrics (49)–(52).
-EXTRA_SERIES = ("solve_time", "gap", "status", "source", "in_view")
+EXTRA_SERIES = ("solve_time", "gap", "status", "source", "in_view", "tracked_share")
 
 
 @dataclass
@@ -109,6 +109,7 @@ def simulate(scenario: Scenario, objects: int, seed: int, backend: str = "rust",
         series["status"].append(cycle.status)
         series["source"].append(cycle.source)
         series["in_view"].append(int(seen.sum()))
+        series["tracked_share"].append(tracked_share(bank.position_covs))
         if progress is not None:
             progress(t, {"solve_time": cycle.solve_time, "gap": cycle.gap, "status": cycle.status,
                          "in_view": int(seen.sum()), **metrics})

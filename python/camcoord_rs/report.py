@@ -14,8 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-#: "tracked" threshold on the tracking metric (issue 5's): the 95th percentile of max λ_max(P).
-TRACKED = 10.0
+from .sim.metrics import TRACKED  # "tracked": the tracking metric (95th percentile of max λ_max(P)) at most this
 
 
 def tracking_metric(series, first: int) -> float:

@@ -238,6 +238,34 @@ def _use_highs_threads(threads: int) -> None:
     _highs_thread.threads = threads
 
 
+#: Seconds past its time limit that a HiGHS solve is waited for before the plan goes on without it.
+DEADLINE_GRACE = 0.01
+
+
+def _run_by(h, threads: int, deadline: float) -> str | None:
+    """Run ``h`` on a worker thread (``h.run`` releases the GIL) and wait for it until ``deadline``
+    (``time.perf_counter`` seconds). None when it finished; ``"deadline"`` when it is still
+    running then: it is left to finish on its own (its time limit has passed, so it stops at its
+    next clock check) and its answer is dropped; ``"error: ..."`` when it failed."""
+    failure: list[BaseException] = []
+
+    def solve():
+        try:
+            _use_highs_threads(threads)
+            h.run()
+        except BaseException as exc:  # noqa: BLE001 - reported to the caller
+            failure.append(exc)
+
+    # not a daemon: the interpreter waits for a dropped solve at exit, instead of tearing HiGHS's
+    # threads down under it (which aborts the process)
+    worker = threading.Thread(target=solve, name="camcoord-highs", daemon=False)
+    worker.start()
+    worker.join(max(deadline - time.perf_counter(), 0.0))
+    if worker.is_alive():
+        return "deadline"
+    return f"error: {failure[0]}" if failure else None
+
+
 def _solve_highs(model, time_limit, mip_rel_gap, threads, random_seed, options, start=None) -> SolverResult:
     import highspy
 
@@ -254,12 +282,16 @@ def _solve_highs(model, time_limit, mip_rel_gap, threads, random_seed, options, 
         for key, value in (options or {}).items():
             if h.setOptionValue(key, value) == highspy.HighsStatus.kError:
                 raise ValueError(f"options: HiGHS rejected option {key!r} = {value!r}")
-        _use_highs_threads(int((options or {}).get("threads", threads or 0)))
-        h.run()  # releases the GIL
+        count = int((options or {}).get("threads", threads or 0))
     except ValueError:
         raise
     except Exception as exc:  # the solver failing is reported, never raised: the caller gets a fallback
         return SolverResult(f"error: {exc}", None, np.nan, np.nan, np.inf, time.perf_counter() - t0)
+    # HiGHS checks its clock only between long steps (its root LP takes 0.1-0.3 s at 40 objects),
+    # so it may answer long after its time limit; the plan does not wait for it.
+    failed = _run_by(h, count, t0 + float(time_limit) + DEADLINE_GRACE)
+    if failed:
+        return SolverResult(failed, None, np.nan, np.nan, np.inf, time.perf_counter() - t0)
     ms = h.getModelStatus()
     name = _STATUS_NAMES.get(ms.name if hasattr(ms, "name") else str(ms), str(ms).split(".")[-1])
     info = h.getInfo()

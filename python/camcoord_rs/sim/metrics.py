@@ -8,6 +8,14 @@ from .._numpy.kalman import lambda_max
 
 METRIC_NAMES = ("mean_rel_error", "max_error", "mean_lambda_max", "max_lambda_max")
 
+#: An object is tracked while λ_max of its position covariance is at most this (issue 5).
+TRACKED = 10.0
+
+
+def tracked_share(pos_cov: np.ndarray) -> float:
+    """Share of the objects tracked at one step (λ_max(P) ≤ :data:`TRACKED`); ``pos_cov`` (n, 3, 3)."""
+    return float(np.mean(lambda_max(pos_cov) <= TRACKED)) if len(pos_cov) else 1.0
+
 
 def step_metrics(true_pos: np.ndarray, est_pos: np.ndarray, pos_cov: np.ndarray) -> dict[str, float]:
     """Metrics of one step.
