@@ -284,10 +284,11 @@ pub fn append_pair_rows(model: &mut MilpModel, pairs: &[[i32; 2]]) {
     }
     let nnz = model.a_index.len() + 2 * pairs.len();
     let mut start = Vec::with_capacity(num_col + 1);
-    start.push(0i32);
-    for c in 0..num_col {
-        let own = (model.a_start[c + 1] - model.a_start[c]) as usize;
-        start.push(start[c] + (own + extra[c]) as i32);
+    let mut end = 0i32;
+    start.push(end);
+    for (own, add) in model.a_start.windows(2).zip(&extra) {
+        end += own[1] - own[0] + *add as i32;
+        start.push(end);
     }
     let (mut index, mut value) = (vec![0i32; nnz], vec![0.0f64; nnz]);
     let mut cursor: Vec<usize> = Vec::with_capacity(num_col);
