@@ -22,6 +22,8 @@ from .tracking import KalmanBank, paper_weights
 #: (m, n, p) of the issue: the paper's size, a mid size, and far beyond the paper.
 SIZES = ((2, 20, 30), (4, 100, 30), (8, 500, 60))
 DT = 0.02
+#: Largest object count at which the assembly with pair rows (``pair_gap=1``) is benchmarked.
+PAIR_ROWS_MAX_OBJECTS = 100
 
 
 @dataclass
@@ -143,6 +145,11 @@ def cases(m: int, n: int, p: int, with_filterpy: bool = True) -> dict[str, dict[
         "kalman_step": {b: _bank_step(inp, b) for b in ("rust", "numpy")},
         "cycle_preprocessing": {b: _cycle(inp, p, b) for b in ("rust", "numpy")},
     }
+    if n <= PAIR_ROWS_MAX_OBJECTS:  # pair rows grow as n²: the optional rows, at the sizes they suit
+        out["milp_pair_rows"] = {
+            b: (lambda b=b: build_milp(inp.rig, inp.state, inp.positions, inp.weights, DT, backend=b, pair_gap=1))
+            for b in ("rust", "numpy")
+        }
     if with_filterpy:
         out["kalman_forecast"]["filterpy"] = lambda: _filterpy_forecast(inp, p)
         filters = _filterpy_filters(inp)
@@ -167,6 +174,7 @@ def median_seconds(fn: Callable[[], object], min_time: float = 0.3, max_rounds: 
 RATIOS = (
     ("local_angles", "numpy", "rust", 3.0),
     ("milp_assembly", "numpy", "rust", 10.0),
+    ("milp_pair_rows", "numpy", "rust", None),
     ("kalman_forecast", "numpy", "rust", 5.0),
     ("kalman_forecast", "filterpy", "rust", 100.0),
     ("kalman_step", "numpy", "rust", None),
