@@ -8,6 +8,7 @@ import pytest
 import camcoord_rs as cc
 from camcoord_rs.cli import main
 from camcoord_rs.experiment import simulate
+from camcoord_rs.policy import ImprovedPolicy
 from camcoord_rs.scenario import Scenario
 from camcoord_rs.sim import METRIC_NAMES, PaperWorld, step_metrics
 from checks import assert_plan_valid
@@ -122,3 +123,19 @@ def test_cli_reports_bad_options_as_errors(tmp_path):
     with pytest.raises(SystemExit) as exc:
         main(["experiment", "--objects", "0", "--steps", "5", "--out", str(tmp_path), "--quiet"])
     assert exc.value.code == 2
+
+
+def test_model_options_reach_every_cycle_and_its_export():
+    """pair rows and the diminishing reward (improved mode) reach the cycle's model, and the
+    exported problem rebuilds the same model."""
+    sc = Scenario(steps=20, time_limit=0.5)
+    world = PaperWorld(sc, 4, seed=1)
+    bank = cc.KalmanBank(world.states, np.tile(np.eye(9), (4, 1, 1)), sc.dt)
+    ctrl = cc.RecedingHorizon(world.rig, bank, sc.dt, sc.horizon, sc.execute, time_limit=0.5, mode="improved",
+                              policy=ImprovedPolicy(max_looks=2, look_decay=0.5), pair_gap=1)
+    plan = ctrl.replan()
+    state, pos, weights, options = ctrl.last_problem
+    assert options["pair_gap"] == 1 and options["max_looks"] == 2 and options["look_decay"] == 0.5
+    model = cc.build_milp(world.rig, state, pos, weights, sc.dt, **options)
+    assert model.num_row > model.layout.num_row and model.num_col > model.layout.num_col
+    assert_plan_valid(plan, world.rig, state, pos, sc.dt)

@@ -43,6 +43,9 @@ def test_resolved_scenario_round_trips(tmp_path):
         ("[objects]\nspawn_vy_min = 50.0\nspawn_vy_max = 40.0\n", "objects.spawn_vy_max"),
         ("run = 3\n", "run: expected a table"),
         ("[run\nsteps = 3\n", "not valid TOML"),
+        ("[planner]\npair_gap = -2\n", "planner.pair_gap"),
+        ("[planner]\nlook_decay = 1.5\n", "planner.look_decay"),
+        ("[planner]\nneighbourhood = \"on\"\n[solver]\nname = \"glpk\"\n", "planner.neighbourhood.*highs"),
     ],
 )
 def test_malformed_scenarios_are_errors_naming_the_key(tmp_path, text, needle):
