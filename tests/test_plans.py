@@ -304,3 +304,33 @@ def test_a_solver_that_overruns_its_time_limit_is_not_waited_for(monkeypatch):
     assert time.perf_counter() - t0 < 0.8  # well before the slow solve could have answered
     assert plan.status == "fallback:deadline" and plan.source == "warm_start:greedy"
     assert_plan_valid(plan, rig, state, obj, DT)
+    # a start's looks are the ones it was handed to the solver with: real ones, inside the views
+    assert plan.looks.any() and not (plan.looks & ~plan.sees).any()
+
+
+def test_a_dropped_solve_still_returns_the_solutions_it_found(monkeypatch):
+    """HiGHS solves quickly but then does not return in time: the improving solution it reported
+    on the way is the plan."""
+    import time
+
+    real_to_highs = cc.MilpModel.to_highs
+
+    class LateReturn:
+        def __init__(self, h):
+            self.h = h
+
+        def run(self):
+            status = self.h.run()
+            time.sleep(1.0)  # finished, but answers late
+            return status
+
+        def __getattr__(self, name):
+            return getattr(self.h, name)
+
+    monkeypatch.setattr(cc.MilpModel, "to_highs", lambda self, minimize=False: LateReturn(real_to_highs(self, minimize)))
+    rig = paper_rig(2)
+    obj, w = objects_near(rig, 4, 12, seed=2), weights_for(4, 12)
+    state = cc.CameraState.zeros(2)
+    plan = cc.plan(rig, state, obj, w, DT, time_limit=0.5, greedy=False, neighbourhood=False)
+    assert plan.status == "deadline" and plan.source == "solver" and plan.objective > 0
+    assert_plan_valid(plan, rig, state, obj, DT)

@@ -34,7 +34,9 @@ class Plan:
         Camera i has predicted object j inside its field of view at step k (actual geometry
         of the planned angles and the predicted positions, |ε| ≤ ν/2).
     looks : (m, n, p) bool array
-        The looks the MILP chose (its b variables); all false for the fallback plan.
+        The looks the plan was made for: the MILP's b variables, or for a plan that is a start
+        (``source`` ``"warm_start:..."``) the looks its trajectory makes inside the shrunk views
+        (the b of the solution it was handed to the solver as); all false for the braking plan.
     objective : float
         Value of the plan in the paper's objective (each object pays its best weight among
         the steps any camera sees it, eq. (40)), recomputed from ``sees``.
@@ -288,8 +290,21 @@ def _solve_highs(model, time_limit, mip_rel_gap, threads, random_seed, options, 
     except Exception as exc:  # the solver failing is reported, never raised: the caller gets a fallback
         return SolverResult(f"error: {exc}", None, np.nan, np.nan, np.inf, time.perf_counter() - t0)
     # HiGHS checks its clock only between long steps (its root LP takes 0.1-0.3 s at 40 objects),
-    # so it may answer long after its time limit; the plan does not wait for it.
+    # so it may answer long after its time limit; the plan does not wait for it, but keeps the
+    # last improving solution HiGHS reported on the way.
+    latest: list = []
+
+    def improved(event):
+        out = event.data_out
+        latest[:] = [(float(out.objective_function_value), np.array(out.mip_solution, dtype=np.float64),
+                      float(out.mip_dual_bound))]
+
+    h.cbMipImprovingSolution.subscribe(improved)
     failed = _run_by(h, count, t0 + float(time_limit) + DEADLINE_GRACE)
+    if failed == "deadline" and latest:
+        objective, x, bound = latest[0]
+        gap = abs(bound - objective) / max(abs(objective), 1.0) if np.isfinite(bound) else np.inf
+        return SolverResult("deadline", x, objective, bound, gap, time.perf_counter() - t0)
     if failed:
         return SolverResult(failed, None, np.nan, np.nan, np.inf, time.perf_counter() - t0)
     ms = h.getModelStatus()
@@ -501,7 +516,10 @@ def _finish(prep: _Prepared, result: SolverResult) -> Plan:
                     result.bound, result.gap, result.status, "solver", result.solve_time, dt)
     # the solver answered but a warm start earns more: keep its status; it had nothing: fallback
     status = result.status if result.col_value is not None and reason == result.status else f"fallback:{reason}"
-    return Plan(inc.angles, inc.rates, inc.accels, inc.sees, np.zeros((m, n, p), dtype=bool), inc.value,
+    looks = np.zeros((m, n, p), dtype=bool)
+    if prep.start is not None and inc.source != "fallback":  # prep.start is the incumbent's solution
+        looks = prep.start[lay.b_all] > 0.5
+    return Plan(inc.angles, inc.rates, inc.accels, inc.sees, looks, inc.value,
                 result.objective, result.bound, result.gap, status, inc.source, result.solve_time, dt)
 
 
