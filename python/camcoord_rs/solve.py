@@ -248,7 +248,7 @@ def _run_by(h, threads: int, deadline: float) -> str | None:
     """Run ``h`` on a worker thread (``h.run`` releases the GIL) and wait for it until ``deadline``
     (``time.perf_counter`` seconds). None when it finished; ``"deadline"`` when it is still
     running then: it is left to finish on its own (its time limit has passed, so it stops at its
-    next clock check) and its answer is dropped; ``"error: ..."`` when it failed."""
+    next clock check) and its final answer is not waited for; ``"error: ..."`` when it failed."""
     failure: list[BaseException] = []
 
     def solve():
@@ -299,7 +299,10 @@ def _solve_highs(model, time_limit, mip_rel_gap, threads, random_seed, options, 
         latest[:] = [(float(out.objective_function_value), np.array(out.mip_solution, dtype=np.float64),
                       float(out.mip_dual_bound))]
 
-    h.cbMipImprovingSolution.subscribe(improved)
+    try:
+        h.cbMipImprovingSolution.subscribe(improved)
+    except Exception:  # no callbacks: a dropped solve then returns nothing
+        pass
     failed = _run_by(h, count, t0 + float(time_limit) + DEADLINE_GRACE)
     if failed == "deadline" and latest:
         objective, x, bound = latest[0]
