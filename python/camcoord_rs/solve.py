@@ -4,6 +4,9 @@ SPEC §5 when the solver has nothing)."""
 
 from __future__ import annotations
 
+import atexit
+import os
+import queue
 import threading
 import time
 from dataclasses import dataclass, field
@@ -244,12 +247,76 @@ def _use_highs_threads(threads: int) -> None:
 DEADLINE_GRACE = 0.01
 
 
+class _SolverThread:
+    """A long-lived thread that runs HiGHS solves, one at a time. HiGHS sets up a task scheduler
+    per calling thread (~7 ms with two threads), so reusing threads saves that on every solve."""
+
+    def __init__(self):
+        self._jobs: queue.SimpleQueue = queue.SimpleQueue()
+        self._thread = threading.Thread(target=self._loop, name="camcoord-highs", daemon=True)
+        self._thread.start()
+
+    def _loop(self):
+        while (job := self._jobs.get()) is not None:
+            job()
+
+    def submit(self, job) -> None:
+        self._jobs.put(job)
+
+    def stop(self) -> None:
+        """Finish the running solve, if any, and end the thread."""
+        self._jobs.put(None)
+        self._thread.join()
+
+
+class _SolverThreads:
+    """Idle solver threads, shared by every caller; a solve takes one, or starts one when all are
+    busy (a dropped solve keeps its thread until HiGHS returns)."""
+
+    def __init__(self):
+        self._lock = threading.Lock()
+        self._idle: list[_SolverThread] = []
+        self._all: list[_SolverThread] = []
+
+    def take(self) -> _SolverThread:
+        with self._lock:
+            if self._idle:
+                return self._idle.pop()
+            worker = _SolverThread()
+            self._all.append(worker)
+            return worker
+
+    def give_back(self, worker: _SolverThread) -> None:
+        with self._lock:
+            self._idle.append(worker)
+
+    def stop_all(self) -> None:
+        """At exit: let running solves finish rather than tear HiGHS's threads down under them
+        (which aborts the process)."""
+        with self._lock:
+            workers, self._all, self._idle = self._all, [], []
+        for worker in workers:
+            worker.stop()
+
+    def forget(self) -> None:
+        """In a forked child the threads do not exist: start afresh."""
+        self._lock = threading.Lock()
+        self._idle, self._all = [], []
+
+
+_solver_threads = _SolverThreads()
+atexit.register(_solver_threads.stop_all)
+os.register_at_fork(after_in_child=_solver_threads.forget)
+
+
 def _run_by(h, threads: int, deadline: float) -> str | None:
-    """Run ``h`` on a worker thread (``h.run`` releases the GIL) and wait for it until ``deadline``
+    """Run ``h`` on a solver thread (``h.run`` releases the GIL) and wait for it until ``deadline``
     (``time.perf_counter`` seconds). None when it finished; ``"deadline"`` when it is still
     running then: it is left to finish on its own (its time limit has passed, so it stops at its
     next clock check) and its final answer is not waited for; ``"error: ..."`` when it failed."""
     failure: list[BaseException] = []
+    done = threading.Event()
+    worker = _solver_threads.take()
 
     def solve():
         try:
@@ -257,13 +324,12 @@ def _run_by(h, threads: int, deadline: float) -> str | None:
             h.run()
         except BaseException as exc:  # noqa: BLE001 - reported to the caller
             failure.append(exc)
+        finally:
+            done.set()
+            _solver_threads.give_back(worker)
 
-    # not a daemon: the interpreter waits for a dropped solve at exit, instead of tearing HiGHS's
-    # threads down under it (which aborts the process)
-    worker = threading.Thread(target=solve, name="camcoord-highs", daemon=False)
-    worker.start()
-    worker.join(max(deadline - time.perf_counter(), 0.0))
-    if worker.is_alive():
+    worker.submit(solve)
+    if not done.wait(max(deadline - time.perf_counter(), 0.0)):
         return "deadline"
     return f"error: {failure[0]}" if failure else None
 
