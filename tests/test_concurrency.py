@@ -98,3 +98,26 @@ def test_plan_batch_rejects_bad_arguments():
     prob = cc.Problem(rig, cc.CameraState.zeros(1), objects_near(rig, 1, 5), weights_for(1, 5), 0.02)
     with pytest.raises(ValueError, match="workers"):
         cc.plan_batch([prob], workers=0)
+
+
+def _plan_status(seed):
+    rig = paper_rig(2)
+    return cc.plan(rig, cc.CameraState.zeros(2), objects_near(rig, 3, 10, seed=seed), weights_for(3, 10), 0.02,
+                   time_limit=10, greedy=False).status
+
+
+def test_solver_threads_are_reused_and_work_in_forked_children():
+    import multiprocessing
+    import threading
+
+    def solver_threads():
+        return sum(t.name == "camcoord-highs" for t in threading.enumerate())
+
+    assert _plan_status(0) == "optimal"
+    before = solver_threads()
+    for seed in range(1, 5):
+        assert _plan_status(seed) == "optimal"
+    assert solver_threads() == before  # sequential solves share one thread
+    # a forked child inherits the pool but not its threads: it must start its own
+    with multiprocessing.get_context("fork").Pool(1) as pool:
+        assert pool.map(_plan_status, [5]) == ["optimal"]
