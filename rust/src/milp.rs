@@ -700,42 +700,62 @@ fn bt_columns(
 mod tests {
     use super::*;
 
-    fn small_input(dims: Dims) -> (Vec<f64>, Vec<bool>, Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>) {
-        let Dims { m, n, p } = dims;
-        let angles: Vec<f64> = (0..m * n * p * 2).map(|t| 0.01 * t as f64 - 0.3).collect();
-        let viewable = vec![true; m * n * p];
-        let weights: Vec<f64> = (0..n * p).map(|t| 1.0 + t as f64).collect();
-        let fov = vec![0.26; m * 2];
-        let mut bounds = Vec::new();
-        for _ in 0..m {
-            for s in [5.0, 10.0, 100.0] {
-                for _ in 0..2 {
-                    bounds.extend([-s, s]);
-                }
-            }
-        }
-        let initial = vec![0.0; m * 6];
-        (angles, viewable, weights, fov, bounds, initial)
+    /// The arrays of a small test instance; [`SmallInput::paper`] borrows them as the paper's
+    /// model as written (no reach, no margins, no pair rows).
+    struct SmallInput {
+        dims: Dims,
+        angles: Vec<f64>,
+        viewable: Vec<bool>,
+        weights: Vec<f64>,
+        fov: Vec<f64>,
+        bounds: Vec<f64>,
+        initial: Vec<f64>,
     }
 
-    /// The paper's model as written (no reach, no margins) of [`small_input`].
+    impl SmallInput {
+        fn new(dims: Dims) -> Self {
+            let Dims { m, n, p } = dims;
+            let mut bounds = Vec::new();
+            for _ in 0..m {
+                for s in [5.0, 10.0, 100.0] {
+                    for _ in 0..2 {
+                        bounds.extend([-s, s]);
+                    }
+                }
+            }
+            SmallInput {
+                dims,
+                angles: (0..m * n * p * 2).map(|t| 0.01 * t as f64 - 0.3).collect(),
+                viewable: vec![true; m * n * p],
+                weights: (0..n * p).map(|t| 1.0 + t as f64).collect(),
+                fov: vec![0.26; m * 2],
+                bounds,
+                initial: vec![0.0; m * 6],
+            }
+        }
+
+        fn paper(&self) -> MilpInput<'_> {
+            MilpInput {
+                dims: self.dims,
+                dt: 0.02,
+                angles: &self.angles,
+                viewable: &self.viewable,
+                weights: &self.weights,
+                fov: &self.fov,
+                margin: 0.0,
+                look_margin: None,
+                max_looks: 1.0,
+                bounds: &self.bounds,
+                initial: &self.initial,
+                reach: None,
+                pair_gap: None,
+            }
+        }
+    }
+
+    /// The paper's model as written of [`SmallInput`].
     fn small_paper_model(dims: Dims) -> MilpModel {
-        let (angles, viewable, weights, fov, bounds, initial) = small_input(dims);
-        build(&MilpInput {
-            dims,
-            dt: 0.02,
-            angles: &angles,
-            viewable: &viewable,
-            weights: &weights,
-            fov: &fov,
-            margin: 0.0,
-            look_margin: None,
-            max_looks: 1.0,
-            bounds: &bounds,
-            initial: &initial,
-            reach: None,
-            pair_gap: None,
-        })
+        build(&SmallInput::new(dims).paper())
     }
 
     #[test]
@@ -761,22 +781,8 @@ mod tests {
     #[test]
     fn pair_rows_are_appended_as_sorted_two_entry_rows() {
         let dims = Dims { m: 2, n: 4, p: 6 };
-        let (angles, viewable, weights, fov, bounds, initial) = small_input(dims);
-        let mut input = MilpInput {
-            dims,
-            dt: 0.02,
-            angles: &angles,
-            viewable: &viewable,
-            weights: &weights,
-            fov: &fov,
-            margin: 0.0,
-            look_margin: None,
-            max_looks: 1.0,
-            bounds: &bounds,
-            initial: &initial,
-            reach: None,
-            pair_gap: None,
-        };
+        let data = SmallInput::new(dims);
+        let mut input = data.paper();
         let plain = build(&input);
         input.pair_gap = Some(1);
         let paired = build(&input);
@@ -806,7 +812,7 @@ mod tests {
             let (ka, kb) = (a % dims.p, b % dims.p);
             assert!(kb == ka || kb == ka + 1);
             let gap = (0..2)
-                .map(|x| (angles[2 * a + x] - angles[2 * b + x]).abs())
+                .map(|x| (data.angles[2 * a + x] - data.angles[2 * b + x]).abs())
                 .fold(0.0, f64::max);
             assert!(gap > 0.26 + 0.2 * (kb - ka) as f64);
         }
