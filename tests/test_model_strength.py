@@ -19,14 +19,19 @@ def lp_relaxation(model):
     return h.getInfo().objective_function_value
 
 
-@pytest.mark.parametrize("seed", [0, 1, 2, 3])
-def test_same_optimum_tighter_relaxation(seed):
-    m, n, p = 2, 5, 30
+def moving_instance(seed, n, p, spread, m=2):
+    """rig, a state with the cameras turning, objects and weights: a small random cycle."""
     rig = paper_rig(m, seed=seed)
-    obj = objects_near(rig, n, p, seed=seed, spread=30.0)
+    obj = objects_near(rig, n, p, seed=seed, spread=spread)
     w = weights_for(n, p, seed=seed)
     rng = np.random.default_rng(seed)
     state = cc.CameraState(rng.uniform(-0.5, 0.5, (m, 2)), rng.uniform(-3, 3, (m, 2)), np.zeros((m, 2)))
+    return rig, state, obj, w
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+def test_same_optimum_tighter_relaxation(seed):
+    rig, state, obj, w = moving_instance(seed, 5, 30, spread=30.0)
     plans = {t: cc.plan(rig, state, obj, w, DT, time_limit=60, mip_rel_gap=0.0, tighten=t) for t in (True, False)}
     assert plans[True].status == plans[False].status == "optimal"
     assert plans[True].solver_objective == pytest.approx(plans[False].solver_objective, rel=1e-7, abs=1e-7)
@@ -77,12 +82,7 @@ def pair_rows(model):
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_pair_rows_keep_the_optimum_and_never_loosen_the_relaxation(seed):
-    m, n, p = 2, 6, 12
-    rig = paper_rig(m, seed=seed)
-    obj = objects_near(rig, n, p, seed=seed, spread=40.0)
-    w = weights_for(n, p, seed=seed)
-    rng = np.random.default_rng(seed)
-    state = cc.CameraState(rng.uniform(-0.5, 0.5, (m, 2)), rng.uniform(-3, 3, (m, 2)), np.zeros((m, 2)))
+    rig, state, obj, w = moving_instance(seed, 6, 12, spread=40.0)
     plans = {g: cc.plan(rig, state, obj, w, DT, time_limit=60, mip_rel_gap=0.0, pair_gap=g, greedy=False)
              for g in (None, 3)}
     assert plans[None].status == plans[3].status == "optimal"
