@@ -63,6 +63,7 @@ def test_metrics_match_hand_computed_values():
     assert got["max_error"] == pytest.approx(2.0)
     assert got["mean_lambda_max"] == pytest.approx((3.0 + 0.5) / 2)
     assert got["max_lambda_max"] == pytest.approx(3.0)
+    assert got["tracked_share"] == 1.0  # both λ_max ≤ 10
 
 
 def test_world_follows_the_paper_spawn_model_and_respawns_at_the_ground():

@@ -16,7 +16,7 @@ import numpy as np
 from .horizon import CycleRecord, RecedingHorizon
 from .milp import build_milp
 from .scenario import Scenario
-from .sim.metrics import METRIC_NAMES, step_metrics, tracked_share
+from .sim.metrics import METRIC_NAMES, step_metrics
 from .sim.world import PaperWorld
 from .tracking import KalmanBank
 
@@ -109,7 +109,6 @@ def simulate(scenario: Scenario, objects: int, seed: int, backend: str = "rust",
         series["status"].append(cycle.status)
         series["source"].append(cycle.source)
         series["in_view"].append(int(seen.sum()))
-        series["tracked_share"].append(tracked_share(bank.position_covs))
         if progress is not None:
             progress(t, {"solve_time": cycle.solve_time, "gap": cycle.gap, "status": cycle.status,
                          "in_view": int(seen.sum()), **metrics})

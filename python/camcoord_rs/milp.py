@@ -279,10 +279,11 @@ def build_milp(
         reach = _np_milp.reachable_angles(rig.bounds, initial, dt, p) if tighten else None
         arrays = _np_milp.build(angles, viewable, w, rig.fov, rig.bounds, initial, dt, fov_margin, reach, lm, max_looks,
                                 pair_gap)
+    lay = MilpLayout(rig.m, n, p)
     costs = look_costs(w, max_looks, look_decay)
     if max_looks > 1 and look_decay < 1:
-        arrays = _with_look_slacks(arrays, MilpLayout(rig.m, n, p), costs)
-    return MilpModel(layout=MilpLayout(rig.m, n, p), look_costs=costs, **arrays)
+        arrays = _with_look_slacks(arrays, lay, costs)
+    return MilpModel(layout=lay, look_costs=costs, **arrays)
 
 
 def _with_look_slacks(arrays: dict, lay: MilpLayout, costs: np.ndarray) -> dict:

@@ -167,13 +167,12 @@ def plan_value(sees: np.ndarray, weights: np.ndarray, max_looks: int = 1, look_d
     """Objective (28) of a plan: each object pays, per (40), its ``max_looks`` best weights among
     the steps at which some camera sees it (paper: once, its best weight); with ``look_decay``
     < 1 its r-th look earns less (:func:`~camcoord_rs.milp.look_costs`)."""
-    seen = sees.any(axis=0)  # (n, p)
-    if seen.size == 0:
-        return 0.0
-    return _value_of_seen(seen, weights, look_costs(weights, max_looks, look_decay))
+    return _value_of_seen(sees.any(axis=0), weights, look_costs(weights, max_looks, look_decay))
 
 
 def _value_of_seen(seen: np.ndarray, weights: np.ndarray, costs: np.ndarray) -> float:
+    """What ``seen`` (n, p) earns under (40) with ``costs`` (:func:`~camcoord_rs.milp.look_costs`);
+    0 without objects."""
     if costs.shape[1] == 1:  # the paper's (40): each object's best seen weight (fast path)
         return float(np.where(seen, weights, 0.0).max(axis=1, initial=0.0).sum())
     return best_looks(np.where(seen, weights, -np.inf), costs)[2]
@@ -472,7 +471,7 @@ class _Prepared:
 def _plan_valuer(weights: np.ndarray, model: MilpModel):
     """sees (m, n, p) -> :func:`plan_value` with these weights and the model's (40)."""
     costs = model.look_costs
-    return lambda sees: _value_of_seen(sees.any(axis=0), weights, costs) if sees.size else 0.0
+    return lambda sees: _value_of_seen(sees.any(axis=0), weights, costs)
 
 
 def _candidate(rig, state, accels, dt, model, value, source) -> _Candidate | None:
@@ -498,14 +497,17 @@ GREEDY_TIME_SHARE = 0.25
 
 
 def greedy_accels(model: MilpModel, rig: CameraRig, state: CameraState, weights, dt: float, fov_margin: float,
-                  look_margin=None, max_looks: int = 1, backend: str = "rust", wait_penalty: float = 0.1,
+                  look_margin=None, max_looks: int | None = None, backend: str = "rust", wait_penalty: float = 0.1,
                   reverse: bool = False, restarts: int = GREEDY_RESTARTS, alpha: float = 0.3,
                   seed: int = 0, max_seconds: float = np.inf) -> np.ndarray:
     """Accelerations (m, p, 2) of the greedy plan for ``model``'s cycle: camera by camera, steer to
     the reachable look that pays most per step waited, repeat; then brake. The best of one
     deterministic pass and ``restarts`` randomised ones (each pick among the looks within
-    ``alpha`` of the best), the restarts cut short after ``max_seconds``. Computed in Rust."""
+    ``alpha`` of the best), the restarts cut short after ``max_seconds``. Computed in Rust.
+    ``max_looks`` (looks each object pays) defaults to the model's."""
     lay = model.layout
+    if max_looks is None:
+        max_looks = model.max_looks
     half = look_half_views(rig.fov, fov_margin, look_margin, lay.m, lay.n, lay.p)
     allowed = model.col_upper[lay.b_all] > 0
     args = (model.angles, allowed, half, np.asarray(weights, dtype=np.float64), int(max_looks), rig.bounds,
@@ -537,7 +539,7 @@ def _prepare(rig, state, objects, weights, dt, time_limit, mip_rel_gap, solver, 
     best = _candidate(rig, state, braking_plan_accels(rig, state, lay.p, dt), dt, model, value, "fallback")
     starts = dict(warm_starts or {})
     if greedy and lay.n:
-        starts["greedy"] = greedy_accels(model, rig, state, weights, dt, fov_margin, look_margin, max_looks, backend,
+        starts["greedy"] = greedy_accels(model, rig, state, weights, dt, fov_margin, look_margin, backend=backend,
                                          max_seconds=GREEDY_TIME_SHARE * time_limit)
     for name, accels in starts.items():
         accels = np.asarray(accels, dtype=np.float64)
@@ -750,7 +752,7 @@ def plan(
         short = solver == "highs" and time_limit <= SHORT_BUDGET
         if neighbourhood is None:
             neighbourhood = short
-        if neighbourhood and solver == "highs" and prep.start is not None:
+        if neighbourhood and prep.start is not None:  # only HiGHS gets here with neighbourhood on
             result = _solve_neighbourhoods(prep, t0 + time_limit - FINISH_RESERVE, mip_rel_gap, threads, options)
         else:
             if short:

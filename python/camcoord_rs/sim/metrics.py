@@ -12,9 +12,9 @@ METRIC_NAMES = ("mean_rel_error", "max_error", "mean_lambda_max", "max_lambda_ma
 TRACKED = 10.0
 
 
-def tracked_share(pos_cov: np.ndarray) -> float:
-    """Share of the objects tracked at one step (λ_max(P) ≤ :data:`TRACKED`); ``pos_cov`` (n, 3, 3)."""
-    return float(np.mean(lambda_max(pos_cov) <= TRACKED)) if len(pos_cov) else 1.0
+def tracked_share(lam: np.ndarray) -> float:
+    """Share of the objects tracked at one step, from their λ_max(P) (n,): those ≤ :data:`TRACKED`."""
+    return float(np.mean(lam <= TRACKED)) if len(lam) else 1.0
 
 
 def step_metrics(true_pos: np.ndarray, est_pos: np.ndarray, pos_cov: np.ndarray) -> dict[str, float]:
@@ -32,7 +32,9 @@ def step_metrics(true_pos: np.ndarray, est_pos: np.ndarray, pos_cov: np.ndarray)
     -------
     dict
         ``mean_rel_error`` (49) = mean ‖x̂ − x‖ / (1 + ‖x‖); ``max_error`` (50) = max ‖x̂ − x‖;
-        ``mean_lambda_max`` (51) and ``max_lambda_max`` (52) over λ_max(P).
+        ``mean_lambda_max`` (51) and ``max_lambda_max`` (52) over λ_max(P); and
+        ``tracked_share``, the share of objects tracked (:func:`tracked_share`), not one of the
+        paper's metrics (:data:`METRIC_NAMES`).
     """
     err = np.linalg.norm(est_pos - true_pos, axis=1)
     lam = lambda_max(pos_cov)
@@ -41,4 +43,5 @@ def step_metrics(true_pos: np.ndarray, est_pos: np.ndarray, pos_cov: np.ndarray)
         "max_error": float(err.max()),
         "mean_lambda_max": float(lam.mean()),
         "max_lambda_max": float(lam.max()),
+        "tracked_share": tracked_share(lam),
     }
