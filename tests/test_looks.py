@@ -82,3 +82,8 @@ def test_look_decay_outside_zero_one_is_refused():
             cc.build_milp(rig, state, obj, w, DT, max_looks=2, look_decay=bad)
     with pytest.raises(ValueError, match="look_decay"):
         ImprovedPolicy(look_decay=2.0)
+    sees = np.ones((2, 4, 16), dtype=bool)
+    with pytest.raises(ValueError, match="look_decay"):
+        plan_value(sees, w, max_looks=2, look_decay=1.5)
+    with pytest.raises(ValueError, match="max_looks"):
+        plan_value(sees, w, max_looks=0)

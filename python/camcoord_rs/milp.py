@@ -32,8 +32,12 @@ def look_costs(weights, max_looks: int = 1, look_decay: float = 1.0) -> np.ndarr
     best weight (γ = ``look_decay``; the first look costs nothing). The r-th look at the best
     weight then earns γ^(r−1) of it — a diminishing reward for several looks; γ = 1 pays every
     look in full (what (40) with right-hand side ``max_looks`` does)."""
+    max_looks = positive_int("max_looks", max_looks)
+    look_decay = float(look_decay)
+    if not 0 <= look_decay <= 1:
+        raise ValueError(f"look_decay: must lie in [0, 1], got {look_decay}")
     w = np.asarray(weights, dtype=np.float64)
-    decay = 1.0 - float(look_decay) ** np.arange(max_looks)
+    decay = 1.0 - look_decay ** np.arange(max_looks)
     return w.max(axis=1, initial=0.0)[:, None] * decay[None, :]
 
 
@@ -264,12 +268,10 @@ def build_milp(
         raise ValueError(f"fov_margin: must lie in [0, {0.5 * rig.fov.min()}) (half the smallest view), got {fov_margin}")
     initial = state.stacked()
     lm = look_margins(look_margin, rig.m, n, p)
-    max_looks = positive_int("max_looks", max_looks)
+    costs = look_costs(w, max_looks, look_decay)  # checks max_looks and look_decay
+    max_looks = costs.shape[1]
     if pair_gap is not None:
         pair_gap = positive_int("pair_gap", pair_gap, minimum=0)
-    look_decay = float(look_decay)
-    if not 0 <= look_decay <= 1:
-        raise ValueError(f"look_decay: must lie in [0, 1], got {look_decay}")
     if backend == "rust":
         arrays = _core.build_milp(cams, rig.mount, rig.fov, rig.bounds, initial, obj, w, dt, fov_margin, bool(tighten), lm,
                                   max_looks, pair_gap)
@@ -280,8 +282,7 @@ def build_milp(
         arrays = _np_milp.build(angles, viewable, w, rig.fov, rig.bounds, initial, dt, fov_margin, reach, lm, max_looks,
                                 pair_gap)
     lay = MilpLayout(rig.m, n, p)
-    costs = look_costs(w, max_looks, look_decay)
-    if max_looks > 1 and look_decay < 1:
+    if max_looks > 1 and float(look_decay) < 1:
         arrays = _with_look_slacks(arrays, lay, costs)
     return MilpModel(layout=lay, look_costs=costs, **arrays)
 
