@@ -50,6 +50,8 @@ def test_controller_rejects_bad_settings():
         cc.RecedingHorizon(world.rig, bank, sc.dt, horizon=10, execute=10)
     with pytest.raises(ValueError, match="dt"):
         cc.RecedingHorizon(world.rig, bank, 0.05)
+    with pytest.raises(ValueError, match="pair_gap"):
+        cc.RecedingHorizon(world.rig, bank, sc.dt, pair_gap=-1)
     with pytest.raises(ValueError, match="run.execute"):
         Scenario(horizon=5, execute=7)
 

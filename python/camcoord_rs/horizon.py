@@ -109,6 +109,8 @@ class RecedingHorizon:
         self.realtime = bool(realtime)
         self.warm_start = self.realtime if warm_start is None else bool(warm_start)
         budget = self.execute * self.dt if self.realtime else time_limit
+        if pair_gap is not None:  # checked here, not at the first cycle
+            pair_gap = positive_int("pair_gap", pair_gap, minimum=0)
         self.plan_options = dict(time_limit=budget, mip_rel_gap=mip_rel_gap, threads=threads, backend=backend,
                                  solver=solver, tighten=tighten, greedy=greedy, neighbourhood=neighbourhood,
                                  pair_gap=pair_gap)
