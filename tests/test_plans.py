@@ -308,6 +308,87 @@ def test_a_solver_that_overruns_its_time_limit_is_not_waited_for(monkeypatch):
     assert plan.looks.any() and not (plan.looks & ~plan.sees).any()
 
 
+def test_a_dropped_solve_is_stopped_not_left_running(monkeypatch):
+    """A solve dropped at the deadline is interrupted, so it does not go on taking the CPU the
+    next cycle needs: here HiGHS is told a 30 s limit on an instance it cannot finish, and must
+    still return soon after the plan's 0.3 s."""
+    import time
+
+    real_to_highs = cc.MilpModel.to_highs
+    returned: list[float] = []
+
+    class LongLimit:
+        def __init__(self, h):
+            self.h = h
+
+        def setOptionValue(self, key, value):
+            return self.h.setOptionValue(key, 30.0 if key == "time_limit" else value)
+
+        def run(self):
+            try:
+                return self.h.run()
+            finally:
+                returned.append(time.perf_counter())
+
+        def __getattr__(self, name):
+            return getattr(self.h, name)
+
+    monkeypatch.setattr(cc.MilpModel, "to_highs", lambda self, minimize=False: LongLimit(real_to_highs(self, minimize)))
+    rig = paper_rig(2)
+    obj, w = objects_near(rig, 20, 30, seed=3), weights_for(20, 30)
+    state = cc.CameraState.zeros(2)
+    t0 = time.perf_counter()
+    plan = cc.plan(rig, state, obj, w, DT, time_limit=0.3, neighbourhood=False)
+    assert plan.status in ("deadline", "fallback:deadline")
+    assert_plan_valid(plan, rig, state, obj, DT)
+    waited = time.perf_counter()
+    while not returned and time.perf_counter() - waited < 5.0:
+        time.sleep(0.01)
+    assert returned and returned[0] - t0 < 1.0
+
+
+def test_ctrl_c_during_a_long_solve_stops_it_at_once():
+    """Ctrl-C while HiGHS runs a 30 s solve: the KeyboardInterrupt reaches the caller within a
+    fraction of a second, and the solve is stopped (not left to run its 30 s on a solver thread,
+    which the interpreter would then wait for at exit)."""
+    import os
+    import signal
+    import threading
+    import time
+
+    real_to_highs = cc.MilpModel.to_highs
+    returned: list[float] = []
+
+    class Recorded:
+        def __init__(self, h):
+            self.h = h
+
+        def run(self):
+            try:
+                return self.h.run()
+            finally:
+                returned.append(time.perf_counter())
+
+        def __getattr__(self, name):
+            return getattr(self.h, name)
+
+    rig = paper_rig(2)
+    obj, w = objects_near(rig, 20, 30, seed=3), weights_for(20, 30)
+    timer = threading.Timer(0.5, os.kill, (os.getpid(), signal.SIGINT))
+    try:
+        cc.MilpModel.to_highs = lambda self, minimize=False: Recorded(real_to_highs(self, minimize))
+        t0 = time.perf_counter()
+        timer.start()
+        with pytest.raises(KeyboardInterrupt):
+            cc.plan(rig, cc.CameraState.zeros(2), obj, w, DT, time_limit=30.0, greedy=False, neighbourhood=False)
+        raised = time.perf_counter()
+    finally:
+        timer.cancel()
+        cc.MilpModel.to_highs = real_to_highs
+    assert raised - t0 < 2.0
+    assert returned and returned[0] <= raised
+
+
 def test_a_dropped_solve_still_returns_the_solutions_it_found(monkeypatch):
     """HiGHS solves quickly but then does not return in time: the improving solution it reported
     on the way is the plan."""

@@ -193,6 +193,9 @@ def main(argv=None) -> int:
         return args.func(args)
     except (ScenarioError, ValueError, FileNotFoundError) as exc:
         parser.exit(2, f"camcoord: error: {exc}\n")
+    except KeyboardInterrupt:
+        # the running solve has been stopped (solve._run_by); no traceback for a Ctrl-C
+        parser.exit(130, "camcoord: interrupted\n")
 
 
 if __name__ == "__main__":

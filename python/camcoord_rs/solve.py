@@ -311,11 +311,25 @@ os.register_at_fork(after_in_child=_solver_threads.forget)
 def _run_by(h, threads: int, deadline: float) -> str | None:
     """Run ``h`` on a solver thread (``h.run`` releases the GIL) and wait for it until ``deadline``
     (``time.perf_counter`` seconds). None when it finished; ``"deadline"`` when it is still
-    running then: it is left to finish on its own (its time limit has passed, so it stops at its
-    next clock check) and its final answer is not waited for; ``"error: ..."`` when it failed."""
+    running then: it is asked to stop through HiGHS's interrupt callbacks (polled where HiGHS
+    checks its limits, every 0.1-0.2 s at 40 objects) and its answer is not waited for;
+    ``"error: ..."`` when it failed. A KeyboardInterrupt while waiting stops the solve the same
+    way, waits for it to return, and propagates: Ctrl-C during a 10 s solve takes effect at
+    once instead of leaving the solve to run out its limit (and the interpreter to wait for it
+    at exit)."""
     failure: list[BaseException] = []
-    done = threading.Event()
+    done, stop = threading.Event(), threading.Event()
     worker = _solver_threads.take()
+
+    def interrupt(event):
+        if stop.is_set():
+            event.interrupt()
+
+    try:
+        for channel in (h.cbSimplexInterrupt, h.cbIpmInterrupt, h.cbMipInterrupt):
+            channel.subscribe(interrupt)
+    except Exception:  # no callbacks: a dropped solve then runs on until HiGHS looks at its clock
+        pass
 
     def solve():
         try:
@@ -328,7 +342,14 @@ def _run_by(h, threads: int, deadline: float) -> str | None:
             _solver_threads.give_back(worker)
 
     worker.submit(solve)
-    if not done.wait(max(deadline - time.perf_counter(), 0.0)):
+    try:
+        finished = done.wait(max(deadline - time.perf_counter(), 0.0))
+    except KeyboardInterrupt:
+        stop.set()
+        done.wait()
+        raise
+    if not finished:
+        stop.set()
         return "deadline"
     return f"error: {failure[0]}" if failure else None
 
