@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 import camcoord_rs as cc
-from camcoord_rs.policy import (ImprovedPolicy, angular_margin, cycle_inputs, executed_weights, forecast_steps,
-                                search_targets)
+from camcoord_rs.policy import (ImprovedPolicy, _erf, angular_margin, cycle_inputs, executed_weights, forecast_steps,
+                                hit_probability, search_targets)
 from checks import assert_plan_valid
 from scenarios import paper_rig
 
@@ -112,12 +112,54 @@ def test_cycle_inputs_split_a_searched_objects_weight_and_weigh_by_the_lookahead
     np.testing.assert_allclose(inp["weights"][t.objects == 0].sum(axis=0), lam[0, 5:])
 
 
+def test_erf_matches_the_standard_library():
+    import math
+
+    x = np.linspace(-6.0, 6.0, 2001)
+    np.testing.assert_allclose(_erf(x), [math.erf(v) for v in x], atol=2e-7)
+
+
+@pytest.mark.parametrize("sigma", [0.2, 0.8, 2.0, 5.0])
+def test_hit_probability_matches_sampled_positions(sigma):
+    """Independent check: sample positions around the mean, take their local angles and the
+    box test of a look centred on the mean; the share that stays in view is P (the linearised
+    angular deviations are good while σ is small against the distance)."""
+    rig = one_camera_above_origin()
+    mean = np.array([30.0, 60.0, 10.0])
+    rng = np.random.default_rng(1)
+    samples = mean + sigma * rng.standard_normal((40000, 3))
+    ang = cc.local_angles(rig, samples[:, None, :], backend="numpy")[0, :, 0]
+    centre = cc.local_angles(rig, mean[None, None, :], backend="numpy")[0, 0, 0]
+    inside = np.all(np.abs(ang - centre) <= 0.5 * rig.fov[0], axis=-1).mean()
+    p = hit_probability(rig, mean[None, None, :], np.array([[sigma ** 2]]))
+    assert p.shape == (1, 1)
+    assert p[0, 0] == pytest.approx(inside, abs=0.02)
+
+
+def test_hit_power_weighs_by_the_best_cameras_odds_and_spares_searched_objects():
+    rig = paper_rig(2)
+    n, p = 3, 6
+    pos = np.zeros((n, p, 3))
+    pos[:, :, 1] = 40.0
+    pos[1, :, 0], pos[2, :, 2] = 10.0, -5.0
+    cov = np.tile(np.eye(3), (n, p, 1, 1)) * np.array([1e-4, 4.0, 1e8])[:, None, None, None]  # sure, unsure, lost
+    lam = np.linalg.eigvalsh(cov)[..., -1]
+    base = cycle_inputs("improved", rig, pos, cov, lam, 3, ImprovedPolicy(), backend="numpy")
+    odds = cycle_inputs("improved", rig, pos, cov, lam, 3, ImprovedPolicy(hit_power=2.0), backend="numpy")
+    assert base["targets"].searched.tolist() == [2]
+    P = hit_probability(rig, pos, lam)
+    assert P[0].min() > 0.999 and 0.05 < P[1].max() < 0.95
+    np.testing.assert_allclose(odds["weights"][:2], base["weights"][:2] * P[:2] ** 2)
+    np.testing.assert_array_equal(odds["weights"][2:], base["weights"][2:])  # the lost one and its points
+
+
 def test_improved_policy_rejects_bad_values():
     for change, needle in [(dict(weight_cap=0.0), "weight_cap"), (dict(weight_curve="cubic"), "weight_curve"),
                            (dict(weight_scale=0.0), "weight_scale"),
                            (dict(lookahead=-1), "lookahead"), (dict(search_spread=-1.0), "search_spread"),
                            (dict(search_threshold=0.0), "search_threshold"), (dict(max_searched=-1), "max_searched"),
-                           (dict(min_margin_fraction=0.7), "min_margin_fraction"), (dict(weight_decay=1.0), "weight_decay")]:
+                           (dict(min_margin_fraction=0.7), "min_margin_fraction"), (dict(weight_decay=1.0), "weight_decay"),
+                           (dict(hit_power=-0.5), "hit_power"), (dict(hit_power=np.inf), "hit_power")]:
         with pytest.raises(ValueError, match=needle):
             ImprovedPolicy(**change)
 

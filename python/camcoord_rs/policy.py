@@ -21,6 +21,12 @@ allowed up to the edge of the view. ``improved`` changes only what the planner a
   instead of λ_max, and at most ``weight_cap``: an object already lost (λ_max in the thousands)
   must not make the planner give up every other object to look for it, yet the longer an object
   waits, the more a look at it is worth;
+* **looks that will hit** — a look at an object whose predicted angles are too uncertain for the
+  view mostly misses (measured: half the looks at objects whose angular standard deviation is
+  half the half view or more, none beyond the whole half view); with ``hit_power`` γ > 0 the
+  weight of an object's look is multiplied by P^γ, P the probability that a look centred on its
+  predicted mean from the best-placed camera has it in view (Gaussian angles, per axis), so the
+  cameras spend their time on looks that pay;
 * **re-acquisition** — an object whose predicted angular uncertainty exceeds
   ``search_threshold`` of the half view is lost for a look at its mean. It is looked for over its
   uncertainty region instead: besides the mean, six *search points* at ±``search_spread``
@@ -75,6 +81,9 @@ class ImprovedPolicy:
         at ± search_spread std devs along the principal axes of their position covariance ...
     max_searched : int >= 0
         ... for at most this many objects per cycle, the most uncertain first.
+    hit_power : float >= 0
+        Looks at an object not searched weigh P^hit_power more, P the chance that a look at its
+        predicted mean sees it (:func:`hit_probability`); 0 = off.
     """
 
     late_weight: float = 0.6
@@ -91,6 +100,7 @@ class ImprovedPolicy:
     search_spread: float = 1.5
     search_threshold: float = 0.5
     max_searched: int = 4
+    hit_power: float = 0.0
 
     def __post_init__(self):
         if not 0 < self.late_weight <= 1:
@@ -122,6 +132,8 @@ class ImprovedPolicy:
             raise ValueError(f"search_threshold: must be > 0, got {self.search_threshold}")
         if self.max_searched < 0:
             raise ValueError(f"max_searched: must be >= 0, got {self.max_searched}")
+        if not (np.isfinite(self.hit_power) and self.hit_power >= 0):
+            raise ValueError(f"hit_power: must be finite and >= 0 (0 = off), got {self.hit_power}")
 
 
 def executed_weights(lam: np.ndarray, execute: int, late_weight: float, cap: float = np.inf,
@@ -145,23 +157,47 @@ def executed_weights(lam: np.ndarray, execute: int, late_weight: float, cap: flo
     return np.maximum(w, 1e-12)
 
 
-def angular_margin(rig: CameraRig, positions: np.ndarray, lam: np.ndarray, sigmas: float, max_fraction: float,
-                   camera_positions=None, min_fraction: float = 0.0) -> np.ndarray:
-    """(m, n, p, 2) margins: ``sigmas`` times the predicted angular standard deviation seen
-    from each camera, per axis, at least ``min_fraction`` and at most ``max_fraction`` of that
-    axis's half view.
+def angular_sigma(rig: CameraRig, positions: np.ndarray, lam: np.ndarray, camera_positions=None) -> np.ndarray:
+    """(m, n, p, 2) predicted angular standard deviations (rad) of each object seen from each
+    camera, (elevation, azimuth).
 
     A position error of standard deviation σ = √λ_max moves the elevation by about σ / l
     (l the distance) but the azimuth by σ / r, r the horizontal distance: under a camera
-    looking down the azimuth of a nearby object is very uncertain, and the margin says so.
+    looking down the azimuth of a nearby object is very uncertain.
     """
     cams = rig.camera_positions(positions.shape[1], camera_positions)
     delta = positions[None, :, :, :] - cams[:, None, :, :]
     dist = np.linalg.norm(delta, axis=-1)
     horizontal = np.hypot(delta[..., 0], delta[..., 2])
-    sigma = np.sqrt(np.maximum(lam, 0.0))[None, :, :, None] / np.maximum(np.stack([dist, horizontal], -1), 1e-9)
+    return np.sqrt(np.maximum(lam, 0.0))[None, :, :, None] / np.maximum(np.stack([dist, horizontal], -1), 1e-9)
+
+
+def angular_margin(rig: CameraRig, positions: np.ndarray, lam: np.ndarray, sigmas: float, max_fraction: float,
+                   camera_positions=None, min_fraction: float = 0.0) -> np.ndarray:
+    """(m, n, p, 2) margins: ``sigmas`` times the predicted angular standard deviation seen
+    from each camera (:func:`angular_sigma`), per axis, at least ``min_fraction`` and at most
+    ``max_fraction`` of that axis's half view."""
     half = 0.5 * rig.fov[:, None, None, :]
-    return np.clip(sigmas * sigma, min_fraction * half, max_fraction * half)
+    return np.clip(sigmas * angular_sigma(rig, positions, lam, camera_positions), min_fraction * half, max_fraction * half)
+
+
+def _erf(x: np.ndarray) -> np.ndarray:
+    """The error function, to 1.5e-7 (Abramowitz & Stegun 7.1.26); NumPy has none, and this
+    one number does not justify a SciPy dependency."""
+    x = np.asarray(x, dtype=np.float64)
+    t = 1.0 / (1.0 + 0.3275911 * np.abs(x))
+    poly = t * (0.254829592 + t * (-0.284496736 + t * (1.421413741 + t * (-1.453152027 + t * 1.061405429))))
+    return np.sign(x) * (1.0 - poly * np.exp(-x * x))
+
+
+def hit_probability(rig: CameraRig, positions: np.ndarray, lam: np.ndarray, camera_positions=None) -> np.ndarray:
+    """(n, p) probability that a look centred on an object's predicted mean, by the camera for
+    which it is highest, has the object in view: per axis P(|e| <= ν/2) for a Gaussian angular
+    error e of :func:`angular_sigma`'s deviation, the two axes independent."""
+    sigma = angular_sigma(rig, positions, lam, camera_positions)
+    half = 0.5 * rig.fov[:, None, None, :]
+    per_axis = _erf(half / (np.sqrt(2.0) * np.maximum(sigma, 1e-300)))
+    return np.prod(per_axis, axis=-1).max(axis=0, initial=0.0)
 
 
 @dataclass(frozen=True)
@@ -263,6 +299,10 @@ def cycle_inputs(mode: str, rig: CameraRig, positions, pos_cov, lam, execute: in
                              pol.max_searched)
     weights = executed_weights(lam_ahead, execute, pol.late_weight, pol.weight_cap, pol.weight_curve,
                                pol.weight_scale, pol.weight_decay)
+    if pol.hit_power > 0:
+        # a searched object's points carry their own odds (their Gaussian share): only the rest
+        plain = np.setdiff1d(np.arange(n), targets.searched)
+        weights[plain] *= hit_probability(rig, positions[plain], lam[plain]) ** pol.hit_power
     margin = angular_margin(rig, positions, lam, pol.margin_sigmas, pol.max_margin_fraction,
                             min_fraction=pol.min_margin_fraction)
     # A searched object's points cover its uncertainty: no margin on them or on its mean.

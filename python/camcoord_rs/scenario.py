@@ -83,6 +83,7 @@ _SCHEMA: dict[str, tuple[str, type, Any, str]] = {
     "planner.search_spread": ("search_spread", float, lambda v: 0 <= v < math.inf, ">= 0 (improved mode; 0 = no search)"),
     "planner.search_threshold": ("search_threshold", float, _positive, "> 0 (improved mode)"),
     "planner.max_searched": ("max_searched", int, _non_negative, ">= 0 (improved mode)"),
+    "planner.hit_power": ("hit_power", float, lambda v: 0 <= v < math.inf, ">= 0 (improved mode; 0 = off)"),
     "solver.name": ("solver", str, lambda v: v in SOLVERS, f"one of {SOLVERS}"),
     "solver.time_limit": ("time_limit", float, _positive, "> 0 (seconds per planning cycle)"),
     "solver.mip_rel_gap": ("mip_rel_gap", float, lambda v: 0 <= v < 1, "in [0, 1)"),
@@ -138,6 +139,7 @@ class Scenario:
     search_spread: float = _POLICY.search_spread
     search_threshold: float = _POLICY.search_threshold
     max_searched: int = _POLICY.max_searched
+    hit_power: float = _POLICY.hit_power
     solver: str = "highs"
     time_limit: float = 10.0
     mip_rel_gap: float = 1e-4
