@@ -174,7 +174,7 @@ def test_lost_objects_are_searched_and_every_cycle_is_valid():
     world = PaperWorld(sc, 5, seed=2)
     bank = cc.KalmanBank(world.states, np.tile(400.0 * np.eye(9), (5, 1, 1)), sc.dt)
     ctrl = cc.RecedingHorizon(world.rig, bank, sc.dt, sc.horizon, sc.execute, time_limit=0.5, mode="improved",
-                              policy=sc.policy())
+                              policy=sc.policy)
     searched = 0
     for _ in range(sc.steps):
         if ctrl.replan_due:

@@ -21,11 +21,25 @@ def test_shipped_paper_scenario_is_spec_8():
 
 
 def test_resolved_scenario_round_trips(tmp_path):
-    s = apply_overrides(Scenario(), ["solver.time_limit=2.5", "run.objects=[3, 4]", "solver.name=glpk"])
+    s = apply_overrides(Scenario(), ["solver.time_limit=2.5", "run.objects=[3, 4]", "solver.name=glpk",
+                                     "planner.hit_power=0.5", "planner.max_looks=2"])
     path = tmp_path / "s.toml"
     path.write_text(s.to_toml())
     assert load_scenario(path) == s
     assert s.objects == (3, 4) and s.solver == "glpk" and s.time_limit == 2.5
+    assert (s.policy.hit_power, s.policy.max_looks) == (0.5, 2)
+
+
+def test_the_shipped_file_lists_every_key_the_improved_mode_has():
+    import tomllib
+    from dataclasses import fields
+
+    from camcoord_rs.policy import ImprovedPolicy
+
+    data = tomllib.loads(paper_scenario_path().read_text())
+    listed = {f"{section}.{key}" for section, table in data.items() for key in table}
+    assert listed == {f"{section}.{key}" for section, table in Scenario().to_dict().items() for key in table}
+    assert {f"planner.{f.name}" for f in fields(ImprovedPolicy)} <= listed
 
 
 @pytest.mark.parametrize(
@@ -45,6 +59,8 @@ def test_resolved_scenario_round_trips(tmp_path):
         ("[run\nsteps = 3\n", "not valid TOML"),
         ("[planner]\npair_gap = -2\n", "planner.pair_gap"),
         ("[planner]\nlook_decay = 1.5\n", "planner.look_decay"),
+        ("[planner]\nhit_power = -1.0\n", "planner.hit_power: must be finite and >= 0"),
+        ("[planner]\nmax_looks = 2.0\n", "planner.max_looks: expected int"),
         ("[planner]\nneighbourhood = \"on\"\n[solver]\nname = \"glpk\"\n", "planner.neighbourhood.*highs"),
     ],
 )

@@ -16,9 +16,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from .policy import MODES, WEIGHT_CURVES, ImprovedPolicy
-
-_POLICY = ImprovedPolicy()  # defaults of the [planner] keys of the improved mode
+from .policy import MODES, ImprovedPolicy
 
 SOLVERS = ("highs", "glpk")
 
@@ -69,32 +67,22 @@ _SCHEMA: dict[str, tuple[str, type, Any, str]] = {
     "planner.greedy": ("greedy", bool, lambda v: isinstance(v, bool), "true or false"),
     "planner.neighbourhood": ("neighbourhood", str, lambda v: v in ("auto", "on", "off"), '"auto", "on" or "off"'),
     "planner.pair_gap": ("pair_gap", int, lambda v: v >= -1, ">= -1 (-1 = no pair rows; d: pairs of looks up to d steps apart)"),
-    "planner.late_weight": ("late_weight", float, lambda v: 0 < v <= 1, "in (0, 1] (improved mode)"),
-    "planner.margin_sigmas": ("margin_sigmas", float, _non_negative, ">= 0 (improved mode)"),
-    "planner.max_margin_fraction": ("max_margin_fraction", float, lambda v: 0 <= v < 1, "in [0, 1) (improved mode)"),
-    "planner.min_margin_fraction": ("min_margin_fraction", float, lambda v: 0 <= v < 1, "in [0, 1) (improved mode)"),
-    "planner.max_looks": ("max_looks", int, _positive, ">= 1 (improved mode)"),
-    "planner.look_decay": ("look_decay", float, lambda v: 0 <= v <= 1, "in [0, 1] (improved mode; 1 = every look pays fully)"),
-    "planner.weight_cap": ("weight_cap", float, _positive, "> 0 (improved mode; inf = no cap)"),
-    "planner.weight_curve": ("weight_curve", str, lambda v: v in WEIGHT_CURVES, f"one of {WEIGHT_CURVES} (improved mode)"),
-    "planner.weight_scale": ("weight_scale", float, lambda v: 0 < v < math.inf, "> 0 (improved mode)"),
-    "planner.weight_decay": ("weight_decay", float, lambda v: 0 <= v < 1, "in [0, 1) (improved mode)"),
-    "planner.lookahead": ("lookahead", int, _non_negative, ">= 0 (improved mode; steps)"),
-    "planner.search_spread": ("search_spread", float, lambda v: 0 <= v < math.inf, ">= 0 (improved mode; 0 = no search)"),
-    "planner.search_threshold": ("search_threshold", float, _positive, "> 0 (improved mode)"),
-    "planner.max_searched": ("max_searched", int, _non_negative, ">= 0 (improved mode)"),
-    "planner.hit_power": ("hit_power", float, lambda v: 0 <= v < math.inf, ">= 0 (improved mode; 0 = off)"),
     "solver.name": ("solver", str, lambda v: v in SOLVERS, f"one of {SOLVERS}"),
     "solver.time_limit": ("time_limit", float, _positive, "> 0 (seconds per planning cycle)"),
     "solver.mip_rel_gap": ("mip_rel_gap", float, lambda v: 0 <= v < 1, "in [0, 1)"),
     "solver.threads": ("threads", int, _non_negative, ">= 0 (0 = the solver's choice)"),
 }
+# The improved mode's keys are ImprovedPolicy's fields, under [planner]: it declares them, holds
+# their defaults and checks their values (its errors are re-keyed to planner.KEY).
+_SCHEMA.update({f"planner.{f.name}": (f"policy.{f.name}", type(f.default), None, "") for f in fields(ImprovedPolicy)})
 
 
 @dataclass(frozen=True)
 class Scenario:
     """One experiment (SPEC §8 by default). Lengths in world units, angles in rad, time in the
-    paper's units; "variance" fields are variances (std = sqrt), SPEC §8 **decision**."""
+    paper's units; "variance" fields are variances (std = sqrt), SPEC §8 **decision**.
+    ``policy`` holds the improved mode's ``[planner]`` keys: they are the fields of
+    :class:`~camcoord_rs.policy.ImprovedPolicy`, which checks them."""
 
     objects: tuple[int, ...] = (5, 10, 15, 20)
     steps: int = 500
@@ -124,29 +112,18 @@ class Scenario:
     greedy: bool = True
     neighbourhood: str = "off"
     pair_gap: int = -1
-    # the improved mode's keys (Scenario.policy()); their defaults are ImprovedPolicy's
-    late_weight: float = _POLICY.late_weight
-    margin_sigmas: float = _POLICY.margin_sigmas
-    max_margin_fraction: float = _POLICY.max_margin_fraction
-    min_margin_fraction: float = _POLICY.min_margin_fraction
-    max_looks: int = _POLICY.max_looks
-    look_decay: float = _POLICY.look_decay
-    weight_cap: float = _POLICY.weight_cap
-    weight_curve: str = _POLICY.weight_curve
-    weight_scale: float = _POLICY.weight_scale
-    weight_decay: float = _POLICY.weight_decay
-    lookahead: int = _POLICY.lookahead
-    search_spread: float = _POLICY.search_spread
-    search_threshold: float = _POLICY.search_threshold
-    max_searched: int = _POLICY.max_searched
-    hit_power: float = _POLICY.hit_power
+    policy: ImprovedPolicy = ImprovedPolicy()  # the improved mode's [planner] keys
     solver: str = "highs"
     time_limit: float = 10.0
     mip_rel_gap: float = 1e-4
     threads: int = 0
 
     def __post_init__(self):
+        if not isinstance(self.policy, ImprovedPolicy):
+            raise ScenarioError(f"policy: expected an ImprovedPolicy, got {type(self.policy).__name__}")
         for key, (name, _, check, meaning) in _SCHEMA.items():
+            if check is None:  # ImprovedPolicy checked it when it was built
+                continue
             value = getattr(self, name)
             if isinstance(value, tuple):
                 value = list(value)
@@ -165,7 +142,7 @@ class Scenario:
         out: dict[str, dict[str, Any]] = {}
         for key, (name, _, _, _) in _SCHEMA.items():
             section, leaf = key.split(".")
-            value = getattr(self, name)
+            value = _field_value(self, name)
             out.setdefault(section, {})[leaf] = list(value) if isinstance(value, tuple) else value
         return out
 
@@ -179,16 +156,17 @@ class Scenario:
         """``planner.neighbourhood`` as :func:`~camcoord_rs.plan` takes it (None = auto)."""
         return {"auto": None, "on": True, "off": False}[self.neighbourhood]
 
-    def policy(self):
-        """The improved mode's :class:`~camcoord_rs.policy.ImprovedPolicy` from the [planner] keys."""
-        return ImprovedPolicy(**{f.name: getattr(self, f.name) for f in fields(ImprovedPolicy)})
-
     def override(self, **changes) -> "Scenario":
         """A copy with fields replaced (validated again)."""
         return replace(self, **changes)
 
 
-_FIELD_TYPES = {f.name: f.type for f in fields(Scenario)}
+
+
+def _field_value(scenario: Scenario, name: str):
+    """The value behind a schema field name ("policy.x" is the policy's field x)."""
+    owner, _, leaf = name.rpartition(".")
+    return getattr(scenario.policy if owner == "policy" else scenario, leaf)
 
 
 def _coerce(key: str, kind: type, value):
@@ -203,7 +181,7 @@ def _coerce(key: str, kind: type, value):
 
 def from_dict(data: dict[str, Any], base: Scenario | None = None) -> Scenario:
     """Scenario from nested tables; keys not given keep ``base``'s (default: SPEC §8) values."""
-    changes = {}
+    changes, policy_changes = {}, {}
     for section, table in data.items():
         if not isinstance(table, dict):
             raise ScenarioError(f"{section}: expected a table [{section}], got {type(table).__name__}")
@@ -213,8 +191,17 @@ def from_dict(data: dict[str, Any], base: Scenario | None = None) -> Scenario:
                 known = sorted(k for k in _SCHEMA if k.startswith(section + ".")) or sorted(_SCHEMA)
                 raise ScenarioError(f"{key}: unknown key (known: {', '.join(known)})")
             name, kind, _, _ = _SCHEMA[key]
-            changes[name] = _coerce(key, kind, value)
-    return replace(base or Scenario(), **changes)
+            if name.startswith("policy."):
+                policy_changes[name.removeprefix("policy.")] = _coerce(key, kind, value)
+            else:
+                changes[name] = _coerce(key, kind, value)
+    base = base or Scenario()
+    if policy_changes:
+        try:
+            changes["policy"] = replace(base.policy, **policy_changes)
+        except ValueError as exc:  # ImprovedPolicy names the field: make it the key
+            raise ScenarioError(f"planner.{exc}") from None
+    return replace(base, **changes)
 
 
 def load_scenario(path) -> Scenario:
