@@ -161,8 +161,6 @@ class Scenario:
         return replace(self, **changes)
 
 
-
-
 def _field_value(scenario: Scenario, name: str):
     """The value behind a schema field name ("policy.x" is the policy's field x)."""
     owner, _, leaf = name.rpartition(".")
