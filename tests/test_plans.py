@@ -358,12 +358,15 @@ def test_ctrl_c_during_a_long_solve_stops_it_at_once():
 
     real_to_highs = cc.MilpModel.to_highs
     returned: list[float] = []
+    # a real SIGINT, 0.3 s into the solve (not into the model building)
+    ctrl_c = threading.Timer(0.3, os.kill, (os.getpid(), signal.SIGINT))
 
     class Recorded:
         def __init__(self, h):
             self.h = h
 
         def run(self):
+            ctrl_c.start()
             try:
                 return self.h.run()
             finally:
@@ -374,18 +377,16 @@ def test_ctrl_c_during_a_long_solve_stops_it_at_once():
 
     rig = paper_rig(2)
     obj, w = objects_near(rig, 20, 30, seed=3), weights_for(20, 30)
-    timer = threading.Timer(0.5, os.kill, (os.getpid(), signal.SIGINT))
     try:
         cc.MilpModel.to_highs = lambda self, minimize=False: Recorded(real_to_highs(self, minimize))
         t0 = time.perf_counter()
-        timer.start()
         with pytest.raises(KeyboardInterrupt):
             cc.plan(rig, cc.CameraState.zeros(2), obj, w, DT, time_limit=30.0, greedy=False, neighbourhood=False)
         raised = time.perf_counter()
     finally:
-        timer.cancel()
+        ctrl_c.cancel()
         cc.MilpModel.to_highs = real_to_highs
-    assert raised - t0 < 2.0
+    assert raised - t0 < 3.0
     assert returned and returned[0] <= raised
 
 
