@@ -1,5 +1,7 @@
 """Every plan is kinematically valid and every ``sees`` is real geometry — solver or fallback."""
 
+import time
+
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -277,25 +279,48 @@ def test_neighbourhood_search_with_glpk_is_refused():
         cc.plan(rig, cc.CameraState.zeros(1), obj, weights_for(2, 6), DT, solver="glpk", neighbourhood=True)
 
 
+class HighsStandIn:
+    """Wraps the Highs object a plan solves with, forwarding everything; a test overrides ``run``
+    (or an option) to make HiGHS slow, late or interrupted. ``returned`` collects the
+    ``time.perf_counter()`` at which each ``run`` returned."""
+
+    def __init__(self, h):
+        self.h = h
+        self.returned: list[float] = []
+
+    def run(self):
+        try:
+            return self.h.run()
+        finally:
+            self.returned.append(time.perf_counter())
+
+    def __getattr__(self, name):
+        return getattr(self.h, name)
+
+
+def stand_in_for_highs(monkeypatch, stand_in: type[HighsStandIn]) -> list[HighsStandIn]:
+    """Make every solve use ``stand_in`` around its Highs object; the list collects them."""
+    real_to_highs = cc.MilpModel.to_highs
+    made: list[HighsStandIn] = []
+
+    def to_highs(self, minimize=False):
+        made.append(stand_in(real_to_highs(self, minimize)))
+        return made[-1]
+
+    monkeypatch.setattr(cc.MilpModel, "to_highs", to_highs)
+    return made
+
+
 def test_a_solver_that_overruns_its_time_limit_is_not_waited_for(monkeypatch):
     """HiGHS checks its clock only between long steps; a solve still running a little after its
     limit is dropped and the best start is returned, so the call keeps its budget."""
-    import time
 
-    real_to_highs = cc.MilpModel.to_highs
-
-    class Slow:
-        def __init__(self, h):
-            self.h = h
-
+    class Slow(HighsStandIn):
         def run(self):
             time.sleep(1.0)  # a root LP that does not look at the clock
-            return self.h.run()
+            return super().run()
 
-        def __getattr__(self, name):
-            return getattr(self.h, name)
-
-    monkeypatch.setattr(cc.MilpModel, "to_highs", lambda self, minimize=False: Slow(real_to_highs(self, minimize)))
+    stand_in_for_highs(monkeypatch, Slow)
     rig = paper_rig(2)
     obj, w = objects_near(rig, 6, 30), weights_for(6, 30)
     state = cc.CameraState.zeros(2)
@@ -312,28 +337,12 @@ def test_a_dropped_solve_is_stopped_not_left_running(monkeypatch):
     """A solve dropped at the deadline is interrupted, so it does not go on taking the CPU the
     next cycle needs: here HiGHS is told a 30 s limit on an instance it cannot finish, and must
     still return soon after the plan's 0.3 s."""
-    import time
 
-    real_to_highs = cc.MilpModel.to_highs
-    returned: list[float] = []
-
-    class LongLimit:
-        def __init__(self, h):
-            self.h = h
-
+    class LongLimit(HighsStandIn):
         def setOptionValue(self, key, value):
             return self.h.setOptionValue(key, 30.0 if key == "time_limit" else value)
 
-        def run(self):
-            try:
-                return self.h.run()
-            finally:
-                returned.append(time.perf_counter())
-
-        def __getattr__(self, name):
-            return getattr(self.h, name)
-
-    monkeypatch.setattr(cc.MilpModel, "to_highs", lambda self, minimize=False: LongLimit(real_to_highs(self, minimize)))
+    made = stand_in_for_highs(monkeypatch, LongLimit)
     rig = paper_rig(2)
     obj, w = objects_near(rig, 20, 30, seed=3), weights_for(20, 30)
     state = cc.CameraState.zeros(2)
@@ -341,75 +350,54 @@ def test_a_dropped_solve_is_stopped_not_left_running(monkeypatch):
     plan = cc.plan(rig, state, obj, w, DT, time_limit=0.3, neighbourhood=False)
     assert plan.status in ("deadline", "fallback:deadline")
     assert_plan_valid(plan, rig, state, obj, DT)
+    assert len(made) == 1
     waited = time.perf_counter()
-    while not returned and time.perf_counter() - waited < 5.0:
+    while not made[0].returned and time.perf_counter() - waited < 5.0:
         time.sleep(0.01)
-    assert returned and returned[0] - t0 < 1.0
+    assert made[0].returned and made[0].returned[0] - t0 < 1.0
 
 
-def test_ctrl_c_during_a_long_solve_stops_it_at_once():
+def test_ctrl_c_during_a_long_solve_stops_it_at_once(monkeypatch):
     """Ctrl-C while HiGHS runs a 30 s solve: the KeyboardInterrupt reaches the caller within a
     fraction of a second, and the solve is stopped (not left to run its 30 s on a solver thread,
     which the interpreter would then wait for at exit)."""
     import os
     import signal
     import threading
-    import time
 
-    real_to_highs = cc.MilpModel.to_highs
-    returned: list[float] = []
     # a real SIGINT, 0.3 s into the solve (not into the model building)
     ctrl_c = threading.Timer(0.3, os.kill, (os.getpid(), signal.SIGINT))
 
-    class Recorded:
-        def __init__(self, h):
-            self.h = h
-
+    class CtrlC(HighsStandIn):
         def run(self):
             ctrl_c.start()
-            try:
-                return self.h.run()
-            finally:
-                returned.append(time.perf_counter())
+            return super().run()
 
-        def __getattr__(self, name):
-            return getattr(self.h, name)
-
+    made = stand_in_for_highs(monkeypatch, CtrlC)
     rig = paper_rig(2)
     obj, w = objects_near(rig, 20, 30, seed=3), weights_for(20, 30)
     try:
-        cc.MilpModel.to_highs = lambda self, minimize=False: Recorded(real_to_highs(self, minimize))
         t0 = time.perf_counter()
         with pytest.raises(KeyboardInterrupt):
             cc.plan(rig, cc.CameraState.zeros(2), obj, w, DT, time_limit=30.0, greedy=False, neighbourhood=False)
         raised = time.perf_counter()
     finally:
         ctrl_c.cancel()
-        cc.MilpModel.to_highs = real_to_highs
     assert raised - t0 < 3.0
-    assert returned and returned[0] <= raised
+    assert len(made) == 1 and made[0].returned and made[0].returned[0] <= raised
 
 
 def test_a_dropped_solve_still_returns_the_solutions_it_found(monkeypatch):
     """HiGHS solves quickly but then does not return in time: the improving solution it reported
     on the way is the plan."""
-    import time
 
-    real_to_highs = cc.MilpModel.to_highs
-
-    class LateReturn:
-        def __init__(self, h):
-            self.h = h
-
+    class LateReturn(HighsStandIn):
         def run(self):
             status = self.h.run()
             time.sleep(1.0)  # finished, but answers late
             return status
 
-        def __getattr__(self, name):
-            return getattr(self.h, name)
-
-    monkeypatch.setattr(cc.MilpModel, "to_highs", lambda self, minimize=False: LateReturn(real_to_highs(self, minimize)))
+    stand_in_for_highs(monkeypatch, LateReturn)
     rig = paper_rig(2)
     obj, w = objects_near(rig, 4, 12, seed=2), weights_for(4, 12)
     state = cc.CameraState.zeros(2)
