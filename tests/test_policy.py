@@ -136,6 +136,16 @@ def test_hit_probability_matches_sampled_positions(sigma):
     assert p[0, 0] == pytest.approx(inside, abs=0.02)
 
 
+def test_angular_helpers_reject_bad_shapes_by_name():
+    rig = one_camera_above_origin()
+    with pytest.raises(ValueError, match=r"lam: expected shape \(3, 5\)"):
+        hit_probability(rig, np.zeros((3, 5, 3)), np.zeros((3, 4)))
+    with pytest.raises(ValueError, match="positions: expected shape"):
+        angular_margin(rig, np.zeros((3, 5)), np.zeros((3, 5)), 1.0, 0.6)
+    with pytest.raises(ValueError, match="lam: contains NaN"):
+        hit_probability(rig, np.zeros((1, 1, 3)), np.array([[np.nan]]))
+
+
 def test_hit_power_weighs_by_the_best_cameras_odds_and_spares_searched_objects():
     rig = paper_rig(2)
     n, p = 3, 6

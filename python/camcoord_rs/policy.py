@@ -44,6 +44,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._validate import finite_array
 from .rig import CameraRig
 from .tracking import paper_weights
 
@@ -165,6 +166,8 @@ def angular_sigma(rig: CameraRig, positions: np.ndarray, lam: np.ndarray, camera
     (l the distance) but the azimuth by σ / r, r the horizontal distance: under a camera
     looking down the azimuth of a nearby object is very uncertain.
     """
+    positions = finite_array("positions", positions, (None, None, 3))
+    lam = finite_array("lam", lam, positions.shape[:2])
     cams = rig.camera_positions(positions.shape[1], camera_positions)
     delta = positions[None, :, :, :] - cams[:, None, :, :]
     dist = np.linalg.norm(delta, axis=-1)
