@@ -8,6 +8,7 @@ import tomllib
 import numpy as np
 import pytest
 
+from camcoord_rs.capacity import run_capacity
 from camcoord_rs.cli import main
 from camcoord_rs.scenario import Scenario, load_scenario
 from camcoord_rs.sim import METRIC_NAMES
@@ -129,6 +130,16 @@ def test_capacity_study_writes_figure_table_and_json(tmp_path, capsys):
         assert r["max_cycle_wall_time"] < 3 * 0.3  # the realtime budget, not the 10 s limit (noise allowed)
     assert (tmp_path / "capacity.png").read_bytes()[:4] == b"\x89PNG"
     assert "| 3 |" in (tmp_path / "capacity.md").read_text()
+
+
+def test_capacity_study_runs_the_clairvoyant_bound(tmp_path):
+    assert main(["capacity", "--objects", "2", "--seeds", "1", "--steps", "32", "--first", "10", "--modes",
+                 "improved", "clairvoyant", "--out", str(tmp_path), "--quiet"]) == 0
+    doc = json.loads((tmp_path / "capacity.json").read_text())
+    assert [r["mode"] for r in doc["rows"]] == ["improved", "clairvoyant"]
+    assert "clairvoyant" in (tmp_path / "capacity.md").read_text()
+    with pytest.raises(ValueError, match="modes"):
+        run_capacity(Scenario(steps=20), [2], [0], modes=("oracle",), first=10)
 
 
 def test_improved_realtime_run_exports_the_model_it_solved(tmp_path):

@@ -142,3 +142,74 @@ def test_model_options_reach_every_cycle_and_its_export():
     model = cc.build_milp(world.rig, state, pos, weights, sc.dt, **options)
     assert model.num_row > model.layout.num_row and model.num_col > model.layout.num_col
     assert_plan_valid(plan, world.rig, state, pos, sc.dt)
+
+
+def test_future_positions_are_what_the_closed_loop_then_produces_respawns_included():
+    # slow launches under strong gravity: objects land (and respawn) inside the 40 steps
+    sc = Scenario(spawn_vy_min=1.0, spawn_vy_max=3.0, gravity=9.8)
+    world = PaperWorld(sc, 7, seed=4)
+    future = world.future_positions(40)
+    np.testing.assert_array_equal(future[:, 0], world.positions)  # the world itself did not move
+    respawns = 0
+    for k in range(1, 40):
+        respawns += world.step().sum()
+        world.observe(np.zeros((world.rig.m, 2)))
+        np.testing.assert_array_equal(future[:, k], world.positions)
+    assert respawns > 0
+    with pytest.raises(ValueError, match="steps"):
+        world.future_positions(0)
+
+
+def test_clairvoyant_controller_plans_on_the_truth_without_search_or_sigma_margins():
+    from camcoord_rs.policy import CLAIRVOYANT_MARGIN, clairvoyant_policy
+
+    sc = Scenario(steps=30)
+    world = PaperWorld(sc, 5, seed=2)
+    p0 = np.tile(100.0 * np.eye(9), (5, 1, 1))  # very uncertain filters: the normal planner would search
+    bank = cc.KalmanBank(world.states + 5.0, p0, sc.dt)
+    pol = ImprovedPolicy(margin_sigmas=3.0)
+    ctrl = cc.RecedingHorizon(world.rig, bank, sc.dt, mode="improved", realtime=True, policy=pol,
+                              truth=world.future_positions)
+    ctrl.replan()
+    _, planned_on, _, options = ctrl.last_problem
+    np.testing.assert_array_equal(planned_on, world.future_positions(sc.horizon))
+    assert ctrl.last_targets.searched.size == 0
+    half = 0.5 * world.rig.fov[:, None, None, :]
+    np.testing.assert_allclose(options["look_margin"], CLAIRVOYANT_MARGIN * np.broadcast_to(half, options["look_margin"].shape))
+    assert clairvoyant_policy(pol).late_weight == pol.late_weight  # the weighting is kept
+    # the same controller without the truth searches and widens its margins
+    plain = cc.RecedingHorizon(world.rig, cc.KalmanBank(world.states + 5.0, p0, sc.dt), sc.dt, mode="improved",
+                               realtime=True, policy=pol)
+    plain.replan()
+    assert plain.last_targets.searched.size > 0
+
+
+def test_clairvoyant_controller_rejects_a_bad_truth():
+    sc = Scenario()
+    world = PaperWorld(sc, 3, seed=0)
+    bank = cc.KalmanBank(world.states, np.tile(np.eye(9), (3, 1, 1)), sc.dt)
+    with pytest.raises(TypeError, match="truth"):
+        cc.RecedingHorizon(world.rig, bank, sc.dt, truth=np.zeros((3, 30, 3)))
+    ctrl = cc.RecedingHorizon(world.rig, bank, sc.dt, truth=lambda q: np.zeros((3, q - 1, 3)))
+    with pytest.raises(ValueError, match=r"truth\(steps\)"):
+        ctrl.replan()
+
+
+def test_clairvoyant_looks_all_hit():
+    # On the true positions with a margin inside the view, every executed planned look sees its object.
+    sc = Scenario()
+    world = PaperWorld(sc, 6, seed=5)
+    bank = cc.KalmanBank(world.states, np.tile(np.eye(9), (6, 1, 1)), sc.dt)
+    ctrl = cc.RecedingHorizon(world.rig, bank, sc.dt, mode="improved", time_limit=0.5, truth=world.future_positions)
+    planned = hits = 0
+    for t in range(90):
+        command = ctrl.next_command()
+        world.step()
+        ctrl.predict()
+        visible, seen, z = world.observe(command.angles)
+        looks = ctrl.current_plan.looks[:, :, ctrl._k]  # (m, targets): planned for this step
+        planned += looks.sum()
+        hits += (looks & visible[:, ctrl.last_targets.objects]).sum()
+        ctrl.update(seen, z)
+    assert planned >= 10
+    assert hits == planned

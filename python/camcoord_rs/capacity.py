@@ -1,5 +1,7 @@
 """How many objects a rig keeps tracked: the paper scenario for many object counts, several
 seeds, paper vs improved mode, each cycle bounded by its real-time budget (``camcoord capacity``).
+Optionally also ``"clairvoyant"``: the improved mode planning on the true future positions
+(``planner.clairvoyant``), what better estimates alone could give on the rig.
 
 Tracking metric: the 95th percentile over steps ``first``..``steps`` of metric (52), max λ_max(P);
 an object count is tracked for a seed when it is ≤ 10 (:data:`TRACKED`).
@@ -15,14 +17,21 @@ from pathlib import Path
 import numpy as np
 
 from .sim.metrics import TRACKED
+from .policy import MODES
 from .scenario import Scenario
+
+#: Rows of the study: the planner modes, and the clairvoyant improved mode (a diagnostic).
+CAPACITY_MODES = (*MODES, "clairvoyant")
 
 
 def _one(args) -> dict:
     from .experiment import simulate
 
     scenario, mode, n, seed, first = args
-    sc = replace(scenario, mode=mode, realtime=True)
+    if mode == "clairvoyant":
+        sc = replace(scenario, mode="improved", clairvoyant=True, realtime=True)
+    else:
+        sc = replace(scenario, mode=mode, realtime=True)
     run = simulate(sc, n, seed)
     lam = np.asarray(run.series["max_lambda_max"][first - 1:])
     walls = [c.wall_time for c in run.cycles]
@@ -37,6 +46,9 @@ def _one(args) -> dict:
 def run_capacity(scenario: Scenario, counts, seeds, modes=("paper", "improved"), first: int = 200, jobs: int = 1,
                  progress=None) -> list[dict]:
     """One realtime closed-loop simulation per (mode, count, seed); returns a row for each."""
+    bad = [m for m in modes if m not in CAPACITY_MODES]
+    if bad:
+        raise ValueError(f"modes: must be among {CAPACITY_MODES}, got {bad}")
     if first > scenario.steps:
         raise ValueError(f"first: the metric window starts at step {first}, after the last step {scenario.steps}")
     tasks = [(scenario, mode, int(n), int(seed), first) for mode in modes for n in counts for seed in seeds]
@@ -86,7 +98,8 @@ def capacity_figure(rows: list[dict], path: Path) -> Path:
         lo = [summ[mode][n]["min"] for n in ns]
         hi = [summ[mode][n]["max"] for n in ns]
         ax.fill_between(ns, lo, hi, color=color, alpha=0.15)
-        ax.plot(ns, med, "o-", color=color, label=f"{mode} mode (median, band = min–max over seeds)")
+        label = "clairvoyant improved mode" if mode == "clairvoyant" else f"{mode} mode"
+        ax.plot(ns, med, "o-", color=color, label=f"{label} (median, band = min–max over seeds)")
         xs = [r["objects"] for r in rows if r["mode"] == mode]
         ys = [r["metric"] for r in rows if r["mode"] == mode]
         ax.plot(xs, ys, ".", color=color, alpha=0.5, ms=4)

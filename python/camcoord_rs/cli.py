@@ -7,6 +7,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from .capacity import CAPACITY_MODES
 from .scenario import MODES, SOLVERS, ScenarioError, apply_overrides, load_scenario, paper_scenario_path
 
 
@@ -160,7 +161,9 @@ def build_parser() -> argparse.ArgumentParser:
                         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     ca.add_argument("--objects", type=int, nargs="+", default=list(range(5, 65, 5)), help="object counts")
     ca.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3], help="seeds per count")
-    ca.add_argument("--modes", nargs="+", choices=MODES, default=list(MODES), help="planner modes")
+    ca.add_argument("--modes", nargs="+", choices=CAPACITY_MODES, default=list(MODES),
+                    help="planner modes; clairvoyant: the improved mode planning on the true future positions "
+                         "(a diagnostic bound)")
     ca.add_argument("--steps", type=int, default=1000, help="simulated steps per run")
     ca.add_argument("--first", type=int, default=200, help="first step of the metric window")
     ca.add_argument("--jobs", type=int, default=1, help="simulations run in parallel (processes)")

@@ -16,9 +16,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._validate import positive_int, positive_scalar
+from ._validate import finite_array, positive_int, positive_scalar
 from .rig import CameraRig, CameraState
-from .policy import MODES, ImprovedPolicy, cycle_inputs, forecast_steps
+from .policy import MODES, ImprovedPolicy, clairvoyant_policy, cycle_inputs, forecast_steps
 from .solve import Plan, braking_plan_accels, plan
 from .tracking import KalmanBank
 
@@ -85,6 +85,13 @@ class RecedingHorizon:
         Valid inequalities for pairs of looks one camera cannot both make (see :func:`build_milp`).
     mode : {"paper", "improved"}
         Observation policy (:mod:`camcoord_rs.policy`); ``policy`` tunes the improved one.
+    truth : callable, optional
+        ``truth(q)`` → (n, q, 3) true positions now (step 0) and over the next q − 1 steps, e.g.
+        :meth:`PaperWorld.future_positions <camcoord_rs.sim.world.PaperWorld.future_positions>`.
+        A diagnostic, the **clairvoyant** planner: it plans on these instead of the filters'
+        means, with the filters' uncertainty still setting the weights, and (improved mode)
+        without search points or σ-margins (:func:`~camcoord_rs.policy.clairvoyant_policy`).
+        What it tracks is what better estimates alone could give this planner on this rig.
     """
 
     def __init__(self, rig: CameraRig, bank: KalmanBank, dt, horizon: int = 30, execute: int = 15,
@@ -92,8 +99,11 @@ class RecedingHorizon:
                  threads: int | None = None, backend: str = "rust", solver: str = "highs", realtime: bool = False,
                  warm_start: bool | None = None, tighten: bool = True, mode: str = "paper",
                  policy: ImprovedPolicy | None = None, greedy: bool = True, neighbourhood: bool | None = False,
-                 pair_gap: int | None = None):
+                 pair_gap: int | None = None, truth=None):
         self.rig, self.bank = rig, bank
+        if truth is not None and not callable(truth):
+            raise TypeError(f"truth: must be callable (steps -> (n, steps, 3) positions), got {type(truth).__name__}")
+        self.truth = truth
         self.dt = positive_scalar("dt", dt)
         if abs(self.dt - bank.dt) > 1e-12 * self.dt:
             raise ValueError(f"dt: {self.dt} differs from the bank's dt {bank.dt}")
@@ -135,7 +145,11 @@ class RecedingHorizon:
         t0 = time.perf_counter()
         steps = forecast_steps(self.mode, self.horizon, self.policy)
         pos, pos_cov, lam = self.bank.forecast(steps, return_lambda_max=True)
-        inputs = cycle_inputs(self.mode, self.rig, pos, pos_cov, lam, self.execute, self.policy, self.bank.backend)
+        policy = self.policy
+        if self.truth is not None:
+            pos = finite_array("truth(steps)", self.truth(steps), pos.shape)
+            policy = clairvoyant_policy(policy)
+        inputs = cycle_inputs(self.mode, self.rig, pos, pos_cov, lam, self.execute, policy, self.bank.backend)
         self.last_targets = inputs.pop("targets")
         weights, pos = inputs.pop("weights"), inputs.pop("objects")
         model_options = dict(inputs, **{k: self.plan_options[k] for k in ("tighten", "backend", "pair_gap")})

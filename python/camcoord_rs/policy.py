@@ -40,7 +40,7 @@ Modes change only the planner; the simulated world is the same in every mode.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -269,6 +269,19 @@ def search_targets(rig: CameraRig, positions: np.ndarray, pos_cov: np.ndarray, l
         share=np.concatenate([share, np.full(6 * searched.size, q / (1.0 + 6.0 * q))]),
         searched=searched,
     )
+
+
+#: Fraction of the half view the clairvoyant planner keeps its looks inside the edge: solver
+#: tolerances (1e-7) would otherwise turn looks planned exactly on the edge into misses.
+CLAIRVOYANT_MARGIN = 0.05
+
+
+def clairvoyant_policy(policy: ImprovedPolicy | None) -> ImprovedPolicy:
+    """``policy`` for planning on true positions: nothing needs searching (``search_spread`` 0)
+    and no σ-margins (``margin_sigmas`` 0), only :data:`CLAIRVOYANT_MARGIN` of the half view."""
+    pol = policy or ImprovedPolicy()
+    return replace(pol, search_spread=0.0, margin_sigmas=0.0, min_margin_fraction=CLAIRVOYANT_MARGIN,
+                   max_margin_fraction=max(CLAIRVOYANT_MARGIN, pol.max_margin_fraction))
 
 
 def forecast_steps(mode: str, horizon: int, policy: ImprovedPolicy | None = None) -> int:

@@ -66,6 +66,7 @@ _SCHEMA: dict[str, tuple[str, type, Any, str]] = {
     "planner.tighten": ("tighten", bool, lambda v: isinstance(v, bool), "true or false"),
     "planner.greedy": ("greedy", bool, lambda v: isinstance(v, bool), "true or false"),
     "planner.neighbourhood": ("neighbourhood", str, lambda v: v in ("auto", "on", "off"), '"auto", "on" or "off"'),
+    "planner.clairvoyant": ("clairvoyant", bool, lambda v: isinstance(v, bool), "true or false"),
     "planner.pair_gap": ("pair_gap", int, lambda v: v >= -1, ">= -1 (-1 = no pair rows; d: pairs of looks up to d steps apart)"),
     "solver.name": ("solver", str, lambda v: v in SOLVERS, f"one of {SOLVERS}"),
     "solver.time_limit": ("time_limit", float, _positive, "> 0 (seconds per planning cycle)"),
@@ -112,6 +113,7 @@ class Scenario:
     greedy: bool = True
     neighbourhood: str = "off"
     pair_gap: int = -1
+    clairvoyant: bool = False
     policy: ImprovedPolicy = ImprovedPolicy()  # the improved mode's [planner] keys
     solver: str = "highs"
     time_limit: float = 10.0

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 
 from .._numpy.kalman import POSITION, transition
@@ -71,7 +73,24 @@ class PaperWorld:
         -------
         visible : (m, n) bool, in_view_any : (n,) bool, z : (n, 3) measured positions
         """
-        s = self.scenario
         visible = in_view(self.rig, camera_angles[:, None, :], self.positions[:, None, :])[:, :, 0]
-        z = self.positions + self.rng.normal(0.0, np.sqrt(s.meas_var), size=(self.n, 3))
+        z = self.positions + self._measurement_noise()
         return visible, visible.any(axis=0), z
+
+    def _measurement_noise(self) -> np.ndarray:
+        return self.rng.normal(0.0, np.sqrt(self.scenario.meas_var), size=(self.n, 3))
+
+    def future_positions(self, steps: int) -> np.ndarray:
+        """(n, steps, 3) true positions now (step 0) and after 1..steps−1 further steps, as the
+        closed loop (one :meth:`step` and one :meth:`observe` per step) will produce them; the
+        world is unchanged. A respawned object's rows continue with its replacement. For the
+        clairvoyant planner (``planner.clairvoyant``), a diagnostic."""
+        steps = positive_int("steps", steps)
+        ahead = copy.deepcopy(self)  # same generator state: the same draws, in the same order
+        out = np.empty((self.n, steps, 3))
+        out[:, 0] = self.positions
+        for k in range(1, steps):
+            ahead.step()
+            out[:, k] = ahead.positions
+            ahead._measurement_noise()  # observe's draw: the camera angles do not change it
+        return out
