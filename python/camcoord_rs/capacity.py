@@ -20,18 +20,17 @@ from .sim.metrics import TRACKED
 from .policy import MODES
 from .scenario import Scenario
 
-#: Rows of the study: the planner modes, and the clairvoyant improved mode (a diagnostic).
-CAPACITY_MODES = (*MODES, "clairvoyant")
+#: Rows of the study and the scenario settings each stands for: the planner modes, and the
+#: clairvoyant improved mode (a diagnostic).
+_ROW_SETTINGS = {**{mode: {"mode": mode} for mode in MODES}, "clairvoyant": {"mode": "improved", "clairvoyant": True}}
+CAPACITY_MODES = tuple(_ROW_SETTINGS)
 
 
 def _one(args) -> dict:
     from .experiment import simulate
 
     scenario, mode, n, seed, first = args
-    if mode == "clairvoyant":
-        sc = replace(scenario, mode="improved", clairvoyant=True, realtime=True)
-    else:
-        sc = replace(scenario, mode=mode, realtime=True)
+    sc = replace(scenario, realtime=True, **_ROW_SETTINGS[mode])
     run = simulate(sc, n, seed)
     lam = np.asarray(run.series["max_lambda_max"][first - 1:])
     walls = [c.wall_time for c in run.cycles]

@@ -92,7 +92,8 @@ class RecedingHorizon:
         means, with the filters' uncertainty still setting the weights, and (improved mode)
         without search points or σ-margins (:func:`~camcoord_rs.policy.clairvoyant_policy`);
         in the paper mode the looks stay where the paper puts them, on the view's edge, where
-        solver tolerances can turn one into a miss. What it tracks is what better estimates alone could give this planner on this rig.
+        solver tolerances can turn one into a miss. What it tracks is what better estimates
+        alone could give this planner on this rig.
     """
 
     def __init__(self, rig: CameraRig, bank: KalmanBank, dt, horizon: int = 30, execute: int = 15,
