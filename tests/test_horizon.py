@@ -188,7 +188,7 @@ def test_clairvoyant_controller_rejects_a_bad_truth():
     sc = Scenario()
     world = PaperWorld(sc, 3, seed=0)
     bank = cc.KalmanBank(world.states, np.tile(np.eye(9), (3, 1, 1)), sc.dt)
-    with pytest.raises(TypeError, match="truth"):
+    with pytest.raises(ValueError, match="truth: must be callable"):
         cc.RecedingHorizon(world.rig, bank, sc.dt, truth=np.zeros((3, 30, 3)))
     ctrl = cc.RecedingHorizon(world.rig, bank, sc.dt, truth=lambda q: np.zeros((3, q - 1, 3)))
     with pytest.raises(ValueError, match=r"truth\(steps\)"):

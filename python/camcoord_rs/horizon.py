@@ -104,7 +104,7 @@ class RecedingHorizon:
                  pair_gap: int | None = None, truth=None):
         self.rig, self.bank = rig, bank
         if truth is not None and not callable(truth):
-            raise TypeError(f"truth: must be callable (steps -> (n, steps, 3) positions), got {type(truth).__name__}")
+            raise ValueError(f"truth: must be callable (steps -> (n, steps, 3) positions), got {type(truth).__name__}")
         self.truth = truth
         self.dt = positive_scalar("dt", dt)
         if abs(self.dt - bank.dt) > 1e-12 * self.dt:
