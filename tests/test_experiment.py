@@ -154,4 +154,6 @@ def test_improved_realtime_run_exports_the_model_it_solved(tmp_path):
     h = highspy.Highs()
     h.setOptionValue("output_flag", False)
     h.readModel(str(tmp_path / "runs" / "n2_seed3_cycle0.mps"))
-    assert h.getLp().num_col_ == 6 * 2 * 30 + 3 * 2 * 30
+    # 6mp kinematic columns and (m + 1)p binaries per target; at cycle 0 both fresh objects (P0 = I,
+    # spawned near the cameras' nadir) are swept: each is its mean plus 2 x 2 sweep points
+    assert h.getLp().num_col_ == 6 * 2 * 30 + 3 * (2 * 5) * 30

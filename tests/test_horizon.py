@@ -173,7 +173,7 @@ def test_clairvoyant_controller_plans_on_the_truth_without_search_or_sigma_margi
     ctrl.replan()
     _, planned_on, _, options = ctrl.last_problem
     np.testing.assert_array_equal(planned_on, world.future_positions(sc.horizon))
-    assert ctrl.last_targets.searched.size == 0
+    assert ctrl.last_targets.searched.size == 0 and ctrl.last_targets.swept.size == 0
     half = 0.5 * world.rig.fov[:, None, None, :]
     np.testing.assert_allclose(options["look_margin"], CLAIRVOYANT_MARGIN * np.broadcast_to(half, options["look_margin"].shape))
     assert clairvoyant_policy(pol).late_weight == pol.late_weight  # the weighting is kept

@@ -5,7 +5,8 @@ import pytest
 
 import camcoord_rs as cc
 from camcoord_rs.policy import (ImprovedPolicy, _erf, angular_margin, cycle_inputs, executed_weights, forecast_steps,
-                                hit_probability, search_targets)
+                                hit_probability, search_targets, sweep_targets)
+from camcoord_rs.geometry import in_view, local_angles
 from checks import assert_plan_valid
 from scenarios import paper_rig
 
@@ -154,13 +155,73 @@ def test_hit_power_weighs_by_the_best_cameras_odds_and_spares_searched_objects()
     pos[1, :, 0], pos[2, :, 2] = 10.0, -5.0
     cov = np.tile(np.eye(3), (n, p, 1, 1)) * np.array([1e-4, 4.0, 1e8])[:, None, None, None]  # sure, unsure, lost
     lam = np.linalg.eigvalsh(cov)[..., -1]
-    base = cycle_inputs("improved", rig, pos, cov, lam, 3, ImprovedPolicy(), backend="numpy")
-    odds = cycle_inputs("improved", rig, pos, cov, lam, 3, ImprovedPolicy(hit_power=2.0), backend="numpy")
+    # no sweeps: the unsure object would be swept, and its sweep points would share its weight
+    base = cycle_inputs("improved", rig, pos, cov, lam, 3, ImprovedPolicy(sweep_step=0.0), backend="numpy")
+    odds = cycle_inputs("improved", rig, pos, cov, lam, 3, ImprovedPolicy(hit_power=2.0, sweep_step=0.0), backend="numpy")
     assert base["targets"].searched.tolist() == [2]
     P = hit_probability(rig, pos, lam)
     assert P[0].min() > 0.999 and 0.05 < P[1].max() < 0.95
     np.testing.assert_allclose(odds["weights"][:2], base["weights"][:2] * P[:2] ** 2)
     np.testing.assert_array_equal(odds["weights"][2:], base["weights"][2:])  # the lost one and its points
+
+
+def _near_nadir_case(p=30):
+    """One camera above the origin; object 0 1.5 m beside its nadir (σ = 0.5 m: azimuth σ 0.33 rad,
+    2.5 half views), object 1 40 m out (azimuth σ 0.01 rad), object 2 lost (σ = 1e4 m)."""
+    rig = one_camera_above_origin()
+    pos = np.tile(np.array([[1.5, 60.0, 0.0], [40.0, 70.0, 0.0], [0.0, 50.0, 5.0]])[:, None, :], (1, p, 1))
+    lam = np.tile(np.array([0.25, 0.25, 1e8])[:, None], (1, p))
+    cov = lam[..., None, None] * np.eye(3)
+    return rig, pos, cov, lam
+
+
+def test_sweep_points_turn_the_mean_about_the_cameras_vertical_axis():
+    rig, pos, cov, lam = _near_nadir_case()
+    searched = search_targets(rig, pos, cov, lam, 15, 1.5, 0.5, 4)
+    assert searched.searched.tolist() == [2]
+    t = sweep_targets(rig, searched, lam, 15, step=0.15, points=2, threshold=0.5)
+    assert t.swept.tolist() == [0]  # not the well-placed one, not the searched one
+    assert t.searched.tolist() == [2]
+    extra = slice(searched.positions.shape[0], None)
+    assert t.objects[extra].tolist() == [0] * 4
+    np.testing.assert_array_equal(t.positions[: searched.positions.shape[0]], searched.positions)
+    ang = local_angles(rig, t.positions, backend="numpy")[0]  # (targets, p, 2)
+    dist = np.linalg.norm(t.positions - rig.positions[0], axis=-1)
+    for point, offset in zip(t.positions[extra], [0.15, 0.3, -0.15, -0.3]):
+        k = np.flatnonzero((t.positions == point).all(axis=(1, 2)))[0]
+        np.testing.assert_allclose(ang[k, :, 0], ang[0, :, 0], atol=1e-12)  # same elevation
+        np.testing.assert_allclose(ang[k, :, 1] - ang[0, :, 1], offset, atol=1e-12)  # azimuth turned
+        np.testing.assert_allclose(dist[k], dist[0], rtol=1e-12)
+    # shares: the Gaussian density at each azimuth offset, σ = 0.5 / 1.5, summing to 1 with the mean
+    q = np.exp(-0.5 * (np.array([0.15, 0.3, 0.15, 0.3]) / (0.5 / 1.5)) ** 2)
+    np.testing.assert_allclose(t.share[extra], q / (1 + q.sum()))
+    assert t.share[0] == pytest.approx(1 / (1 + q.sum()))
+    assert t.share[1] == 1.0
+    # off, or above the threshold: nothing added
+    assert sweep_targets(rig, searched, lam, 15, step=0.0, points=2, threshold=0.5) is searched
+    assert sweep_targets(rig, searched, lam, 15, step=0.15, points=2, threshold=3.0) is searched
+
+
+def test_a_plan_with_sweep_points_covers_more_of_the_azimuth_uncertainty():
+    # the near-nadir object alone, at rest; the chance its true position (sampled from its
+    # Gaussian) is in view at some executed step, for the optimal plan with and without sweeps
+    rig, pos, cov, lam = _near_nadir_case()
+    pos, cov, lam = pos[:1], cov[:1], lam[:1]
+    state = cc.CameraState(np.zeros((1, 2)), np.zeros((1, 2)), np.zeros((1, 2)))
+    samples = pos[0, 0] + 0.5 * np.random.default_rng(0).standard_normal((4000, 3))
+    coverage = {}
+    for step in (0.15, 0.0):
+        inputs = cycle_inputs("improved", rig, pos, cov, lam, 15, ImprovedPolicy(sweep_step=step), backend="numpy")
+        assert inputs.pop("targets").swept.size == (1 if step else 0)
+        objects = inputs.pop("objects")
+        plan = cc.plan(rig, state, objects, inputs.pop("weights"), DT, time_limit=5.0, **inputs)
+        assert plan.status == "optimal"
+        assert_plan_valid(plan, rig, state, objects, DT)
+        seen = in_view(rig, plan.angles, np.repeat(samples[:, None, :], pos.shape[1], axis=1))[0]
+        coverage[step] = seen[:, 1:16].any(axis=1).mean()
+    # a look at the mean covers ±half a view of an azimuth σ of 2.5 half views (~30 %); the sweep
+    # across five points 0.15 rad apart covers about ±2σ
+    assert coverage[0.0] < 0.4 and coverage[0.15] > 0.8
 
 
 def test_improved_policy_rejects_bad_values():
@@ -169,7 +230,9 @@ def test_improved_policy_rejects_bad_values():
                            (dict(lookahead=-1), "lookahead"), (dict(search_spread=-1.0), "search_spread"),
                            (dict(search_threshold=0.0), "search_threshold"), (dict(max_searched=-1), "max_searched"),
                            (dict(min_margin_fraction=0.7), "min_margin_fraction"), (dict(weight_decay=1.0), "weight_decay"),
-                           (dict(hit_power=-0.5), "hit_power"), (dict(hit_power=np.inf), "hit_power")]:
+                           (dict(hit_power=-0.5), "hit_power"), (dict(hit_power=np.inf), "hit_power"),
+                           (dict(sweep_step=-0.1), "sweep_step"), (dict(sweep_step=np.nan), "sweep_step"),
+                           (dict(sweep_points=0), "sweep_points"), (dict(sweep_threshold=0.0), "sweep_threshold")]:
         with pytest.raises(ValueError, match=needle):
             ImprovedPolicy(**change)
 

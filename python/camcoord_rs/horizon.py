@@ -130,7 +130,7 @@ class RecedingHorizon:
         #: (state, positions, weights, model options) the latest plan was made from, e.g. to
         #: export its model with build_milp(rig, state, positions, weights, dt, **options)
         self.last_problem: tuple | None = None
-        #: the latest cycle's targets (objects, then search points in the improved mode)
+        #: the latest cycle's targets (objects, then search and sweep points in the improved mode)
         self.last_targets = None
         self.cycles: list[CycleRecord] = []
         self.steps_done = 0

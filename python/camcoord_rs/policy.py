@@ -33,14 +33,24 @@ allowed up to the edge of the view. ``improved`` changes only what the planner a
   standard deviations along the principal axes of its position covariance become targets of
   their own, each paying its share of the object's weight (the Gaussian mass it stands for), so
   the plan sweeps the cameras across the region. At most ``max_searched`` objects (the most
-  uncertain) are searched per cycle.
+  uncertain) are searched per cycle;
+* **azimuth sweeps** — under a camera looking down, the azimuth of an object near its nadir is
+  far less certain than its elevation (σ / r, r the horizontal distance), and a look at its mean
+  misses it sideways (measured: a third of such looks within 5 m horizontally). An object whose
+  azimuth standard deviation from some camera exceeds ``sweep_threshold`` of the half view (and
+  that is not searched) also gets ``sweep_points`` targets on either side of its mean, its
+  predicted positions turned about that camera's vertical axis by multiples of ``sweep_step``
+  radians, sharing its weight by the Gaussian mass in azimuth they stand for: a camera that
+  sweeps across the arc in consecutive steps (views overlapping when ``sweep_step`` is under the
+  full view) earns the object's whole weight, and covers several times the azimuth a single
+  look does. From every other camera the points lie within a fraction of a view of the mean.
 
 Modes change only the planner; the simulated world is the same in every mode.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -85,6 +95,12 @@ class ImprovedPolicy:
     hit_power : float >= 0
         Looks at an object not searched weigh P^hit_power more, P the chance that a look at its
         predicted mean sees it (:func:`hit_probability`); 0 = off.
+    sweep_step : float >= 0 (rad; 0 = no sweeps); sweep_points : int >= 1
+        Objects not searched whose azimuth std dev from some camera exceeds sweep_threshold of
+        the half view get sweep_points targets on either side, turned by multiples of
+        sweep_step about that camera's vertical axis (:func:`sweep_targets`) ...
+    sweep_threshold : float > 0
+        ... (fraction of the half view).
     """
 
     late_weight: float = 0.6
@@ -102,6 +118,9 @@ class ImprovedPolicy:
     search_threshold: float = 0.5
     max_searched: int = 4
     hit_power: float = 0.0
+    sweep_step: float = 0.15
+    sweep_points: int = 2
+    sweep_threshold: float = 0.5
 
     def __post_init__(self):
         if not 0 < self.late_weight <= 1:
@@ -135,6 +154,12 @@ class ImprovedPolicy:
             raise ValueError(f"max_searched: must be >= 0, got {self.max_searched}")
         if not (np.isfinite(self.hit_power) and self.hit_power >= 0):
             raise ValueError(f"hit_power: must be finite and >= 0 (0 = off), got {self.hit_power}")
+        if not (np.isfinite(self.sweep_step) and self.sweep_step >= 0):
+            raise ValueError(f"sweep_step: must be finite and >= 0 (0 = no sweeps), got {self.sweep_step}")
+        if self.sweep_points < 1:
+            raise ValueError(f"sweep_points: must be >= 1, got {self.sweep_points}")
+        if not (np.isfinite(self.sweep_threshold) and self.sweep_threshold > 0):
+            raise ValueError(f"sweep_threshold: must be finite and > 0, got {self.sweep_threshold}")
 
 
 def executed_weights(lam: np.ndarray, execute: int, late_weight: float, cap: float = np.inf,
@@ -206,25 +231,28 @@ def hit_probability(rig: CameraRig, positions: np.ndarray, lam: np.ndarray, came
 @dataclass(frozen=True)
 class SearchTargets:
     """Targets of one cycle: the n objects' predicted means, then six search points for each
-    searched (lost) object.
+    searched (lost) object, then 2S sweep points for each swept object (:func:`sweep_targets`).
 
     Attributes
     ----------
-    positions : (n + 6L, p, 3) array
+    positions : (T, p, 3) array, T = n + 6L + 2S·W
         Target positions over the planning steps (world units).
-    objects : (n + 6L,) int array
+    objects : (T,) int array
         The object each target belongs to (the first n are the objects themselves).
-    share : (n + 6L,) float array
-        Fraction of the object's weight each target pays: 1 for an object that is not searched,
-        the Gaussian mass each point stands for (summing to 1 over an object) otherwise.
+    share : (T,) float array
+        Fraction of the object's weight each target pays: 1 for an object neither searched nor
+        swept, the Gaussian mass each point stands for (summing to 1 over an object) otherwise.
     searched : (L,) int array
         The searched objects.
+    swept : (W,) int array
+        The swept objects (none searched).
     """
 
     positions: np.ndarray
     objects: np.ndarray
     share: np.ndarray
     searched: np.ndarray
+    swept: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
 
     @classmethod
     def plain(cls, positions: np.ndarray) -> "SearchTargets":
@@ -271,6 +299,52 @@ def search_targets(rig: CameraRig, positions: np.ndarray, pos_cov: np.ndarray, l
     )
 
 
+def sweep_targets(rig: CameraRig, targets: SearchTargets, lam: np.ndarray, execute: int, step: float, points: int,
+                  threshold: float, camera_positions=None) -> SearchTargets:
+    """``targets`` plus sweep points for the objects whose azimuth a single look would miss.
+
+    An object that ``targets`` does not search is swept when its azimuth standard deviation
+    (:func:`angular_sigma`) from the camera where it is largest, at the middle executed step,
+    exceeds ``threshold`` of that camera's azimuth half view. Its ``points`` points on either side
+    are its predicted positions turned about that camera's vertical axis (through the camera, at
+    every step) by ±s·``step`` rad, s = 1..points: the same elevation and distance from that
+    camera, the azimuth shifted. Mean and points share the object's weight in proportion to the
+    Gaussian density at their azimuth offset, exp(−(s·step)² / 2σ²).
+    """
+    n, p = lam.shape
+    if n == 0 or step <= 0:
+        return targets
+    positions = targets.positions[:n]
+    ref = min(max(execute // 2, 0), p - 1)
+    azimuth_sigma = angular_sigma(rig, positions, lam, camera_positions)[:, :, ref, 1]  # (m, n)
+    cam = azimuth_sigma.argmax(axis=0)
+    sigma = azimuth_sigma[cam, np.arange(n)]
+    swept = np.flatnonzero(sigma > threshold * 0.5 * rig.fov[cam, 1])
+    swept = np.setdiff1d(swept, targets.searched)
+    if swept.size == 0:
+        return targets
+    centre = rig.camera_positions(p, camera_positions)[cam[swept]]  # (W, p, 3)
+    d = positions[swept] - centre
+    offsets = step * np.arange(1, points + 1)
+    angles = np.concatenate([offsets, -offsets])  # (2S,)
+    cos, sin = np.cos(angles)[None, :, None], np.sin(angles)[None, :, None]
+    turned = np.stack([cos * d[:, None, :, 0] - sin * d[:, None, :, 2],
+                       np.broadcast_to(d[:, None, :, 1], (swept.size, angles.size, p)),
+                       sin * d[:, None, :, 0] + cos * d[:, None, :, 2]], axis=-1)  # (W, 2S, p, 3)
+    points_xyz = (centre[:, None] + turned).reshape(-1, p, 3)
+    density = np.exp(-0.5 * (angles[None, :] / sigma[swept, None]) ** 2)  # (W, 2S)
+    total = 1.0 + density.sum(axis=1)
+    share = targets.share.copy()
+    share[swept] = 1.0 / total
+    return SearchTargets(
+        positions=np.concatenate([targets.positions, points_xyz], axis=0),
+        objects=np.concatenate([targets.objects, np.repeat(swept, angles.size)]),
+        share=np.concatenate([share, (density / total[:, None]).ravel()]),
+        searched=targets.searched,
+        swept=swept,
+    )
+
+
 #: Fraction of the half view the clairvoyant planner keeps its looks inside the edge: solver
 #: tolerances (1e-7) would otherwise turn looks planned exactly on the edge into misses.
 CLAIRVOYANT_MARGIN = 0.05
@@ -278,9 +352,10 @@ CLAIRVOYANT_MARGIN = 0.05
 
 def clairvoyant_policy(policy: ImprovedPolicy | None) -> ImprovedPolicy:
     """``policy`` for planning on true positions: nothing needs searching (``search_spread`` 0)
-    and no σ-margins (``margin_sigmas`` 0), only :data:`CLAIRVOYANT_MARGIN` of the half view."""
+    or sweeping (``sweep_step`` 0), and no σ-margins (``margin_sigmas`` 0), only
+    :data:`CLAIRVOYANT_MARGIN` of the half view."""
     pol = policy or ImprovedPolicy()
-    return replace(pol, search_spread=0.0, margin_sigmas=0.0, min_margin_fraction=CLAIRVOYANT_MARGIN,
+    return replace(pol, search_spread=0.0, sweep_step=0.0, margin_sigmas=0.0, min_margin_fraction=CLAIRVOYANT_MARGIN,
                    max_margin_fraction=max(CLAIRVOYANT_MARGIN, pol.max_margin_fraction))
 
 
@@ -293,7 +368,7 @@ def forecast_steps(mode: str, horizon: int, policy: ImprovedPolicy | None = None
 def cycle_inputs(mode: str, rig: CameraRig, positions, pos_cov, lam, execute: int,
                  policy: ImprovedPolicy | None = None, backend: str = "rust") -> dict:
     """Keyword arguments for :func:`camcoord_rs.plan`: ``objects`` (the targets: the predicted
-    means, plus search points in the improved mode), ``weights`` and, in the improved mode,
+    means, plus search and sweep points in the improved mode), ``weights`` and, in the improved mode,
     ``look_margin``, ``max_looks`` and ``look_decay``; and ``targets`` (a :class:`SearchTargets`, not for plan).
 
     ``positions`` (n, q, 3), ``pos_cov`` (n, q, 3, 3) and ``lam`` (n, q) come from a forecast
@@ -313,6 +388,7 @@ def cycle_inputs(mode: str, rig: CameraRig, positions, pos_cov, lam, execute: in
     n = positions.shape[0]
     targets = search_targets(rig, positions, pos_cov, lam, execute, pol.search_spread, pol.search_threshold,
                              pol.max_searched)
+    targets = sweep_targets(rig, targets, lam, execute, pol.sweep_step, pol.sweep_points, pol.sweep_threshold)
     weights = executed_weights(lam_ahead, execute, pol.late_weight, pol.weight_cap, pol.weight_curve,
                                pol.weight_scale, pol.weight_decay)
     if pol.hit_power > 0:
@@ -321,7 +397,8 @@ def cycle_inputs(mode: str, rig: CameraRig, positions, pos_cov, lam, execute: in
         weights[plain] *= hit_probability(rig, positions[plain], lam[plain]) ** pol.hit_power
     margin = angular_margin(rig, positions, lam, pol.margin_sigmas, pol.max_margin_fraction,
                             min_fraction=pol.min_margin_fraction)
-    # A searched object's points cover its uncertainty: no margin on them or on its mean.
+    # A searched object's points cover its uncertainty: no margin on them or on its mean. Sweep
+    # points cover the azimuth of theirs: no margin on them either (the mean keeps its own).
     margin[:, targets.searched] = 0.0
     margin = np.concatenate([margin, np.zeros((rig.m, targets.objects.size - n) + margin.shape[2:])], axis=1)
     return {
