@@ -142,6 +142,26 @@ def test_capacity_study_runs_the_clairvoyant_bound(tmp_path):
         run_capacity(Scenario(steps=20), [2], [0], modes=("oracle",), first=10)
 
 
+def test_capacity_rows_plan_as_their_label_says(monkeypatch):
+    # a scenario asking for the clairvoyant planner must not turn the paper/improved rows into it
+    import types
+
+    import camcoord_rs.experiment as experiment
+
+    got = []
+
+    def fake_simulate(scenario, n, seed):
+        got.append((scenario.mode, scenario.clairvoyant, scenario.realtime))
+        cycle = types.SimpleNamespace(wall_time=0.1, source="greedy")
+        return types.SimpleNamespace(series={"max_lambda_max": [1.0] * 20, "tracked_share": [1.0] * 20}, cycles=[cycle])
+
+    monkeypatch.setattr(experiment, "simulate", fake_simulate)
+    rows = run_capacity(Scenario(steps=20, clairvoyant=True), [2], [0], modes=("paper", "improved", "clairvoyant"),
+                        first=10)
+    assert [r["mode"] for r in rows] == ["paper", "improved", "clairvoyant"]
+    assert got == [("paper", False, True), ("improved", False, True), ("improved", True, True)]
+
+
 def test_improved_realtime_run_exports_the_model_it_solved(tmp_path):
     assert main(["experiment", "--mode", "improved", "--realtime", "--objects", "2", "--steps", "16", "--seed", "3",
                  "--out", str(tmp_path), "--quiet", "--no-figures", "--export-mps", "0"]) == 0

@@ -20,9 +20,11 @@ from .sim.metrics import TRACKED
 from .policy import MODES
 from .scenario import Scenario
 
-#: Rows of the study and the scenario settings each stands for: the planner modes, and the
-#: clairvoyant improved mode (a diagnostic).
-_ROW_SETTINGS = {**{mode: {"mode": mode} for mode in MODES}, "clairvoyant": {"mode": "improved", "clairvoyant": True}}
+#: Rows of the study and the scenario settings each stands for: the planner modes (planning on
+#: the filters, even when the scenario says ``planner.clairvoyant``: a row is what its label
+#: says), and the clairvoyant improved mode (a diagnostic).
+_ROW_SETTINGS = {**{mode: {"mode": mode, "clairvoyant": False} for mode in MODES},
+                 "clairvoyant": {"mode": "improved", "clairvoyant": True}}
 CAPACITY_MODES = tuple(_ROW_SETTINGS)
 
 
