@@ -308,6 +308,17 @@ atexit.register(_solver_threads.stop_all)
 os.register_at_fork(after_in_child=_solver_threads.forget)
 
 
+def _subscribe(h, channels, callback) -> bool:
+    """Subscribe ``callback`` to the HiGHS callback ``channels`` (attribute names of ``h``);
+    False when this highspy has no such callbacks (the caller then does without)."""
+    try:
+        for name in channels:
+            getattr(h, name).subscribe(callback)
+    except Exception:  # noqa: BLE001 - older highspy: no callback API
+        return False
+    return True
+
+
 def _run_by(h, threads: int, deadline: float) -> str | None:
     """Run ``h`` on a solver thread (``h.run`` releases the GIL) and wait for it until ``deadline``
     (``time.perf_counter`` seconds). None when it finished; ``"deadline"`` when it is still
@@ -325,11 +336,8 @@ def _run_by(h, threads: int, deadline: float) -> str | None:
         if stop.is_set():
             event.interrupt()
 
-    try:
-        for channel in (h.cbSimplexInterrupt, h.cbIpmInterrupt, h.cbMipInterrupt):
-            channel.subscribe(interrupt)
-    except Exception:  # no callbacks: a dropped solve then runs on until HiGHS looks at its clock
-        pass
+    # without callbacks a dropped solve runs on until HiGHS looks at its clock
+    _subscribe(h, ("cbSimplexInterrupt", "cbIpmInterrupt", "cbMipInterrupt"), interrupt)
 
     def solve():
         try:
@@ -385,10 +393,7 @@ def _solve_highs(model, time_limit, mip_rel_gap, threads, random_seed, options, 
         latest[:] = [(float(out.objective_function_value), np.array(out.mip_solution, dtype=np.float64),
                       float(out.mip_dual_bound))]
 
-    try:
-        h.cbMipImprovingSolution.subscribe(improved)
-    except Exception:  # no callbacks: a dropped solve then returns nothing
-        pass
+    _subscribe(h, ("cbMipImprovingSolution",), improved)  # without callbacks a dropped solve returns nothing
     failed = _run_by(h, count, t0 + float(time_limit) + DEADLINE_GRACE)
     if failed == "deadline" and latest:
         objective, x, bound = latest[0]
