@@ -308,15 +308,14 @@ atexit.register(_solver_threads.stop_all)
 os.register_at_fork(after_in_child=_solver_threads.forget)
 
 
-def _subscribe(h, channels, callback) -> bool:
-    """Subscribe ``callback`` to the HiGHS callback ``channels`` (attribute names of ``h``);
-    False when this highspy has no such callbacks (the caller then does without)."""
+def _subscribe(h, channels, callback) -> None:
+    """Subscribe ``callback`` to the HiGHS callback ``channels`` (attribute names of ``h``); a
+    highspy without such callbacks is left as it is (the caller then does without)."""
     try:
         for name in channels:
             getattr(h, name).subscribe(callback)
     except Exception:  # noqa: BLE001 - older highspy: no callback API
-        return False
-    return True
+        pass
 
 
 def _run_by(h, threads: int, deadline: float) -> str | None:
