@@ -200,6 +200,12 @@ def test_sweep_points_turn_the_mean_about_the_cameras_vertical_axis():
     # off, or above the threshold: nothing added
     assert sweep_targets(rig, searched, lam, 15, step=0.0, points=2, threshold=0.5) is searched
     assert sweep_targets(rig, searched, lam, 15, step=0.15, points=2, threshold=3.0) is searched
+    for kwargs, needle in [(dict(step=np.nan), "step"), (dict(step=-0.1), "step"), (dict(points=0), "points"),
+                           (dict(threshold=0.0), "threshold")]:
+        with pytest.raises(ValueError, match=needle):
+            sweep_targets(rig, searched, lam, 15, **{**dict(step=0.15, points=2, threshold=0.5), **kwargs})
+    with pytest.raises(ValueError, match="lam"):
+        sweep_targets(rig, searched, lam[:, :5], 15, step=0.15, points=2, threshold=0.5)
 
 
 def test_a_plan_with_sweep_points_covers_more_of_the_azimuth_uncertainty():

@@ -54,7 +54,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ._validate import finite_array
+from ._validate import finite_array, positive_int, positive_scalar
 from .rig import CameraRig
 from .tracking import paper_weights
 
@@ -261,6 +261,11 @@ class SearchTargets:
         return cls(positions, np.arange(n), np.ones(n), np.zeros(0, dtype=np.int64))
 
 
+def _middle_executed_step(execute: int, p: int) -> int:
+    """The step at which search and sweeps judge an object's uncertainty: the middle executed one."""
+    return min(max(execute // 2, 0), p - 1)
+
+
 def search_targets(rig: CameraRig, positions: np.ndarray, pos_cov: np.ndarray, lam: np.ndarray, execute: int,
                    spread: float, threshold: float, max_searched: int, camera_positions=None) -> SearchTargets:
     """Search points covering the uncertainty regions of the objects a look at the mean would miss.
@@ -274,7 +279,7 @@ def search_targets(rig: CameraRig, positions: np.ndarray, pos_cov: np.ndarray, l
     n, p = lam.shape
     if n == 0 or spread <= 0 or max_searched <= 0:
         return SearchTargets.plain(positions)
-    ref = min(max(execute // 2, 0), p - 1)
+    ref = _middle_executed_step(execute, p)
     cams = rig.camera_positions(p, camera_positions)
     dist = np.linalg.norm(positions[None, :, ref, :] - cams[:, None, ref, :], axis=-1).min(axis=0)
     sigma = np.sqrt(np.maximum(lam[:, ref], 0.0)) / np.maximum(dist, 1e-9)
@@ -311,11 +316,18 @@ def sweep_targets(rig: CameraRig, targets: SearchTargets, lam: np.ndarray, execu
     camera, the azimuth shifted. Mean and points share the object's weight in proportion to the
     Gaussian density at their azimuth offset, exp(−(s·step)² / 2σ²).
     """
+    if not (np.isfinite(step) and step >= 0):
+        raise ValueError(f"step: must be finite and >= 0 (0 = no sweeps), got {step}")
+    points = positive_int("points", points)
+    threshold = positive_scalar("threshold", threshold)
+    lam = finite_array("lam", lam, (None, targets.positions.shape[1]))
     n, p = lam.shape
+    if n > targets.positions.shape[0]:
+        raise ValueError(f"lam: {n} objects, but targets has only {targets.positions.shape[0]} targets")
     if n == 0 or step <= 0:
         return targets
     positions = targets.positions[:n]
-    ref = min(max(execute // 2, 0), p - 1)
+    ref = _middle_executed_step(execute, p)
     azimuth_sigma = angular_sigma(rig, positions, lam, camera_positions)[:, :, ref, 1]  # (m, n)
     cam = azimuth_sigma.argmax(axis=0)
     sigma = azimuth_sigma[cam, np.arange(n)]
