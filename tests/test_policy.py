@@ -208,6 +208,25 @@ def test_sweep_points_turn_the_mean_about_the_cameras_vertical_axis():
         sweep_targets(rig, searched, lam[:, :5], 15, step=0.15, points=2, threshold=0.5)
 
 
+def test_search_targets_rejects_bad_arguments_by_name():
+    rig, pos, cov, lam = _near_nadir_case()
+    good = dict(spread=1.5, threshold=0.5, max_searched=4)
+    assert search_targets(rig, pos, cov, lam, 15, **good).searched.tolist() == [2]
+    # zero spread or zero objects searched: off, the plain targets
+    for off in (dict(spread=0.0), dict(max_searched=0)):
+        t = search_targets(rig, pos, cov, lam, 15, **{**good, **off})
+        assert t.searched.size == 0 and t.positions.shape == pos.shape
+    for kwargs, needle in [(dict(spread=-1.0), "spread"), (dict(spread=np.inf), "spread"),
+                           (dict(threshold=0.0), "threshold"), (dict(threshold=np.nan), "threshold"),
+                           (dict(max_searched=-1), "max_searched"), (dict(max_searched=2.5), "max_searched")]:
+        with pytest.raises(ValueError, match=needle):
+            search_targets(rig, pos, cov, lam, 15, **{**good, **kwargs})
+    for args, needle in [((pos, cov, lam[:, :5]), "lam"), ((pos, cov[:2], lam), "pos_cov"),
+                         ((pos[..., :2], cov, lam), "positions")]:
+        with pytest.raises(ValueError, match=needle):
+            search_targets(rig, *args, 15, **good)
+
+
 def test_a_plan_with_sweep_points_covers_more_of_the_azimuth_uncertainty():
     # the near-nadir object alone, at rest; the chance its true position (sampled from its
     # Gaussian) is in view at some executed step, for the optimal plan with and without sweeps

@@ -274,10 +274,18 @@ def search_targets(rig: CameraRig, positions: np.ndarray, pos_cov: np.ndarray, l
     step, exceeds ``threshold`` of the smallest half view; the ``max_searched`` most uncertain
     such objects are. Their points sit at ±``spread`` standard deviations along the principal
     axes of the position covariance (axes fixed at the middle executed step, so the points move
-    smoothly; extent per step from that step's covariance).
+    smoothly; extent per step from that step's covariance). ``spread`` 0 or ``max_searched`` 0
+    turns the search off.
     """
-    n, p = lam.shape
-    if n == 0 or spread <= 0 or max_searched <= 0:
+    if not (np.isfinite(spread) and spread >= 0):
+        raise ValueError(f"spread: must be finite and >= 0 (0 = no search), got {spread}")
+    threshold = positive_scalar("threshold", threshold)
+    max_searched = positive_int("max_searched", max_searched, minimum=0)
+    positions = finite_array("positions", positions, (None, None, 3))
+    n, p = positions.shape[:2]
+    lam = finite_array("lam", lam, (n, p))
+    pos_cov = finite_array("pos_cov", pos_cov, (n, p, 3, 3))
+    if n == 0 or spread == 0 or max_searched == 0:
         return SearchTargets.plain(positions)
     ref = _middle_executed_step(execute, p)
     cams = rig.camera_positions(p, camera_positions)
