@@ -128,8 +128,12 @@ def test_capacity_study_writes_figure_table_and_json(tmp_path, capsys):
         # every object tracked at a step makes that step's share 1: the object share is never lower
         assert r["tracked_steps"] <= r["tracked_objects"] <= 1
         assert r["max_cycle_wall_time"] < 3 * 0.3  # the realtime budget, not the 10 s limit (noise allowed)
+        # 32 steps, cycles of 15 from step 1: only steps 16-30 lie wholly in the window 10-32
+        assert r["revisit_period"] == 67 and r["visits_needed_per_cycle"] == pytest.approx(15 * r["objects"] / 67)
+        assert 0 <= r["visits_per_cycle"] <= r["objects"]
     assert (tmp_path / "capacity.png").read_bytes()[:4] == b"\x89PNG"
-    assert "| 3 |" in (tmp_path / "capacity.md").read_text()
+    text = (tmp_path / "capacity.md").read_text()
+    assert "| 3 |" in text and "once every 67 steps" in text and "| 3 | 0.67 |" in text
 
 
 def test_capacity_study_runs_the_clairvoyant_bound(tmp_path):
@@ -153,13 +157,37 @@ def test_capacity_rows_plan_as_their_label_says(monkeypatch):
     def fake_simulate(scenario, n, seed):
         got.append((scenario.mode, scenario.clairvoyant, scenario.realtime))
         cycle = types.SimpleNamespace(wall_time=0.1, source="greedy")
-        return types.SimpleNamespace(series={"max_lambda_max": [1.0] * 20, "tracked_share": [1.0] * 20}, cycles=[cycle])
+        never = np.zeros((20, n), dtype=bool)
+        return types.SimpleNamespace(series={"max_lambda_max": [1.0] * 20, "tracked_share": [1.0] * 20}, cycles=[cycle],
+                                     trajectory={"observed": never, "respawned": never})
 
     monkeypatch.setattr(experiment, "simulate", fake_simulate)
     rows = run_capacity(Scenario(steps=20, clairvoyant=True), [2], [0], modes=("paper", "improved", "clairvoyant"),
                         first=10)
     assert [r["mode"] for r in rows] == ["paper", "improved", "clairvoyant"]
     assert got == [("paper", False, True), ("improved", False, True), ("improved", True, True)]
+
+
+def test_visit_statistics_count_distinct_objects_per_cycle_and_gaps_within_one_life():
+    from camcoord_rs.capacity import visit_statistics
+
+    observed = np.zeros((12, 2), dtype=bool)
+    respawned = np.zeros((12, 2), dtype=bool)
+    observed[[1, 4, 8, 11], 0] = True  # steps 2, 5, 9, 12
+    observed[[3, 5, 10], 1] = True  # steps 4, 6, 11 ...
+    respawned[7, 1] = True  # ... and object 1 lands at step 8: the sighting at 11 is a new object's
+    out = visit_statistics(observed, respawned, execute=3, first=4)
+    # cycles 4-6, 7-9, 10-12 see 2, 1 and 2 distinct objects (step 2 lies before the window)
+    assert out["visits_per_cycle"] == pytest.approx(5 / 3)
+    # gaps 5->9, 9->12 and 4->6; not 6->11 across the respawn, not 2->5 from before the window
+    assert out["sighting_gap_p90"] == pytest.approx(np.percentile([4, 3, 2], 90))
+    # nothing seen twice, no whole cycle in the window: no statistic rather than a made-up one
+    assert visit_statistics(observed[:5], respawned[:5], execute=3, first=4) == {"visits_per_cycle": None,
+                                                                                 "sighting_gap_p90": None}
+    with pytest.raises(ValueError, match="observed, respawned"):
+        visit_statistics(observed, respawned[:, :1], execute=3)
+    with pytest.raises(ValueError, match="execute, first"):
+        visit_statistics(observed, respawned, execute=0)
 
 
 def test_improved_realtime_run_exports_the_model_it_solved(tmp_path):

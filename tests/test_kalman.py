@@ -83,3 +83,39 @@ def test_paper_weights_follow_eq_41():
     pc[:, :-1] = np.eye(3)
     w = cc.paper_weights(pc)
     np.testing.assert_allclose(w, [[12.0, 9.0, 6.0, 3.0], [2.0, 1.5, 1.0, 0.5]])
+
+
+def _filterpy_peak(period: int, steps: int = 4000) -> float:
+    """Peak a-priori λ_max of a filterpy filter seen once every ``period`` steps, over the last
+    two periods of a long run from P0 = I (an independent check of revisit_period)."""
+    kf = filterpy_filter(np.zeros(9), np.eye(9))
+    peaks = []
+    for t in range(1, steps + 1):
+        kf.predict()
+        if t > steps - 2 * period:
+            peaks.append(np.linalg.eigvalsh(kf.P[np.ix_([0, 3, 6], [0, 3, 6])])[-1])
+        if t % period == 0:
+            kf.update(np.zeros(3))
+    return max(peaks)
+
+
+def test_revisit_period_is_the_longest_period_filterpy_keeps_tracked():
+    period = cc.revisit_period(DT, Q_VAR, R_VAR, threshold=10.0)
+    assert period == 67  # the paper scenario's filter (docs/tracking.md)
+    assert _filterpy_peak(period) <= 10.0 < _filterpy_peak(period + 1)
+    # the default threshold is the tracking threshold of the capacity study
+    assert cc.revisit_period(DT, Q_VAR, R_VAR) == period
+
+
+def test_revisit_period_shrinks_with_noise_and_grows_with_the_threshold():
+    base = cc.revisit_period(DT, Q_VAR, R_VAR, threshold=10.0)
+    assert cc.revisit_period(DT, 10 * Q_VAR, R_VAR, threshold=10.0) < base
+    assert cc.revisit_period(DT, Q_VAR, R_VAR, threshold=100.0) > base
+    # below the filter's floor (seen every step) nothing keeps it; the search stops at max_period
+    assert cc.revisit_period(DT, Q_VAR, R_VAR, threshold=1e-6) == 0
+    assert cc.revisit_period(DT, Q_VAR, R_VAR, threshold=1e9, max_period=50) == 50
+    for kwargs, needle in [(dict(dt=0.0), "dt"), (dict(accel_noise_var=-1.0), "accel_noise_var"),
+                           (dict(meas_var=np.nan), "meas_var"), (dict(threshold=0.0), "threshold"),
+                           (dict(max_period=0), "max_period")]:
+        with pytest.raises(ValueError, match=needle):
+            cc.revisit_period(**{**dict(dt=DT, accel_noise_var=Q_VAR, meas_var=R_VAR), **kwargs})

@@ -13,7 +13,7 @@ from .milp import MilpModel, build_milp, reachable_angles
 from .rig import CameraRig, CameraState
 from .solve import (Plan, Problem, braking_plan_accels, integrate, kinematic_violation, plan, plan_batch, plan_value,
                     solve_model)
-from .tracking import KalmanBank, lambda_max, paper_weights
+from .tracking import KalmanBank, lambda_max, paper_weights, revisit_period
 
 __version__ = "0.1.0"
 
@@ -38,6 +38,7 @@ __all__ = [
     "plan_batch",
     "plan_value",
     "reachable_angles",
+    "revisit_period",
     "solve_model",
     "unwrap_azimuth",
 ]

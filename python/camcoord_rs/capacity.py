@@ -5,6 +5,11 @@ Optionally also ``"clairvoyant"``: the improved mode planning on the true future
 
 Tracking metric: the 95th percentile over steps ``first``..``steps`` of metric (52), max λ_max(P);
 an object count is tracked for a seed when it is ≤ 10 (:data:`TRACKED`).
+
+Beside it, why: how many distinct objects the cameras see per planning cycle, against the
+number they must see to keep every object tracked (:func:`~camcoord_rs.tracking.revisit_period`:
+each object at least once every G steps, so n objects need e·n/G per cycle of e steps), and how
+far apart the sightings of an object are (:func:`visit_statistics`).
 """
 
 from __future__ import annotations
@@ -19,6 +24,7 @@ import numpy as np
 from .sim.metrics import TRACKED
 from .policy import MODES
 from .scenario import Scenario
+from .tracking import revisit_period
 
 #: Rows of the study and the scenario settings each stands for: the planner modes (planning on
 #: the filters, even when the scenario says ``planner.clairvoyant``: a row is what its label
@@ -26,6 +32,47 @@ from .scenario import Scenario
 _ROW_SETTINGS = {**{mode: {"mode": mode, "clairvoyant": False} for mode in MODES},
                  "clairvoyant": {"mode": "improved", "clairvoyant": True}}
 CAPACITY_MODES = tuple(_ROW_SETTINGS)
+
+
+def visit_statistics(observed, respawned, execute: int, first: int = 1) -> dict:
+    """How often a run saw its objects, over steps ``first``.. (1-based) of its trajectory.
+
+    Parameters
+    ----------
+    observed, respawned : (steps, n) bool arrays
+        Which objects some camera saw at each step, and which landed and were replaced by a new
+        object (``RunResult.trajectory``).
+    execute : int
+        Steps per planning cycle e; cycles start at steps 1, e + 1, 2e + 1, ...
+
+    Returns
+    -------
+    dict
+        ``visits_per_cycle``: distinct objects seen per planning cycle, mean over the cycles
+        that lie wholly in the window (None if none does); ``sighting_gap_p90``: 90th percentile,
+        over every object, of the steps between consecutive sightings of the same object (not
+        across a respawn; None without two such sightings).
+    """
+    obs = np.asarray(observed, dtype=bool)
+    resp = np.asarray(respawned, dtype=bool)
+    if obs.ndim != 2 or resp.shape != obs.shape:
+        raise ValueError(f"observed, respawned: need two (steps, n) arrays of one shape, got {obs.shape} and "
+                         f"{resp.shape}")
+    execute = int(execute)
+    if execute < 1 or not 1 <= first <= max(obs.shape[0], 1):
+        raise ValueError(f"execute, first: need execute >= 1 and 1 <= first <= steps, got {execute}, {first}")
+    steps, n = obs.shape
+    c0, c1 = -(-(first - 1) // execute), steps // execute  # cycles wholly inside the window
+    visits = None
+    if c1 > c0:
+        per_cycle = obs[c0 * execute:c1 * execute].reshape(c1 - c0, execute, n).any(axis=1).sum(axis=1)
+        visits = float(per_cycle.mean())
+    window, lives = obs[first - 1:], np.cumsum(resp[first - 1:], axis=0)  # lives: which object occupies slot j
+    j, t = np.nonzero(window.T)  # sightings, object by object, in time order
+    same = (j[1:] == j[:-1]) & (lives[t[1:], j[1:]] == lives[t[:-1], j[:-1]])
+    gaps = (t[1:] - t[:-1])[same]
+    return {"visits_per_cycle": visits,
+            "sighting_gap_p90": float(np.percentile(gaps, 90)) if gaps.size else None}
 
 
 def _one(args) -> dict:
@@ -36,10 +83,14 @@ def _one(args) -> dict:
     run = simulate(sc, n, seed)
     lam = np.asarray(run.series["max_lambda_max"][first - 1:])
     walls = [c.wall_time for c in run.cycles]
+    period = revisit_period(sc.dt, sc.accel_noise_var, sc.meas_var, TRACKED)
     return {"mode": mode, "objects": n, "seed": seed, "metric": float(np.percentile(lam, 95)),
             # steadier than the 95th percentile, which one lost object decides
             "tracked_steps": float(np.mean(lam <= TRACKED)),
             "tracked_objects": float(np.mean(run.series["tracked_share"][first - 1:])),
+            **visit_statistics(run.trajectory["observed"], run.trajectory["respawned"], sc.execute, first),
+            "revisit_period": period,
+            "visits_needed_per_cycle": sc.execute * n / period if period else None,
             "median_cycle_wall_time": float(np.median(walls)), "max_cycle_wall_time": float(np.max(walls)),
             "fallback_cycles": sum(c.source == "fallback" for c in run.cycles), "cycles": len(run.cycles)}
 
@@ -68,10 +119,17 @@ def run_capacity(scenario: Scenario, counts, seeds, modes=("paper", "improved"),
     return rows
 
 
+def _median(values) -> float | None:
+    """Median of the values that are not None (None if there are none)."""
+    v = [x for x in values if x is not None]
+    return float(np.median(v)) if v else None
+
+
 def summary(rows: list[dict]) -> dict:
     """mode -> count -> {median, min, max, tracked (seeds), seeds, tracked_steps (median share of
     the window's steps at which every object is tracked), tracked_objects (median share of the
-    window's object-steps that are tracked)}."""
+    window's object-steps that are tracked), visits_per_cycle, visits_needed_per_cycle and
+    sighting_gap_p90 (medians over seeds; see :func:`visit_statistics`)}."""
     out: dict = {}
     for r in rows:
         out.setdefault(r["mode"], {}).setdefault(r["objects"], []).append(r)
@@ -83,7 +141,9 @@ def summary(rows: list[dict]) -> dict:
             summ[mode][n] = {"median": float(np.median(v)), "min": float(min(v)), "max": float(max(v)),
                              "tracked": int(sum(x <= TRACKED for x in v)), "seeds": len(v),
                              "tracked_steps": float(np.median([r.get("tracked_steps", np.nan) for r in rs])),
-                             "tracked_objects": float(np.median([r.get("tracked_objects", np.nan) for r in rs]))}
+                             "tracked_objects": float(np.median([r.get("tracked_objects", np.nan) for r in rs])),
+                             **{k: _median(r.get(k) for r in rs)
+                                for k in ("visits_per_cycle", "visits_needed_per_cycle", "sighting_gap_p90")}}
     return summ
 
 
@@ -129,11 +189,35 @@ def capacity_table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def format_optional(value, spec: str) -> str:
+    """``value`` formatted by ``spec``, or a dash for None (a statistic a run did not have)."""
+    return "–" if value is None else format(value, spec)
+
+
+def visits_table(rows: list[dict]) -> str:
+    """Distinct objects seen per cycle against those needed, and the 90th-percentile gap between
+    sightings, per mode and object count (medians over seeds)."""
+    summ = summary(rows)
+    modes = list(summ)
+    counts = sorted({n for m in modes for n in summ[m]})
+    periods = sorted({r["revisit_period"] for r in rows if r.get("revisit_period") is not None})
+    lines = [f"Each object must be seen at least once every {', '.join(map(str, periods)) or '?'} steps to stay "
+             "tracked (`revisit_period`).", "",
+             "| objects | needed per cycle | " + " | ".join(f"{m}: seen per cycle, gap p90 (steps)" for m in modes)
+             + " |", "|---:|---:|" + "---|" * len(modes)]
+    for n in counts:
+        needed = _median(summ[m][n]["visits_needed_per_cycle"] for m in modes if n in summ[m])
+        cells = ["–" if n not in summ[m] else f"{format_optional(summ[m][n]['visits_per_cycle'], '.2f')}, "
+                 f"{format_optional(summ[m][n]['sighting_gap_p90'], '.0f')}" for m in modes]
+        lines.append(f"| {n} | {format_optional(needed, '.2f')} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def write_capacity(rows: list[dict], out_dir: Path) -> dict:
     out_dir.mkdir(parents=True, exist_ok=True)
     doc = {"rows": rows, "summary": {m: {str(n): v for n, v in s.items()} for m, s in summary(rows).items()},
            "tracked_threshold": TRACKED}
     (out_dir / "capacity.json").write_text(json.dumps(doc, indent=1))
     capacity_figure(rows, out_dir / "capacity.png")
-    (out_dir / "capacity.md").write_text(capacity_table(rows) + "\n")
+    (out_dir / "capacity.md").write_text(capacity_table(rows) + "\n\n" + visits_table(rows) + "\n")
     return doc

@@ -82,7 +82,7 @@ def _bench(args) -> int:
 
 
 def _capacity(args) -> int:
-    from .capacity import capacity_table, run_capacity, write_capacity
+    from .capacity import capacity_table, format_optional, run_capacity, visits_table, write_capacity
 
     scenario = load_scenario(args.scenario or paper_scenario_path())
     scenario = apply_overrides(scenario, [f"run.steps={args.steps}", *(args.set or [])])
@@ -91,13 +91,17 @@ def _capacity(args) -> int:
         if not args.quiet:
             print(f"{row['mode']:>8} {row['objects']:>3} objects seed {row['seed']}: metric {row['metric']:.4g}, "
                   f"all tracked at {100 * row['tracked_steps']:.0f} % of steps, "
-                  f"{100 * row['tracked_objects']:.0f} % of object-steps tracked "
+                  f"{100 * row['tracked_objects']:.0f} % of object-steps tracked, "
+                  f"{format_optional(row['visits_per_cycle'], '.1f')} objects seen per cycle "
+                  f"({format_optional(row['visits_needed_per_cycle'], '.1f')} needed) "
                   f"(median cycle {row['median_cycle_wall_time']:.3f} s)", file=sys.stderr, flush=True)
 
     rows = run_capacity(scenario, args.objects, args.seeds, args.modes, first=args.first, jobs=args.jobs,
                         progress=progress)
     write_capacity(rows, Path(args.out))
     print(capacity_table(rows))
+    print()
+    print(visits_table(rows))
     print(f"wrote {Path(args.out) / 'capacity.png'}, capacity.json, capacity.md")
     return 0
 

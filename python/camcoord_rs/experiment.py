@@ -38,7 +38,8 @@ class RunResult:
         One per planning cycle.
     trajectory : dict of arrays
         ``true_pos`` and ``est_pos`` (steps, n, 3) (a-priori estimates), ``observed`` (steps, n)
-        bool, ``camera_angles`` (steps, m, 2), ``camera_positions`` (m, 3), ``mount`` (m, 2),
+        bool, ``respawned`` (steps, n) bool (object j landed at that step and a new one took its
+        place), ``camera_angles`` (steps, m, 2), ``camera_positions`` (m, 3), ``mount`` (m, 2),
         ``fov`` (m, 2), ``dt``.
     """
 
@@ -80,6 +81,7 @@ def simulate(scenario: Scenario, objects: int, seed: int, backend: str = "rust",
         "true_pos": np.empty((s.steps, objects, 3)),
         "est_pos": np.empty((s.steps, objects, 3)),
         "observed": np.empty((s.steps, objects), dtype=bool),
+        "respawned": np.empty((s.steps, objects), dtype=bool),
         "camera_angles": np.empty((s.steps, m, 2)),
     }
     for t in range(1, s.steps + 1):
@@ -89,6 +91,7 @@ def simulate(scenario: Scenario, objects: int, seed: int, backend: str = "rust",
             state, pos, weights, options = ctrl.last_problem
             build_milp(world.rig, state, pos, weights, s.dt, **options).write_mps(export_mps[len(ctrl.cycles) - 1])
         respawned = world.step()
+        traj["respawned"][t - 1] = respawned
         ctrl.predict()
         if respawned.any():  # a new object is detected at its spawn: its filter restarts there
             idx = np.flatnonzero(respawned)

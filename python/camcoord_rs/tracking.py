@@ -1,5 +1,6 @@
 """One constant-acceleration Kalman filter per object (SPEC §6): :class:`KalmanBank`,
-and the observation weights of eq. (41): :func:`paper_weights`."""
+the observation weights of eq. (41): :func:`paper_weights`, and how often an object must be
+seen to stay tracked: :func:`revisit_period`."""
 
 from __future__ import annotations
 
@@ -163,3 +164,85 @@ def paper_weights(pos_cov, backend: str = "rust") -> np.ndarray:
         return np.zeros((n, 0))
     lam = lambda_max(pc[:, -1], backend) if n else np.zeros(0)
     return (p - np.arange(p))[None, :] * lam[:, None]
+
+
+def _peak_lambda(period: int, f: np.ndarray, q: np.ndarray, meas_var: float, threshold: float,
+                 max_cycles: int = 10_000) -> float:
+    """Steady-state peak of λ_max of the a-priori position covariance when the object is seen
+    once every ``period`` steps; returns early (with a value above ``threshold``) once it is
+    certain to exceed it.
+
+    The covariance starts at 0 (perfect knowledge). The Riccati recursion is monotone, so from
+    0 the covariance at each phase of the period only grows toward its periodic steady state:
+    every peak seen on the way is a lower bound on the steady one."""
+    cov = np.zeros((1, 9, 9))
+    mean = np.zeros((1, 9))
+    seen = np.ones(1, dtype=bool)
+    z = np.zeros((1, 3))
+    peak = 0.0
+    for _ in range(max_cycles):
+        for _ in range(period):
+            mean, cov = _np_kalman.predict(mean, cov, f, q)
+        # the a-priori covariance peaks just before the sighting (it only grows between sightings)
+        lam = float(_np_kalman.lambda_max(cov[:, POSITION[:, None], POSITION[None, :]])[0])
+        if lam > threshold:
+            return lam
+        mean, cov = _np_kalman.update(mean, cov, seen, z, meas_var)
+        if lam - peak <= 1e-12 * max(lam, 1e-300):
+            return lam
+        peak = lam
+    return peak
+
+
+def revisit_period(dt, accel_noise_var=0.1, meas_var=1e-3, threshold=None, max_period: int = 100_000) -> int:
+    """The longest period (steps) of evenly spaced single sightings that keeps an object tracked.
+
+    With one position measurement every G steps, λ_max of the filter's a-priori position
+    covariance (what metric (52) and the tracking threshold look at) settles into a periodic
+    pattern whose peak grows with G. This is the largest G whose peak stays at or below
+    ``threshold``; so n objects need at least n / G sightings of distinct objects per step,
+    whatever the planner. 0 when even a sighting at every step does not keep it (the
+    threshold is below the filter's floor).
+
+    Parameters
+    ----------
+    dt, accel_noise_var, meas_var
+        As for :class:`KalmanBank`.
+    threshold : float, optional
+        Largest λ_max that counts as tracked (length²); default
+        :data:`camcoord_rs.sim.metrics.TRACKED`.
+    max_period : int
+        Search no further than this (returned when even it keeps the object tracked).
+
+    Returns
+    -------
+    int
+    """
+    dt = positive_scalar("dt", dt)
+    accel_noise_var = positive_scalar("accel_noise_var", accel_noise_var)
+    meas_var = positive_scalar("meas_var", meas_var)
+    if threshold is None:
+        from .sim.metrics import TRACKED
+
+        threshold = TRACKED
+    threshold = positive_scalar("threshold", threshold)
+    max_period = positive_int("max_period", max_period)
+    f, q = _np_kalman.transition(dt), _np_kalman.process_noise(dt, accel_noise_var)
+
+    def keeps(period: int) -> bool:
+        return _peak_lambda(period, f, q, meas_var, threshold) <= threshold
+
+    if not keeps(1):
+        return 0
+    # the peak grows with the period: double to bracket the answer, then bisect
+    good, bad = 1, 2
+    while bad <= max_period and keeps(bad):
+        good, bad = bad, 2 * bad
+    if bad > max_period:
+        if keeps(max_period):
+            return max_period
+        bad = max_period
+    while bad - good > 1:
+        mid = (good + bad) // 2
+        good, bad = (mid, bad) if keeps(mid) else (good, mid)
+    return good
