@@ -131,7 +131,16 @@ def test_capacity_study_writes_figure_table_and_json(tmp_path, capsys):
         # 32 steps, cycles of 15 from step 1: only steps 16-30 lie wholly in the window 10-32
         assert r["revisit_period"] == 67 and r["visits_needed_per_cycle"] == pytest.approx(15 * r["objects"] / 67)
         assert 0 <= r["visits_per_cycle"] <= r["objects"]
-    assert (tmp_path / "capacity.png").read_bytes()[:4] == b"\x89PNG"
+    png = (tmp_path / "capacity.png").read_bytes()
+    assert png[:4] == b"\x89PNG"
+    # two panels (the metric, and the visits against those needed): twice as wide as the metric alone
+    assert int.from_bytes(png[16:20], "big") == 14 * 120
+    from camcoord_rs.capacity import capacity_figure
+
+    old_rows = [{k: v for k, v in r.items() if k not in ("visits_per_cycle", "visits_needed_per_cycle",
+                                                          "revisit_period", "sighting_gap_p90")} for r in doc["rows"]]
+    width = int.from_bytes(capacity_figure(old_rows, tmp_path / "old.png").read_bytes()[16:20], "big")
+    assert width == int(7.5 * 120)  # rows from before the visit statistics: the metric panel only
     text = (tmp_path / "capacity.md").read_text()
     assert "| 3 |" in text and "once every 67 steps" in text and "| 3 | 0.67 |" in text
 

@@ -147,13 +147,48 @@ def summary(rows: list[dict]) -> dict:
     return summ
 
 
+#: One colour per row kind, the same in every figure.
+_MODE_COLORS = {"paper": "tab:red", "improved": "tab:blue", "clairvoyant": "tab:green"}
+
+
+def _visits_panel(ax, rows: list[dict]) -> None:
+    """Distinct objects seen per cycle against the number needed, per mode (rows that have them)."""
+    summ = summary(rows)
+    for mode, color in ((m, _MODE_COLORS[m]) for m in summ):
+        ns = [n for n in sorted(summ[mode]) if summ[mode][n]["visits_per_cycle"] is not None]
+        if not ns:
+            continue
+        per_seed = {n: [r["visits_per_cycle"] for r in rows if r["mode"] == mode and r["objects"] == n
+                        and r.get("visits_per_cycle") is not None] for n in ns}
+        ax.fill_between(ns, [min(per_seed[n]) for n in ns], [max(per_seed[n]) for n in ns], color=color, alpha=0.15)
+        label = "clairvoyant improved mode" if mode == "clairvoyant" else f"{mode} mode"
+        ax.plot(ns, [summ[mode][n]["visits_per_cycle"] for n in ns], "o-", color=color, label=label)
+    needed = {r["objects"]: r["visits_needed_per_cycle"] for r in rows if r.get("visits_needed_per_cycle") is not None}
+    periods = sorted({r["revisit_period"] for r in rows if r.get("revisit_period")})
+    if needed:
+        ns = sorted(needed)
+        ax.plot(ns, [needed[n] for n in ns], "k--", lw=1,
+                label=f"needed: every object once per {', '.join(map(str, periods))} steps")
+    ax.set_xlabel("objects")
+    ax.set_ylabel("distinct objects seen per planning cycle")
+    ax.set_title("Visits: what the cameras make vs what tracking needs")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+
+
 def capacity_figure(rows: list[dict], path: Path) -> Path:
+    """The tracking metric against the object count per mode; beside it, when the rows have them,
+    the distinct objects seen per cycle against the number needed (:func:`visit_statistics`)."""
     from .plots import _pyplot, finish
 
     plt = _pyplot()
     summ = summary(rows)
-    fig, ax = plt.subplots(figsize=(7.5, 4.5), dpi=120)
-    for mode, color in zip(summ, ("tab:red", "tab:blue", "tab:green")):
+    if any(r.get("visits_per_cycle") is not None for r in rows):
+        fig, (ax, side) = plt.subplots(1, 2, figsize=(14, 4.8), dpi=120)
+        _visits_panel(side, rows)
+    else:  # rows from before the visit statistics existed
+        fig, ax = plt.subplots(figsize=(7.5, 4.5), dpi=120)
+    for mode, color in ((m, _MODE_COLORS[m]) for m in summ):
         ns = sorted(summ[mode])
         med = [summ[mode][n]["median"] for n in ns]
         lo = [summ[mode][n]["min"] for n in ns]
