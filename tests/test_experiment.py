@@ -37,6 +37,12 @@ def test_metrics_json_holds_every_series_per_object_count(run_dir):
     for run in doc["runs"]:
         assert all(mx >= mean - 1e-12 for mx, mean in zip(run["max_lambda_max"], run["mean_lambda_max"]))
         assert all(0 <= seen <= run["objects"] for seen in run["in_view"])
+        # how often the run saw its objects, against the e·n/G tracking needs (G = 67 here)
+        v = run["visits"]
+        assert v["revisit_period"] == 67 and v["visits_needed_per_cycle"] == pytest.approx(15 * run["objects"] / 67)
+        assert 0 <= v["visits_per_cycle"] <= run["objects"]
+        # the two whole cycles of the 32 steps: never more distinct objects than were in view
+        assert v["visits_per_cycle"] <= sum(run["in_view"][:30]) / 2
 
 
 def test_csv_matches_json(run_dir):
@@ -168,7 +174,7 @@ def test_capacity_rows_plan_as_their_label_says(monkeypatch):
         cycle = types.SimpleNamespace(wall_time=0.1, source="greedy")
         never = np.zeros((20, n), dtype=bool)
         return types.SimpleNamespace(series={"max_lambda_max": [1.0] * 20, "tracked_share": [1.0] * 20}, cycles=[cycle],
-                                     trajectory={"observed": never, "respawned": never})
+                                     trajectory={"observed": never, "respawned": never}, objects=n)
 
     monkeypatch.setattr(experiment, "simulate", fake_simulate)
     rows = run_capacity(Scenario(steps=20, clairvoyant=True), [2], [0], modes=("paper", "improved", "clairvoyant"),
@@ -178,7 +184,7 @@ def test_capacity_rows_plan_as_their_label_says(monkeypatch):
 
 
 def test_visit_statistics_count_distinct_objects_per_cycle_and_gaps_within_one_life():
-    from camcoord_rs.capacity import visit_statistics
+    from camcoord_rs.sim.metrics import visit_statistics
 
     observed = np.zeros((12, 2), dtype=bool)
     respawned = np.zeros((12, 2), dtype=bool)
@@ -204,6 +210,7 @@ def test_improved_realtime_run_exports_the_model_it_solved(tmp_path):
                  "--out", str(tmp_path), "--quiet", "--no-figures", "--export-mps", "0"]) == 0
     doc = json.loads((tmp_path / "metrics.json").read_text())
     assert len(doc["max_lambda_max"]) == 16 and doc["runs"][0]["seed"] == 3
+    assert doc["visits"] == doc["runs"][0]["visits"] and doc["visits"]["revisit_period"] == 67
     s = load_scenario(tmp_path / "scenario.toml")
     assert s.mode == "improved" and s.realtime
     import highspy

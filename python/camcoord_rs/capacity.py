@@ -9,7 +9,7 @@ an object count is tracked for a seed when it is ≤ 10 (:data:`TRACKED`).
 Beside it, why: how many distinct objects the cameras see per planning cycle, against the
 number they must see to keep every object tracked (:func:`~camcoord_rs.tracking.revisit_period`:
 each object at least once every G steps, so n objects need e·n/G per cycle of e steps), and how
-far apart the sightings of an object are (:func:`visit_statistics`).
+far apart the sightings of an object are (:func:`~camcoord_rs.sim.metrics.visit_statistics`).
 """
 
 from __future__ import annotations
@@ -24,7 +24,6 @@ import numpy as np
 from .sim.metrics import TRACKED
 from .policy import MODES
 from .scenario import Scenario
-from .tracking import revisit_period
 
 #: Rows of the study and the scenario settings each stands for: the planner modes (planning on
 #: the filters, even when the scenario says ``planner.clairvoyant``: a row is what its label
@@ -34,63 +33,19 @@ _ROW_SETTINGS = {**{mode: {"mode": mode, "clairvoyant": False} for mode in MODES
 CAPACITY_MODES = tuple(_ROW_SETTINGS)
 
 
-def visit_statistics(observed, respawned, execute: int, first: int = 1) -> dict:
-    """How often a run saw its objects, over steps ``first``.. (1-based) of its trajectory.
-
-    Parameters
-    ----------
-    observed, respawned : (steps, n) bool arrays
-        Which objects some camera saw at each step, and which landed and were replaced by a new
-        object (``RunResult.trajectory``).
-    execute : int
-        Steps per planning cycle e; cycles start at steps 1, e + 1, 2e + 1, ...
-
-    Returns
-    -------
-    dict
-        ``visits_per_cycle``: distinct objects seen per planning cycle, mean over the cycles
-        that lie wholly in the window (None if none does); ``sighting_gap_p90``: 90th percentile,
-        over every object, of the steps between consecutive sightings of the same object (not
-        across a respawn; None without two such sightings).
-    """
-    obs = np.asarray(observed, dtype=bool)
-    resp = np.asarray(respawned, dtype=bool)
-    if obs.ndim != 2 or resp.shape != obs.shape:
-        raise ValueError(f"observed, respawned: need two (steps, n) arrays of one shape, got {obs.shape} and "
-                         f"{resp.shape}")
-    execute = int(execute)
-    if execute < 1 or not 1 <= first <= max(obs.shape[0], 1):
-        raise ValueError(f"execute, first: need execute >= 1 and 1 <= first <= steps, got {execute}, {first}")
-    steps, n = obs.shape
-    c0, c1 = -(-(first - 1) // execute), steps // execute  # cycles wholly inside the window
-    visits = None
-    if c1 > c0:
-        per_cycle = obs[c0 * execute:c1 * execute].reshape(c1 - c0, execute, n).any(axis=1).sum(axis=1)
-        visits = float(per_cycle.mean())
-    window, lives = obs[first - 1:], np.cumsum(resp[first - 1:], axis=0)  # lives: which object occupies slot j
-    j, t = np.nonzero(window.T)  # sightings, object by object, in time order
-    same = (j[1:] == j[:-1]) & (lives[t[1:], j[1:]] == lives[t[:-1], j[:-1]])
-    gaps = (t[1:] - t[:-1])[same]
-    return {"visits_per_cycle": visits,
-            "sighting_gap_p90": float(np.percentile(gaps, 90)) if gaps.size else None}
-
-
 def _one(args) -> dict:
-    from .experiment import simulate
+    from .experiment import run_visits, simulate
 
     scenario, mode, n, seed, first = args
     sc = replace(scenario, realtime=True, **_ROW_SETTINGS[mode])
     run = simulate(sc, n, seed)
     lam = np.asarray(run.series["max_lambda_max"][first - 1:])
     walls = [c.wall_time for c in run.cycles]
-    period = revisit_period(sc.dt, sc.accel_noise_var, sc.meas_var, TRACKED)
     return {"mode": mode, "objects": n, "seed": seed, "metric": float(np.percentile(lam, 95)),
             # steadier than the 95th percentile, which one lost object decides
             "tracked_steps": float(np.mean(lam <= TRACKED)),
             "tracked_objects": float(np.mean(run.series["tracked_share"][first - 1:])),
-            **visit_statistics(run.trajectory["observed"], run.trajectory["respawned"], sc.execute, first),
-            "revisit_period": period,
-            "visits_needed_per_cycle": sc.execute * n / period if period else None,
+            **run_visits(run, sc, first),
             "median_cycle_wall_time": float(np.median(walls)), "max_cycle_wall_time": float(np.max(walls)),
             "fallback_cycles": sum(c.source == "fallback" for c in run.cycles), "cycles": len(run.cycles)}
 
@@ -129,7 +84,7 @@ def summary(rows: list[dict]) -> dict:
     """mode -> count -> {median, min, max, tracked (seeds), seeds, tracked_steps (median share of
     the window's steps at which every object is tracked), tracked_objects (median share of the
     window's object-steps that are tracked), visits_per_cycle, visits_needed_per_cycle and
-    sighting_gap_p90 (medians over seeds; see :func:`visit_statistics`)}."""
+    sighting_gap_p90 (medians over seeds; see :func:`~camcoord_rs.experiment.run_visits`)}."""
     out: dict = {}
     for r in rows:
         out.setdefault(r["mode"], {}).setdefault(r["objects"], []).append(r)
@@ -178,7 +133,7 @@ def _visits_panel(ax, rows: list[dict]) -> None:
 
 def capacity_figure(rows: list[dict], path: Path) -> Path:
     """The tracking metric against the object count per mode; beside it, when the rows have them,
-    the distinct objects seen per cycle against the number needed (:func:`visit_statistics`)."""
+    the distinct objects seen per cycle against the number needed (:func:`~camcoord_rs.experiment.run_visits`)."""
     from .plots import _pyplot, finish
 
     plt = _pyplot()

@@ -16,9 +16,9 @@ import numpy as np
 from .horizon import CycleRecord, RecedingHorizon
 from .milp import build_milp
 from .scenario import Scenario
-from .sim.metrics import METRIC_NAMES, step_metrics
+from .sim.metrics import METRIC_NAMES, TRACKED, step_metrics, visit_statistics
 from .sim.world import PaperWorld
-from .tracking import KalmanBank
+from .tracking import KalmanBank, revisit_period
 
 #: Per-step series recorded besides the metrics (49)–(52).
 EXTRA_SERIES = ("solve_time", "gap", "status", "source", "in_view", "tracked_share")
@@ -121,6 +121,20 @@ def simulate(scenario: Scenario, objects: int, seed: int, backend: str = "rust",
     return RunResult(objects, seed, series, list(ctrl.cycles), traj)
 
 
+def run_visits(run: RunResult, scenario: Scenario, first: int = 1) -> dict:
+    """How often ``run`` saw its objects from step ``first`` on, against what tracking needs.
+
+    :func:`~camcoord_rs.sim.metrics.visit_statistics` (``visits_per_cycle``,
+    ``sighting_gap_p90``) plus ``revisit_period`` (:func:`~camcoord_rs.tracking.revisit_period`
+    of the scenario's filter, at the tracking threshold) and ``visits_needed_per_cycle``
+    = e·n / revisit_period (None when no period keeps an object tracked)."""
+    s = scenario
+    period = revisit_period(s.dt, s.accel_noise_var, s.meas_var, TRACKED)
+    return {**visit_statistics(run.trajectory["observed"], run.trajectory["respawned"], s.execute, first),
+            "revisit_period": period,
+            "visits_needed_per_cycle": s.execute * run.objects / period if period else None}
+
+
 def _progress_bar(total: int, desc: str, enabled: bool):
     from tqdm import tqdm
 
@@ -138,18 +152,20 @@ def _progress_bar(total: int, desc: str, enabled: bool):
 def metrics_document(runs: list[RunResult], scenario: Scenario) -> dict:
     """The content of ``metrics.json``.
 
-    ``runs`` lists every simulation (objects, seed and its series). For convenience the series
-    also stand at top level: as lists when there is one run (``doc["max_lambda_max"]``), keyed by
-    object count when there is one seed and several counts (``doc["max_lambda_max"]["20"]``).
+    ``runs`` lists every simulation (objects, seed, ``visits`` — :func:`run_visits` over the whole
+    run — and its series). For convenience the series also stand at top level: as lists when
+    there is one run (``doc["max_lambda_max"]``, and ``doc["visits"]``), keyed by object count when
+    there is one seed and several counts (``doc["max_lambda_max"]["20"]``).
     """
     doc: dict = {
         "objects": list(scenario.objects),
         "seeds": list(scenario.seeds),
-        "runs": [{"objects": r.objects, "seed": r.seed, **r.series} for r in runs],
+        "runs": [{"objects": r.objects, "seed": r.seed, "visits": run_visits(r, scenario), **r.series} for r in runs],
     }
     if len(runs) == 1:
         doc.update(runs[0].series)
         doc["objects"] = runs[0].objects
+        doc["visits"] = doc["runs"][0]["visits"]
     elif len(scenario.seeds) == 1:
         for key in runs[0].series:
             doc[key] = {str(r.objects): r.series[key] for r in runs}

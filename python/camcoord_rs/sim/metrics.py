@@ -1,4 +1,5 @@
-"""The per-step tracking metrics (49)–(52) of the paper, over the a-priori estimates."""
+"""The per-step tracking metrics (49)–(52) of the paper, over the a-priori estimates, and how
+often a run saw its objects (:func:`visit_statistics`)."""
 
 from __future__ import annotations
 
@@ -45,3 +46,44 @@ def step_metrics(true_pos: np.ndarray, est_pos: np.ndarray, pos_cov: np.ndarray)
         "max_lambda_max": float(lam.max()),
         "tracked_share": tracked_share(lam),
     }
+
+
+def visit_statistics(observed, respawned, execute: int, first: int = 1) -> dict:
+    """How often a run saw its objects, over steps ``first``.. (1-based) of its trajectory.
+
+    Parameters
+    ----------
+    observed, respawned : (steps, n) bool arrays
+        Which objects some camera saw at each step, and which landed and were replaced by a new
+        object (``RunResult.trajectory``).
+    execute : int
+        Steps per planning cycle e; cycles start at steps 1, e + 1, 2e + 1, ...
+
+    Returns
+    -------
+    dict
+        ``visits_per_cycle``: distinct objects seen per planning cycle, mean over the cycles
+        that lie wholly in the window (None if none does); ``sighting_gap_p90``: 90th percentile,
+        over every object, of the steps between consecutive sightings of the same object (not
+        across a respawn; None without two such sightings).
+    """
+    obs = np.asarray(observed, dtype=bool)
+    resp = np.asarray(respawned, dtype=bool)
+    if obs.ndim != 2 or resp.shape != obs.shape:
+        raise ValueError(f"observed, respawned: need two (steps, n) arrays of one shape, got {obs.shape} and "
+                         f"{resp.shape}")
+    execute = int(execute)
+    if execute < 1 or not 1 <= first <= max(obs.shape[0], 1):
+        raise ValueError(f"execute, first: need execute >= 1 and 1 <= first <= steps, got {execute}, {first}")
+    steps, n = obs.shape
+    c0, c1 = -(-(first - 1) // execute), steps // execute  # cycles wholly inside the window
+    visits = None
+    if c1 > c0:
+        per_cycle = obs[c0 * execute:c1 * execute].reshape(c1 - c0, execute, n).any(axis=1).sum(axis=1)
+        visits = float(per_cycle.mean())
+    window, lives = obs[first - 1:], np.cumsum(resp[first - 1:], axis=0)  # lives: which object occupies slot j
+    j, t = np.nonzero(window.T)  # sightings, object by object, in time order
+    same = (j[1:] == j[:-1]) & (lives[t[1:], j[1:]] == lives[t[:-1], j[:-1]])
+    gaps = (t[1:] - t[:-1])[same]
+    return {"visits_per_cycle": visits,
+            "sighting_gap_p90": float(np.percentile(gaps, 90)) if gaps.size else None}
