@@ -8,7 +8,8 @@ The best plan known (10 s of neighbourhood search, or the reference) stands in f
 which HiGHS cannot prove at this size (gaps above 30 % after 90 s).
 The ratios land in the benchmark's ``extra_info`` (``camcoord bench --from-json`` does not read
 them; see docs/tracking.md). Target: median ratio ≥ 1. GLPK's 10 s result is recorded beside it
-when swiglpk is installed.
+when swiglpk is installed. ``test_plan_quality_against_the_budget`` gives the same search 1 s
+and 3 s (neighbourhood search on, as it is by default up to 1 s): what more time would buy.
 """
 
 import time
@@ -66,4 +67,17 @@ def test_plan_at_real_time_budget(benchmark, seed):
     except ImportError:
         pass
     benchmark.extra_info.update(info)
+    assert np.isfinite(result.objective)
+
+
+@pytest.mark.parametrize("budget", [1.0, 3.0])
+@pytest.mark.parametrize("seed", SEEDS)
+def test_plan_quality_against_the_budget(benchmark, seed, budget):
+    i = INPUTS[seed]
+    best = best_known(seed)
+    benchmark.group = f"plan-quality-(2x20x30)-{budget:g}s"
+    result = benchmark.pedantic(lambda: cc.plan(i.rig, i.state, i.positions, i.weights, bench.DT, time_limit=budget,
+                                                neighbourhood=True), rounds=1, iterations=1, warmup_rounds=0)
+    benchmark.extra_info.update({"budget": budget, "objective": result.objective, "best_known": best,
+                                 "ratio_to_best_known": result.objective / best, "source": result.source})
     assert np.isfinite(result.objective)
