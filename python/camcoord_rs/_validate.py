@@ -41,6 +41,17 @@ def positive_scalar(name: str, value) -> float:
     return v
 
 
+def nonnegative_scalar(name: str, value, zero: str = "") -> float:
+    """``value`` as a float that is finite and >= 0; ``zero`` says what 0 means (e.g. "off")."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: must be a number, got {value!r}") from None
+    if not np.isfinite(v) or v < 0:
+        raise ValueError(f"{name}: must be finite and >= 0{f' (0 = {zero})' if zero else ''}, got {v}")
+    return v
+
+
 def positive_int(name: str, value, minimum: int = 1) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
         raise ValueError(f"{name}: must be an integer, got {value!r}")

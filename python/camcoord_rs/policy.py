@@ -54,7 +54,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ._validate import finite_array, positive_int, positive_scalar
+from ._validate import finite_array, nonnegative_scalar, positive_int, positive_scalar
 from .rig import CameraRig
 from .tracking import paper_weights
 
@@ -146,16 +146,13 @@ class ImprovedPolicy:
             raise ValueError(f"weight_decay: must lie in [0, 1), got {self.weight_decay}")
         if self.lookahead < 0:
             raise ValueError(f"lookahead: must be >= 0, got {self.lookahead}")
-        if not (np.isfinite(self.search_spread) and self.search_spread >= 0):
-            raise ValueError(f"search_spread: must be finite and >= 0 (0 = no search), got {self.search_spread}")
+        nonnegative_scalar("search_spread", self.search_spread, "no search")
         if not self.search_threshold > 0:
             raise ValueError(f"search_threshold: must be > 0, got {self.search_threshold}")
         if self.max_searched < 0:
             raise ValueError(f"max_searched: must be >= 0, got {self.max_searched}")
-        if not (np.isfinite(self.hit_power) and self.hit_power >= 0):
-            raise ValueError(f"hit_power: must be finite and >= 0 (0 = off), got {self.hit_power}")
-        if not (np.isfinite(self.sweep_step) and self.sweep_step >= 0):
-            raise ValueError(f"sweep_step: must be finite and >= 0 (0 = no sweeps), got {self.sweep_step}")
+        nonnegative_scalar("hit_power", self.hit_power, "off")
+        nonnegative_scalar("sweep_step", self.sweep_step, "no sweeps")
         if self.sweep_points < 1:
             raise ValueError(f"sweep_points: must be >= 1, got {self.sweep_points}")
         if not (np.isfinite(self.sweep_threshold) and self.sweep_threshold > 0):
@@ -277,8 +274,7 @@ def search_targets(rig: CameraRig, positions: np.ndarray, pos_cov: np.ndarray, l
     smoothly; extent per step from that step's covariance). ``spread`` 0 or ``max_searched`` 0
     turns the search off.
     """
-    if not (np.isfinite(spread) and spread >= 0):
-        raise ValueError(f"spread: must be finite and >= 0 (0 = no search), got {spread}")
+    spread = nonnegative_scalar("spread", spread, "no search")
     threshold = positive_scalar("threshold", threshold)
     max_searched = positive_int("max_searched", max_searched, minimum=0)
     positions = finite_array("positions", positions, (None, None, 3))
@@ -324,8 +320,7 @@ def sweep_targets(rig: CameraRig, targets: SearchTargets, lam: np.ndarray, execu
     camera, the azimuth shifted. Mean and points share the object's weight in proportion to the
     Gaussian density at their azimuth offset, exp(−(s·step)² / 2σ²).
     """
-    if not (np.isfinite(step) and step >= 0):
-        raise ValueError(f"step: must be finite and >= 0 (0 = no sweeps), got {step}")
+    step = nonnegative_scalar("step", step, "no sweeps")
     points = positive_int("points", points)
     threshold = positive_scalar("threshold", threshold)
     lam = finite_array("lam", lam, (None, targets.positions.shape[1]))
