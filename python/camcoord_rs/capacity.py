@@ -106,9 +106,14 @@ def summary(rows: list[dict]) -> dict:
 _MODE_COLORS = {"paper": "tab:red", "improved": "tab:blue", "clairvoyant": "tab:green"}
 
 
-def _visits_panel(ax, rows: list[dict]) -> None:
-    """Distinct objects seen per cycle against the number needed, per mode (rows that have them)."""
-    summ = summary(rows)
+def _revisit_periods(rows: list[dict]) -> list[int]:
+    """The revisit periods the rows were measured against (one, unless they mix scenarios)."""
+    return sorted({r["revisit_period"] for r in rows if r.get("revisit_period") is not None})
+
+
+def _visits_panel(ax, rows: list[dict], summ: dict) -> None:
+    """Distinct objects seen per cycle against the number needed, per mode (rows that have them);
+    ``summ`` is :func:`summary` of ``rows``."""
     for mode, color in ((m, _MODE_COLORS[m]) for m in summ):
         ns = [n for n in sorted(summ[mode]) if summ[mode][n]["visits_per_cycle"] is not None]
         if not ns:
@@ -119,7 +124,7 @@ def _visits_panel(ax, rows: list[dict]) -> None:
         label = "clairvoyant improved mode" if mode == "clairvoyant" else f"{mode} mode"
         ax.plot(ns, [summ[mode][n]["visits_per_cycle"] for n in ns], "o-", color=color, label=label)
     needed = {r["objects"]: r["visits_needed_per_cycle"] for r in rows if r.get("visits_needed_per_cycle") is not None}
-    periods = sorted({r["revisit_period"] for r in rows if r.get("revisit_period")})
+    periods = _revisit_periods(rows)
     if needed:
         ns = sorted(needed)
         ax.plot(ns, [needed[n] for n in ns], "k--", lw=1,
@@ -140,7 +145,7 @@ def capacity_figure(rows: list[dict], path: Path) -> Path:
     summ = summary(rows)
     if any(r.get("visits_per_cycle") is not None for r in rows):
         fig, (ax, side) = plt.subplots(1, 2, figsize=(14, 4.8), dpi=120)
-        _visits_panel(side, rows)
+        _visits_panel(side, rows, summ)
     else:  # rows from before the visit statistics existed
         fig, ax = plt.subplots(figsize=(7.5, 4.5), dpi=120)
     for mode, color in ((m, _MODE_COLORS[m]) for m in summ):
@@ -190,7 +195,7 @@ def visits_table(rows: list[dict]) -> str:
     summ = summary(rows)
     modes = list(summ)
     counts = sorted({n for m in modes for n in summ[m]})
-    periods = sorted({r["revisit_period"] for r in rows if r.get("revisit_period") is not None})
+    periods = _revisit_periods(rows)
     lines = [f"Each object must be seen at least once every {', '.join(map(str, periods)) or '?'} steps to stay "
              "tracked (`revisit_period`).", "",
              "| objects | needed per cycle | " + " | ".join(f"{m}: seen per cycle, gap p90 (steps)" for m in modes)

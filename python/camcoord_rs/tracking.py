@@ -4,6 +4,8 @@ seen to stay tracked: :func:`revisit_period`."""
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from . import _core
@@ -227,6 +229,13 @@ def revisit_period(dt, accel_noise_var=0.1, meas_var=1e-3, threshold=None, max_p
         threshold = TRACKED
     threshold = positive_scalar("threshold", threshold)
     max_period = positive_int("max_period", max_period)
+    return _revisit_period(dt, accel_noise_var, meas_var, threshold, max_period)
+
+
+@functools.lru_cache(maxsize=64)
+def _revisit_period(dt: float, accel_noise_var: float, meas_var: float, threshold: float, max_period: int) -> int:
+    """:func:`revisit_period` on validated arguments, cached: every run of a study asks for the
+    same filter's period (0.15 s each)."""
     f, q = _np_kalman.transition(dt), _np_kalman.process_noise(dt, accel_noise_var)
 
     def keeps(period: int) -> bool:
