@@ -161,6 +161,17 @@ def test_capacity_study_runs_the_clairvoyant_bound(tmp_path):
         run_capacity(Scenario(steps=20), [2], [0], modes=("oracle",), first=10)
 
 
+def test_capacity_help_shows_real_defaults_only(capsys):
+    with pytest.raises(SystemExit) as exit_:
+        main(["capacity", "--help"])
+    assert exit_.value.code == 0
+    text = " ".join(capsys.readouterr().out.split())
+    assert "(default: 1000)" in text and "(default: [0, 1, 2, 3])" in text
+    # options without a value to show say what happens in their own words, once
+    assert "(default: None)" not in text and "(default: False)" not in text
+    assert text.count("(default: the shipped paper.toml)") == 1
+
+
 def test_capacity_rows_plan_as_their_label_says(monkeypatch):
     # a scenario asking for the clairvoyant planner must not turn the paper/improved rows into it
     import types

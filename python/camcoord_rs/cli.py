@@ -11,6 +11,16 @@ from .capacity import CAPACITY_MODES
 from .scenario import MODES, SOLVERS, ScenarioError, apply_overrides, load_scenario, paper_scenario_path
 
 
+class _DefaultsHelp(argparse.ArgumentDefaultsHelpFormatter):
+    """Appends "(default: ...)" only where there is a default to show: not after options that
+    default to None (their help says what happens then) or flags that default to off."""
+
+    def _get_help_string(self, action):
+        if action.default is None or action.default is False:
+            return action.help
+        return super()._get_help_string(action)
+
+
 def _scenario_from_args(args):
     scenario = load_scenario(args.scenario or paper_scenario_path())
     overrides = list(args.set or [])
@@ -162,7 +172,7 @@ def build_parser() -> argparse.ArgumentParser:
     be.set_defaults(func=_bench)
 
     ca = sub.add_parser("capacity", help="tracking metric against the object count, paper vs improved mode, realtime",
-                        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+                        formatter_class=_DefaultsHelp)
     ca.add_argument("--objects", type=int, nargs="+", default=list(range(5, 65, 5)), help="object counts")
     ca.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3], help="seeds per count")
     ca.add_argument("--modes", nargs="+", choices=CAPACITY_MODES, default=list(MODES),
@@ -172,7 +182,7 @@ def build_parser() -> argparse.ArgumentParser:
     ca.add_argument("--first", type=int, default=200, help="first step of the metric window")
     ca.add_argument("--jobs", type=int, default=1, help="simulations run in parallel (processes)")
     ca.add_argument("--scenario", help="scenario TOML file (default: the shipped paper.toml)")
-    ca.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE", help="override a scenario key")
+    ca.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE", help="override a scenario key (repeatable)")
     ca.add_argument("--out", default=".", help="output folder")
     ca.add_argument("--quiet", action="store_true", help="no per-run lines")
     ca.set_defaults(func=_capacity)
