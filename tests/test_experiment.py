@@ -4,6 +4,7 @@ import csv
 import json
 import math
 import tomllib
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -43,6 +44,23 @@ def test_metrics_json_holds_every_series_per_object_count(run_dir):
         assert 0 <= v["visits_per_cycle"] <= run["objects"]
         # the two whole cycles of the 32 steps: never more distinct objects than were in view
         assert v["visits_per_cycle"] <= sum(run["in_view"][:30]) / 2
+        # planned looks: every object-step with one is counted once, in one uncertainty bin
+        assert v["planned_looks"] == sum(b["planned_looks"] for b in v["hit_rate_by_uncertainty"]) > 0
+        assert 0 <= v["planned_hit_rate"] <= 1
+        hits = sum(b["planned_looks"] * b["hit_rate"] for b in v["hit_rate_by_uncertainty"] if b["planned_looks"])
+        assert hits == pytest.approx(v["planned_hit_rate"] * v["planned_looks"])
+        # sightings are planned hits or not planned: together every object-step in view
+        assert round(hits) + v["unplanned_sightings"] == sum(run["in_view"])
+
+
+def test_runs_npz_hold_planned_looks_and_each_objects_uncertainty(run_dir):
+    doc = json.loads((run_dir / "metrics.json").read_text())
+    traj = np.load(run_dir / "runs" / "n4_seed0.npz")
+    assert traj["planned"].shape == traj["observed"].shape == traj["lambda_max"].shape == (32, 4)
+    # the per-object λ_max behind metrics (51) and (52)
+    assert traj["lambda_max"].max(axis=1) == pytest.approx(doc["max_lambda_max"]["4"])
+    assert traj["lambda_max"].mean(axis=1) == pytest.approx(doc["mean_lambda_max"]["4"])
+    assert traj["planned"].any()
 
 
 def test_csv_matches_json(run_dir):
@@ -137,6 +155,7 @@ def test_capacity_study_writes_figure_table_and_json(tmp_path, capsys):
         # 32 steps, cycles of 15 from step 1: only steps 16-30 lie wholly in the window 10-32
         assert r["revisit_period"] == 67 and r["visits_needed_per_cycle"] == pytest.approx(15 * r["objects"] / 67)
         assert 0 <= r["visits_per_cycle"] <= r["objects"]
+        assert 0 <= r["planned_hit_rate"] <= 1 and r["planned_looks"] > 0
     png = (tmp_path / "capacity.png").read_bytes()
     assert png[:4] == b"\x89PNG"
     # two panels (the metric, and the visits against those needed): twice as wide as the metric alone
@@ -149,6 +168,7 @@ def test_capacity_study_writes_figure_table_and_json(tmp_path, capsys):
     assert width == int(7.5 * 120)  # rows from before the visit statistics: the metric panel only
     text = (tmp_path / "capacity.md").read_text()
     assert "| 3 |" in text and "once every 67 steps" in text and "| 3 | 0.67 |" in text
+    assert "planned looks that hit" in text and " %" in text.split("| 3 | 0.67 |")[1].splitlines()[0]
 
 
 def test_capacity_study_runs_the_clairvoyant_bound(tmp_path):
@@ -185,7 +205,8 @@ def test_capacity_rows_plan_as_their_label_says(monkeypatch):
         cycle = types.SimpleNamespace(wall_time=0.1, source="greedy")
         never = np.zeros((20, n), dtype=bool)
         return types.SimpleNamespace(series={"max_lambda_max": [1.0] * 20, "tracked_share": [1.0] * 20}, cycles=[cycle],
-                                     trajectory={"observed": never, "respawned": never}, objects=n)
+                                     trajectory={"observed": never, "respawned": never, "planned": never,
+                                                 "lambda_max": np.ones((20, n))}, objects=n)
 
     monkeypatch.setattr(experiment, "simulate", fake_simulate)
     rows = run_capacity(Scenario(steps=20, clairvoyant=True), [2], [0], modes=("paper", "improved", "clairvoyant"),
@@ -214,6 +235,49 @@ def test_visit_statistics_count_distinct_objects_per_cycle_and_gaps_within_one_l
         visit_statistics(observed, respawned[:, :1], execute=3)
     with pytest.raises(ValueError, match="execute, first"):
         visit_statistics(observed, respawned, execute=0)
+
+
+def test_look_statistics_count_planned_looks_hits_and_bins():
+    from camcoord_rs.sim.metrics import look_statistics
+
+    planned = np.zeros((5, 3), dtype=bool)
+    observed = np.zeros((5, 3), dtype=bool)
+    lam = np.full((5, 3), 0.5)
+    planned[0, 0] = observed[0, 0] = True  # before the window (first = 2): not counted
+    planned[1, 0] = observed[1, 0] = True  # λ 0.5: a hit in the first bin
+    planned[2, 1], lam[2, 1] = True, 10.0  # λ exactly 10 is tracked: second bin, a miss
+    planned[3, 1] = observed[3, 1] = True
+    lam[3, 1] = 3.0  # second bin, a hit
+    planned[4, 2], lam[4, 2] = True, 5e3  # lost far beyond: last bin, a miss
+    observed[4, 0] = True  # seen without a planned look
+    out = look_statistics(planned, observed, lam, first=2)
+    assert out["planned_looks"] == 4 and out["planned_hit_rate"] == pytest.approx(0.5)
+    assert out["unplanned_sightings"] == 1
+    assert out["hit_rate_by_uncertainty"] == [
+        {"lambda_max": [0.0, 1.0], "planned_looks": 1, "hit_rate": 1.0},
+        {"lambda_max": [1.0, 10.0], "planned_looks": 2, "hit_rate": 0.5},
+        {"lambda_max": [10.0, 100.0], "planned_looks": 0, "hit_rate": None},
+        {"lambda_max": [100.0, None], "planned_looks": 1, "hit_rate": 0.0}]
+    json.dumps(out)  # goes into metrics.json as it is
+    nothing = look_statistics(planned[:, :0], observed[:, :0], lam[:, :0])
+    assert nothing["planned_looks"] == 0 and nothing["planned_hit_rate"] is None
+    with pytest.raises(ValueError, match="planned, observed, lam"):
+        look_statistics(planned, observed, lam[:, :2])
+    with pytest.raises(ValueError, match="first"):
+        look_statistics(planned, observed, lam, first=6)
+
+
+def test_planned_looks_are_the_looks_at_the_commanded_step():
+    # planning on the true positions, with looks kept inside the view, every planned look finds its
+    # object: a look recorded one step early or late, or for another object, would miss
+    from camcoord_rs.experiment import run_visits, simulate
+    from camcoord_rs.scenario import load_scenario, paper_scenario_path
+
+    scenario = replace(load_scenario(paper_scenario_path()), mode="improved", clairvoyant=True, steps=90,
+                       realtime=True)
+    run = simulate(scenario, 5, 1)
+    looks = run_visits(run, scenario)
+    assert looks["planned_looks"] >= 10 and looks["planned_hit_rate"] >= 0.95
 
 
 def test_improved_realtime_run_exports_the_model_it_solved(tmp_path):

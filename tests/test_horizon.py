@@ -202,6 +202,7 @@ def test_clairvoyant_looks_all_hit():
     bank = cc.KalmanBank(world.states, np.tile(np.eye(9), (6, 1, 1)), sc.dt)
     ctrl = cc.RecedingHorizon(world.rig, bank, sc.dt, mode="improved", time_limit=0.5, truth=world.future_positions)
     planned = hits = 0
+    assert ctrl.planned_looks().shape == (6,) and not ctrl.planned_looks().any()  # nothing commanded yet
     for t in range(90):
         command = ctrl.next_command()
         world.step()
@@ -210,6 +211,9 @@ def test_clairvoyant_looks_all_hit():
         looks = ctrl.current_plan.looks[:, :, ctrl._k]  # (m, targets): planned for this step
         planned += looks.sum()
         hits += (looks & visible[:, ctrl.last_targets.objects]).sum()
+        # the public per-object view of the same looks: each object planned is one seen
+        assert not (ctrl.planned_looks() & ~seen).any()
+        assert ctrl.planned_looks().sum() == len(set(ctrl.last_targets.objects[looks.any(axis=0)]))
         ctrl.update(seen, z)
     assert planned >= 10
     assert hits == planned

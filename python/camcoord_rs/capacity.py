@@ -83,8 +83,9 @@ def _median(values) -> float | None:
 def summary(rows: list[dict]) -> dict:
     """mode -> count -> {median, min, max, tracked (seeds), seeds, tracked_steps (median share of
     the window's steps at which every object is tracked), tracked_objects (median share of the
-    window's object-steps that are tracked), visits_per_cycle, visits_needed_per_cycle and
-    sighting_gap_p90 (medians over seeds; see :func:`~camcoord_rs.experiment.run_visits`)}."""
+    window's object-steps that are tracked), visits_per_cycle, visits_needed_per_cycle,
+    sighting_gap_p90 and planned_hit_rate (medians over seeds; see
+    :func:`~camcoord_rs.experiment.run_visits`)}."""
     out: dict = {}
     for r in rows:
         out.setdefault(r["mode"], {}).setdefault(r["objects"], []).append(r)
@@ -98,7 +99,8 @@ def summary(rows: list[dict]) -> dict:
                              "tracked_steps": float(np.median([r.get("tracked_steps", np.nan) for r in rs])),
                              "tracked_objects": float(np.median([r.get("tracked_objects", np.nan) for r in rs])),
                              **{k: _median(r.get(k) for r in rs)
-                                for k in ("visits_per_cycle", "visits_needed_per_cycle", "sighting_gap_p90")}}
+                                for k in ("visits_per_cycle", "visits_needed_per_cycle", "sighting_gap_p90",
+                                          "planned_hit_rate")}}
     return summ
 
 
@@ -189,21 +191,29 @@ def format_optional(value, spec: str) -> str:
     return "–" if value is None else format(value, spec)
 
 
+def format_percent(share) -> str:
+    """A share as a whole percentage, or a dash for None."""
+    return "–" if share is None else f"{100 * share:.0f} %"
+
+
 def visits_table(rows: list[dict]) -> str:
-    """Distinct objects seen per cycle against those needed, and the 90th-percentile gap between
-    sightings, per mode and object count (medians over seeds)."""
+    """Distinct objects seen per cycle against those needed, the 90th-percentile gap between
+    sightings and the share of planned looks that found their object, per mode and object count
+    (medians over seeds)."""
     summ = summary(rows)
     modes = list(summ)
     counts = sorted({n for m in modes for n in summ[m]})
     periods = _revisit_periods(rows)
     lines = [f"Each object must be seen at least once every {', '.join(map(str, periods)) or '?'} steps to stay "
              "tracked (`revisit_period`).", "",
-             "| objects | needed per cycle | " + " | ".join(f"{m}: seen per cycle, gap p90 (steps)" for m in modes)
+             "| objects | needed per cycle | "
+             + " | ".join(f"{m}: seen per cycle, gap p90 (steps), planned looks that hit" for m in modes)
              + " |", "|---:|---:|" + "---|" * len(modes)]
     for n in counts:
         needed = _median(summ[m][n]["visits_needed_per_cycle"] for m in modes if n in summ[m])
         cells = ["–" if n not in summ[m] else f"{format_optional(summ[m][n]['visits_per_cycle'], '.2f')}, "
-                 f"{format_optional(summ[m][n]['sighting_gap_p90'], '.0f')}" for m in modes]
+                 f"{format_optional(summ[m][n]['sighting_gap_p90'], '.0f')}, {format_percent(summ[m][n]['planned_hit_rate'])}"
+                 for m in modes]
         lines.append(f"| {n} | {format_optional(needed, '.2f')} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 

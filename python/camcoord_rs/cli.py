@@ -92,7 +92,7 @@ def _bench(args) -> int:
 
 
 def _capacity(args) -> int:
-    from .capacity import capacity_table, format_optional, run_capacity, visits_table, write_capacity
+    from .capacity import capacity_table, format_optional, format_percent, run_capacity, visits_table, write_capacity
 
     scenario = load_scenario(args.scenario or paper_scenario_path())
     scenario = apply_overrides(scenario, [f"run.steps={args.steps}", *(args.set or [])])
@@ -103,7 +103,8 @@ def _capacity(args) -> int:
                   f"all tracked at {100 * row['tracked_steps']:.0f} % of steps, "
                   f"{100 * row['tracked_objects']:.0f} % of object-steps tracked, "
                   f"{format_optional(row['visits_per_cycle'], '.1f')} objects seen per cycle "
-                  f"({format_optional(row['visits_needed_per_cycle'], '.1f')} needed) "
+                  f"({format_optional(row['visits_needed_per_cycle'], '.1f')} needed), "
+                  f"{format_percent(row['planned_hit_rate'])} of planned looks hit "
                   f"(median cycle {row['median_cycle_wall_time']:.3f} s)", file=sys.stderr, flush=True)
 
     rows = run_capacity(scenario, args.objects, args.seeds, args.modes, first=args.first, jobs=args.jobs,

@@ -16,9 +16,9 @@ import numpy as np
 from .horizon import CycleRecord, RecedingHorizon
 from .milp import build_milp
 from .scenario import Scenario
-from .sim.metrics import METRIC_NAMES, TRACKED, step_metrics, visit_statistics
+from .sim.metrics import METRIC_NAMES, TRACKED, look_statistics, step_metrics, visit_statistics
 from .sim.world import PaperWorld
-from .tracking import KalmanBank, revisit_period
+from .tracking import KalmanBank, lambda_max, revisit_period
 
 #: Per-step series recorded besides the metrics (49)–(52).
 EXTRA_SERIES = ("solve_time", "gap", "status", "source", "in_view", "tracked_share")
@@ -39,7 +39,9 @@ class RunResult:
     trajectory : dict of arrays
         ``true_pos`` and ``est_pos`` (steps, n, 3) (a-priori estimates), ``observed`` (steps, n)
         bool, ``respawned`` (steps, n) bool (object j landed at that step and a new one took its
-        place), ``camera_angles`` (steps, m, 2), ``camera_positions`` (m, 3), ``mount`` (m, 2),
+        place), ``planned`` (steps, n) bool (the executing plan paid a look at object j at that
+        step, :meth:`RecedingHorizon.planned_looks`), ``lambda_max`` (steps, n) (λ_max of each
+        a-priori position covariance, whose maximum is metric (52)), ``camera_angles`` (steps, m, 2), ``camera_positions`` (m, 3), ``mount`` (m, 2),
         ``fov`` (m, 2), ``dt``.
     """
 
@@ -82,11 +84,14 @@ def simulate(scenario: Scenario, objects: int, seed: int, backend: str = "rust",
         "est_pos": np.empty((s.steps, objects, 3)),
         "observed": np.empty((s.steps, objects), dtype=bool),
         "respawned": np.empty((s.steps, objects), dtype=bool),
+        "planned": np.empty((s.steps, objects), dtype=bool),
+        "lambda_max": np.empty((s.steps, objects)),
         "camera_angles": np.empty((s.steps, m, 2)),
     }
     for t in range(1, s.steps + 1):
         planning = ctrl.replan_due
         command = ctrl.next_command()
+        traj["planned"][t - 1] = ctrl.planned_looks()
         if planning and export_mps and len(ctrl.cycles) - 1 in export_mps:
             state, pos, weights, options = ctrl.last_problem
             build_milp(world.rig, state, pos, weights, s.dt, **options).write_mps(export_mps[len(ctrl.cycles) - 1])
@@ -96,7 +101,9 @@ def simulate(scenario: Scenario, objects: int, seed: int, backend: str = "rust",
         if respawned.any():  # a new object is detected at its spawn: its filter restarts there
             idx = np.flatnonzero(respawned)
             bank.reset(idx, world.states[idx], np.tile(p0, (idx.size, 1, 1)))
-        metrics = step_metrics(world.positions, bank.positions, bank.position_covs)
+        lam = lambda_max(bank.position_covs, backend=backend)
+        traj["lambda_max"][t - 1] = lam
+        metrics = step_metrics(world.positions, bank.positions, bank.position_covs, lam=lam)
         traj["true_pos"][t - 1] = world.positions
         traj["est_pos"][t - 1] = bank.positions
         traj["camera_angles"][t - 1] = command.angles
@@ -122,17 +129,22 @@ def simulate(scenario: Scenario, objects: int, seed: int, backend: str = "rust",
 
 
 def run_visits(run: RunResult, scenario: Scenario, first: int = 1) -> dict:
-    """How often ``run`` saw its objects from step ``first`` on, against what tracking needs.
+    """How often ``run`` saw its objects from step ``first`` on, against what tracking needs, and
+    how often its planned looks found them.
 
     :func:`~camcoord_rs.sim.metrics.visit_statistics` (``visits_per_cycle``,
     ``sighting_gap_p90``) plus ``revisit_period`` (:func:`~camcoord_rs.tracking.revisit_period`
     of the scenario's filter, at the tracking threshold) and ``visits_needed_per_cycle``
-    = e·n / revisit_period (None when no period keeps an object tracked)."""
+    = e·n / revisit_period (None when no period keeps an object tracked); and
+    :func:`~camcoord_rs.sim.metrics.look_statistics` (``planned_looks``, ``planned_hit_rate``,
+    ``unplanned_sightings``, ``hit_rate_by_uncertainty``)."""
     s = scenario
     period = revisit_period(s.dt, s.accel_noise_var, s.meas_var, TRACKED)
-    return {**visit_statistics(run.trajectory["observed"], run.trajectory["respawned"], s.execute, first),
+    traj = run.trajectory
+    return {**visit_statistics(traj["observed"], traj["respawned"], s.execute, first),
             "revisit_period": period,
-            "visits_needed_per_cycle": s.execute * run.objects / period if period else None}
+            "visits_needed_per_cycle": s.execute * run.objects / period if period else None,
+            **look_statistics(traj["planned"], traj["observed"], traj["lambda_max"], first)}
 
 
 def _progress_bar(total: int, desc: str, enabled: bool):

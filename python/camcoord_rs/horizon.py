@@ -186,6 +186,16 @@ class RecedingHorizon:
         self.state = self.current_plan.state_at(self._k)
         return self.state
 
+    def planned_looks(self) -> np.ndarray:
+        """(n,) bool: the objects the executing plan pays a look at, at the step the latest
+        :meth:`next_command` commanded (at any of the object's targets: its predicted mean, or
+        in the improved mode a search or sweep point). All False before the first command."""
+        n = self.bank.n
+        if self.current_plan is None or self._k == 0:
+            return np.zeros(n, dtype=bool)
+        looks = self.current_plan.looks[:, :, self._k].any(axis=0)  # (targets,)
+        return np.bincount(self.last_targets.objects, weights=looks, minlength=n)[:n] > 0
+
     def predict(self) -> None:
         """Advance the filters to the current step (a-priori estimates)."""
         self.bank.predict()

@@ -1,5 +1,6 @@
-"""The per-step tracking metrics (49)–(52) of the paper, over the a-priori estimates, and how
-often a run saw its objects (:func:`visit_statistics`)."""
+"""The per-step tracking metrics (49)–(52) of the paper, over the a-priori estimates, how
+often a run saw its objects (:func:`visit_statistics`) and how often its planned looks found
+them (:func:`look_statistics`)."""
 
 from __future__ import annotations
 
@@ -18,7 +19,7 @@ def tracked_share(lam: np.ndarray) -> float:
     return float(np.mean(lam <= TRACKED)) if len(lam) else 1.0
 
 
-def step_metrics(true_pos: np.ndarray, est_pos: np.ndarray, pos_cov: np.ndarray) -> dict[str, float]:
+def step_metrics(true_pos: np.ndarray, est_pos: np.ndarray, pos_cov: np.ndarray, lam=None) -> dict[str, float]:
     """Metrics of one step.
 
     Parameters
@@ -28,6 +29,8 @@ def step_metrics(true_pos: np.ndarray, est_pos: np.ndarray, pos_cov: np.ndarray)
     pos_cov : (n, 3, 3) array
         A-priori position covariances (SPEC §8 **decision**: λ_max of the 3×3 position block,
         the same quantity the weights (41) use).
+    lam : (n,) array, optional
+        λ_max of ``pos_cov`` when the caller has it already.
 
     Returns
     -------
@@ -38,7 +41,7 @@ def step_metrics(true_pos: np.ndarray, est_pos: np.ndarray, pos_cov: np.ndarray)
         paper's metrics (:data:`METRIC_NAMES`).
     """
     err = np.linalg.norm(est_pos - true_pos, axis=1)
-    lam = lambda_max(pos_cov)
+    lam = lambda_max(pos_cov) if lam is None else np.asarray(lam, dtype=np.float64)
     return {
         "mean_rel_error": float(np.mean(err / (1.0 + np.linalg.norm(true_pos, axis=1)))),
         "max_error": float(err.max()),
@@ -87,3 +90,57 @@ def visit_statistics(observed, respawned, execute: int, first: int = 1) -> dict:
     gaps = (t[1:] - t[:-1])[same]
     return {"visits_per_cycle": visits,
             "sighting_gap_p90": float(np.percentile(gaps, 90)) if gaps.size else None}
+
+
+#: Bins (low, high] of an object's a-priori λ_max(P) for :func:`look_statistics`, by their lower
+#: edges (the first includes 0, the last is open): well known, tracked, lost, lost far beyond.
+LOOK_BINS = (0.0, 1.0, TRACKED, 100.0)
+
+
+def look_statistics(planned, observed, lam, first: int = 1) -> dict:
+    """How often the looks a run's plans paid for found their object, over steps ``first``..
+    (1-based) of its trajectory.
+
+    Parameters
+    ----------
+    planned, observed : (steps, n) bool arrays
+        Which objects the executing plan paid a look at (at any of its targets) at each step
+        (:meth:`RecedingHorizon.planned_looks <camcoord_rs.RecedingHorizon.planned_looks>`), and
+        which some camera saw.
+    lam : (steps, n) array
+        λ_max of each object's a-priori position covariance at that step.
+
+    Returns
+    -------
+    dict
+        ``planned_looks`` (object-steps with a planned look), ``planned_hit_rate`` (share of them
+        at which the object was seen; None without any), ``unplanned_sightings`` (object-steps
+        seen without a planned look: objects passed over on the way), and
+        ``hit_rate_by_uncertainty``: for each λ_max bin of :data:`LOOK_BINS`, ``lambda_max``
+        [low, high] (the bin (low, high]; high None for the last), ``planned_looks`` and ``hit_rate``
+        (None if empty).
+    """
+    plan_ = np.asarray(planned, dtype=bool)
+    obs = np.asarray(observed, dtype=bool)
+    lam = np.asarray(lam, dtype=np.float64)
+    if plan_.ndim != 2 or obs.shape != plan_.shape or lam.shape != plan_.shape:
+        raise ValueError(f"planned, observed, lam: need three (steps, n) arrays of one shape, got {plan_.shape}, "
+                         f"{obs.shape} and {lam.shape}")
+    if not 1 <= first <= max(plan_.shape[0], 1):
+        raise ValueError(f"first: need 1 <= first <= steps = {plan_.shape[0]}, got {first}")
+    plan_, obs, lam = plan_[first - 1:], obs[first - 1:], lam[first - 1:]
+    hits = plan_ & obs
+    # bin of each object-step, bins (low, high] so that λ_max = 10 (tracked) falls below TRACKED
+    which = np.maximum(np.searchsorted(LOOK_BINS, lam, side="left") - 1, 0)
+    planned_per_bin = np.bincount(which[plan_], minlength=len(LOOK_BINS))
+    hits_per_bin = np.bincount(which[hits], minlength=len(LOOK_BINS))
+    edges = [*LOOK_BINS[1:], None]
+    total = int(plan_.sum())
+    return {
+        "planned_looks": total,
+        "planned_hit_rate": float(hits.sum() / total) if total else None,
+        "unplanned_sightings": int((obs & ~plan_).sum()),
+        "hit_rate_by_uncertainty": [
+            {"lambda_max": [lo, hi], "planned_looks": int(c), "hit_rate": float(h / c) if c else None}
+            for lo, hi, c, h in zip(LOOK_BINS, edges, planned_per_bin, hits_per_bin)],
+    }
