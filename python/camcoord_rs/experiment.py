@@ -41,8 +41,8 @@ class RunResult:
         bool, ``respawned`` (steps, n) bool (object j landed at that step and a new one took its
         place), ``planned`` (steps, n) bool (the executing plan paid a look at object j at that
         step, :meth:`RecedingHorizon.planned_looks`), ``lambda_max`` (steps, n) (λ_max of each
-        a-priori position covariance, whose maximum is metric (52)), ``camera_angles`` (steps, m, 2), ``camera_positions`` (m, 3), ``mount`` (m, 2),
-        ``fov`` (m, 2), ``dt``.
+        a-priori position covariance, whose maximum is metric (52)), ``camera_angles``
+        (steps, m, 2), ``camera_positions`` (m, 3), ``mount`` (m, 2), ``fov`` (m, 2), ``dt``.
     """
 
     objects: int
