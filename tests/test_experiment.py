@@ -61,6 +61,17 @@ def test_runs_npz_hold_planned_looks_and_each_objects_uncertainty(run_dir):
     assert traj["lambda_max"].max(axis=1) == pytest.approx(doc["max_lambda_max"]["4"])
     assert traj["lambda_max"].mean(axis=1) == pytest.approx(doc["mean_lambda_max"]["4"])
     assert traj["planned"].any()
+    # the forecast a plan was made from is the filter's own a-priori value until a sighting (or a
+    # respawn) since the plan's first step updates the filter, and a sighting only lowers it
+    observed, respawned, forecast, lam = (traj[k] for k in ("observed", "respawned", "forecast_lambda", "lambda_max"))
+    execute = 15
+    for t in range(32):
+        start = t - t % execute
+        untouched = ~observed[start:t].any(axis=0) & ~respawned[start:t + 1].any(axis=0)
+        np.testing.assert_allclose(forecast[t, untouched], lam[t, untouched], rtol=1e-9)
+        kept = ~respawned[start:t + 1].any(axis=0)
+        assert np.all(forecast[t, kept] >= lam[t, kept] * (1 - 1e-9))
+    assert (forecast > lam * (1 + 1e-6)).any()  # some sightings did update within a cycle
 
 
 def test_csv_matches_json(run_dir):
@@ -206,7 +217,8 @@ def test_capacity_rows_plan_as_their_label_says(monkeypatch):
         never = np.zeros((20, n), dtype=bool)
         return types.SimpleNamespace(series={"max_lambda_max": [1.0] * 20, "tracked_share": [1.0] * 20}, cycles=[cycle],
                                      trajectory={"observed": never, "respawned": never, "planned": never,
-                                                 "lambda_max": np.ones((20, n))}, objects=n)
+                                                 "lambda_max": np.ones((20, n)), "forecast_lambda": np.ones((20, n))},
+                                     objects=n)
 
     monkeypatch.setattr(experiment, "simulate", fake_simulate)
     rows = run_capacity(Scenario(steps=20, clairvoyant=True), [2], [0], modes=("paper", "improved", "clairvoyant"),

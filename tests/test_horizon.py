@@ -203,6 +203,7 @@ def test_clairvoyant_looks_all_hit():
     ctrl = cc.RecedingHorizon(world.rig, bank, sc.dt, mode="improved", time_limit=0.5, truth=world.future_positions)
     planned = hits = 0
     assert ctrl.planned_looks().shape == (6,) and not ctrl.planned_looks().any()  # nothing commanded yet
+    assert np.isnan(ctrl.forecast_lambda()).all()
     for t in range(90):
         command = ctrl.next_command()
         world.step()

@@ -41,7 +41,9 @@ class RunResult:
         bool, ``respawned`` (steps, n) bool (object j landed at that step and a new one took its
         place), ``planned`` (steps, n) bool (the executing plan paid a look at object j at that
         step, :meth:`RecedingHorizon.planned_looks`), ``lambda_max`` (steps, n) (λ_max of each
-        a-priori position covariance, whose maximum is metric (52)), ``camera_angles``
+        a-priori position covariance, whose maximum is metric (52)), ``forecast_lambda`` (steps, n)
+        (the same as the executing plan's forecast predicted it,
+        :meth:`RecedingHorizon.forecast_lambda`), ``camera_angles``
         (steps, m, 2), ``camera_positions`` (m, 3), ``mount`` (m, 2), ``fov`` (m, 2), ``dt``.
     """
 
@@ -86,12 +88,14 @@ def simulate(scenario: Scenario, objects: int, seed: int, backend: str = "rust",
         "respawned": np.empty((s.steps, objects), dtype=bool),
         "planned": np.empty((s.steps, objects), dtype=bool),
         "lambda_max": np.empty((s.steps, objects)),
+        "forecast_lambda": np.empty((s.steps, objects)),
         "camera_angles": np.empty((s.steps, m, 2)),
     }
     for t in range(1, s.steps + 1):
         planning = ctrl.replan_due
         command = ctrl.next_command()
         traj["planned"][t - 1] = ctrl.planned_looks()
+        traj["forecast_lambda"][t - 1] = ctrl.forecast_lambda()
         if planning and export_mps and len(ctrl.cycles) - 1 in export_mps:
             state, pos, weights, options = ctrl.last_problem
             build_milp(world.rig, state, pos, weights, s.dt, **options).write_mps(export_mps[len(ctrl.cycles) - 1])
@@ -144,7 +148,9 @@ def run_visits(run: RunResult, scenario: Scenario, first: int = 1) -> dict:
     return {**visit_statistics(traj["observed"], traj["respawned"], s.execute, first),
             "revisit_period": period,
             "visits_needed_per_cycle": s.execute * run.objects / period if period else None,
-            **look_statistics(traj["planned"], traj["observed"], traj["lambda_max"], first)}
+            # binned by what the plan believed when it chose the look, not by what the filter
+            # knows once a sighting earlier in the cycle has updated it
+            **look_statistics(traj["planned"], traj["observed"], traj["forecast_lambda"], first)}
 
 
 def _progress_bar(total: int, desc: str, enabled: bool):

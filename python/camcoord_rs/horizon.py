@@ -139,6 +139,7 @@ class RecedingHorizon:
         # only now and then (tens of ms late on large models), so the next cycles give it that
         # much less: a feedback loop that keeps cycles on time.
         self._overrun = 0.0
+        self._forecast_lambda: np.ndarray | None = None  # (n, steps) λ_max the latest plan was made with
 
     def replan(self) -> Plan:
         """Forecast, weigh (41), solve the MILP; the new plan starts at the current state."""
@@ -147,6 +148,7 @@ class RecedingHorizon:
         t0 = time.perf_counter()
         steps = forecast_steps(self.mode, self.horizon, self.policy)
         pos, pos_cov, lam = self.bank.forecast(steps, return_lambda_max=True)
+        self._forecast_lambda = lam
         policy = self.policy
         if self.truth is not None:
             pos = finite_array("truth(steps)", self.truth(steps), pos.shape)
@@ -195,6 +197,16 @@ class RecedingHorizon:
             return np.zeros(n, dtype=bool)
         looks = self.current_plan.looks[:, :, self._k].any(axis=0)  # (targets,)
         return np.bincount(self.last_targets.objects, weights=looks, minlength=n)[:n] > 0
+
+    def forecast_lambda(self) -> np.ndarray:
+        """(n,) λ_max of each object's position covariance at the step the latest
+        :meth:`next_command` commanded, as the forecast the executing plan was made from
+        predicted it (what the planner believed when it chose the looks of that step; the filters'
+        own a-priori value is lower once a sighting in between has updated them). NaN before the
+        first command."""
+        if self._forecast_lambda is None or self._k == 0:
+            return np.full(self.bank.n, np.nan)
+        return self._forecast_lambda[:, self._k].copy()
 
     def predict(self) -> None:
         """Advance the filters to the current step (a-priori estimates)."""

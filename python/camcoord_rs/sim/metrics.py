@@ -108,7 +108,9 @@ def look_statistics(planned, observed, lam, first: int = 1) -> dict:
         (:meth:`RecedingHorizon.planned_looks <camcoord_rs.RecedingHorizon.planned_looks>`), and
         which some camera saw.
     lam : (steps, n) array
-        λ_max of each object's a-priori position covariance at that step.
+        λ_max of each object's position covariance at that step that the looks are binned by
+        (:func:`~camcoord_rs.experiment.run_visits` passes the forecast's, what the plan believed
+        when it chose the look).
 
     Returns
     -------
