@@ -51,6 +51,8 @@ def test_metrics_json_holds_every_series_per_object_count(run_dir):
         assert hits == pytest.approx(v["planned_hit_rate"] * v["planned_looks"])
         # sightings are planned hits or not planned: together every object-step in view
         assert round(hits) + v["unplanned_sightings"] == sum(run["in_view"])
+        # the paper mode plans on the predicted means alone: its looks at the mean are all its looks
+        assert v["looks_at_mean"] == {k: v[k] for k in v["looks_at_mean"]}
 
 
 def test_runs_npz_hold_planned_looks_and_each_objects_uncertainty(run_dir):
@@ -217,7 +219,8 @@ def test_capacity_rows_plan_as_their_label_says(monkeypatch):
         never = np.zeros((20, n), dtype=bool)
         return types.SimpleNamespace(series={"max_lambda_max": [1.0] * 20, "tracked_share": [1.0] * 20}, cycles=[cycle],
                                      trajectory={"observed": never, "respawned": never, "planned": never,
-                                                 "lambda_max": np.ones((20, n)), "forecast_lambda": np.ones((20, n))},
+                                                 "lambda_max": np.ones((20, n)), "forecast_lambda": np.ones((20, n)),
+                                                 "planned_at_mean": never},
                                      objects=n)
 
     monkeypatch.setattr(experiment, "simulate", fake_simulate)
@@ -298,6 +301,8 @@ def test_improved_realtime_run_exports_the_model_it_solved(tmp_path):
     doc = json.loads((tmp_path / "metrics.json").read_text())
     assert len(doc["max_lambda_max"]) == 16 and doc["runs"][0]["seed"] == 3
     assert doc["visits"] == doc["runs"][0]["visits"] and doc["visits"]["revisit_period"] == 67
+    # at cycle 0 both objects are swept (below): some planned looks are at sweep points, not means
+    assert 0 < doc["visits"]["looks_at_mean"]["planned_looks"] < doc["visits"]["planned_looks"]
     s = load_scenario(tmp_path / "scenario.toml")
     assert s.mode == "improved" and s.realtime
     import highspy

@@ -214,6 +214,8 @@ def test_clairvoyant_looks_all_hit():
         hits += (looks & visible[:, ctrl.last_targets.objects]).sum()
         # the public per-object view of the same looks: each object planned is one seen
         assert not (ctrl.planned_looks() & ~seen).any()
+        # no search or sweep points on the truth: every look is at an object's mean
+        np.testing.assert_array_equal(ctrl.planned_looks(means_only=True), ctrl.planned_looks())
         assert ctrl.planned_looks().sum() == len(set(ctrl.last_targets.objects[looks.any(axis=0)]))
         ctrl.update(seen, z)
     assert planned >= 10

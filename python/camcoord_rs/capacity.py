@@ -84,7 +84,8 @@ def summary(rows: list[dict]) -> dict:
     """mode -> count -> {median, min, max, tracked (seeds), seeds, tracked_steps (median share of
     the window's steps at which every object is tracked), tracked_objects (median share of the
     window's object-steps that are tracked), visits_per_cycle, visits_needed_per_cycle,
-    sighting_gap_p90 and planned_hit_rate (medians over seeds; see
+    sighting_gap_p90, planned_hit_rate and mean_look_hit_rate (the hit rate of the looks at
+    objects' predicted means only) (medians over seeds; see
     :func:`~camcoord_rs.experiment.run_visits`)}."""
     out: dict = {}
     for r in rows:
@@ -100,7 +101,9 @@ def summary(rows: list[dict]) -> dict:
                              "tracked_objects": float(np.median([r.get("tracked_objects", np.nan) for r in rs])),
                              **{k: _median(r.get(k) for r in rs)
                                 for k in ("visits_per_cycle", "visits_needed_per_cycle", "sighting_gap_p90",
-                                          "planned_hit_rate")}}
+                                          "planned_hit_rate")},
+                             "mean_look_hit_rate": _median((r.get("looks_at_mean") or {}).get("planned_hit_rate")
+                                                           for r in rs)}
     return summ
 
 
@@ -207,12 +210,14 @@ def visits_table(rows: list[dict]) -> str:
     lines = [f"Each object must be seen at least once every {', '.join(map(str, periods)) or '?'} steps to stay "
              "tracked (`revisit_period`).", "",
              "| objects | needed per cycle | "
-             + " | ".join(f"{m}: seen per cycle, gap p90 (steps), planned looks that hit" for m in modes)
+             + " | ".join(f"{m}: seen per cycle, gap p90 (steps), planned looks that hit (at the mean)"
+                          for m in modes)
              + " |", "|---:|---:|" + "---|" * len(modes)]
     for n in counts:
         needed = _median(summ[m][n]["visits_needed_per_cycle"] for m in modes if n in summ[m])
         cells = ["–" if n not in summ[m] else f"{format_optional(summ[m][n]['visits_per_cycle'], '.2f')}, "
-                 f"{format_optional(summ[m][n]['sighting_gap_p90'], '.0f')}, {format_percent(summ[m][n]['planned_hit_rate'])}"
+                 f"{format_optional(summ[m][n]['sighting_gap_p90'], '.0f')}, {format_percent(summ[m][n]['planned_hit_rate'])} "
+                 f"({format_percent(summ[m][n]['mean_look_hit_rate'])})"
                  for m in modes]
         lines.append(f"| {n} | {format_optional(needed, '.2f')} | " + " | ".join(cells) + " |")
     return "\n".join(lines)

@@ -40,7 +40,8 @@ class RunResult:
         ``true_pos`` and ``est_pos`` (steps, n, 3) (a-priori estimates), ``observed`` (steps, n)
         bool, ``respawned`` (steps, n) bool (object j landed at that step and a new one took its
         place), ``planned`` (steps, n) bool (the executing plan paid a look at object j at that
-        step, :meth:`RecedingHorizon.planned_looks`), ``lambda_max`` (steps, n) (λ_max of each
+        step, :meth:`RecedingHorizon.planned_looks`; ``planned_at_mean`` the same for looks at its
+        predicted mean, not a search or sweep point), ``lambda_max`` (steps, n) (λ_max of each
         a-priori position covariance, whose maximum is metric (52)), ``forecast_lambda`` (steps, n)
         (the same as the executing plan's forecast predicted it,
         :meth:`RecedingHorizon.forecast_lambda`), ``camera_angles``
@@ -87,6 +88,7 @@ def simulate(scenario: Scenario, objects: int, seed: int, backend: str = "rust",
         "observed": np.empty((s.steps, objects), dtype=bool),
         "respawned": np.empty((s.steps, objects), dtype=bool),
         "planned": np.empty((s.steps, objects), dtype=bool),
+        "planned_at_mean": np.empty((s.steps, objects), dtype=bool),
         "lambda_max": np.empty((s.steps, objects)),
         "forecast_lambda": np.empty((s.steps, objects)),
         "camera_angles": np.empty((s.steps, m, 2)),
@@ -95,6 +97,7 @@ def simulate(scenario: Scenario, objects: int, seed: int, backend: str = "rust",
         planning = ctrl.replan_due
         command = ctrl.next_command()
         traj["planned"][t - 1] = ctrl.planned_looks()
+        traj["planned_at_mean"][t - 1] = ctrl.planned_looks(means_only=True)
         traj["forecast_lambda"][t - 1] = ctrl.forecast_lambda()
         if planning and export_mps and len(ctrl.cycles) - 1 in export_mps:
             state, pos, weights, options = ctrl.last_problem
@@ -141,7 +144,9 @@ def run_visits(run: RunResult, scenario: Scenario, first: int = 1) -> dict:
     of the scenario's filter, at the tracking threshold) and ``visits_needed_per_cycle``
     = e·n / revisit_period (None when no period keeps an object tracked); and
     :func:`~camcoord_rs.sim.metrics.look_statistics` (``planned_looks``, ``planned_hit_rate``,
-    ``unplanned_sightings``, ``hit_rate_by_uncertainty``)."""
+    ``unplanned_sightings``, ``hit_rate_by_uncertainty``) over every planned look, and in
+    ``looks_at_mean`` over the looks at an object's predicted mean only (search and sweep points,
+    which cover where the object might be instead, are meant to miss more often)."""
     s = scenario
     period = revisit_period(s.dt, s.accel_noise_var, s.meas_var, TRACKED)
     traj = run.trajectory
@@ -150,7 +155,9 @@ def run_visits(run: RunResult, scenario: Scenario, first: int = 1) -> dict:
             "visits_needed_per_cycle": s.execute * run.objects / period if period else None,
             # binned by what the plan believed when it chose the look, not by what the filter
             # knows once a sighting earlier in the cycle has updated it
-            **look_statistics(traj["planned"], traj["observed"], traj["forecast_lambda"], first)}
+            **look_statistics(traj["planned"], traj["observed"], traj["forecast_lambda"], first),
+            "looks_at_mean": look_statistics(traj["planned_at_mean"], traj["observed"], traj["forecast_lambda"],
+                                             first)}
 
 
 def _progress_bar(total: int, desc: str, enabled: bool):

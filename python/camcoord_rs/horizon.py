@@ -188,14 +188,17 @@ class RecedingHorizon:
         self.state = self.current_plan.state_at(self._k)
         return self.state
 
-    def planned_looks(self) -> np.ndarray:
+    def planned_looks(self, means_only: bool = False) -> np.ndarray:
         """(n,) bool: the objects the executing plan pays a look at, at the step the latest
-        :meth:`next_command` commanded (at any of the object's targets: its predicted mean, or
-        in the improved mode a search or sweep point). All False before the first command."""
+        :meth:`next_command` commanded: at any of the object's targets (its predicted mean, or in
+        the improved mode a search or sweep point), or with ``means_only`` at its predicted mean.
+        All False before the first command."""
         n = self.bank.n
         if self.current_plan is None or self._k == 0:
             return np.zeros(n, dtype=bool)
-        looks = self.current_plan.looks[:, :, self._k].any(axis=0)  # (targets,)
+        looks = self.current_plan.looks[:, :, self._k].any(axis=0)  # (targets,), the first n the means
+        if means_only:
+            return looks[:n].copy()
         return np.bincount(self.last_targets.objects, weights=looks, minlength=n)[:n] > 0
 
     def forecast_lambda(self) -> np.ndarray:
