@@ -280,6 +280,9 @@ def test_look_statistics_count_planned_looks_hits_and_bins():
         look_statistics(planned, observed, lam[:, :2])
     with pytest.raises(ValueError, match="first"):
         look_statistics(planned, observed, lam, first=6)
+    lam[3, 1] = np.nan
+    with pytest.raises(ValueError, match="lam: must be finite"):
+        look_statistics(planned, observed, lam)
 
 
 def test_planned_looks_are_the_looks_at_the_commanded_step():

@@ -122,26 +122,28 @@ def look_statistics(planned, observed, lam, first: int = 1) -> dict:
         [low, high] (the bin (low, high]; high None for the last), ``planned_looks`` and ``hit_rate``
         (None if empty).
     """
-    plan_ = np.asarray(planned, dtype=bool)
+    looks = np.asarray(planned, dtype=bool)
     obs = np.asarray(observed, dtype=bool)
     lam = np.asarray(lam, dtype=np.float64)
-    if plan_.ndim != 2 or obs.shape != plan_.shape or lam.shape != plan_.shape:
-        raise ValueError(f"planned, observed, lam: need three (steps, n) arrays of one shape, got {plan_.shape}, "
+    if looks.ndim != 2 or obs.shape != looks.shape or lam.shape != looks.shape:
+        raise ValueError(f"planned, observed, lam: need three (steps, n) arrays of one shape, got {looks.shape}, "
                          f"{obs.shape} and {lam.shape}")
-    if not 1 <= first <= max(plan_.shape[0], 1):
-        raise ValueError(f"first: need 1 <= first <= steps = {plan_.shape[0]}, got {first}")
-    plan_, obs, lam = plan_[first - 1:], obs[first - 1:], lam[first - 1:]
-    hits = plan_ & obs
+    if not 1 <= first <= max(looks.shape[0], 1):
+        raise ValueError(f"first: need 1 <= first <= steps = {looks.shape[0]}, got {first}")
+    looks, obs, lam = looks[first - 1:], obs[first - 1:], lam[first - 1:]
+    if not np.all(np.isfinite(lam[looks])):
+        raise ValueError("lam: must be finite wherever a look is planned (the bin of a look is its λ_max)")
+    hits = looks & obs
     # bin of each object-step, bins (low, high] so that λ_max = 10 (tracked) falls below TRACKED
     which = np.maximum(np.searchsorted(LOOK_BINS, lam, side="left") - 1, 0)
-    planned_per_bin = np.bincount(which[plan_], minlength=len(LOOK_BINS))
+    planned_per_bin = np.bincount(which[looks], minlength=len(LOOK_BINS))
     hits_per_bin = np.bincount(which[hits], minlength=len(LOOK_BINS))
     edges = [*LOOK_BINS[1:], None]
-    total = int(plan_.sum())
+    total = int(looks.sum())
     return {
         "planned_looks": total,
         "planned_hit_rate": float(hits.sum() / total) if total else None,
-        "unplanned_sightings": int((obs & ~plan_).sum()),
+        "unplanned_sightings": int((obs & ~looks).sum()),
         "hit_rate_by_uncertainty": [
             {"lambda_max": [lo, hi], "planned_looks": int(c), "hit_rate": float(h / c) if c else None}
             for lo, hi, c, h in zip(LOOK_BINS, edges, planned_per_bin, hits_per_bin)],
