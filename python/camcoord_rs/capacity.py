@@ -84,7 +84,7 @@ def summary(rows: list[dict]) -> dict:
     """mode -> count -> {median, min, max, tracked (seeds), seeds, tracked_steps (median share of
     the window's steps at which every object is tracked), tracked_objects (median share of the
     window's object-steps that are tracked), visits_per_cycle, visits_needed_per_cycle,
-    sighting_gap_p90, planned_hit_rate and mean_look_hit_rate (the hit rate of the looks at
+    sighting_gap_p90, planned_hit_rate and hit_rate_at_mean (the hit rate of the looks at
     objects' predicted means only) (medians over seeds; see
     :func:`~camcoord_rs.experiment.run_visits`)}."""
     out: dict = {}
@@ -102,7 +102,7 @@ def summary(rows: list[dict]) -> dict:
                              **{k: _median(r.get(k) for r in rs)
                                 for k in ("visits_per_cycle", "visits_needed_per_cycle", "sighting_gap_p90",
                                           "planned_hit_rate")},
-                             "mean_look_hit_rate": _median((r.get("looks_at_mean") or {}).get("planned_hit_rate")
+                             "hit_rate_at_mean": _median((r.get("looks_at_mean") or {}).get("planned_hit_rate")
                                                            for r in rs)}
     return summ
 
@@ -217,7 +217,7 @@ def visits_table(rows: list[dict]) -> str:
         needed = _median(summ[m][n]["visits_needed_per_cycle"] for m in modes if n in summ[m])
         cells = ["–" if n not in summ[m] else f"{format_optional(summ[m][n]['visits_per_cycle'], '.2f')}, "
                  f"{format_optional(summ[m][n]['sighting_gap_p90'], '.0f')}, {format_percent(summ[m][n]['planned_hit_rate'])} "
-                 f"({format_percent(summ[m][n]['mean_look_hit_rate'])})"
+                 f"({format_percent(summ[m][n]['hit_rate_at_mean'])})"
                  for m in modes]
         lines.append(f"| {n} | {format_optional(needed, '.2f')} | " + " | ".join(cells) + " |")
     return "\n".join(lines)

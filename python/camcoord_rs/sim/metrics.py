@@ -92,8 +92,9 @@ def visit_statistics(observed, respawned, execute: int, first: int = 1) -> dict:
             "sighting_gap_p90": float(np.percentile(gaps, 90)) if gaps.size else None}
 
 
-#: Bins (low, high] of an object's a-priori λ_max(P) for :func:`look_statistics`, by their lower
-#: edges (the first includes 0, the last is open): well known, tracked, lost, lost far beyond.
+#: Bins (low, high] of an object's λ_max(P) for :func:`look_statistics` (whichever λ_max the caller
+#: bins by), by their lower edges (the first includes 0, the last is open): well known, tracked,
+#: lost, lost far beyond.
 LOOK_BINS = (0.0, 1.0, TRACKED, 100.0)
 
 
