@@ -66,6 +66,10 @@ def test_metrics_match_hand_computed_values():
     assert got["mean_lambda_max"] == pytest.approx((3.0 + 0.5) / 2)
     assert got["max_lambda_max"] == pytest.approx(3.0)
     assert got["tracked_share"] == 1.0  # both λ_max ≤ 10
+    # a caller's own λ_max gives the same metrics; one of the wrong shape is refused
+    assert step_metrics(true, est, cov, lam=np.array([3.0, 0.5])) == pytest.approx(got)
+    with pytest.raises(ValueError, match="lam: need one"):
+        step_metrics(true, est, cov, lam=np.array([3.0]))
 
 
 def test_world_follows_the_paper_spawn_model_and_respawns_at_the_ground():

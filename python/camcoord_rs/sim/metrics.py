@@ -41,7 +41,12 @@ def step_metrics(true_pos: np.ndarray, est_pos: np.ndarray, pos_cov: np.ndarray,
         paper's metrics (:data:`METRIC_NAMES`).
     """
     err = np.linalg.norm(est_pos - true_pos, axis=1)
-    lam = lambda_max(pos_cov) if lam is None else np.asarray(lam, dtype=np.float64)
+    if lam is None:
+        lam = lambda_max(pos_cov)
+    else:
+        lam = np.asarray(lam, dtype=np.float64)
+        if lam.shape != err.shape:
+            raise ValueError(f"lam: need one λ_max per object, shape {err.shape}, got {lam.shape}")
     return {
         "mean_rel_error": float(np.mean(err / (1.0 + np.linalg.norm(true_pos, axis=1)))),
         "max_error": float(err.max()),
