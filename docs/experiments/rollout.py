@@ -5,7 +5,8 @@ the looks). An instrumented research loop on private API, not part of the packag
 Env: N, STEPS, SEED, MODE (real|clair), CANDS (GRASP seeds), BOOST (top-U boosted), B (factor),
 D (depth), COST (excess|count|steps|capped), TAU0, CAP, RESTARTS, BASE_RESTARTS, OFF=1 (plan()'s
 plan only), JUDGE (model|truth|mixed = truth for tracked objects|lost = truth for lost objects),
-NEG=1 (with negsearch's particle clouds, which also judge clouded objects' sightings), NPS.
+NEG=1 (with negsearch's particle clouds, which also judge clouded objects' sightings), NPS,
+PLAN_BUDGET (s; plan()'s budget per cycle instead of e·Δt, so that plan and rollout share one cycle).
 Prints one JSON line: metric (95th percentile of max λ_max over the window), steps_ok, objok."""
 import copy, json, os, sys, time
 import numpy as np
@@ -50,6 +51,7 @@ def world_future(world, steps):
 
 NEG = env("NEG", 0)
 NPS = env("NPS", 200)
+PLAN_BUDGET = env("PLAN_BUDGET", 0.0)
 if NEG:
     import negsearch
     negsearch.install()
@@ -59,6 +61,11 @@ else:
 
 
 class Roll(BASE):
+    def __init__(self, *a, **k):
+        super().__init__(*a, **k)
+        if PLAN_BUDGET > 0:  # plan()'s share of the cycle, the rest left for the rollout
+            self.plan_options["time_limit"] = PLAN_BUDGET
+
     def replan(self):
         t0 = time.perf_counter()
         base = super().replan()
@@ -238,5 +245,5 @@ share = np.array(run.series["tracked_share"])[FIRST:]
 print(json.dumps({"N": N, "seed": SEED, "off": OFF, "metric": float(np.percentile(lam, 95)),
                   "steps_ok": float((lam <= 10).mean()), "objok": float(np.mean(share)),
                   "chosen_base": stats["chosen_base"], "cycles": stats["cycles"],
-                  "t_med": float(np.median(stats["t"])) if stats["t"] else None, "wall": time.time() - t0,
-                  "env": {k: v for k, v in os.environ.items() if k in ("CANDS", "BOOST", "B", "D", "COST", "TAU0", "RESTARTS", "MODE", "JUDGE", "NEG")}}))
+                  "t_med": float(np.median(stats["t"])) if stats["t"] else None, "t_max": float(np.max(stats["t"])) if stats["t"] else None, "wall": time.time() - t0,
+                  "env": {k: v for k, v in os.environ.items() if k in ("CANDS", "BOOST", "B", "D", "COST", "TAU0", "RESTARTS", "MODE", "JUDGE", "NEG", "PLAN_BUDGET")}}))
