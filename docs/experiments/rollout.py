@@ -8,9 +8,8 @@ plan only), JUDGE (model|truth|mixed = truth for tracked objects|lost = truth fo
 NEG=1 (with negsearch's particle clouds, which also judge clouded objects' sightings), NPS,
 PLAN_BUDGET (s; plan()'s budget per cycle instead of e·Δt, so that plan and rollout share one cycle).
 Prints one JSON line: metric (95th percentile of max λ_max over the window), steps_ok, objok."""
-import copy, json, os, sys, time
+import copy, json, os, time
 import numpy as np
-import camcoord_rs as cc
 from camcoord_rs.scenario import load_scenario, paper_scenario_path
 from camcoord_rs.experiment import simulate
 from camcoord_rs import horizon as H, experiment as E
@@ -74,8 +73,8 @@ class Roll(BASE):
         world = WORLD["w"]
         e, p, dt, rig, bank = self.execute, self.horizon, self.dt, self.rig, self.bank
         T = (D + 1) * e + p
-        truth, resp = world_future(world, T + 1)
-        resp_truth = resp
+        truth, resp_truth = world_future(world, T + 1)
+        resp = resp_truth
         F, Q = bank.transition, bank.process_noise
         R = bank.meas_var
         P_now = np.array(bank.covs, dtype=np.float64)
@@ -97,8 +96,7 @@ class Roll(BASE):
                 tr = lambda_max(P_now[:, :3, :3]) <= 10.0
                 if os.environ.get("JUDGE") == "lost":
                     tr = ~tr
-                truth_resp = resp_truth
-                fut[tr] = truth[tr]; resp[tr] = truth_resp[tr]; self._landed_by[tr] = False
+                fut[tr] = truth[tr]; resp[tr] = resp_truth[tr]; self._landed_by[tr] = False
                 self._tr = tr
         self._cloud_pos = {}
         if NEG and not RCLAIR:
@@ -115,20 +113,18 @@ class Roll(BASE):
             cands.append((f"seed{s}", greedy_accels(model, rig, state, weights, dt, DEFAULT_FOV_MARGIN, lm,
                                                      restarts=RESTARTS, seed=s)))
         if BOOST:
-            n = bank.n
             lam_end = self._forecast_lambda[:, -1]
             top = np.argsort(-lam_end)[:BOOST]
             for j in top:
                 w2 = weights.copy(); w2[j] *= B
                 cands.append((f"boost{j}", greedy_accels(model, rig, state, w2, dt, DEFAULT_FOV_MARGIN, lm,
                                                           restarts=RESTARTS, seed=99)))
-        best, best_cost, costs = None, np.inf, []
+        best, best_cost = None, np.inf
         for name, acc in cands:
             c = _candidate(rig, state, acc, dt, model, value, name)
             if c is None:
-                costs.append(None); continue
+                continue
             cost = self.rollout_cost(c, P_now, F, Q, R, fut, resp, T)
-            costs.append(cost)
             if cost < best_cost - 1e-9:
                 best, best_cost = c, cost
         stats["cycles"] += 1
@@ -228,7 +224,6 @@ class Roll(BASE):
         return float(np.maximum(np.log(L / TAU0), 0).sum())
 
 
-H_orig = E.RecedingHorizon
 E.RecedingHorizon = Roll
 from camcoord_rs.sim import world as W
 _orig_init = W.PaperWorld.__init__
