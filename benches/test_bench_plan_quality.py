@@ -31,7 +31,7 @@ def reference(seed: int, solver: str = "highs") -> cc.Plan:
     if key not in _REFERENCE:
         i = INPUTS[seed]
         _REFERENCE[key] = cc.plan(i.rig, i.state, i.positions, i.weights, bench.DT, time_limit=10.0, tighten=False,
-                                  greedy=False, neighbourhood=False, solver=solver)
+                                  greedy=False, reach=False, neighbourhood=False, solver=solver)
     return _REFERENCE[key]
 
 

@@ -69,10 +69,11 @@ def test_fallback_when_solver_fails_is_the_braking_plan(monkeypatch):
         return solve_mod.SolverResult("error: simulated crash", None, np.nan, np.nan, np.inf, 0.0)
 
     monkeypatch.setattr(solve_mod, "solve_model", broken)
-    greedy = cc.plan(rig, state, obj, w, DT)  # the greedy start is the better fallback
-    assert greedy.status.startswith("fallback:error") and greedy.source in ("warm_start:greedy", "fallback")
+    greedy = cc.plan(rig, state, obj, w, DT)  # a start (greedy or look search) is the better fallback
+    assert greedy.status.startswith("fallback:error")
+    assert greedy.source in ("warm_start:greedy", "warm_start:reach", "fallback")
     assert_plan_valid(greedy, rig, state, obj, DT)
-    plan = cc.plan(rig, state, obj, w, DT, greedy=False)
+    plan = cc.plan(rig, state, obj, w, DT, greedy=False, reach=False)
     assert plan.status.startswith("fallback:error")
     assert plan.source == "fallback"
     assert_plan_valid(plan, rig, state, obj, DT)
@@ -327,7 +328,7 @@ def test_a_solver_that_overruns_its_time_limit_is_not_waited_for(monkeypatch):
     t0 = time.perf_counter()
     plan = cc.plan(rig, state, obj, w, DT, time_limit=0.3, neighbourhood=False)
     assert time.perf_counter() - t0 < 0.8  # well before the slow solve could have answered
-    assert plan.status == "fallback:deadline" and plan.source == "warm_start:greedy"
+    assert plan.status == "fallback:deadline" and plan.source in ("warm_start:greedy", "warm_start:reach")
     assert_plan_valid(plan, rig, state, obj, DT)
     # a start's looks are the ones it was handed to the solver with: real ones, inside the views
     assert plan.looks.any() and not (plan.looks & ~plan.sees).any()
@@ -379,7 +380,8 @@ def test_ctrl_c_during_a_long_solve_stops_it_at_once(monkeypatch):
     try:
         t0 = time.perf_counter()
         with pytest.raises(KeyboardInterrupt):
-            cc.plan(rig, cc.CameraState.zeros(2), obj, w, DT, time_limit=30.0, greedy=False, neighbourhood=False)
+            cc.plan(rig, cc.CameraState.zeros(2), obj, w, DT, time_limit=30.0, greedy=False, reach=False,
+                    neighbourhood=False)
         raised = time.perf_counter()
     finally:
         ctrl_c.cancel()
@@ -401,6 +403,6 @@ def test_a_dropped_solve_still_returns_the_solutions_it_found(monkeypatch):
     rig = paper_rig(2)
     obj, w = objects_near(rig, 4, 12, seed=2), weights_for(4, 12)
     state = cc.CameraState.zeros(2)
-    plan = cc.plan(rig, state, obj, w, DT, time_limit=0.5, greedy=False, neighbourhood=False)
+    plan = cc.plan(rig, state, obj, w, DT, time_limit=0.5, greedy=False, reach=False, neighbourhood=False)
     assert plan.status == "deadline" and plan.source == "solver" and plan.objective > 0
     assert_plan_valid(plan, rig, state, obj, DT)

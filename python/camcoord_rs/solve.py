@@ -518,7 +518,7 @@ GREEDY_RESTARTS = 5000
 #: rarely improves on the start (its root cut loop outlasts 0.3 s), so restarts are the better use
 #: of the first part of the budget (2×20×30, 0.3 s: 100 restarts earn 0.80 of the 10 s paper-model
 #: result, 5000 restarts 0.86; docs/tracking.md).
-GREEDY_TIME_SHARE = 0.25
+GREEDY_TIME_SHARE = 0.05
 
 
 def greedy_accels(model: MilpModel, rig: CameraRig, state: CameraState, weights, dt: float, fov_margin: float,
@@ -543,9 +543,37 @@ def greedy_accels(model: MilpModel, rig: CameraRig, state: CameraState, weights,
     return _np_greedy.greedy_best(*args)
 
 
+#: Share of the cycle's time limit given to the reachable-set look search (:func:`reach_accels`).
+REACH_TIME_SHARE = 0.8
+#: ... stopping early after this many rounds in a row without a better look set ...
+REACH_MAX_STALE = 2000
+#: ... starting afresh after this many rounds without improving the current chain ...
+REACH_RESTART_AFTER = 100
+#: ... and keeping a round's looks when they earn at least the current ones less this share of the best.
+REACH_THRESHOLD = 0.0
+
+
+def reach_accels(model: MilpModel, rig: CameraRig, state: CameraState, weights, dt: float, fov_margin: float,
+                 look_margin=None, seed: int = 0, max_seconds: float = 0.1, max_stale: int = REACH_MAX_STALE,
+                 restart_after: int = REACH_RESTART_AFTER, threads: int = 0,
+                 threshold: float = REACH_THRESHOLD) -> np.ndarray | None:
+    """Accelerations (m, p, 2) of the best set of looks found in ``max_seconds`` by a local search
+    that decides exactly, on reachable sets, which looks each camera can still add (Rust,
+    ``reach.rs``): randomised greedy insertion, then ruin and recreate. The looks keep objects
+    within the same shrunk views as the model's, and earn what the model's objective pays for
+    them. None when no trajectory stays inside the bounds."""
+    lay = model.layout
+    half = look_half_views(rig.fov, fov_margin, look_margin, lay.m, lay.n, lay.p)
+    allowed = model.col_upper[lay.b_all] > 0
+    out = _core.reach_plan(model.angles, allowed, half, np.asarray(weights, dtype=np.float64), model.look_costs,
+                           rig.bounds, state.stacked(), float(dt), int(seed), float(max_seconds), int(max_stale),
+                           int(restart_after), int(threads), float(threshold))
+    return None if out is None else out[0]
+
+
 def _prepare(rig, state, objects, weights, dt, time_limit, mip_rel_gap, solver, backend, camera_positions,
              fov_margin, tighten=True, warm_starts=None, look_margin=None, max_looks=1, greedy=True,
-             pair_gap=None, look_decay=1.0) -> _Prepared:
+             pair_gap=None, look_decay=1.0, reach=True) -> _Prepared:
     backend_name(backend)
     positive_scalar("time_limit", time_limit)
     if solver not in SOLVERS:
@@ -562,15 +590,20 @@ def _prepare(rig, state, objects, weights, dt, time_limit, mip_rel_gap, solver, 
     # the solver may still find a valid plan (_finish raises only when none does).
     value = _plan_valuer(weights, model)
     best = _candidate(rig, state, braking_plan_accels(rig, state, lay.p, dt), dt, model, value, "fallback")
-    starts = dict(warm_starts or {})
+    starts = [(f"warm_start:{name}", accels) for name, accels in (warm_starts or {}).items()]
     if greedy and lay.n:
-        starts["greedy"] = greedy_accels(model, rig, state, weights, dt, fov_margin, look_margin, backend=backend,
-                                         max_seconds=GREEDY_TIME_SHARE * time_limit)
-    for name, accels in starts.items():
+        starts.append(("warm_start:greedy", greedy_accels(model, rig, state, weights, dt, fov_margin, look_margin,
+                                                          backend=backend, max_seconds=GREEDY_TIME_SHARE * time_limit)))
+    if reach and lay.n and backend == "rust":
+        accels = reach_accels(model, rig, state, weights, dt, fov_margin, look_margin,
+                              max_seconds=REACH_TIME_SHARE * time_limit)
+        if accels is not None:
+            starts.append(("warm_start:reach", accels))
+    for name, accels in starts:
         accels = np.asarray(accels, dtype=np.float64)
         if accels.shape != (lay.m, lay.p, 2):
-            raise ValueError(f"warm_starts: {name!r} must have shape {(lay.m, lay.p, 2)}, got {accels.shape}")
-        cand = _candidate(rig, state, accels, dt, model, value, f"warm_start:{name}")
+            raise ValueError(f"warm_starts: {name.removeprefix('warm_start:')!r} must have shape {(lay.m, lay.p, 2)}, got {accels.shape}")
+        cand = _candidate(rig, state, accels, dt, model, value, name)
         if cand is not None and (best is None or cand.value > best.value):
             best = cand
     start = None
@@ -704,6 +737,7 @@ def plan(
     neighbourhood: bool | None = None,
     pair_gap: int | None = None,
     look_decay: float = 1.0,
+    reach: bool = True,
 ) -> Plan:
     """Plan every camera's pan/tilt trajectory for one cycle (SPEC §5).
 
@@ -739,6 +773,10 @@ def plan(
         the same way.
     greedy : bool
         Also start from the fast greedy plan (:func:`greedy_accels`); changes no optimum.
+    reach : bool
+        Also start from the best look set the reachable-set search (:func:`reach_accels`) finds
+        in :data:`REACH_TIME_SHARE` of the budget (it stops earlier once it stops improving);
+        changes no optimum. Rust backend only (the NumPy backend skips it).
     neighbourhood : bool, optional
         Search neighbourhoods of the best start (:func:`_solve_neighbourhoods`: HiGHS solves
         restrictions of the model to the looks near the start's camera path, re-centred on every
@@ -768,7 +806,7 @@ def plan(
     if neighbourhood and solver != "highs":
         raise ValueError(f"neighbourhood: the neighbourhood search needs solver='highs', got solver={solver!r}")
     prep = _prepare(rig, state, objects, weights, dt, time_limit, mip_rel_gap, solver, backend, camera_positions,
-                    fov_margin, tighten, warm_starts, look_margin, max_looks, greedy, pair_gap, look_decay)
+                    fov_margin, tighten, warm_starts, look_margin, max_looks, greedy, pair_gap, look_decay, reach)
     left = time_limit - (time.perf_counter() - t0) - FINISH_RESERVE
     if left <= 1e-3:
         result = SolverResult("skipped: no time left after preprocessing", None, np.nan, np.nan, np.inf, 0.0)

@@ -10,6 +10,7 @@ pub mod geometry;
 pub mod greedy;
 pub mod kalman;
 pub mod milp;
+pub mod reach;
 
 #[cfg(feature = "python")]
 mod py;

@@ -18,7 +18,7 @@ use pyo3::types::PyDict;
 
 use crate::alloc::zeroed;
 use crate::geometry::{self, Dims};
-use crate::{greedy, kalman, milp};
+use crate::{greedy, kalman, milp, reach};
 
 /// The array's elements in C order, borrowed when already contiguous.
 fn contiguous<'a, T: numpy::Element + Copy, D: Dimension>(
@@ -519,6 +519,122 @@ fn greedy_plan<'py>(
     to_numpy(py, (m, p, 2), out)
 }
 
+/// (accelerations (m, p, 2), value of its looks, rounds) of the best look set the reachable-set
+/// search finds (see `reach.rs`), or None when no trajectory stays inside the bounds.
+#[pyfunction]
+#[allow(clippy::too_many_arguments)]
+fn reach_plan<'py>(
+    py: Python<'py>,
+    angles: PyReadonlyArray4<'py, f64>,
+    allowed: PyReadonlyArray3<'py, bool>,
+    half: PyReadonlyArray4<'py, f64>,
+    weights: PyReadonlyArray2<'py, f64>,
+    costs: PyReadonlyArray2<'py, f64>,
+    bounds: PyReadonlyArray4<'py, f64>,
+    initial: PyReadonlyArray3<'py, f64>,
+    dt: f64,
+    seed: u64,
+    max_seconds: f64,
+    max_stale: usize,
+    restart_after: usize,
+    threads: usize,
+    threshold: f64,
+) -> PyResult<Option<(Bound<'py, PyArray<f64, numpy::Ix3>>, f64, usize)>> {
+    let s = angles.shape().to_vec();
+    check_shape("angles", &s, &[None, None, None, Some(2)])?;
+    let dims = Dims {
+        m: s[0],
+        n: s[1],
+        p: s[2],
+    };
+    let Dims { m, n, p } = dims;
+    check_shape("allowed", allowed.shape(), &[Some(m), Some(n), Some(p)])?;
+    check_shape("half", half.shape(), &[Some(m), Some(n), Some(p), Some(2)])?;
+    check_shape("weights", weights.shape(), &[Some(n), Some(p)])?;
+    check_shape("costs", costs.shape(), &[Some(n), None])?;
+    check_shape(
+        "bounds",
+        bounds.shape(),
+        &[Some(m), Some(3), Some(2), Some(2)],
+    )?;
+    check_shape("initial", initial.shape(), &[Some(m), Some(3), Some(2)])?;
+    check_positive("dt", dt)?;
+    if p == 0 {
+        return Err(PyValueError::new_err("angles: need at least one step"));
+    }
+    let looks_paid = costs.shape()[1];
+    if looks_paid == 0 {
+        return Err(PyValueError::new_err(
+            "costs: need at least one look per object (shape (n, r), r >= 1)",
+        ));
+    }
+    if !(max_seconds >= 0.0) {
+        return Err(PyValueError::new_err(format!(
+            "max_seconds: must be >= 0 (inf for no limit), got {max_seconds}"
+        )));
+    }
+    if !(0.0..1.0).contains(&threshold) {
+        return Err(PyValueError::new_err(format!(
+            "threshold: must lie in [0, 1), got {threshold}"
+        )));
+    }
+    let threads = if threads == 0 {
+        std::thread::available_parallelism().map_or(1, |t| t.get())
+    } else {
+        threads
+    };
+    let (a, al, h, w, c, b, ini) = (
+        contiguous(&angles),
+        contiguous(&allowed),
+        contiguous(&half),
+        contiguous(&weights),
+        contiguous(&costs),
+        contiguous(&bounds),
+        contiguous(&initial),
+    );
+    if a.iter()
+        .chain(h.iter())
+        .chain(w.iter())
+        .chain(c.iter())
+        .any(|x| !x.is_finite())
+    {
+        return Err(PyValueError::new_err(
+            "angles, half, weights, costs: must be finite",
+        ));
+    }
+    let out = py.detach(|| {
+        let g = reach::ReachInput {
+            dims,
+            dt,
+            angles: &a,
+            allowed: &al,
+            half: &h,
+            weights: &w,
+            costs: &c,
+            looks_paid,
+            bounds: &b,
+            initial: &ini,
+        };
+        let opt = reach::ReachOptions {
+            seed,
+            max_seconds,
+            max_stale,
+            restart_after,
+            threads,
+            threshold,
+        };
+        reach::reach_best(&g, &opt)
+    });
+    match out {
+        None => Ok(None),
+        Some(r) => Ok(Some((
+            to_numpy(py, (m, p, 2), r.accels)?,
+            r.value,
+            r.rounds,
+        ))),
+    }
+}
+
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(local_angles, m)?)?;
@@ -530,5 +646,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(lambda_max, m)?)?;
     m.add_function(wrap_pyfunction!(reachable_angles, m)?)?;
     m.add_function(wrap_pyfunction!(greedy_plan, m)?)?;
+    m.add_function(wrap_pyfunction!(reach_plan, m)?)?;
     Ok(())
 }

@@ -1,0 +1,892 @@
+//! Look-set search on exact reachable sets (issue 5: plan quality within the budget).
+//!
+//! Pan and tilt are independent double integrators with box limits, and a look (object j in
+//! view at step k) constrains one camera's angle on each axis to an interval at one step. So
+//! whether a camera can make a *set* of looks is, per axis, whether a 1-D double-integrator
+//! trajectory passes through intervals at given steps — decided exactly by propagating convex
+//! polygons in (angle, rate): the states reachable from the current one that meet every
+//! constraint up to step k (forward sets F_k) and the states from which every constraint from
+//! k on can still be met (backward sets B_k). Their intersection W_k holds exactly the states at
+//! step k of the trajectories that make all the looks, so a further look at k can be added iff
+//! its interval meets W_k's angle range on both axes: an O(1) test per candidate.
+//!
+//! Unlike the greedy (`greedy.rs`), which steers to each look along one trajectory and so
+//! commits to it, the search keeps every trajectory that makes the chosen looks open until the
+//! end. It builds a look set by randomised greedy insertion and improves it by ruin and recreate
+//! (remove some looks, insert greedily again, keep what earns at least as much) until its
+//! deadline; the plan is then one trajectory through the final sets. The value searched is the
+//! model's objective over the planned looks ((28) with (40), the costs of `milp.look_costs`).
+
+use std::cmp::Ordering;
+
+use crate::geometry::Dims;
+use crate::greedy::next_u64;
+use crate::milp::{ACCEL, ANGLE, RATE};
+
+/// (angle, rate)
+type Pt = [f64; 2];
+
+/// Per camera, the (object, step) of each of its looks.
+type Looks = Vec<Vec<(usize, usize)>>;
+
+/// Slack of every half-plane test (rad, rad/time): points this close outside count as inside,
+/// so rounding never empties a set that touches its constraint.
+const CLIP_TOL: f64 = 1e-12;
+/// Points closer than this on both coordinates are merged.
+const MERGE_TOL: f64 = 1e-13;
+
+/// Inputs of [`reach_best`]; flat C-ordered slices, laid out as for the greedy.
+pub struct ReachInput<'a> {
+    pub dims: Dims,
+    pub dt: f64,
+    /// (m, n, p, 2) local angles (azimuth unwrapped), as the model uses them.
+    pub angles: &'a [f64],
+    /// (m, n, p) whether a look is allowed at all (the model's b upper bounds).
+    pub allowed: &'a [bool],
+    /// (m, n, p, 2) half widths of the view each look must keep the object within.
+    pub half: &'a [f64],
+    /// (n, p) weights.
+    pub weights: &'a [f64],
+    /// (n, r) what each object's r-th paid look costs (`milp.look_costs`; r = looks paid).
+    pub costs: &'a [f64],
+    pub looks_paid: usize,
+    /// (m, 3, 2, 2) bounds and (m, 3, 2) current state, as for the MILP.
+    pub bounds: &'a [f64],
+    pub initial: &'a [f64],
+}
+
+#[inline]
+fn dot(a: Pt, b: Pt) -> f64 {
+    a[0] * b[0] + a[1] * b[1]
+}
+
+#[inline]
+fn cross(o: Pt, a: Pt, b: Pt) -> f64 {
+    (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+}
+
+#[inline]
+fn near(a: Pt, b: Pt) -> bool {
+    (a[0] - b[0]).abs() < MERGE_TOL && (a[1] - b[1]).abs() < MERGE_TOL
+}
+
+/// Convex hull of `pts` (reordered) into `out`: counter-clockwise, without collinear points;
+/// one or two points when the input is degenerate (a point, a segment).
+fn hull(pts: &mut [Pt], out: &mut Vec<Pt>) {
+    out.clear();
+    pts.sort_by(|a, b| {
+        a[0].partial_cmp(&b[0])
+            .unwrap_or(Ordering::Equal)
+            .then(a[1].partial_cmp(&b[1]).unwrap_or(Ordering::Equal))
+    });
+    for &q in pts.iter() {
+        while out.len() >= 2 && cross(out[out.len() - 2], out[out.len() - 1], q) <= 0.0 {
+            out.pop();
+        }
+        if out.last().is_none_or(|&l| !near(l, q)) {
+            out.push(q);
+        }
+    }
+    if out.len() == 1 {
+        return;
+    }
+    let lower = out.len() + 1;
+    for &q in pts.iter().rev().skip(1) {
+        while out.len() >= lower && cross(out[out.len() - 2], out[out.len() - 1], q) <= 0.0 {
+            out.pop();
+        }
+        out.push(q);
+    }
+    out.pop(); // the first point again
+    if out.len() == 2 && near(out[0], out[1]) {
+        out.pop();
+    }
+}
+
+/// Merges consecutive (and last-first) points that coincide.
+fn merge_close(poly: &mut Vec<Pt>) {
+    poly.dedup_by(|a, b| near(*a, *b));
+    while poly.len() > 1 && near(poly[0], poly[poly.len() - 1]) {
+        poly.pop();
+    }
+}
+
+/// `poly` ∩ {q : n·q ≤ c} (Sutherland–Hodgman on a convex polygon, also for a point or a
+/// segment) into `out`.
+fn clip(poly: &[Pt], n: Pt, c: f64, out: &mut Vec<Pt>) {
+    out.clear();
+    let len = poly.len();
+    if len == 1 {
+        if dot(n, poly[0]) <= c + CLIP_TOL {
+            out.push(poly[0]);
+        }
+        return;
+    }
+    for i in 0..len {
+        let (a, b) = (poly[i], poly[(i + 1) % len]);
+        let (da, db) = (dot(n, a) - c, dot(n, b) - c);
+        let (ina, inb) = (da <= CLIP_TOL, db <= CLIP_TOL);
+        if ina {
+            out.push(a);
+        }
+        if ina != inb {
+            let t = (da / (da - db)).clamp(0.0, 1.0);
+            out.push([a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]);
+        }
+    }
+    merge_close(out);
+}
+
+/// Clips `poly` in place to x ∈ [lo, hi] (infinite ends are no constraint) and, with `rate`, to
+/// the rate interval too; `tmp` is scratch.
+fn clip_box(poly: &mut Vec<Pt>, x: [f64; 2], rate: Option<[f64; 2]>, tmp: &mut Vec<Pt>) {
+    let mut planes: [(Pt, f64); 4] = [([0.0; 2], 0.0); 4];
+    let mut count = 0;
+    let mut add = |n: Pt, c: f64| {
+        if c.is_finite() {
+            planes[count] = (n, c);
+            count += 1;
+        }
+    };
+    add([1.0, 0.0], x[1]);
+    add([-1.0, 0.0], -x[0]);
+    if let Some(v) = rate {
+        add([0.0, 1.0], v[1]);
+        add([0.0, -1.0], -v[0]);
+    }
+    for &(n, c) in &planes[..count] {
+        if poly.is_empty() {
+            return;
+        }
+        clip(poly, n, c, tmp);
+        std::mem::swap(poly, tmp);
+    }
+}
+
+/// The half-planes {n·q ≤ c} (unit n) whose intersection is the convex polygon `poly`
+/// (counter-clockwise); for a segment or a point, the lines and end caps that pin it down.
+fn half_planes(poly: &[Pt], out: &mut Vec<(Pt, f64)>) {
+    out.clear();
+    match poly.len() {
+        0 => {}
+        1 => {
+            let q = poly[0];
+            for n in [[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]] {
+                out.push((n, dot(n, q)));
+            }
+        }
+        2 => {
+            let (a, b) = (poly[0], poly[1]);
+            let e = [b[0] - a[0], b[1] - a[1]];
+            let len = dot(e, e).sqrt();
+            let u = [e[0] / len, e[1] / len];
+            let nrm = [u[1], -u[0]];
+            out.push((nrm, dot(nrm, a)));
+            out.push(([-nrm[0], -nrm[1]], -dot(nrm, a)));
+            out.push((u, dot(u, b)));
+            out.push(([-u[0], -u[1]], -dot(u, a)));
+        }
+        len => {
+            for i in 0..len {
+                let (a, b) = (poly[i], poly[(i + 1) % len]);
+                let e = [b[0] - a[0], b[1] - a[1]];
+                let l = dot(e, e).sqrt();
+                if l < MERGE_TOL {
+                    continue;
+                }
+                // interior on the left of a→b: e_v·x − e_x·v ≤ e_v·a_x − e_x·a_v
+                let nrm = [e[1] / l, -e[0] / l];
+                out.push((nrm, dot(nrm, a)));
+            }
+        }
+    }
+}
+
+/// One axis of one camera: limits, the current state, and the dynamics.
+#[derive(Clone, Copy, Debug)]
+pub struct AxisModel {
+    pub dt: f64,
+    pub x: [f64; 2],
+    pub v: [f64; 2],
+    pub a: [f64; 2],
+    /// current angle, rate and (fixed) acceleration
+    pub x0: f64,
+    pub v0: f64,
+    pub a0: f64,
+}
+
+impl AxisModel {
+    /// Acceleration range of the step from k to k + 1 (the current one is fixed, SPEC §2).
+    fn accel_range(&self, k: usize) -> [f64; 2] {
+        if k == 0 {
+            [self.a0, self.a0]
+        } else {
+            self.a
+        }
+    }
+    fn forward(&self, q: Pt, a: f64) -> Pt {
+        let dt = self.dt;
+        [q[0] + dt * q[1] + 0.5 * dt * dt * a, q[1] + dt * a]
+    }
+    fn backward(&self, q: Pt, a: f64) -> Pt {
+        let dt = self.dt;
+        let v = q[1] - dt * a;
+        [q[0] - dt * v - 0.5 * dt * dt * a, v]
+    }
+}
+
+/// The forward and backward sets of one axis and the angle range W_k of every step.
+#[derive(Clone, Debug, Default)]
+pub struct AxisSets {
+    fwd: Vec<Vec<Pt>>,
+    bwd: Vec<Vec<Pt>>,
+    /// (lo, hi) angle range of the states at step k on trajectories meeting every constraint
+    pub window: Vec<[f64; 2]>,
+}
+
+/// Scratch buffers, reused between computations.
+#[derive(Default)]
+struct Scratch {
+    pts: Vec<Pt>,
+    tmp: Vec<Pt>,
+    planes: Vec<(Pt, f64)>,
+}
+
+/// Fills `sets` for the angle constraints `cx` (per step; step 0 has no bounds, only looks).
+/// Returns false if no trajectory meets them all (the sets are then partial).
+fn compute_axis(ax: &AxisModel, cx: &[[f64; 2]], sets: &mut AxisSets, s: &mut Scratch) -> bool {
+    let p = cx.len();
+    sets.fwd.resize(p, Vec::new());
+    sets.bwd.resize(p, Vec::new());
+    sets.window.resize(p, [0.0, 0.0]);
+    // forward
+    let f0 = &mut sets.fwd[0];
+    f0.clear();
+    f0.push([ax.x0, ax.v0]);
+    clip_box(f0, cx[0], None, &mut s.tmp);
+    if f0.is_empty() {
+        return false;
+    }
+    for k in 0..p - 1 {
+        let ar = ax.accel_range(k);
+        s.pts.clear();
+        for &q in &sets.fwd[k] {
+            s.pts.push(ax.forward(q, ar[0]));
+            if ar[1] > ar[0] {
+                s.pts.push(ax.forward(q, ar[1]));
+            }
+        }
+        let next = &mut sets.fwd[k + 1];
+        hull(&mut s.pts, next);
+        clip_box(next, cx[k + 1], Some(ax.v), &mut s.tmp);
+        if next.is_empty() {
+            return false;
+        }
+    }
+    // backward
+    let last = &mut sets.bwd[p - 1];
+    last.clear();
+    if p == 1 {
+        last.extend_from_slice(&sets.fwd[0]);
+    } else {
+        let [lo, hi] = cx[p - 1];
+        let [vlo, vhi] = ax.v;
+        last.extend_from_slice(&[[lo, vlo], [hi, vlo], [hi, vhi], [lo, vhi]]);
+    }
+    for k in (0..p - 1).rev() {
+        let ar = ax.accel_range(k);
+        s.pts.clear();
+        for &q in &sets.bwd[k + 1] {
+            s.pts.push(ax.backward(q, ar[0]));
+            if ar[1] > ar[0] {
+                s.pts.push(ax.backward(q, ar[1]));
+            }
+        }
+        let cur = &mut sets.bwd[k];
+        hull(&mut s.pts, cur);
+        clip_box(cur, cx[k], (k > 0).then_some(ax.v), &mut s.tmp);
+    }
+    // windows: the angle range of F_k ∩ B_k
+    for k in 0..p {
+        half_planes(&sets.bwd[k], &mut s.planes);
+        s.pts.clear();
+        s.pts.extend_from_slice(&sets.fwd[k]);
+        for &(n, c) in &s.planes {
+            if s.pts.is_empty() {
+                break;
+            }
+            clip(&s.pts, n, c, &mut s.tmp);
+            std::mem::swap(&mut s.pts, &mut s.tmp);
+        }
+        sets.window[k] = if s.pts.is_empty() {
+            // rounding only (F_k feasible means some state of it continues): keep F_k's range
+            x_range(&sets.fwd[k])
+        } else {
+            x_range(&s.pts)
+        };
+    }
+    true
+}
+
+fn x_range(poly: &[Pt]) -> [f64; 2] {
+    poly.iter()
+        .fold([f64::INFINITY, f64::NEG_INFINITY], |r, q| {
+            [r[0].min(q[0]), r[1].max(q[0])]
+        })
+}
+
+/// Accelerations (p) of one trajectory through `sets` (computed and feasible): each step takes
+/// the acceleration nearest zero that keeps the next state inside its backward set.
+fn extract_axis(ax: &AxisModel, sets: &AxisSets, s: &mut Scratch) -> Vec<f64> {
+    let p = sets.bwd.len();
+    let mut acc = vec![0.0; p];
+    let mut q = [ax.x0, ax.v0];
+    for k in 0..p {
+        let ar = ax.accel_range(k);
+        if k + 1 == p {
+            acc[k] = if k == 0 {
+                ax.a0
+            } else {
+                0.0f64.clamp(ar[0], ar[1])
+            };
+            break;
+        }
+        // next state = base + a·d; keep it in B_{k+1}: n·base + a·(n·d) ≤ c for every plane
+        let base = ax.forward(q, 0.0);
+        let d = [0.5 * ax.dt * ax.dt, ax.dt];
+        let (mut lo, mut hi) = (ar[0], ar[1]);
+        half_planes(&sets.bwd[k + 1], &mut s.planes);
+        for &(n, c) in &s.planes {
+            let (nb, nd) = (dot(n, base), dot(n, d));
+            if nd.abs() < 1e-300 {
+                continue;
+            }
+            let t = (c - nb) / nd;
+            if nd > 0.0 {
+                hi = hi.min(t);
+            } else {
+                lo = lo.max(t);
+            }
+        }
+        let a = if lo <= hi {
+            0.0f64.clamp(lo, hi)
+        } else {
+            (0.5 * (lo + hi)).clamp(ar[0], ar[1]) // rounding only
+        };
+        acc[k] = a;
+        q = ax.forward(q, a);
+    }
+    acc
+}
+
+/// One camera's axis models from the input.
+fn axis_models(g: &ReachInput, i: usize) -> [AxisModel; 2] {
+    let b = |q: usize, axis: usize, side: usize| g.bounds[((i * 3 + q) * 2 + axis) * 2 + side];
+    let ini = |q: usize, axis: usize| g.initial[(i * 3 + q) * 2 + axis];
+    [0, 1].map(|axis| AxisModel {
+        dt: g.dt,
+        x: [b(ANGLE, axis, 0), b(ANGLE, axis, 1)],
+        v: [b(RATE, axis, 0), b(RATE, axis, 1)],
+        a: [b(ACCEL, axis, 0), b(ACCEL, axis, 1)],
+        x0: ini(ANGLE, axis),
+        v0: ini(RATE, axis),
+        a0: ini(ACCEL, axis),
+    })
+}
+
+/// What an object's seen weights (sorted, best first) earn: the r-th pays its weight less the
+/// r-th cost, while that is positive (`milp.best_looks`).
+fn object_value(sorted: &[f64], costs: &[f64]) -> f64 {
+    sorted
+        .iter()
+        .zip(costs)
+        .map(|(w, c)| w - c)
+        .take_while(|g| *g > 0.0)
+        .sum()
+}
+
+/// The search's state: the looks of every camera, their reachable sets, what they earn.
+struct LookSet<'a> {
+    g: &'a ReachInput<'a>,
+    axes: Vec<[AxisModel; 2]>,
+    looks: Looks,
+    sets: Vec<[AxisSets; 2]>,
+    /// (n, p) how many cameras look at object j at step k
+    count: Vec<u32>,
+    /// per object: the weights of its seen steps, best first
+    seen: Vec<Vec<f64>>,
+    value: f64,
+    s: Scratch,
+    cx: Vec<[f64; 2]>,
+}
+
+impl<'a> LookSet<'a> {
+    fn new(g: &'a ReachInput<'a>) -> Option<Self> {
+        let Dims { m, n, p } = g.dims;
+        let mut this = LookSet {
+            g,
+            axes: (0..m).map(|i| axis_models(g, i)).collect(),
+            looks: vec![Vec::new(); m],
+            sets: vec![[AxisSets::default(), AxisSets::default()]; m],
+            count: vec![0; n * p],
+            seen: vec![Vec::new(); n],
+            value: 0.0,
+            s: Scratch::default(),
+            cx: vec![[0.0; 2]; p],
+        };
+        for i in 0..m {
+            if !this.recompute(i) {
+                return None; // not even the plan without looks stays inside the bounds
+            }
+        }
+        Some(this)
+    }
+
+    /// Recomputes camera i's sets from its looks; false if they cannot all be made.
+    fn recompute(&mut self, i: usize) -> bool {
+        let Dims { n, p, .. } = self.g.dims;
+        for axis in 0..2 {
+            let ax = self.axes[i][axis];
+            for (k, c) in self.cx.iter_mut().enumerate() {
+                *c = if k == 0 {
+                    [f64::NEG_INFINITY, f64::INFINITY]
+                } else {
+                    ax.x
+                };
+            }
+            for &(j, k) in &self.looks[i] {
+                let t = (i * n + j) * p + k;
+                let (o, h) = (self.g.angles[2 * t + axis], self.g.half[2 * t + axis]);
+                let c = &mut self.cx[k];
+                *c = [c[0].max(o - h), c[1].min(o + h)];
+            }
+            if self.cx.iter().any(|c| c[0] > c[1] + CLIP_TOL) {
+                return false;
+            }
+            if !compute_axis(&ax, &self.cx, &mut self.sets[i][axis], &mut self.s) {
+                return false;
+            }
+        }
+        true
+    }
+
+    fn costs(&self, j: usize) -> &[f64] {
+        let r = self.g.looks_paid;
+        &self.g.costs[j * r..(j + 1) * r]
+    }
+
+    /// What seeing object j also at step k adds.
+    fn gain(&self, j: usize, k: usize) -> f64 {
+        let p = self.g.dims.p;
+        if self.count[j * p + k] > 0 {
+            return 0.0;
+        }
+        let w = self.g.weights[j * p + k];
+        let costs = self.costs(j);
+        let seen = &self.seen[j];
+        let at = seen.partition_point(|&x| x >= w);
+        if at >= costs.len() {
+            return 0.0;
+        }
+        let old = object_value(seen, costs);
+        let mut new = 0.0;
+        for (r, c) in costs.iter().enumerate() {
+            let x = match r.cmp(&at) {
+                Ordering::Less => seen[r],
+                Ordering::Equal => w,
+                Ordering::Greater => match seen.get(r - 1) {
+                    Some(&x) => x,
+                    None => break,
+                },
+            };
+            if x - c <= 0.0 {
+                break;
+            }
+            new += x - c;
+        }
+        new - old
+    }
+
+    fn mark(&mut self, j: usize, k: usize, add: bool) {
+        let p = self.g.dims.p;
+        let t = j * p + k;
+        let w = self.g.weights[t];
+        let seen = &mut self.seen[j];
+        let before = object_value(
+            seen,
+            &self.g.costs[j * self.g.looks_paid..(j + 1) * self.g.looks_paid],
+        );
+        if add {
+            self.count[t] += 1;
+            if self.count[t] > 1 {
+                return;
+            }
+            let at = seen.partition_point(|&x| x >= w);
+            seen.insert(at, w);
+        } else {
+            self.count[t] -= 1;
+            if self.count[t] > 0 {
+                return;
+            }
+            if let Some(at) = seen.iter().position(|&x| x == w) {
+                seen.remove(at);
+            }
+        }
+        let after = object_value(
+            seen,
+            &self.g.costs[j * self.g.looks_paid..(j + 1) * self.g.looks_paid],
+        );
+        self.value += after - before;
+    }
+
+    /// Whether camera i can add the look at (j, k) to its looks.
+    fn can_add(&self, i: usize, j: usize, k: usize) -> bool {
+        let Dims { n, p, .. } = self.g.dims;
+        let t = (i * n + j) * p + k;
+        (0..2).all(|axis| {
+            let (o, h) = (self.g.angles[2 * t + axis], self.g.half[2 * t + axis]);
+            let w = self.sets[i][axis].window[k];
+            o - h <= w[1] + CLIP_TOL && o + h >= w[0] - CLIP_TOL
+        })
+    }
+
+    /// Randomised greedy insertion until no look adds anything: each pick uniform among the
+    /// feasible looks whose gain is within `alpha` of the best.
+    fn recreate(&mut self, rng: &mut u64, alpha: f64, cands: &mut Vec<(f64, usize, usize, usize)>) {
+        let Dims { m, n, p } = self.g.dims;
+        let mut banned: Vec<usize> = Vec::new();
+        loop {
+            cands.clear();
+            let mut best = 0.0f64;
+            for j in 0..n {
+                for k in 0..p {
+                    let gain = self.gain(j, k);
+                    if gain <= 1e-12 || gain < (1.0 - alpha) * best {
+                        continue;
+                    }
+                    for i in 0..m {
+                        let t = (i * n + j) * p + k;
+                        if self.g.allowed[t] && !banned.contains(&t) && self.can_add(i, j, k) {
+                            cands.push((gain, i, j, k));
+                            best = best.max(gain);
+                        }
+                    }
+                }
+            }
+            cands.retain(|c| c.0 >= (1.0 - alpha) * best);
+            if cands.is_empty() {
+                return;
+            }
+            let pick = if cands.len() == 1 || alpha <= 0.0 {
+                // deterministic: the best (first among equals)
+                let mut at = 0;
+                for (q, c) in cands.iter().enumerate() {
+                    if c.0 > cands[at].0 {
+                        at = q;
+                    }
+                }
+                at
+            } else {
+                (next_u64(rng) % cands.len() as u64) as usize
+            };
+            let (_, i, j, k) = cands[pick];
+            self.looks[i].push((j, k));
+            if self.recompute(i) {
+                self.mark(j, k, true);
+            } else {
+                // the window test passed within tolerance but the sets do not (rounding)
+                self.looks[i].pop();
+                let ok = self.recompute(i);
+                debug_assert!(ok);
+                banned.push((i * n + j) * p + k);
+            }
+        }
+    }
+
+    /// Removes the looks `drop` selects; recomputes the cameras that lost one.
+    fn ruin(&mut self, mut drop: impl FnMut(usize, usize, usize) -> bool) {
+        for i in 0..self.looks.len() {
+            let before = self.looks[i].len();
+            let mut removed = Vec::new();
+            self.looks[i].retain(|&(j, k)| {
+                let d = drop(i, j, k);
+                if d {
+                    removed.push((j, k));
+                }
+                !d
+            });
+            for (j, k) in removed {
+                self.mark(j, k, false);
+            }
+            if self.looks[i].len() != before {
+                let ok = self.recompute(i);
+                debug_assert!(ok, "fewer looks are always feasible");
+            }
+        }
+    }
+
+    fn restore(&mut self, looks: &[Vec<(usize, usize)>]) {
+        self.ruin(|_, _, _| true);
+        for (i, l) in looks.iter().enumerate() {
+            self.looks[i] = l.clone();
+            for &(j, k) in l {
+                self.mark(j, k, true);
+            }
+            let ok = self.recompute(i);
+            debug_assert!(ok);
+        }
+    }
+
+    fn accels(&mut self) -> Vec<f64> {
+        let Dims { m, p, .. } = self.g.dims;
+        let mut out = vec![0.0; m * p * 2];
+        for i in 0..m {
+            for axis in 0..2 {
+                let acc = extract_axis(&self.axes[i][axis], &self.sets[i][axis], &mut self.s);
+                for (k, a) in acc.into_iter().enumerate() {
+                    out[(i * p + k) * 2 + axis] = a;
+                }
+            }
+        }
+        out
+    }
+}
+
+#[inline]
+fn uniform(state: &mut u64) -> f64 {
+    (next_u64(state) >> 11) as f64 / (1u64 << 53) as f64
+}
+
+/// How long and how widely [`reach_best`] searches.
+#[derive(Clone, Copy, Debug)]
+pub struct ReachOptions {
+    pub seed: u64,
+    /// wall-time limit of the search (the first greedy insertion always runs)
+    pub max_seconds: f64,
+    /// stop after this many ruin-and-recreate rounds in a row without a better look set
+    pub max_stale: usize,
+    /// independent searches run side by side (from different seeds; the best is kept)
+    pub threads: usize,
+    /// start afresh (a randomised greedy insertion) after this many rounds in a row without
+    /// improving the current chain's best
+    pub restart_after: usize,
+    /// threshold accepting: a round's look set is kept when it earns at least the current one
+    /// less this share of the best, the share falling linearly to 0 over `max_seconds`
+    pub threshold: f64,
+}
+
+/// What [`reach_best`] found: accelerations (m, p, 2) flat of a trajectory that makes the looks,
+/// what the looks earn, and the ruin-and-recreate rounds run (all threads).
+pub struct ReachResult {
+    pub accels: Vec<f64>,
+    pub value: f64,
+    pub rounds: usize,
+}
+
+/// The best look set found (a deterministic greedy insertion, then ruin and recreate in
+/// `opt.threads` independent searches); None when no trajectory stays inside the bounds at all.
+pub fn reach_best(g: &ReachInput, opt: &ReachOptions) -> Option<ReachResult> {
+    let started = std::time::Instant::now();
+    let threads = opt.threads.max(1);
+    let runs: Vec<Option<(f64, Looks, usize)>> = if threads == 1 {
+        vec![search(g, opt, opt.seed, started)]
+    } else {
+        std::thread::scope(|scope| {
+            let handles: Vec<_> = (0..threads)
+                .map(|t| {
+                    let seed = opt
+                        .seed
+                        .wrapping_add(0x5851_F42D_4C95_7F2D_u64.wrapping_mul(t as u64));
+                    scope.spawn(move || search(g, opt, seed, started))
+                })
+                .collect();
+            handles
+                .into_iter()
+                .map(|h| h.join().ok().flatten())
+                .collect()
+        })
+    };
+    let rounds = runs.iter().flatten().map(|r| r.2).sum();
+    // the best run; ties go to the lowest thread, so one thread's answer is reproducible
+    let mut best: Option<(f64, Looks)> = None;
+    for (value, looks, _) in runs.into_iter().flatten() {
+        if best.as_ref().is_none_or(|b| value > b.0 + 1e-9) {
+            best = Some((value, looks));
+        }
+    }
+    let (value, looks) = best?;
+    let mut ls = LookSet::new(g)?;
+    ls.restore(&looks);
+    Some(ReachResult {
+        accels: ls.accels(),
+        value,
+        rounds,
+    })
+}
+
+/// One search: the deterministic greedy insertion, then ruin and recreate from `seed` until
+/// the deadline or `opt.max_stale` rounds without improvement. The best value, its looks, rounds.
+fn search(
+    g: &ReachInput,
+    opt: &ReachOptions,
+    seed: u64,
+    started: std::time::Instant,
+) -> Option<(f64, Looks, usize)> {
+    let Dims { m, n, p } = g.dims;
+    let mut ls = LookSet::new(g)?;
+    let mut cands = Vec::new();
+    let mut rng = seed;
+    ls.recreate(&mut rng, 0.0, &mut cands);
+    let mut best = (ls.value, ls.looks.clone());
+    let mut current = best.clone();
+    let (mut rounds, mut stale) = (0usize, 0usize);
+    let (mut chain_best, mut chain_stale) = (best.0, 0usize);
+    loop {
+        if chain_stale >= opt.restart_after {
+            ls.ruin(|_, _, _| true);
+            let alpha = 0.3 * uniform(&mut rng);
+            ls.recreate(&mut rng, alpha, &mut cands);
+            current = (ls.value, ls.looks.clone());
+            (chain_best, chain_stale) = (ls.value, 0);
+        }
+        let elapsed = started.elapsed().as_secs_f64();
+        if elapsed >= opt.max_seconds || stale >= opt.max_stale || n == 0 || p < 2 {
+            break;
+        }
+        rounds += 1;
+        stale += 1;
+        chain_stale += 1;
+        match next_u64(&mut rng) % 3 {
+            0 => {
+                // one camera's looks within a stretch of steps
+                let i = (next_u64(&mut rng) % m as u64) as usize;
+                let len = 3 + (next_u64(&mut rng) % (p as u64 / 2).max(1)) as usize;
+                let k1 = (next_u64(&mut rng) % p as u64) as usize;
+                ls.ruin(|ii, _, k| ii == i && k >= k1 && k < k1 + len);
+            }
+            1 => {
+                // every look at a few objects
+                let picks: Vec<usize> = (0..1 + next_u64(&mut rng) % 3)
+                    .map(|_| (next_u64(&mut rng) % n as u64) as usize)
+                    .collect();
+                ls.ruin(|_, j, _| picks.contains(&j));
+            }
+            _ => {
+                // a quarter of all looks
+                ls.ruin(|_, _, _| next_u64(&mut rng) % 4 == 0);
+            }
+        }
+        let alpha = 0.3 * uniform(&mut rng);
+        ls.recreate(&mut rng, alpha, &mut cands);
+        let share = if opt.max_seconds.is_finite() && opt.max_seconds > 0.0 {
+            opt.threshold * (1.0 - elapsed / opt.max_seconds).max(0.0)
+        } else {
+            0.0
+        };
+        if ls.value >= current.0 - share * best.0 - 1e-9 {
+            current = (ls.value, ls.looks.clone());
+            if ls.value > chain_best + 1e-9 {
+                (chain_best, chain_stale) = (ls.value, 0);
+            }
+            if ls.value > best.0 + 1e-9 {
+                best = current.clone();
+                stale = 0;
+            }
+        } else {
+            ls.restore(&current.1);
+        }
+    }
+    Some((best.0, best.1, rounds))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn axis() -> AxisModel {
+        AxisModel {
+            dt: 0.02,
+            x: [-3.0, 3.0],
+            v: [-2.0, 2.0],
+            a: [-10.0, 10.0],
+            x0: 0.0,
+            v0: 0.0,
+            a0: 0.0,
+        }
+    }
+
+    fn free(p: usize) -> Vec<[f64; 2]> {
+        let mut cx = vec![[-3.0, 3.0]; p];
+        cx[0] = [f64::NEG_INFINITY, f64::INFINITY];
+        cx
+    }
+
+    fn simulate(ax: &AxisModel, acc: &[f64]) -> (Vec<f64>, Vec<f64>) {
+        let (mut x, mut v) = (vec![ax.x0], vec![ax.v0]);
+        for &a in &acc[..acc.len() - 1] {
+            let q = ax.forward([*x.last().unwrap(), *v.last().unwrap()], a);
+            x.push(q[0]);
+            v.push(q[1]);
+        }
+        (x, v)
+    }
+
+    #[test]
+    fn windows_without_looks_are_the_bang_bang_reach() {
+        let ax = axis();
+        let p = 10;
+        let mut sets = AxisSets::default();
+        assert!(compute_axis(
+            &ax,
+            &free(p),
+            &mut sets,
+            &mut Scratch::default()
+        ));
+        // from rest with a fixed zero first acceleration: k steps reach ±10·dt²·(k−1)²/2
+        for k in 1..p {
+            let reach = 0.5 * 10.0 * 0.02f64.powi(2) * ((k - 1) as f64).powi(2);
+            let w = sets.window[k];
+            assert!(
+                (w[1] - reach).abs() < 1e-12 && (w[0] + reach).abs() < 1e-12,
+                "{k}: {w:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn a_trajectory_through_the_sets_meets_every_constraint() {
+        let ax = axis();
+        let p = 30;
+        let mut cx = free(p);
+        cx[10] = [0.05, 0.06];
+        cx[25] = [-0.1, -0.09];
+        let mut sets = AxisSets::default();
+        let mut s = Scratch::default();
+        assert!(compute_axis(&ax, &cx, &mut sets, &mut s));
+        let acc = extract_axis(&ax, &sets, &mut s);
+        let (x, v) = simulate(&ax, &acc);
+        assert_eq!(acc[0], 0.0);
+        for k in 0..p {
+            assert!(acc[k].abs() <= 10.0 + 1e-12);
+            assert!(v[k].abs() <= 2.0 + 1e-9);
+            assert!(
+                x[k] >= cx[k][0] - 1e-9 && x[k] <= cx[k][1] + 1e-9,
+                "{k}: {}",
+                x[k]
+            );
+        }
+    }
+
+    #[test]
+    fn a_look_beyond_the_reach_is_infeasible() {
+        let ax = axis();
+        let p = 10;
+        let mut cx = free(p);
+        let reach = 0.5 * 10.0 * 0.02f64.powi(2) * 64.0; // step 9
+        cx[9] = [reach + 1e-6, reach + 0.1];
+        let mut sets = AxisSets::default();
+        assert!(!compute_axis(&ax, &cx, &mut sets, &mut Scratch::default()));
+        cx[9] = [reach - 1e-6, reach + 0.1];
+        assert!(compute_axis(&ax, &cx, &mut sets, &mut Scratch::default()));
+    }
+}
