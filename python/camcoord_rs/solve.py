@@ -16,6 +16,7 @@ import numpy as np
 
 from . import _core
 from ._numpy import greedy as _np_greedy
+from ._numpy import reach as _np_reach
 from ._validate import backend_name, positive_scalar
 from .geometry import in_view_of_angles
 from .milp import DEFAULT_FOV_MARGIN, MilpModel, best_looks, build_milp, look_costs, look_half_views
@@ -555,19 +556,26 @@ REACH_THRESHOLD = 0.0
 
 def reach_accels(model: MilpModel, rig: CameraRig, state: CameraState, weights, dt: float, fov_margin: float,
                  look_margin=None, seed: int = 0, max_seconds: float = 0.1, max_stale: int = REACH_MAX_STALE,
-                 restart_after: int = REACH_RESTART_AFTER, threads: int = 0,
-                 threshold: float = REACH_THRESHOLD) -> np.ndarray | None:
-    """Accelerations (m, p, 2) of the best set of looks found in ``max_seconds`` by a local search
-    that decides exactly, on reachable sets, which looks each camera can still add (Rust,
-    ``reach.rs``): randomised greedy insertion, then ruin and recreate. The looks keep objects
-    within the same shrunk views as the model's, and earn what the model's objective pays for
-    them. None when no trajectory stays inside the bounds."""
+                 restart_after: int = REACH_RESTART_AFTER, threads: int = 0, threshold: float = REACH_THRESHOLD,
+                 backend: str = "rust") -> np.ndarray | None:
+    """Accelerations (m, p, 2) of the best set of looks found by a local search that decides
+    exactly, on reachable sets, which looks each camera can still add (``reach.rs``): a greedy
+    insertion, then rounds of ruin and recreate (remove some looks, insert greedily again, keep
+    what earns at least as much), starting afresh after ``restart_after`` rounds without
+    improvement, in ``threads`` independent searches (0: one per core), until ``max_seconds``
+    have passed or ``max_stale`` rounds in a row found nothing better. The looks keep objects
+    within the same shrunk views as the model's and earn what its objective pays for them.
+    None when no trajectory stays inside the bounds. With a round limit only (``max_seconds``
+    inf) the result is reproducible, and the NumPy backend returns the same plan."""
     lay = model.layout
     half = look_half_views(rig.fov, fov_margin, look_margin, lay.m, lay.n, lay.p)
     allowed = model.col_upper[lay.b_all] > 0
-    out = _core.reach_plan(model.angles, allowed, half, np.asarray(weights, dtype=np.float64), model.look_costs,
-                           rig.bounds, state.stacked(), float(dt), int(seed), float(max_seconds), int(max_stale),
-                           int(restart_after), int(threads), float(threshold))
+    if int(threads) == 0 and backend != "rust":
+        threads = os.cpu_count() or 1
+    args = (model.angles, allowed, half, np.asarray(weights, dtype=np.float64), model.look_costs, rig.bounds,
+            state.stacked(), float(dt), int(seed), float(max_seconds), int(max_stale), int(restart_after),
+            int(threads), float(threshold))
+    out = _core.reach_plan(*args) if backend == "rust" else _np_reach.reach_best(*args)
     return None if out is None else out[0]
 
 
@@ -594,9 +602,9 @@ def _prepare(rig, state, objects, weights, dt, time_limit, mip_rel_gap, solver, 
     if greedy and lay.n:
         starts.append(("warm_start:greedy", greedy_accels(model, rig, state, weights, dt, fov_margin, look_margin,
                                                           backend=backend, max_seconds=GREEDY_TIME_SHARE * time_limit)))
-    if reach and lay.n and backend == "rust":
+    if reach and lay.n:
         accels = reach_accels(model, rig, state, weights, dt, fov_margin, look_margin,
-                              max_seconds=REACH_TIME_SHARE * time_limit)
+                              max_seconds=REACH_TIME_SHARE * time_limit, backend=backend)
         if accels is not None:
             starts.append(("warm_start:reach", accels))
     for name, accels in starts:
@@ -776,7 +784,7 @@ def plan(
     reach : bool
         Also start from the best look set the reachable-set search (:func:`reach_accels`) finds
         in :data:`REACH_TIME_SHARE` of the budget (it stops earlier once it stops improving);
-        changes no optimum. Rust backend only (the NumPy backend skips it).
+        changes no optimum.
     neighbourhood : bool, optional
         Search neighbourhoods of the best start (:func:`_solve_neighbourhoods`: HiGHS solves
         restrictions of the model to the looks near the start's camera path, re-centred on every

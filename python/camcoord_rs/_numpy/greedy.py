@@ -76,13 +76,15 @@ class SplitMix64:
     def __init__(self, seed: int):
         self.state = seed & MASK64
 
-    def uniform(self) -> float:
+    def next_u64(self) -> int:
         self.state = (self.state + 0x9E3779B97F4A7C15) & MASK64
         z = self.state
         z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & MASK64
         z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & MASK64
-        z ^= z >> 31
-        return (z >> 11) / float(1 << 53)
+        return z ^ (z >> 31)
+
+    def uniform(self) -> float:
+        return (self.next_u64() >> 11) / float(1 << 53)
 
 
 def greedy_best(angles, allowed, half, weights, max_looks, bounds, initial, dt, wait_penalty, reverse, restarts,

@@ -1,0 +1,425 @@
+"""NumPy twin of ``reach.rs``: the look-set search on exact reachable sets, operation for
+operation (the same floating-point expressions in the same order, the same generator), so that
+with a round limit instead of a deadline both return the same plan. The polygons have a few
+dozen vertices and the recursions run along the steps, so the geometry is plain Python over
+vertices; what runs over every (camera, object, step) — which looks still fit, what each pays —
+is vectorised."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from .greedy import MASK64, SplitMix64
+
+CLIP_TOL = 1e-12
+MERGE_TOL = 1e-13
+ANGLE, RATE, ACCEL = 0, 1, 2
+
+
+def _dot(a, b):
+    return a[0] * b[0] + a[1] * b[1]
+
+
+def _cross(o, a, b):
+    return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+
+def _near(a, b):
+    return abs(a[0] - b[0]) < MERGE_TOL and abs(a[1] - b[1]) < MERGE_TOL
+
+
+def hull(pts):
+    """Convex hull, counter-clockwise, without collinear points (one or two when degenerate)."""
+    pts = sorted(pts)
+    out = []
+    for q in pts:
+        while len(out) >= 2 and _cross(out[-2], out[-1], q) <= 0.0:
+            out.pop()
+        if not out or not _near(out[-1], q):
+            out.append(q)
+    if len(out) <= 1:
+        return out
+    lower = len(out) + 1
+    for q in reversed(pts[:-1]):
+        while len(out) >= lower and _cross(out[-2], out[-1], q) <= 0.0:
+            out.pop()
+        out.append(q)
+    out.pop()
+    if len(out) == 2 and _near(out[0], out[1]):
+        out.pop()
+    return out
+
+
+def _merge_close(poly):
+    out = []
+    for q in poly:
+        if not out or not _near(q, out[-1]):
+            out.append(q)
+    while len(out) > 1 and _near(out[0], out[-1]):
+        out.pop()
+    return out
+
+
+def clip(poly, n, c):
+    """``poly`` ∩ {q : n·q ≤ c}."""
+    if len(poly) == 1:
+        return list(poly) if _dot(n, poly[0]) <= c + CLIP_TOL else []
+    out = []
+    for i, a in enumerate(poly):
+        b = poly[(i + 1) % len(poly)]
+        da, db = _dot(n, a) - c, _dot(n, b) - c
+        ina, inb = da <= CLIP_TOL, db <= CLIP_TOL
+        if ina:
+            out.append(a)
+        if ina != inb:
+            t = min(max(da / (da - db), 0.0), 1.0)
+            out.append((a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])))
+    return _merge_close(out)
+
+
+def clip_box(poly, x, rate=None):
+    planes = [((1.0, 0.0), x[1]), ((-1.0, 0.0), -x[0])]
+    if rate is not None:
+        planes += [((0.0, 1.0), rate[1]), ((0.0, -1.0), -rate[0])]
+    for n, c in planes:
+        if not math.isfinite(c):
+            continue
+        if not poly:
+            return poly
+        poly = clip(poly, n, c)
+    return poly
+
+
+def half_planes(poly):
+    if len(poly) == 0:
+        return []
+    if len(poly) == 1:
+        q = poly[0]
+        return [(n, _dot(n, q)) for n in ((1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0))]
+    if len(poly) == 2:
+        a, b = poly
+        e = (b[0] - a[0], b[1] - a[1])
+        length = math.sqrt(_dot(e, e))
+        u = (e[0] / length, e[1] / length)
+        nrm = (u[1], -u[0])
+        return [(nrm, _dot(nrm, a)), ((-nrm[0], -nrm[1]), -_dot(nrm, a)), (u, _dot(u, b)),
+                ((-u[0], -u[1]), -_dot(u, a))]
+    out = []
+    for i, a in enumerate(poly):
+        b = poly[(i + 1) % len(poly)]
+        e = (b[0] - a[0], b[1] - a[1])
+        length = math.sqrt(_dot(e, e))
+        if length < MERGE_TOL:
+            continue
+        nrm = (e[1] / length, -e[0] / length)
+        out.append((nrm, _dot(nrm, a)))
+    return out
+
+
+class AxisModel:
+    """One axis of one camera: angle, rate and acceleration limits, the current state."""
+
+    def __init__(self, dt, x, v, a, x0, v0, a0):
+        self.dt, self.x, self.v, self.a = float(dt), tuple(x), tuple(v), tuple(a)
+        self.x0, self.v0, self.a0 = float(x0), float(v0), float(a0)
+
+    def accel_range(self, k):
+        return (self.a0, self.a0) if k == 0 else self.a
+
+    def forward(self, q, a):
+        dt = self.dt
+        return (q[0] + dt * q[1] + 0.5 * dt * dt * a, q[1] + dt * a)
+
+    def backward(self, q, a):
+        dt = self.dt
+        v = q[1] - dt * a
+        return (q[0] - dt * v - 0.5 * dt * dt * a, v)
+
+
+def _x_range(poly):
+    return (min(q[0] for q in poly), max(q[0] for q in poly))
+
+
+def compute_axis(ax: AxisModel, cx):
+    """(feasible, forward sets, backward sets, windows (p, 2)) for the angle constraints ``cx``."""
+    p = len(cx)
+    fwd = [clip_box([(ax.x0, ax.v0)], cx[0])]
+    if not fwd[0]:
+        return False, fwd, None, None
+    for k in range(p - 1):
+        ar = ax.accel_range(k)
+        pts = []
+        for q in fwd[k]:
+            pts.append(ax.forward(q, ar[0]))
+            if ar[1] > ar[0]:
+                pts.append(ax.forward(q, ar[1]))
+        nxt = clip_box(hull(pts), cx[k + 1], ax.v)
+        if not nxt:
+            return False, fwd, None, None
+        fwd.append(nxt)
+    bwd = [None] * p
+    if p == 1:
+        bwd[0] = list(fwd[0])
+    else:
+        lo, hi = cx[p - 1]
+        vlo, vhi = ax.v
+        bwd[p - 1] = [(lo, vlo), (hi, vlo), (hi, vhi), (lo, vhi)]
+    for k in range(p - 2, -1, -1):
+        ar = ax.accel_range(k)
+        pts = []
+        for q in bwd[k + 1]:
+            pts.append(ax.backward(q, ar[0]))
+            if ar[1] > ar[0]:
+                pts.append(ax.backward(q, ar[1]))
+        bwd[k] = clip_box(hull(pts), cx[k], ax.v if k > 0 else None)
+    windows = np.empty((p, 2))
+    for k in range(p):
+        pts = list(fwd[k])
+        for n, c in half_planes(bwd[k]):
+            if not pts:
+                break
+            pts = clip(pts, n, c)
+        windows[k] = _x_range(pts if pts else fwd[k])
+    return True, fwd, bwd, windows
+
+
+def extract_axis(ax: AxisModel, bwd):
+    p = len(bwd)
+    acc = [0.0] * p
+    q = (ax.x0, ax.v0)
+    d = (0.5 * ax.dt * ax.dt, ax.dt)
+    for k in range(p):
+        ar = ax.accel_range(k)
+        if k + 1 == p:
+            acc[k] = ax.a0 if k == 0 else min(max(0.0, ar[0]), ar[1])
+            break
+        base = ax.forward(q, 0.0)
+        lo, hi = ar
+        for n, c in half_planes(bwd[k + 1]):
+            nb, nd = _dot(n, base), _dot(n, d)
+            if abs(nd) < 1e-300:
+                continue
+            t = (c - nb) / nd
+            if nd > 0.0:
+                hi = min(hi, t)
+            else:
+                lo = max(lo, t)
+        a = min(max(0.0, lo), hi) if lo <= hi else min(max(0.5 * (lo + hi), ar[0]), ar[1])
+        acc[k] = a
+        q = ax.forward(q, a)
+    return acc
+
+
+def _object_value(sorted_weights, costs):
+    total = 0.0
+    for w, c in zip(sorted_weights, costs):
+        g = w - c
+        if not g > 0.0:
+            break
+        total += g
+    return total
+
+
+class LookSet:
+    """The search's state (``reach.rs``'s ``LookSet``)."""
+
+    def __init__(self, angles, allowed, half, weights, costs, bounds, initial, dt):
+        self.angles, self.allowed, self.half = angles, allowed, half
+        self.weights, self.costs = weights, costs
+        self.m, self.n, self.p = allowed.shape
+        self.axes = [[AxisModel(dt, bounds[i, ANGLE, a], bounds[i, RATE, a], bounds[i, ACCEL, a], initial[i, ANGLE, a],
+                                initial[i, RATE, a], initial[i, ACCEL, a]) for a in range(2)] for i in range(self.m)]
+        self.looks = [[] for _ in range(self.m)]
+        self.sets = [[None, None] for _ in range(self.m)]
+        self.windows = np.zeros((self.m, 2, self.p, 2))
+        self.count = np.zeros((self.n, self.p), dtype=np.int64)
+        self.seen = [[] for _ in range(self.n)]
+        self.value = 0.0
+        self.ok = all(self.recompute(i) for i in range(self.m))
+
+    def recompute(self, i):
+        for axis in range(2):
+            ax = self.axes[i][axis]
+            cx = [(-math.inf, math.inf)] + [ax.x] * (self.p - 1)
+            for j, k in self.looks[i]:
+                o, h = float(self.angles[i, j, k, axis]), float(self.half[i, j, k, axis])
+                cx[k] = (max(cx[k][0], o - h), min(cx[k][1], o + h))
+            if any(c[0] > c[1] + CLIP_TOL for c in cx):
+                return False
+            ok, _, bwd, windows = compute_axis(ax, cx)
+            if not ok:
+                return False
+            self.sets[i][axis] = bwd
+            self.windows[i, axis] = windows
+        return True
+
+    def gains(self):
+        """(n, p) what seeing each object also at each step adds (vectorised ``gain``)."""
+        n, p = self.n, self.p
+        r = self.costs.shape[1]
+        top = np.full((n, r), -np.inf)
+        for j, s in enumerate(self.seen):  # at most r weights per object
+            top[j, :min(r, len(s))] = s[:r]
+        w = self.weights
+        at = (top[:, None, :] >= w[:, :, None]).sum(axis=2)  # (n, p) the new weight's rank
+        rank = np.arange(r)
+        prev = np.concatenate([np.full((n, 1), -np.inf), top[:, :-1]], axis=1)
+        new = np.where(rank < at[..., None], top[:, None, :], np.where(rank == at[..., None], w[..., None],
+                                                                        prev[:, None, :]))
+        gain = new - self.costs[:, None, :]
+        value_new = np.where(np.cumprod(gain > 0.0, axis=2) > 0, gain, 0.0)
+        old = np.array([_object_value(s, c) for s, c in zip(self.seen, self.costs)])
+        total = np.zeros((n, p))
+        for q in range(r):  # the sum in the kernel's order
+            total = total + value_new[..., q]
+        out = total - old[:, None]
+        return np.where((self.count == 0) & (at < r), out, 0.0)
+
+    def fits(self):
+        """(m, n, p) whether each camera can add each look (vectorised ``can_add``)."""
+        o, h = self.angles, self.half  # (m, n, p, 2)
+        win = np.transpose(self.windows, (0, 2, 1, 3))[:, None]  # (m, 1, p, 2 axes, 2)
+        return ((o - h <= win[..., 1] + CLIP_TOL) & (o + h >= win[..., 0] - CLIP_TOL)).all(axis=3)
+
+    def mark(self, j, k, add):
+        w = float(self.weights[j, k])
+        seen = self.seen[j]
+        before = _object_value(seen, self.costs[j])
+        if add:
+            self.count[j, k] += 1
+            if self.count[j, k] > 1:
+                return
+            at = sum(1 for x in seen if x >= w)
+            seen.insert(at, w)
+        else:
+            self.count[j, k] -= 1
+            if self.count[j, k] > 0:
+                return
+            if w in seen:
+                seen.remove(w)
+        self.value += _object_value(seen, self.costs[j]) - before
+
+    def recreate(self, rng, alpha):
+        m, n, p = self.m, self.n, self.p
+        banned = np.zeros((m, n, p), dtype=bool)
+        while True:
+            gain = self.gains()
+            ok = self.allowed & ~banned & self.fits() & (gain > 1e-12)[None]
+            if not ok.any():
+                return
+            best = gain[ok.any(axis=0)].max()
+            ok &= (gain >= (1.0 - alpha) * best)[None]
+            j, k, i = np.nonzero(np.transpose(ok, (1, 2, 0)))  # the kernel's (object, step, camera) order
+            if len(j) == 1 or alpha <= 0.0:
+                pick = int(np.argmax(gain[j, k]))
+            else:
+                pick = rng.next_u64() % len(j)
+            i, j, k = int(i[pick]), int(j[pick]), int(k[pick])
+            self.looks[i].append((j, k))
+            if self.recompute(i):
+                self.mark(j, k, True)
+            else:
+                self.looks[i].pop()
+                self.recompute(i)
+                banned[i, j, k] = True
+
+    def ruin(self, drop):
+        for i in range(self.m):
+            kept, removed = [], []
+            for j, k in self.looks[i]:
+                (removed if drop(i, j, k) else kept).append((j, k))
+            self.looks[i] = kept
+            for j, k in removed:
+                self.mark(j, k, False)
+            if removed:
+                self.recompute(i)
+
+    def restore(self, looks):
+        self.ruin(lambda i, j, k: True)
+        for i, lk in enumerate(looks):
+            self.looks[i] = list(lk)
+            for j, k in lk:
+                self.mark(j, k, True)
+            self.recompute(i)
+
+    def accels(self):
+        out = np.zeros((self.m, self.p, 2))
+        for i in range(self.m):
+            for axis in range(2):
+                out[i, :, axis] = extract_axis(self.axes[i][axis], self.sets[i][axis])
+        return out
+
+
+def _search(args, seed, max_seconds, max_stale, restart_after, threshold, started):
+    ls = LookSet(*args)
+    if not ls.ok:
+        return None
+    m, n, p = ls.m, ls.n, ls.p
+    rng = SplitMix64(seed)
+    ls.recreate(rng, 0.0)
+    best = (ls.value, [list(lk) for lk in ls.looks])
+    current = best
+    rounds = stale = 0
+    chain_best, chain_stale = best[0], 0
+    while True:
+        if chain_stale >= restart_after:
+            ls.ruin(lambda i, j, k: True)
+            ls.recreate(rng, 0.3 * rng.uniform())
+            current = (ls.value, [list(lk) for lk in ls.looks])
+            chain_best, chain_stale = ls.value, 0
+        elapsed = time.perf_counter() - started
+        if elapsed >= max_seconds or stale >= max_stale or n == 0 or p < 2:
+            break
+        rounds += 1
+        stale += 1
+        chain_stale += 1
+        kind = rng.next_u64() % 3
+        if kind == 0:
+            cam = rng.next_u64() % m
+            length = 3 + rng.next_u64() % max(p // 2, 1)
+            k1 = rng.next_u64() % p
+            ls.ruin(lambda i, j, k: i == cam and k1 <= k < k1 + length)
+        elif kind == 1:
+            count = 1 + rng.next_u64() % 3
+            picks = [rng.next_u64() % n for _ in range(count)]
+            ls.ruin(lambda i, j, k: j in picks)
+        else:
+            ls.ruin(lambda i, j, k: rng.next_u64() % 4 == 0)
+        ls.recreate(rng, 0.3 * rng.uniform())
+        share = threshold * max(1.0 - elapsed / max_seconds, 0.0) if math.isfinite(max_seconds) and max_seconds > 0 else 0.0
+        if ls.value >= current[0] - share * best[0] - 1e-9:
+            current = (ls.value, [list(lk) for lk in ls.looks])
+            if ls.value > chain_best + 1e-9:
+                chain_best, chain_stale = ls.value, 0
+            if ls.value > best[0] + 1e-9:
+                best = current
+                stale = 0
+        else:
+            ls.restore(current[1])
+    return best[0], best[1], rounds
+
+
+def reach_best(angles, allowed, half, weights, costs, bounds, initial, dt, seed, max_seconds, max_stale, restart_after,
+               threads, threshold):
+    """(accelerations (m, p, 2), value of the looks, rounds) as ``_core.reach_plan``, or None.
+    The ``threads`` searches run one after the other (on a shared deadline)."""
+    started = time.perf_counter()
+    args = (np.asarray(angles, dtype=np.float64), np.asarray(allowed, dtype=bool), np.asarray(half, dtype=np.float64),
+            np.asarray(weights, dtype=np.float64), np.asarray(costs, dtype=np.float64),
+            np.asarray(bounds, dtype=np.float64), np.asarray(initial, dtype=np.float64), float(dt))
+    threads = max(int(threads), 1)
+    runs = [_search(args, (int(seed) + 0x5851F42D4C957F2D * t) & MASK64, max_seconds, max_stale, restart_after,
+                    threshold, started) for t in range(threads)]
+    runs = [r for r in runs if r is not None]
+    if not runs:
+        return None
+    best = None
+    for value, looks, _ in runs:
+        if best is None or value > best[0] + 1e-9:
+            best = (value, looks)
+    ls = LookSet(*args)
+    ls.restore(best[1])
+    return ls.accels(), best[0], sum(r[2] for r in runs)
