@@ -95,3 +95,44 @@ def kinematically_feasible(rig, state, p, dt):
             if res.status != 0:
                 return False
     return True
+
+
+def axis_window_lp(dt, limits, initial, intervals, k):
+    """(lowest, highest) angle at step ``k`` of a 1-D double-integrator trajectory (SPEC §2)
+    from ``initial`` (angle, rate, fixed first acceleration) inside ``limits`` ((3, 2): angle,
+    rate, acceleration; not applied at step 0) with the angle at step q inside ``intervals[q]``;
+    None when there is no such trajectory. Two LPs written from the equations (scipy)."""
+    from scipy.optimize import linprog
+
+    p = len(intervals)
+    nv = 3 * p
+    bounds = []
+    for q in range(3):
+        for s in range(p):
+            if s == 0:
+                lo, hi = (initial[q], initial[q])
+            else:
+                lo, hi = limits[q]
+            if q == 0:
+                lo, hi = max(lo, intervals[s][0]), min(hi, intervals[s][1])
+            bounds.append((lo, hi))
+    if any(lo > hi for lo, hi in bounds):
+        return None
+    rows = []
+    for s in range(p - 1):
+        r = np.zeros(nv)
+        r[s + 1], r[s], r[p + s], r[2 * p + s] = 1.0, -1.0, -dt, -0.5 * dt * dt
+        rows.append(r)
+        r = np.zeros(nv)
+        r[p + s + 1], r[p + s], r[2 * p + s] = 1.0, -1.0, -dt
+        rows.append(r)
+    out = []
+    for sense in (1.0, -1.0):
+        c = np.zeros(nv)
+        c[k] = sense
+        res = linprog(c, A_eq=np.array(rows) if rows else None, b_eq=np.zeros(len(rows)) if rows else None,
+                      bounds=bounds, method="highs")
+        if res.status != 0:
+            return None
+        out.append(sense * res.fun)
+    return out[0], out[1]

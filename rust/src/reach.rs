@@ -34,6 +34,17 @@ type Looks = Vec<Vec<(usize, usize)>>;
 const CLIP_TOL: f64 = 1e-12;
 /// Points closer than this on both coordinates are merged.
 const MERGE_TOL: f64 = 1e-13;
+/// Each look's interval is narrowed by this much on either side (rad), so the trajectory
+/// through the sets keeps its looks inside the view after rounding, not on its edge.
+const LOOK_SLACK: f64 = 1e-9;
+
+/// The angle interval a look keeps its camera in: the object's angle ± its half width, less
+/// [`LOOK_SLACK`] (half widths are at least `milp::MIN_HALF_VIEW`, far wider).
+#[inline]
+fn look_interval(o: f64, h: f64) -> [f64; 2] {
+    let h = (h - LOOK_SLACK).max(0.5 * h);
+    [o - h, o + h]
+}
 
 /// Inputs of [`reach_best`]; flat C-ordered slices, laid out as for the greedy.
 pub struct ReachInput<'a> {
@@ -456,9 +467,9 @@ impl<'a> LookSet<'a> {
             }
             for &(j, k) in &self.looks[i] {
                 let t = (i * n + j) * p + k;
-                let (o, h) = (self.g.angles[2 * t + axis], self.g.half[2 * t + axis]);
+                let [lo, hi] = look_interval(self.g.angles[2 * t + axis], self.g.half[2 * t + axis]);
                 let c = &mut self.cx[k];
-                *c = [c[0].max(o - h), c[1].min(o + h)];
+                *c = [c[0].max(lo), c[1].min(hi)];
             }
             if self.cx.iter().any(|c| c[0] > c[1] + CLIP_TOL) {
                 return false;
@@ -544,9 +555,9 @@ impl<'a> LookSet<'a> {
         let Dims { n, p, .. } = self.g.dims;
         let t = (i * n + j) * p + k;
         (0..2).all(|axis| {
-            let (o, h) = (self.g.angles[2 * t + axis], self.g.half[2 * t + axis]);
+            let [lo, hi] = look_interval(self.g.angles[2 * t + axis], self.g.half[2 * t + axis]);
             let w = self.sets[i][axis].window[k];
-            o - h <= w[1] + CLIP_TOL && o + h >= w[0] - CLIP_TOL
+            lo <= w[1] + CLIP_TOL && hi >= w[0] - CLIP_TOL
         })
     }
 

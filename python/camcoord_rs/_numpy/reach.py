@@ -16,6 +16,7 @@ from .greedy import MASK64, SplitMix64
 
 CLIP_TOL = 1e-12
 MERGE_TOL = 1e-13
+LOOK_SLACK = 1e-9
 ANGLE, RATE, ACCEL = 0, 1, 2
 
 
@@ -227,7 +228,10 @@ class LookSet:
     """The search's state (``reach.rs``'s ``LookSet``)."""
 
     def __init__(self, angles, allowed, half, weights, costs, bounds, initial, dt):
-        self.angles, self.allowed, self.half = angles, allowed, half
+        self.allowed = allowed
+        # each look's interval (``look_interval``), narrowed so its trajectory stays off the edge
+        h = np.maximum(half - LOOK_SLACK, 0.5 * half)
+        self.lo, self.hi = angles - h, angles + h
         self.weights, self.costs = weights, costs
         self.m, self.n, self.p = allowed.shape
         self.axes = [[AxisModel(dt, bounds[i, ANGLE, a], bounds[i, RATE, a], bounds[i, ACCEL, a], initial[i, ANGLE, a],
@@ -245,8 +249,8 @@ class LookSet:
             ax = self.axes[i][axis]
             cx = [(-math.inf, math.inf)] + [ax.x] * (self.p - 1)
             for j, k in self.looks[i]:
-                o, h = float(self.angles[i, j, k, axis]), float(self.half[i, j, k, axis])
-                cx[k] = (max(cx[k][0], o - h), min(cx[k][1], o + h))
+                lo, hi = self.lo[i, j, k, axis], self.hi[i, j, k, axis]
+                cx[k] = (max(cx[k][0], float(lo)), min(cx[k][1], float(hi)))
             if any(c[0] > c[1] + CLIP_TOL for c in cx):
                 return False
             ok, _, bwd, windows = compute_axis(ax, cx)
@@ -280,9 +284,8 @@ class LookSet:
 
     def fits(self):
         """(m, n, p) whether each camera can add each look (vectorised ``can_add``)."""
-        o, h = self.angles, self.half  # (m, n, p, 2)
         win = np.transpose(self.windows, (0, 2, 1, 3))[:, None]  # (m, 1, p, 2 axes, 2)
-        return ((o - h <= win[..., 1] + CLIP_TOL) & (o + h >= win[..., 0] - CLIP_TOL)).all(axis=3)
+        return ((self.lo <= win[..., 1] + CLIP_TOL) & (self.hi >= win[..., 0] - CLIP_TOL)).all(axis=3)
 
     def mark(self, j, k, add):
         w = float(self.weights[j, k])

@@ -1,0 +1,167 @@
+"""The look-set search on reachable sets (``reach.rs``, ``_numpy/reach.py``): its windows against
+an LP, its plans valid and making the looks they claim, against HiGHS's optimum on small
+instances, and the Rust kernel against its NumPy twin."""
+
+import math
+
+import numpy as np
+import pytest
+
+import camcoord_rs as cc
+from camcoord_rs import _core
+from camcoord_rs._numpy import reach as np_reach
+from camcoord_rs.milp import look_half_views
+from camcoord_rs.solve import _candidate, _plan_valuer, _value_of_seen, reach_accels
+from checks import assert_plan_valid, axis_window_lp, kinematically_feasible
+from scenarios import objects_near, paper_rig, weights_for
+from test_parity import close, random_state
+
+DT = 0.02
+
+
+def random_axis(rng):
+    """An axis (limits, initial state) and 1-3 look intervals somewhere within its reach."""
+    lim = np.array([[-3.0, 3.0], [-2.0, 2.0], [-10.0, 10.0]]) * rng.uniform(0.3, 1.0, (3, 1))
+    init = (rng.uniform(*lim[0]) * 0.5, rng.uniform(*lim[1]), rng.uniform(*lim[2]))
+    return lim, init
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_windows_are_the_lp_range_of_each_step(seed):
+    """Per step, the window is the range of angles feasible trajectories take there (two LPs per
+    step), and the sets are empty exactly when the LP has no trajectory."""
+    rng = np.random.default_rng(seed)
+    lim, init = random_axis(rng)
+    p = int(rng.integers(2, 16))
+    ax = np_reach.AxisModel(DT, lim[0], lim[1], lim[2], *init)
+    cx = [(-math.inf, math.inf)] + [tuple(lim[0])] * (p - 1)
+    # looks near a drifting path, some of them out of reach
+    for _ in range(int(rng.integers(1, 4))):
+        k = int(rng.integers(1, p))
+        centre = init[0] + init[1] * DT * k + rng.normal(0, 0.004 * k)
+        half = rng.uniform(0.001, 0.02)
+        cx[k] = (max(cx[k][0], centre - half), min(cx[k][1], centre + half))
+    ok, _, bwd, windows = np_reach.compute_axis(ax, cx)
+    lp = [axis_window_lp(DT, lim, init, cx, k) for k in range(p)]
+    assert ok == (lp[0] is not None), (ok, lp[0])
+    if ok:
+        for k in range(p):
+            assert windows[k] == pytest.approx(lp[k], abs=1e-7), k
+        # one trajectory through the sets meets every constraint
+        acc = np_reach.extract_axis(ax, bwd)
+        x, v = init[0], init[1]
+        for k in range(p):
+            assert cx[k][0] - 1e-9 <= x <= cx[k][1] + 1e-9
+            assert k == 0 or lim[1][0] - 1e-9 <= v <= lim[1][1] + 1e-9
+            assert lim[2][0] <= acc[k] <= lim[2][1] or k == 0
+            x, v = x + DT * v + 0.5 * DT * DT * acc[k], v + DT * acc[k]
+        assert acc[0] == init[2]
+
+
+def _search_inputs(m, n, p, seed, max_looks=1, look_decay=1.0):
+    rig = paper_rig(m, seed=m)
+    obj = objects_near(rig, n, p, seed=seed)
+    w = weights_for(n, p, seed=seed)
+    state = random_state(rig, seed) if seed % 2 else cc.CameraState.zeros(m)
+    model = cc.build_milp(rig, state, obj, w, DT, max_looks=max_looks, look_decay=look_decay)
+    return rig, state, obj, w, model
+
+
+def _looks_value(model, rig, weights, accels, state, fov_margin):
+    """What a trajectory's own looks inside the shrunk views earn (the model's objective)."""
+    cand = _candidate(rig, state, accels, DT, model, _plan_valuer(weights, model), "reach")
+    assert cand is not None, "the search's trajectory breaks the kinematics"
+    x = model.solution_from_trajectory(cand.angles, cand.rates, cand.accels, weights, rig.fov, fov_margin)
+    looks = x[model.layout.b_all].reshape(model.layout.m, model.layout.n, model.layout.p) > 0.5
+    return cand, _value_of_seen(looks.any(axis=0), weights, model.look_costs)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_search_plans_are_valid_make_their_looks_and_reach_the_optimum(seed):
+    """On small instances (HiGHS proves the optimum in a moment) the search's look set earns
+    the optimum, its trajectory is valid and makes every look it claims (else the windows would
+    be too wide), and nothing it claims exceeds the optimum."""
+    from camcoord_rs.milp import DEFAULT_FOV_MARGIN
+
+    rig, state, obj, w, model = _search_inputs(2, 4, 10, seed)
+    lay = model.layout
+    half = look_half_views(rig.fov, DEFAULT_FOV_MARGIN, None, lay.m, lay.n, lay.p)
+    allowed = model.col_upper[lay.b_all] > 0
+    accels, value, rounds = _core.reach_plan(model.angles, allowed, half, w, model.look_costs, rig.bounds,
+                                             state.stacked(), DT, 3, math.inf, 300, 50, 1, 0.0)
+    assert rounds >= 300
+    cand, made = _looks_value(model, rig, w, accels, state, DEFAULT_FOV_MARGIN)
+    assert made >= value - 1e-9
+    best = cc.plan(rig, state, obj, w, DT, time_limit=30, mip_rel_gap=0.0, greedy=False, reach=False,
+                   neighbourhood=False)
+    assert best.status == "optimal"
+    assert value <= best.solver_objective + 1e-6
+    assert value == pytest.approx(best.solver_objective, rel=1e-9)
+    plan = cc.plan(rig, state, obj, w, DT, time_limit=0.3)
+    assert_plan_valid(plan, rig, state, obj, DT)
+
+
+def test_a_camera_at_its_limits_still_gets_a_valid_plan():
+    """Rates at their bounds and an angle at its cable limit: the sets still hold a trajectory
+    (braking along the bound), and the search's plan keeps inside every limit."""
+    rig, _, obj, w, _ = _search_inputs(2, 5, 20, 0)
+    lim = rig.angle_limits
+    # full rate toward the bound, just far enough from it to stop in time
+    state = cc.CameraState(np.stack([lim[:, 0, 1] - 0.75, lim[:, 1, 0] + 0.75], axis=1),
+                           np.stack([rig.rate_limits[:, 0, 1], rig.rate_limits[:, 1, 0]], axis=1), np.zeros((2, 2)))
+    assert kinematically_feasible(rig, state, 20, DT)
+    model = cc.build_milp(rig, state, obj, w, DT)
+    for backend in ("rust", "numpy"):
+        accels = reach_accels(model, rig, state, w, DT, 1e-6, max_seconds=math.inf, max_stale=5, backend=backend)
+        assert accels is not None
+        cand = _candidate(rig, state, accels, DT, model, _plan_valuer(w, model), "reach")
+        assert cand is not None
+        assert cand.angles[0, :, 0].max() <= lim[0, 0, 1] + 1e-9 and cand.angles[0, :, 1].min() >= lim[0, 1, 0] - 1e-9
+
+
+def test_no_plan_when_no_trajectory_stays_inside():
+    rig, _, obj, w, _ = _search_inputs(1, 2, 8, 0)
+    # full rate into the bound, accelerating further: no acceleration can stop it in time
+    state = cc.CameraState(np.array([[rig.angle_limits[0, 0, 1] - 1e-4, 0.0]]),
+                           np.array([[rig.rate_limits[0, 0, 1], 0.0]]), np.array([[rig.accel_limits[0, 0, 1], 0.0]]))
+    model = cc.build_milp(rig, state, obj, w, DT)
+    for backend in ("rust", "numpy"):
+        assert reach_accels(model, rig, state, w, DT, 1e-6, max_seconds=math.inf, max_stale=5, backend=backend) is None
+
+
+# (m, n, p): one camera, one object, two steps, one step, no objects, several cameras
+SHAPES = [(1, 1, 2), (2, 5, 17), (3, 4, 7), (1, 0, 5), (4, 3, 2), (2, 1, 1), (2, 6, 11)]
+
+
+@pytest.mark.parametrize("m,n,p", SHAPES)
+@pytest.mark.parametrize("looks", [(1, 1.0), (2, 0.5)])
+def test_search_agrees_with_its_numpy_twin(m, n, p, looks):
+    """With a round limit the two backends make the same decisions: the same plan, bit for bit
+    (parity checked to 1e-12)."""
+    rig, state, obj, w, model = _search_inputs(m, n, p, m + n + p, *looks)
+    lm = np.full((m, n, p), 0.005)
+    for margin in (None, lm):
+        plans = [reach_accels(model, rig, state, w, DT, 1e-6, margin, seed=5, max_seconds=math.inf, max_stale=12,
+                              restart_after=4, threads=2, backend=b) for b in ("rust", "numpy")]
+        assert plans[0] is not None
+        close(plans[0], plans[1])
+
+
+def test_search_rejects_bad_arguments():
+    rig, state, obj, w, model = _search_inputs(2, 3, 6, 0)
+    lay = model.layout
+    half = look_half_views(rig.fov, 1e-6, None, lay.m, lay.n, lay.p)
+    allowed = model.col_upper[lay.b_all] > 0
+    args = [model.angles, allowed, half, w, model.look_costs, rig.bounds, state.stacked(), DT, 0, 1.0, 10, 5, 1, 0.0]
+    for at, bad, word in ((4, np.zeros((3, 0)), "costs"), (3, w[:, :2], "weights"), (9, -1.0, "max_seconds"),
+                          (13, 1.5, "threshold"), (7, 0.0, "dt")):
+        wrong = list(args)
+        wrong[at] = bad
+        with pytest.raises(ValueError, match=word):
+            _core.reach_plan(*wrong)
+    nan = w.copy()
+    nan[0, 0] = np.nan
+    wrong = list(args)
+    wrong[3] = nan
+    with pytest.raises(ValueError, match="finite"):
+        _core.reach_plan(*wrong)
