@@ -467,7 +467,8 @@ impl<'a> LookSet<'a> {
             }
             for &(j, k) in &self.looks[i] {
                 let t = (i * n + j) * p + k;
-                let [lo, hi] = look_interval(self.g.angles[2 * t + axis], self.g.half[2 * t + axis]);
+                let [lo, hi] =
+                    look_interval(self.g.angles[2 * t + axis], self.g.half[2 * t + axis]);
                 let c = &mut self.cx[k];
                 *c = [c[0].max(lo), c[1].min(hi)];
             }
@@ -885,6 +886,85 @@ mod tests {
                 "{k}: {}",
                 x[k]
             );
+        }
+    }
+
+    use proptest::prelude::*;
+
+    fn axis_from(x0: f64, v0: f64, a0: f64) -> AxisModel {
+        AxisModel {
+            x0,
+            v0,
+            a0,
+            ..axis()
+        }
+    }
+
+    proptest! {
+        /// Intervals around an actual trajectory's angles never make the sets empty, and every
+        /// window holds that trajectory's angle: the sets lose no trajectory.
+        #[test]
+        fn intervals_around_a_trajectory_keep_it(
+            acc in proptest::collection::vec(-10.0f64..10.0, 20),
+            v0 in -1.0f64..1.0,
+            looks in proptest::collection::vec((1usize..20, 1e-4f64..0.05, 0.0f64..1.0), 1..6),
+        ) {
+            let ax = axis_from(0.1, v0, acc[0]);
+            let (x, v) = simulate(&ax, &acc);
+            prop_assume!(v.iter().all(|v| v.abs() <= 2.0) && x.iter().all(|x| x.abs() <= 3.0));
+            let mut cx = free(20);
+            for &(k, half, shift) in &looks {
+                let (lo, hi) = (x[k] - half * shift, x[k] + half * (1.0 - shift));
+                cx[k] = [cx[k][0].max(lo), cx[k][1].min(hi)];
+            }
+            let mut sets = AxisSets::default();
+            prop_assert!(compute_axis(&ax, &cx, &mut sets, &mut Scratch::default()));
+            for k in 0..20 {
+                let w = sets.window[k];
+                prop_assert!(w[0] - 1e-9 <= x[k] && x[k] <= w[1] + 1e-9, "{k}: {} not in {w:?}", x[k]);
+            }
+        }
+
+        /// Whenever the sets say a look set can be made, the trajectory through them makes it;
+        /// and a window's ends are tight: an interval at one end stays feasible, one just
+        /// beyond it does not.
+        #[test]
+        fn feasible_sets_give_a_trajectory_and_tight_windows(
+            v0 in -2.0f64..2.0,
+            a0 in -10.0f64..10.0,
+            looks in proptest::collection::vec((1usize..25, -1.0f64..1.0, 1e-3f64..0.05), 1..5),
+            probe in 1usize..25,
+        ) {
+            let ax = axis_from(0.0, v0, a0);
+            let p = 25;
+            let mut cx = free(p);
+            for &(k, u, half) in &looks {
+                // about the drift, within (|u| < 2/3) or beyond 1.5 times the reach
+                let centre = v0 * 0.02 * k as f64 + u * 0.003 * (k * k) as f64;
+                cx[k] = [cx[k][0].max(centre - half), cx[k][1].min(centre + half)];
+            }
+            prop_assume!(cx.iter().all(|c| c[0] <= c[1]));
+            let mut sets = AxisSets::default();
+            let mut s = Scratch::default();
+            prop_assume!(compute_axis(&ax, &cx, &mut sets, &mut s));
+            let acc = extract_axis(&ax, &sets, &mut s);
+            let (x, v) = simulate(&ax, &acc);
+            prop_assert_eq!(acc[0], a0);
+            for k in 0..p {
+                prop_assert!(acc[k].abs() <= 10.0 + 1e-12);
+                prop_assert!(k == 0 || v[k].abs() <= 2.0 + 1e-9);
+                prop_assert!(x[k] >= cx[k][0] - 1e-9 && x[k] <= cx[k][1] + 1e-9, "{k}: {}", x[k]);
+            }
+            let w = sets.window[probe];
+            for (end, inside, outside) in [(w[1], [w[1] - 1e-9, w[1]], [w[1] + 1e-6, w[1] + 1.0]),
+                                           (w[0], [w[0], w[0] + 1e-9], [w[0] - 1.0, w[0] - 1e-6])] {
+                let mut tight = cx.clone();
+                tight[probe] = [tight[probe][0].max(inside[0]), tight[probe][1].min(inside[1])];
+                prop_assert!(compute_axis(&ax, &tight, &mut AxisSets::default(), &mut s), "end {end}");
+                let mut beyond = cx.clone();
+                beyond[probe] = [beyond[probe][0].max(outside[0]), beyond[probe][1].min(outside[1])];
+                prop_assert!(!compute_axis(&ax, &beyond, &mut AxisSets::default(), &mut s), "past {end}");
+            }
         }
     }
 
