@@ -4,8 +4,10 @@ instance, 2 cameras × 20 objects × 30 steps (``bench.make_inputs``, seeds 0–
 Each instance is solved twice: the paper's formulation as written (``tighten=False``, no greedy
 start) by HiGHS in 10 s, the reference; and plain ``cc.plan(..., time_limit=0.3)``, timed whole.
 Both objectives are the paper objective recomputed from the plan's geometry (``Plan.objective``).
-The best plan known (10 s of neighbourhood search, or the reference) stands in for the optimum,
-which HiGHS cannot prove at this size (gaps above 30 % after 90 s).
+The best plan known stands in for the optimum, which HiGHS cannot prove at this size (gaps
+above 30 % after 90 s): the best of the reference, 10 s of ``plan`` with neighbourhood search,
+and the plans stored in ``data/best_plans_2x20x30.npz`` (found offline by long look searches and
+neighbourhood searches, docs/tracking.md), each re-checked and re-valued here.
 The ratios land in the benchmark's ``extra_info`` (``camcoord bench --from-json`` does not read
 them; see docs/tracking.md). Target: median ratio ≥ 1. GLPK's 10 s result is recorded beside it
 when swiglpk is installed. ``test_plan_quality_against_the_budget`` gives the same search 1 s
@@ -13,6 +15,7 @@ and 3 s (neighbourhood search on, as it is by default up to 1 s): what more time
 """
 
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -20,7 +23,8 @@ import pytest
 import camcoord_rs as cc
 from camcoord_rs import bench
 
-SEEDS = range(6)
+SEEDS = range(12)
+STORED = np.load(Path(__file__).parent / "data" / "best_plans_2x20x30.npz")
 INPUTS = {s: bench.make_inputs(2, 20, 30, seed=s) for s in SEEDS}
 _REFERENCE: dict = {}
 
@@ -35,11 +39,25 @@ def reference(seed: int, solver: str = "highs") -> cc.Plan:
     return _REFERENCE[key]
 
 
+def stored_value(seed: int) -> float:
+    """What the stored best plan of ``seed`` earns, after checking it is kinematically valid."""
+    from camcoord_rs.solve import _candidate, _plan_valuer
+
+    key = f"seed{seed}"
+    if key not in STORED:
+        return 0.0
+    i = INPUTS[seed]
+    model = cc.build_milp(i.rig, i.state, i.positions, i.weights, bench.DT)
+    cand = _candidate(i.rig, i.state, STORED[key], bench.DT, model, _plan_valuer(i.weights, model), "stored")
+    assert cand is not None, f"the stored plan of seed {seed} breaks the kinematics"
+    return cand.value
+
+
 def best_known(seed: int) -> float:
-    """The best plan found offline: the 10 s reference, or 10 s of neighbourhood search."""
+    """The best plan known: the 10 s reference, 10 s of neighbourhood search, or the stored one."""
     i = INPUTS[seed]
     long = cc.plan(i.rig, i.state, i.positions, i.weights, bench.DT, time_limit=10.0, neighbourhood=True)
-    return max(long.objective, reference(seed).objective)
+    return max(long.objective, reference(seed).objective, stored_value(seed))
 
 
 @pytest.mark.parametrize("seed", SEEDS)

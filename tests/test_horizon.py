@@ -56,6 +56,30 @@ def test_controller_rejects_bad_settings():
         Scenario(horizon=5, execute=7)
 
 
+def test_the_look_search_runs_by_mode_unless_told(monkeypatch):
+    """planner.reach "auto": the look search starts the paper mode's solves, not the improved
+    mode's; "on"/"off" (and reach=True/False) decide for either mode."""
+    from camcoord_rs import solve
+
+    calls = []
+    real = solve.reach_accels
+
+    def counting(*args, **kwargs):
+        calls.append(1)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(solve, "reach_accels", counting)
+    for key, mode, runs in (("auto", "paper", True), ("auto", "improved", False), ("on", "improved", True),
+                            ("off", "paper", False)):
+        calls.clear()
+        sc = Scenario(steps=16, time_limit=0.3, mode=mode, reach=key)
+        run = simulate(sc, 3, seed=1)
+        assert len(run.cycles) == 2
+        assert bool(calls) == runs, (key, mode)
+    with pytest.raises(Exception, match="planner.reach"):
+        Scenario(reach="sometimes")
+
+
 def test_metrics_match_hand_computed_values():
     true = np.array([[0.0, 0.0, 0.0], [3.0, 4.0, 0.0]])
     est = np.array([[1.0, 0.0, 0.0], [3.0, 4.0, 2.0]])

@@ -36,11 +36,13 @@ def test_windows_are_the_lp_range_of_each_step(seed):
     ax = np_reach.AxisModel(DT, lim[0], lim[1], lim[2], *init)
     cx = [(-math.inf, math.inf)] + [tuple(lim[0])] * (p - 1)
     # looks near a drifting path, some of them out of reach
+    looked = set()
     for _ in range(int(rng.integers(1, 4))):
         k = int(rng.integers(1, p))
         centre = init[0] + init[1] * DT * k + rng.normal(0, 0.004 * k)
         half = rng.uniform(0.001, 0.02)
         cx[k] = (max(cx[k][0], centre - half), min(cx[k][1], centre + half))
+        looked.add(k)
     ok, _, bwd, windows = np_reach.compute_axis(ax, cx)
     lp = [axis_window_lp(DT, lim, init, cx, k) for k in range(p)]
     assert ok == (lp[0] is not None), (ok, lp[0])
@@ -48,7 +50,8 @@ def test_windows_are_the_lp_range_of_each_step(seed):
         for k in range(p):
             assert windows[k] == pytest.approx(lp[k], abs=1e-7), k
         # one trajectory through the sets meets every constraint
-        acc = np_reach.extract_axis(ax, bwd)
+        centres = [0.5 * (cx[k][0] + cx[k][1]) if k in looked else None for k in range(p)]
+        acc = np_reach.extract_axis(ax, bwd, centres)
         x, v = init[0], init[1]
         for k in range(p):
             assert cx[k][0] - 1e-9 <= x <= cx[k][1] + 1e-9

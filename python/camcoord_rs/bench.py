@@ -15,8 +15,9 @@ from typing import Callable
 import numpy as np
 
 from .geometry import local_angles
-from .milp import build_milp
+from .milp import DEFAULT_FOV_MARGIN, build_milp
 from .rig import CameraRig, CameraState
+from .solve import reach_accels
 from .tracking import KalmanBank, paper_weights
 
 #: (m, n, p) of the issue: the paper's size, a mid size, and far beyond the paper.
@@ -24,6 +25,12 @@ SIZES = ((2, 20, 30), (4, 100, 30), (8, 500, 60))
 DT = 0.02
 #: Largest object count at which the assembly with pair rows (``pair_gap=1``) is benchmarked.
 PAIR_ROWS_MAX_OBJECTS = 100
+#: Largest object count at which the reachable-set look search is benchmarked (its NumPy twin,
+#: plain Python over polygon vertices, takes ~0.1 s a round at the paper's size) ...
+REACH_MAX_OBJECTS = 20
+#: ... for a fixed amount of search: the greedy insertion, then rounds until this many in a row
+#: found nothing better (no deadline, one thread: both backends make the same decisions).
+REACH_STALE_ROUNDS = 5
 
 
 @dataclass
@@ -150,6 +157,13 @@ def cases(m: int, n: int, p: int, with_filterpy: bool = True) -> dict[str, dict[
             b: (lambda b=b: build_milp(inp.rig, inp.state, inp.positions, inp.weights, DT, backend=b, pair_gap=1))
             for b in ("rust", "numpy")
         }
+    if n <= REACH_MAX_OBJECTS:
+        out["reach_search"] = {
+            b: (lambda b=b: reach_accels(model, inp.rig, inp.state, inp.weights, DT, DEFAULT_FOV_MARGIN,
+                                         max_seconds=np.inf, max_stale=REACH_STALE_ROUNDS, restart_after=10**9,
+                                         threads=1, backend=b))
+            for b in ("rust", "numpy")
+        }
     if with_filterpy:
         out["kalman_forecast"]["filterpy"] = lambda: _filterpy_forecast(inp, p)
         filters = _filterpy_filters(inp)
@@ -180,6 +194,7 @@ RATIOS = (
     ("kalman_step", "numpy", "rust", None),
     ("kalman_step", "filterpy", "rust", None),
     ("cycle_preprocessing", "numpy", "rust", 10.0),
+    ("reach_search", "numpy", "rust", None),
 )
 
 

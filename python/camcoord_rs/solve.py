@@ -519,7 +519,10 @@ GREEDY_RESTARTS = 5000
 #: rarely improves on the start (its root cut loop outlasts 0.3 s), so restarts are the better use
 #: of the first part of the budget (2×20×30, 0.3 s: 100 restarts earn 0.80 of the 10 s paper-model
 #: result, 5000 restarts 0.86; docs/tracking.md).
-GREEDY_TIME_SHARE = 0.05
+GREEDY_TIME_SHARE = 0.25
+#: ... or this one when the reachable-set look search (:func:`reach_accels`) runs too, which
+#: makes better use of the budget (docs/tracking.md).
+GREEDY_TIME_SHARE_WITH_REACH = 0.02
 
 
 def greedy_accels(model: MilpModel, rig: CameraRig, state: CameraState, weights, dt: float, fov_margin: float,
@@ -545,11 +548,11 @@ def greedy_accels(model: MilpModel, rig: CameraRig, state: CameraState, weights,
 
 
 #: Share of the cycle's time limit given to the reachable-set look search (:func:`reach_accels`).
-REACH_TIME_SHARE = 0.8
+REACH_TIME_SHARE = 0.85
 #: ... stopping early after this many rounds in a row without a better look set ...
 REACH_MAX_STALE = 2000
 #: ... starting afresh after this many rounds without improving the current chain ...
-REACH_RESTART_AFTER = 100
+REACH_RESTART_AFTER = 20
 #: ... and keeping a round's looks when they earn at least the current ones less this share of the best.
 REACH_THRESHOLD = 0.0
 
@@ -588,6 +591,7 @@ def _prepare(rig, state, objects, weights, dt, time_limit, mip_rel_gap, solver, 
         raise ValueError(f"solver: must be one of {SOLVERS}, got {solver!r}")
     if not 0 <= float(mip_rel_gap) < 1:
         raise ValueError(f"mip_rel_gap: must lie in [0, 1), got {mip_rel_gap}")
+    started = time.perf_counter()
     model = build_milp(rig, state, objects, weights, dt, backend=backend, camera_positions=camera_positions,
                        fov_margin=fov_margin, tighten=tighten, look_margin=look_margin, max_looks=max_looks,
                        pair_gap=pair_gap, look_decay=look_decay)
@@ -599,12 +603,14 @@ def _prepare(rig, state, objects, weights, dt, time_limit, mip_rel_gap, solver, 
     value = _plan_valuer(weights, model)
     best = _candidate(rig, state, braking_plan_accels(rig, state, lay.p, dt), dt, model, value, "fallback")
     starts = [(f"warm_start:{name}", accels) for name, accels in (warm_starts or {}).items()]
+    greedy_share = GREEDY_TIME_SHARE_WITH_REACH if reach else GREEDY_TIME_SHARE
     if greedy and lay.n:
         starts.append(("warm_start:greedy", greedy_accels(model, rig, state, weights, dt, fov_margin, look_margin,
-                                                          backend=backend, max_seconds=GREEDY_TIME_SHARE * time_limit)))
+                                                          backend=backend, max_seconds=greedy_share * time_limit)))
     if reach and lay.n:
-        accels = reach_accels(model, rig, state, weights, dt, fov_margin, look_margin,
-                              max_seconds=REACH_TIME_SHARE * time_limit, backend=backend)
+        # its share counts from the start of the call, so a slow model build eats into it
+        accels = reach_accels(model, rig, state, weights, dt, fov_margin, look_margin, backend=backend,
+                              max_seconds=max(REACH_TIME_SHARE * time_limit - (time.perf_counter() - started), 0.0))
         if accels is not None:
             starts.append(("warm_start:reach", accels))
     for name, accels in starts:

@@ -346,9 +346,18 @@ fn x_range(poly: &[Pt]) -> [f64; 2] {
         })
 }
 
-/// Accelerations (p) of one trajectory through `sets` (computed and feasible): each step takes
-/// the acceleration nearest zero that keeps the next state inside its backward set.
-fn extract_axis(ax: &AxisModel, sets: &AxisSets, s: &mut Scratch) -> Vec<f64> {
+/// Accelerations (p) of one trajectory through `sets` (computed and feasible) that aims at the
+/// middle of each look's interval (`centres`, per step; None where there is no look): each step
+/// takes the constant acceleration that would bring the camera to the next look's centre at its
+/// step, clipped to the accelerations that keep the next state in its backward set (so every look
+/// is still made); after the last look it brakes. Centred looks keep their objects in view when
+/// the predictions are off (the greedy's looks are centred too).
+fn extract_axis(
+    ax: &AxisModel,
+    sets: &AxisSets,
+    centres: &[Option<f64>],
+    s: &mut Scratch,
+) -> Vec<f64> {
     let p = sets.bwd.len();
     let mut acc = vec![0.0; p];
     let mut q = [ax.x0, ax.v0];
@@ -379,8 +388,16 @@ fn extract_axis(ax: &AxisModel, sets: &AxisSets, s: &mut Scratch) -> Vec<f64> {
                 lo = lo.max(t);
             }
         }
+        let next = (k + 1..p).find_map(|kk| centres[kk].map(|c| (kk, c)));
+        let want = match next {
+            Some((kk, c)) => {
+                let t = (kk - k) as f64 * ax.dt;
+                2.0 * (c - q[0] - q[1] * t) / (t * t)
+            }
+            None => -q[1] / ax.dt,
+        };
         let a = if lo <= hi {
-            0.0f64.clamp(lo, hi)
+            want.clamp(lo, hi)
         } else {
             (0.5 * (lo + hi)).clamp(ar[0], ar[1]) // rounding only
         };
@@ -649,12 +666,35 @@ impl<'a> LookSet<'a> {
         }
     }
 
+    /// Per step, the middle of the interval camera i's looks keep it in on `axis` (None: no look).
+    fn look_centres(&self, i: usize, axis: usize) -> Vec<Option<f64>> {
+        let Dims { n, p, .. } = self.g.dims;
+        let mut iv: Vec<Option<[f64; 2]>> = vec![None; p];
+        for &(j, k) in &self.looks[i] {
+            let t = (i * n + j) * p + k;
+            let [lo, hi] = look_interval(self.g.angles[2 * t + axis], self.g.half[2 * t + axis]);
+            iv[k] = Some(match iv[k] {
+                Some(c) => [c[0].max(lo), c[1].min(hi)],
+                None => [lo, hi],
+            });
+        }
+        iv.into_iter()
+            .map(|c| c.map(|c| 0.5 * (c[0] + c[1])))
+            .collect()
+    }
+
     fn accels(&mut self) -> Vec<f64> {
         let Dims { m, p, .. } = self.g.dims;
         let mut out = vec![0.0; m * p * 2];
         for i in 0..m {
             for axis in 0..2 {
-                let acc = extract_axis(&self.axes[i][axis], &self.sets[i][axis], &mut self.s);
+                let centres = self.look_centres(i, axis);
+                let acc = extract_axis(
+                    &self.axes[i][axis],
+                    &self.sets[i][axis],
+                    &centres,
+                    &mut self.s,
+                );
                 for (k, a) in acc.into_iter().enumerate() {
                     out[(i * p + k) * 2 + axis] = a;
                 }
@@ -833,6 +873,14 @@ mod tests {
         cx
     }
 
+    /// The middle of every constrained step's interval (step 0 and the free ones: None).
+    fn centres_of(cx: &[[f64; 2]]) -> Vec<Option<f64>> {
+        cx.iter()
+            .enumerate()
+            .map(|(k, c)| (k > 0 && c[1] - c[0] < 5.9).then(|| 0.5 * (c[0] + c[1])))
+            .collect()
+    }
+
     fn simulate(ax: &AxisModel, acc: &[f64]) -> (Vec<f64>, Vec<f64>) {
         let (mut x, mut v) = (vec![ax.x0], vec![ax.v0]);
         for &a in &acc[..acc.len() - 1] {
@@ -875,9 +923,11 @@ mod tests {
         let mut sets = AxisSets::default();
         let mut s = Scratch::default();
         assert!(compute_axis(&ax, &cx, &mut sets, &mut s));
-        let acc = extract_axis(&ax, &sets, &mut s);
+        let acc = extract_axis(&ax, &sets, &centres_of(&cx), &mut s);
         let (x, v) = simulate(&ax, &acc);
         assert_eq!(acc[0], 0.0);
+        // the first look's centre is within reach: the trajectory aims at it and gets there
+        assert!((x[10] - 0.055).abs() < 1e-9, "{}", x[10]);
         for k in 0..p {
             assert!(acc[k].abs() <= 10.0 + 1e-12);
             assert!(v[k].abs() <= 2.0 + 1e-9);
@@ -947,7 +997,7 @@ mod tests {
             let mut sets = AxisSets::default();
             let mut s = Scratch::default();
             prop_assume!(compute_axis(&ax, &cx, &mut sets, &mut s));
-            let acc = extract_axis(&ax, &sets, &mut s);
+            let acc = extract_axis(&ax, &sets, &centres_of(&cx), &mut s);
             let (x, v) = simulate(&ax, &acc);
             prop_assert_eq!(acc[0], a0);
             for k in 0..p {

@@ -187,7 +187,9 @@ def compute_axis(ax: AxisModel, cx):
     return True, fwd, bwd, windows
 
 
-def extract_axis(ax: AxisModel, bwd):
+def extract_axis(ax: AxisModel, bwd, centres):
+    """Accelerations of the trajectory through ``bwd`` aiming at each look's centre (``centres``
+    per step, None where there is no look), braking after the last (``reach.rs``)."""
     p = len(bwd)
     acc = [0.0] * p
     q = (ax.x0, ax.v0)
@@ -208,7 +210,13 @@ def extract_axis(ax: AxisModel, bwd):
                 hi = min(hi, t)
             else:
                 lo = max(lo, t)
-        a = min(max(0.0, lo), hi) if lo <= hi else min(max(0.5 * (lo + hi), ar[0]), ar[1])
+        nxt = next(((kk, centres[kk]) for kk in range(k + 1, p) if centres[kk] is not None), None)
+        if nxt is not None:
+            t = (nxt[0] - k) * ax.dt
+            want = 2.0 * (nxt[1] - q[0] - q[1] * t) / (t * t)
+        else:
+            want = -q[1] / ax.dt
+        a = min(max(want, lo), hi) if lo <= hi else min(max(0.5 * (lo + hi), ar[0]), ar[1])
         acc[k] = a
         q = ax.forward(q, a)
     return acc
@@ -348,11 +356,18 @@ class LookSet:
                 self.mark(j, k, True)
             self.recompute(i)
 
+    def look_centres(self, i, axis):
+        iv = [None] * self.p
+        for j, k in self.looks[i]:
+            lo, hi = float(self.lo[i, j, k, axis]), float(self.hi[i, j, k, axis])
+            iv[k] = (lo, hi) if iv[k] is None else (max(iv[k][0], lo), min(iv[k][1], hi))
+        return [None if c is None else 0.5 * (c[0] + c[1]) for c in iv]
+
     def accels(self):
         out = np.zeros((self.m, self.p, 2))
         for i in range(self.m):
             for axis in range(2):
-                out[i, :, axis] = extract_axis(self.axes[i][axis], self.sets[i][axis])
+                out[i, :, axis] = extract_axis(self.axes[i][axis], self.sets[i][axis], self.look_centres(i, axis))
         return out
 
 
