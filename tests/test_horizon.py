@@ -56,9 +56,9 @@ def test_controller_rejects_bad_settings():
         Scenario(horizon=5, execute=7)
 
 
-def test_the_look_search_runs_by_mode_unless_told(monkeypatch):
-    """planner.reach "auto": the look search starts the paper mode's solves, not the improved
-    mode's; "on"/"off" (and reach=True/False) decide for either mode."""
+def test_the_look_search_runs_unless_told_not_to(monkeypatch):
+    """planner.reach (RecedingHorizon's reach) decides whether the look search starts the
+    solves, in either mode."""
     from camcoord_rs import solve
 
     calls = []
@@ -69,15 +69,15 @@ def test_the_look_search_runs_by_mode_unless_told(monkeypatch):
         return real(*args, **kwargs)
 
     monkeypatch.setattr(solve, "reach_accels", counting)
-    for key, mode, runs in (("auto", "paper", True), ("auto", "improved", False), ("on", "improved", True),
-                            ("off", "paper", False)):
+    for key, mode, runs in ((True, "paper", True), (True, "improved", True), (False, "improved", False),
+                            (False, "paper", False)):
         calls.clear()
         sc = Scenario(steps=16, time_limit=0.3, mode=mode, reach=key)
         run = simulate(sc, 3, seed=1)
         assert len(run.cycles) == 2
         assert bool(calls) == runs, (key, mode)
     with pytest.raises(Exception, match="planner.reach"):
-        Scenario(reach="sometimes")
+        Scenario(reach="on")
 
 
 def test_metrics_match_hand_computed_values():
@@ -195,7 +195,7 @@ def test_clairvoyant_controller_plans_on_the_truth_without_search_or_sigma_margi
     world = PaperWorld(sc, 5, seed=2)
     p0 = np.tile(100.0 * np.eye(9), (5, 1, 1))  # very uncertain filters: the normal planner would search
     bank = cc.KalmanBank(world.states + 5.0, p0, sc.dt)
-    pol = ImprovedPolicy(margin_sigmas=3.0)
+    pol = ImprovedPolicy(margin_sigmas=3.0, max_searched=4)
     ctrl = cc.RecedingHorizon(world.rig, bank, sc.dt, mode="improved", realtime=True, policy=pol,
                               truth=world.future_positions)
     ctrl.replan()

@@ -93,7 +93,8 @@ def test_at_most_max_searched_objects_are_searched_most_uncertain_first():
 
 def test_cycle_inputs_split_a_searched_objects_weight_and_weigh_by_the_lookahead():
     rig = paper_rig(2)
-    pol = ImprovedPolicy(lookahead=5, weight_cap=np.inf, late_weight=1.0, weight_curve="linear")
+    pol = ImprovedPolicy(lookahead=5, weight_cap=np.inf, late_weight=1.0, weight_curve="linear", max_searched=4,
+                         weight_decay=0.0)
     n, p = 2, 8
     q = forecast_steps("improved", p, pol)
     assert q == 13 and forecast_steps("paper", p, pol) == p
@@ -156,8 +157,9 @@ def test_hit_power_weighs_by_the_best_cameras_odds_and_spares_searched_objects()
     cov = np.tile(np.eye(3), (n, p, 1, 1)) * np.array([1e-4, 4.0, 1e8])[:, None, None, None]  # sure, unsure, lost
     lam = np.linalg.eigvalsh(cov)[..., -1]
     # no sweeps: the unsure object would be swept, and its sweep points would share its weight
-    base = cycle_inputs("improved", rig, pos, cov, lam, 3, ImprovedPolicy(sweep_step=0.0), backend="numpy")
-    odds = cycle_inputs("improved", rig, pos, cov, lam, 3, ImprovedPolicy(hit_power=2.0, sweep_step=0.0), backend="numpy")
+    base = cycle_inputs("improved", rig, pos, cov, lam, 3, ImprovedPolicy(sweep_step=0.0, max_searched=4), backend="numpy")
+    odds = cycle_inputs("improved", rig, pos, cov, lam, 3, ImprovedPolicy(hit_power=2.0, sweep_step=0.0,
+                                                                                       max_searched=4), backend="numpy")
     assert base["targets"].searched.tolist() == [2]
     P = hit_probability(rig, pos, lam)
     assert P[0].min() > 0.999 and 0.05 < P[1].max() < 0.95
@@ -236,7 +238,8 @@ def test_a_plan_with_sweep_points_covers_more_of_the_azimuth_uncertainty():
     samples = pos[0, 0] + 0.5 * np.random.default_rng(0).standard_normal((4000, 3))
     coverage = {}
     for step in (0.15, 0.0):
-        inputs = cycle_inputs("improved", rig, pos, cov, lam, 15, ImprovedPolicy(sweep_step=step), backend="numpy")
+        inputs = cycle_inputs("improved", rig, pos, cov, lam, 15, ImprovedPolicy(sweep_step=step, weight_decay=0.0),
+                              backend="numpy")
         assert inputs.pop("targets").swept.size == (1 if step else 0)
         objects = inputs.pop("objects")
         plan = cc.plan(rig, state, objects, inputs.pop("weights"), DT, time_limit=5.0, **inputs)
@@ -268,7 +271,7 @@ def test_lost_objects_are_searched_and_every_cycle_is_valid():
     from camcoord_rs.scenario import Scenario
     from camcoord_rs.sim import PaperWorld
 
-    sc = Scenario(steps=45, mode="improved")
+    sc = Scenario(steps=45, mode="improved", policy=ImprovedPolicy(max_searched=4))
     world = PaperWorld(sc, 5, seed=2)
     bank = cc.KalmanBank(world.states, np.tile(400.0 * np.eye(9), (5, 1, 1)), sc.dt)
     ctrl = cc.RecedingHorizon(world.rig, bank, sc.dt, sc.horizon, sc.execute, time_limit=0.5, mode="improved",

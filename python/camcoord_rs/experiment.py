@@ -78,7 +78,7 @@ def simulate(scenario: Scenario, objects: int, seed: int, backend: str = "rust",
                            mip_rel_gap=s.mip_rel_gap, threads=s.threads or None, backend=backend, solver=s.solver,
                            realtime=s.realtime, tighten=s.tighten, mode=s.mode, policy=s.policy,
                            greedy=s.greedy, neighbourhood=s.neighbourhood_search,
-                           pair_gap=None if s.pair_gap < 0 else s.pair_gap, reach=s.reach_search,
+                           pair_gap=None if s.pair_gap < 0 else s.pair_gap, reach=s.reach,
                            truth=world.future_positions if s.clairvoyant else None)
     series: dict[str, list] = {"step": [], "time": [], **{k: [] for k in METRIC_NAMES}, **{k: [] for k in EXTRA_SERIES}}
     m = world.rig.m

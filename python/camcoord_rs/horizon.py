@@ -83,11 +83,10 @@ class RecedingHorizon:
         planned looks hit at 5 objects), and tracking suffers.
     pair_gap : int, optional
         Valid inequalities for pairs of looks one camera cannot both make (see :func:`build_milp`).
-    reach : bool or None
-        Also start every solve from the reachable-set look search (see :func:`plan`). None: on
-        in the paper mode, where in real time at 20 objects it raises the share of object-steps
-        tracked from 53 % to 77 %, off in the improved mode, where it does not track better
-        (docs/tracking.md).
+    reach : bool
+        Also start every solve from the reachable-set look search (see :func:`plan`). In real time
+        at 20 objects it raises the share of object-steps tracked from 53 % to 77 % in the paper
+        mode and, with the improved mode's defaults, from 81 % to 89 % (docs/tracking.md).
     mode : {"paper", "improved"}
         Observation policy (:mod:`camcoord_rs.policy`); ``policy`` tunes the improved one.
     truth : callable, optional
@@ -106,7 +105,7 @@ class RecedingHorizon:
                  threads: int | None = None, backend: str = "rust", solver: str = "highs", realtime: bool = False,
                  warm_start: bool | None = None, tighten: bool = True, mode: str = "paper",
                  policy: ImprovedPolicy | None = None, greedy: bool = True, neighbourhood: bool | None = False,
-                 pair_gap: int | None = None, truth=None, reach: bool | None = None):
+                 pair_gap: int | None = None, truth=None, reach: bool = True):
         self.rig, self.bank = rig, bank
         if truth is not None and not callable(truth):
             raise ValueError(f"truth: must be callable (steps -> (n, steps, 3) positions), got {type(truth).__name__}")
@@ -128,8 +127,6 @@ class RecedingHorizon:
         budget = self.execute * self.dt if self.realtime else time_limit
         if pair_gap is not None:  # checked here, not at the first cycle
             pair_gap = positive_int("pair_gap", pair_gap, minimum=0)
-        if reach is None:
-            reach = mode == "paper"
         self.plan_options = dict(time_limit=budget, mip_rel_gap=mip_rel_gap, threads=threads, backend=backend,
                                  solver=solver, tighten=tighten, greedy=greedy, neighbourhood=neighbourhood,
                                  pair_gap=pair_gap, reach=bool(reach))

@@ -66,7 +66,7 @@ _SCHEMA: dict[str, tuple[str, type, Any, str]] = {
     "planner.tighten": ("tighten", bool, lambda v: isinstance(v, bool), "true or false"),
     "planner.greedy": ("greedy", bool, lambda v: isinstance(v, bool), "true or false"),
     "planner.neighbourhood": ("neighbourhood", str, lambda v: v in ("auto", "on", "off"), '"auto", "on" or "off"'),
-    "planner.reach": ("reach", str, lambda v: v in ("auto", "on", "off"), '"auto", "on" or "off"'),
+    "planner.reach": ("reach", bool, lambda v: isinstance(v, bool), "true or false"),
     "planner.clairvoyant": ("clairvoyant", bool, lambda v: isinstance(v, bool), "true or false"),
     "planner.pair_gap": ("pair_gap", int, lambda v: v >= -1, ">= -1 (-1 = no pair rows; d: pairs of looks up to d steps apart)"),
     "solver.name": ("solver", str, lambda v: v in SOLVERS, f"one of {SOLVERS}"),
@@ -113,7 +113,7 @@ class Scenario:
     tighten: bool = True
     greedy: bool = True
     neighbourhood: str = "off"
-    reach: str = "auto"
+    reach: bool = True
     pair_gap: int = -1
     clairvoyant: bool = False
     policy: ImprovedPolicy = ImprovedPolicy()  # the improved mode's [planner] keys
@@ -159,11 +159,6 @@ class Scenario:
     def neighbourhood_search(self) -> bool | None:
         """``planner.neighbourhood`` as :func:`~camcoord_rs.plan` takes it (None = auto)."""
         return {"auto": None, "on": True, "off": False}[self.neighbourhood]
-
-    @property
-    def reach_search(self) -> bool | None:
-        """``planner.reach`` as :class:`~camcoord_rs.RecedingHorizon` takes it (None = auto)."""
-        return {"auto": None, "on": True, "off": False}[self.reach]
 
     def override(self, **changes) -> "Scenario":
         """A copy with fields replaced (validated again)."""
