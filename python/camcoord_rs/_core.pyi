@@ -78,3 +78,26 @@ def greedy_plan(
     """(m, n, p, 2), (m, n, p), (m, n, p, 2), (n, p), int, (m, 3, 2, 2), (m, 3, 2), dt, penalty, reverse,
     restarts, alpha, seed, max_seconds (wall-time cap on the restarts) -> accelerations (m, p, 2)
     of the best greedy pass."""
+
+
+def reach_plan(
+    angles: F64,
+    allowed: npt.NDArray[np.bool_],
+    half: F64,
+    weights: F64,
+    costs: F64,
+    bounds: F64,
+    initial: F64,
+    dt: float,
+    seed: int,
+    max_seconds: float,
+    max_stale: int,
+    restart_after: int,
+    threads: int,
+    threshold: float,
+) -> tuple[F64, float, int] | None:
+    """(m, n, p, 2), (m, n, p), (m, n, p, 2), (n, p), costs (n, r), (m, 3, 2, 2), (m, 3, 2), dt, seed,
+    max_seconds, max_stale (rounds without a better look set before stopping), restart_after,
+    threads (0: one per core), threshold (share of the best a kept round may lose) ->
+    (accelerations (m, p, 2), value of the looks, rounds), or None when no trajectory stays inside
+    the bounds. The look-set search on reachable sets (``reach.rs``)."""

@@ -15,8 +15,9 @@ use crate::milp::{ACCEL, ANGLE, RATE};
 /// the objects they pass over as well.
 pub const PASSING_CANDIDATES: usize = 8;
 
-/// Inputs of [`greedy_plan`]; flat C-ordered slices.
-pub struct GreedyInput<'a> {
+/// What every look-planning kernel (the greedy, the look search of `reach.rs`) plans from;
+/// flat C-ordered slices.
+pub struct LookInputs<'a> {
     pub dims: Dims,
     pub dt: f64,
     /// (m, n, p, 2) local angles (azimuth unwrapped), as the model uses them.
@@ -27,15 +28,27 @@ pub struct GreedyInput<'a> {
     pub half: &'a [f64],
     /// (n, p) weights.
     pub weights: &'a [f64],
+    /// (m, 3, 2, 2) bounds and (m, 3, 2) current state, as for the MILP.
+    pub bounds: &'a [f64],
+    pub initial: &'a [f64],
+}
+
+/// Inputs of [`greedy_plan`]: the looks (`g.angles`, ... through `Deref`) and the pass's settings.
+pub struct GreedyInput<'a> {
+    pub looks: LookInputs<'a>,
     /// Looks each object pays per cycle.
     pub max_looks: usize,
     /// A look's score is its weight / (1 + wait_penalty · steps waited) (deterministic pass).
     pub wait_penalty: f64,
     /// Plan the cameras last to first instead of first to last (deterministic pass).
     pub reverse: bool,
-    /// (m, 3, 2, 2) bounds and (m, 3, 2) current state, as for the MILP.
-    pub bounds: &'a [f64],
-    pub initial: &'a [f64],
+}
+
+impl<'a> std::ops::Deref for GreedyInput<'a> {
+    type Target = LookInputs<'a>;
+    fn deref(&self) -> &LookInputs<'a> {
+        &self.looks
+    }
 }
 
 /// Accelerations of the fastest trajectory toward `dir` (±1) from (x, v) at step `k0`, whose
@@ -417,17 +430,19 @@ mod tests {
         p: usize,
     ) -> GreedyInput<'a> {
         GreedyInput {
-            dims: Dims { m: 1, n, p },
-            dt: 0.02,
-            angles,
-            allowed,
-            half,
-            weights,
+            looks: LookInputs {
+                dims: Dims { m: 1, n, p },
+                dt: 0.02,
+                angles,
+                allowed,
+                half,
+                weights,
+                bounds,
+                initial,
+            },
             max_looks: 1,
             wait_penalty: 0.1,
             reverse: false,
-            bounds,
-            initial,
         }
     }
 

@@ -20,7 +20,7 @@
 use std::cmp::Ordering;
 
 use crate::geometry::Dims;
-use crate::greedy::next_u64;
+use crate::greedy::{next_u64, LookInputs};
 use crate::milp::{ACCEL, ANGLE, RATE};
 
 /// (angle, rate)
@@ -46,24 +46,19 @@ fn look_interval(o: f64, h: f64) -> [f64; 2] {
     [o - h, o + h]
 }
 
-/// Inputs of [`reach_best`]; flat C-ordered slices, laid out as for the greedy.
+/// Inputs of [`reach_best`]: the looks (`g.angles`, ... through `Deref`) and what each pays.
 pub struct ReachInput<'a> {
-    pub dims: Dims,
-    pub dt: f64,
-    /// (m, n, p, 2) local angles (azimuth unwrapped), as the model uses them.
-    pub angles: &'a [f64],
-    /// (m, n, p) whether a look is allowed at all (the model's b upper bounds).
-    pub allowed: &'a [bool],
-    /// (m, n, p, 2) half widths of the view each look must keep the object within.
-    pub half: &'a [f64],
-    /// (n, p) weights.
-    pub weights: &'a [f64],
+    pub looks: LookInputs<'a>,
     /// (n, r) what each object's r-th paid look costs (`milp.look_costs`; r = looks paid).
     pub costs: &'a [f64],
     pub looks_paid: usize,
-    /// (m, 3, 2, 2) bounds and (m, 3, 2) current state, as for the MILP.
-    pub bounds: &'a [f64],
-    pub initial: &'a [f64],
+}
+
+impl<'a> std::ops::Deref for ReachInput<'a> {
+    type Target = LookInputs<'a>;
+    fn deref(&self) -> &LookInputs<'a> {
+        &self.looks
+    }
 }
 
 #[inline]

@@ -441,6 +441,74 @@ fn reachable_angles<'py>(
     to_numpy(py, (m, 2, steps, 2), out)
 }
 
+/// The arrays every look-planning kernel takes (`greedy::LookInputs`), shape-checked and made
+/// contiguous.
+struct LookArrays<'a> {
+    dims: Dims,
+    angles: Cow<'a, [f64]>,
+    allowed: Cow<'a, [bool]>,
+    half: Cow<'a, [f64]>,
+    weights: Cow<'a, [f64]>,
+    bounds: Cow<'a, [f64]>,
+    initial: Cow<'a, [f64]>,
+}
+
+impl<'a> LookArrays<'a> {
+    fn check(
+        angles: &'a PyReadonlyArray4<'_, f64>,
+        allowed: &'a PyReadonlyArray3<'_, bool>,
+        half: &'a PyReadonlyArray4<'_, f64>,
+        weights: &'a PyReadonlyArray2<'_, f64>,
+        bounds: &'a PyReadonlyArray4<'_, f64>,
+        initial: &'a PyReadonlyArray3<'_, f64>,
+        dt: f64,
+    ) -> PyResult<Self> {
+        let s = angles.shape().to_vec();
+        check_shape("angles", &s, &[None, None, None, Some(2)])?;
+        let dims = Dims {
+            m: s[0],
+            n: s[1],
+            p: s[2],
+        };
+        let Dims { m, n, p } = dims;
+        check_shape("allowed", allowed.shape(), &[Some(m), Some(n), Some(p)])?;
+        check_shape("half", half.shape(), &[Some(m), Some(n), Some(p), Some(2)])?;
+        check_shape("weights", weights.shape(), &[Some(n), Some(p)])?;
+        check_shape(
+            "bounds",
+            bounds.shape(),
+            &[Some(m), Some(3), Some(2), Some(2)],
+        )?;
+        check_shape("initial", initial.shape(), &[Some(m), Some(3), Some(2)])?;
+        check_positive("dt", dt)?;
+        if p == 0 {
+            return Err(PyValueError::new_err("angles: need at least one step"));
+        }
+        Ok(LookArrays {
+            dims,
+            angles: contiguous(angles),
+            allowed: contiguous(allowed),
+            half: contiguous(half),
+            weights: contiguous(weights),
+            bounds: contiguous(bounds),
+            initial: contiguous(initial),
+        })
+    }
+
+    fn inputs(&self, dt: f64) -> greedy::LookInputs<'_> {
+        greedy::LookInputs {
+            dims: self.dims,
+            dt,
+            angles: &self.angles,
+            allowed: &self.allowed,
+            half: &self.half,
+            weights: &self.weights,
+            bounds: &self.bounds,
+            initial: &self.initial,
+        }
+    }
+}
+
 /// Accelerations (m, p, 2) of the greedy plan (see `greedy.rs`).
 #[pyfunction]
 #[allow(clippy::too_many_arguments)]
@@ -461,35 +529,8 @@ fn greedy_plan<'py>(
     seed: u64,
     max_seconds: f64,
 ) -> PyResult<Bound<'py, PyArray<f64, numpy::Ix3>>> {
-    let s = angles.shape().to_vec();
-    check_shape("angles", &s, &[None, None, None, Some(2)])?;
-    let dims = Dims {
-        m: s[0],
-        n: s[1],
-        p: s[2],
-    };
-    let Dims { m, n, p } = dims;
-    check_shape("allowed", allowed.shape(), &[Some(m), Some(n), Some(p)])?;
-    check_shape("half", half.shape(), &[Some(m), Some(n), Some(p), Some(2)])?;
-    check_shape("weights", weights.shape(), &[Some(n), Some(p)])?;
-    check_shape(
-        "bounds",
-        bounds.shape(),
-        &[Some(m), Some(3), Some(2), Some(2)],
-    )?;
-    check_shape("initial", initial.shape(), &[Some(m), Some(3), Some(2)])?;
-    check_positive("dt", dt)?;
-    if p == 0 {
-        return Err(PyValueError::new_err("angles: need at least one step"));
-    }
-    let (a, al, h, w, b, ini) = (
-        contiguous(&angles),
-        contiguous(&allowed),
-        contiguous(&half),
-        contiguous(&weights),
-        contiguous(&bounds),
-        contiguous(&initial),
-    );
+    let arrays = LookArrays::check(&angles, &allowed, &half, &weights, &bounds, &initial, dt)?;
+    let Dims { m, p, .. } = arrays.dims;
     if !(0.0..=1.0).contains(&alpha) {
         return Err(PyValueError::new_err(format!(
             "alpha: must lie in [0, 1], got {alpha}"
@@ -502,17 +543,10 @@ fn greedy_plan<'py>(
     }
     let out = py.detach(|| {
         let g = greedy::GreedyInput {
-            dims,
-            dt,
-            angles: &a,
-            allowed: &al,
-            half: &h,
-            weights: &w,
+            looks: arrays.inputs(dt),
             max_looks,
             wait_penalty,
             reverse,
-            bounds: &b,
-            initial: &ini,
         };
         greedy::greedy_best(&g, restarts, alpha, seed, max_seconds).0
     });
@@ -540,28 +574,9 @@ fn reach_plan<'py>(
     threads: usize,
     threshold: f64,
 ) -> PyResult<Option<(Bound<'py, PyArray<f64, numpy::Ix3>>, f64, usize)>> {
-    let s = angles.shape().to_vec();
-    check_shape("angles", &s, &[None, None, None, Some(2)])?;
-    let dims = Dims {
-        m: s[0],
-        n: s[1],
-        p: s[2],
-    };
-    let Dims { m, n, p } = dims;
-    check_shape("allowed", allowed.shape(), &[Some(m), Some(n), Some(p)])?;
-    check_shape("half", half.shape(), &[Some(m), Some(n), Some(p), Some(2)])?;
-    check_shape("weights", weights.shape(), &[Some(n), Some(p)])?;
+    let arrays = LookArrays::check(&angles, &allowed, &half, &weights, &bounds, &initial, dt)?;
+    let Dims { m, n, p } = arrays.dims;
     check_shape("costs", costs.shape(), &[Some(n), None])?;
-    check_shape(
-        "bounds",
-        bounds.shape(),
-        &[Some(m), Some(3), Some(2), Some(2)],
-    )?;
-    check_shape("initial", initial.shape(), &[Some(m), Some(3), Some(2)])?;
-    check_positive("dt", dt)?;
-    if p == 0 {
-        return Err(PyValueError::new_err("angles: need at least one step"));
-    }
     let looks_paid = costs.shape()[1];
     if looks_paid == 0 {
         return Err(PyValueError::new_err(
@@ -583,18 +598,12 @@ fn reach_plan<'py>(
     } else {
         threads
     };
-    let (a, al, h, w, c, b, ini) = (
-        contiguous(&angles),
-        contiguous(&allowed),
-        contiguous(&half),
-        contiguous(&weights),
-        contiguous(&costs),
-        contiguous(&bounds),
-        contiguous(&initial),
-    );
-    if a.iter()
-        .chain(h.iter())
-        .chain(w.iter())
+    let c = contiguous(&costs);
+    if arrays
+        .angles
+        .iter()
+        .chain(arrays.half.iter())
+        .chain(arrays.weights.iter())
         .chain(c.iter())
         .any(|x| !x.is_finite())
     {
@@ -604,16 +613,9 @@ fn reach_plan<'py>(
     }
     let out = py.detach(|| {
         let g = reach::ReachInput {
-            dims,
-            dt,
-            angles: &a,
-            allowed: &al,
-            half: &h,
-            weights: &w,
+            looks: arrays.inputs(dt),
             costs: &c,
             looks_paid,
-            bounds: &b,
-            initial: &ini,
         };
         let opt = reach::ReachOptions {
             seed,
