@@ -183,7 +183,10 @@ def write_report(runs: dict[str, Path], out: Path, figure_dir: Path | None = Non
     for label, sc in scenarios.items():
         pl = sc["planner"]
         model = ("the paper's model as written" if not pl.get("tighten", True) else "the tightened model (same optimum)")
-        start = "greedy start and fallback" if pl.get("greedy", True) else "no greedy start (hold/brake when the solver has nothing)"
+        # runs made before planner.reach existed had no look search
+        starts = [name for name, on in (("greedy", pl.get("greedy", True)), ("look-search", pl.get("reach", False))) if on]
+        start = (f"{' and '.join(starts)} start and fallback" if starts
+                 else "no greedy or look-search start (hold/brake when the solver has nothing)")
         parts += [f"- **{label}**: solver `{sc['solver']['name']}`, time limit {sc['solver']['time_limit']} s, "
                   f"threads {sc['solver']['threads'] or 'solver default'}, mode `{pl['mode']}`, {model}, {start}, "
                   f"{sc['run']['steps']} steps, seeds {sc['run']['seeds']}, objects {sc['run']['objects']}."]
