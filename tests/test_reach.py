@@ -162,6 +162,12 @@ def test_search_rejects_bad_arguments():
         wrong[at] = bad
         with pytest.raises(ValueError, match=word):
             _core.reach_plan(*wrong)
+    inverted = rig.bounds.copy()
+    inverted[0, 2, 0] = inverted[0, 2, 0][::-1]
+    wrong = list(args)
+    wrong[5] = inverted
+    with pytest.raises(ValueError, match="bounds"):
+        _core.reach_plan(*wrong)
     nan = w.copy()
     nan[0, 0] = np.nan
     wrong = list(args)

@@ -616,7 +616,8 @@ def _prepare(rig, state, objects, weights, dt, time_limit, mip_rel_gap, solver, 
     for name, accels in starts:
         accels = np.asarray(accels, dtype=np.float64)
         if accels.shape != (lay.m, lay.p, 2):
-            raise ValueError(f"warm_starts: {name.removeprefix('warm_start:')!r} must have shape {(lay.m, lay.p, 2)}, got {accels.shape}")
+            raise ValueError(f"warm_starts: {name.removeprefix('warm_start:')!r} must have shape {(lay.m, lay.p, 2)}, "
+                             f"got {accels.shape}")
         cand = _candidate(rig, state, accels, dt, model, value, name)
         if cand is not None and (best is None or cand.value > best.value):
             best = cand
@@ -862,6 +863,8 @@ def plan_batch(problems, time_limit: float = 10.0, workers: int | None = None, m
 
     HiGHS keeps one global thread scheduler, sized by the first solve; a batch resets it to one
     thread per solve and back afterwards, so do not run other HiGHS solves at the same time.
+    The problems start from the greedy plan only, not from the look search of :func:`plan`
+    (``reach``), which would spend most of each budget before the solves begin.
     """
     import os
     from concurrent.futures import ThreadPoolExecutor
@@ -876,8 +879,10 @@ def plan_batch(problems, time_limit: float = 10.0, workers: int | None = None, m
         workers = os.cpu_count() or 1
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ValueError(f"workers: must be an integer >= 1, got {workers!r}")
+    # without the look search: it would take most of each problem's budget, one problem after
+    # another, before the parallel solves start
     prepared = [_prepare(pr.rig, pr.state, pr.objects, pr.weights, pr.dt, time_limit, mip_rel_gap, "highs", backend,
-                         pr.camera_positions, fov_margin) for pr in problems]
+                         pr.camera_positions, fov_margin, reach=False) for pr in problems]
 
     def solve(prep):
         return _finish(prep, solve_model(prep.model, time_limit, mip_rel_gap, threads=1, options=solver_options,

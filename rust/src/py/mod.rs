@@ -484,13 +484,20 @@ impl<'a> LookArrays<'a> {
         if p == 0 {
             return Err(PyValueError::new_err("angles: need at least one step"));
         }
+        let bounds = contiguous(bounds);
+        // the kernels clamp into these ranges (and `f64::clamp` panics on an inverted one)
+        if bounds.chunks_exact(2).any(|lh| !(lh[0] <= lh[1])) {
+            return Err(PyValueError::new_err(
+                "bounds: every (lower, upper) pair must be ordered and not NaN",
+            ));
+        }
         Ok(LookArrays {
             dims,
             angles: contiguous(angles),
             allowed: contiguous(allowed),
             half: contiguous(half),
             weights: contiguous(weights),
-            bounds: contiguous(bounds),
+            bounds,
             initial: contiguous(initial),
         })
     }
