@@ -33,9 +33,9 @@ allowed up to the edge of the view. ``improved`` changes only what the planner a
   standard deviations along the principal axes of its position covariance become targets of
   their own, each paying its share of the object's weight (the Gaussian mass it stands for), so
   the plan sweeps the cameras across the region. At most ``max_searched`` objects (the most
-  uncertain) are searched per cycle — none by default since session 10: with the look search on
+  uncertain) are searched per cycle — two by default since session 10: with the look search on
   reachable sets (``plan``'s ``reach``) the planner reaches these points far more often than the
-  greedy did, and spending the looks on them loses more of the other objects (docs/tracking.md);
+  greedy did, and searching for four objects a cycle loses more of the others (docs/tracking.md);
 * **earlier looks pay more** — step k of p also weighs 1 − ``weight_decay`` · k / (p − 1) (0.9 by
   default, like the paper's (p + 1 − k) factor): the look search otherwise puts looks anywhere in
   the horizon, and those after the executed steps are never made;
@@ -121,7 +121,7 @@ class ImprovedPolicy:
     lookahead: int = 0
     search_spread: float = 1.5
     search_threshold: float = 0.5
-    max_searched: int = 0
+    max_searched: int = 2
     hit_power: float = 0.0
     sweep_step: float = 0.15
     sweep_points: int = 2
