@@ -66,6 +66,16 @@ def paper_value(sees, weights):
     return total
 
 
+def _dynamics_constraints(p, dt):
+    """``linprog``'s equality constraints for SPEC §2 over one axis's x_k, v_k, a_k (in that
+    order), written from the equations; none for one step."""
+    rows = np.zeros((2 * (p - 1), 3 * p))
+    for k in range(p - 1):
+        rows[2 * k, [k + 1, k, p + k, 2 * p + k]] = 1.0, -1.0, -dt, -0.5 * dt * dt
+        rows[2 * k + 1, [p + k + 1, p + k, 2 * p + k]] = 1.0, -1.0, -dt
+    return {"A_eq": rows, "b_eq": np.zeros(len(rows))} if len(rows) else {}
+
+
 def kinematically_feasible(rig, state, p, dt):
     """Whether any trajectory of p steps from ``state`` meets SPEC §2 and the bounds: an LP
     over angles, rates and accelerations only, written here from the equations (scipy)."""
@@ -80,18 +90,7 @@ def kinematically_feasible(rig, state, p, dt):
             for q in range(3):
                 for k in range(p):
                     bounds.append((init[q], init[q]) if k == 0 else tuple(lims[q]))
-            rows, rhs = [], []
-            for k in range(p - 1):
-                r = np.zeros(nv)
-                r[k + 1], r[k], r[p + k], r[2 * p + k] = 1.0, -1.0, -dt, -0.5 * dt * dt
-                rows.append(r)
-                rhs.append(0.0)
-                r = np.zeros(nv)
-                r[p + k + 1], r[p + k], r[2 * p + k] = 1.0, -1.0, -dt
-                rows.append(r)
-                rhs.append(0.0)
-            res = linprog(np.zeros(nv), A_eq=np.array(rows) if rows else None, b_eq=rhs if rhs else None,
-                          bounds=bounds, method="highs")
+            res = linprog(np.zeros(nv), **_dynamics_constraints(p, dt), bounds=bounds, method="highs")
             if res.status != 0:
                 return False
     return True
@@ -118,20 +117,12 @@ def axis_window_lp(dt, limits, initial, intervals, k):
             bounds.append((lo, hi))
     if any(lo > hi for lo, hi in bounds):
         return None
-    rows = []
-    for s in range(p - 1):
-        r = np.zeros(nv)
-        r[s + 1], r[s], r[p + s], r[2 * p + s] = 1.0, -1.0, -dt, -0.5 * dt * dt
-        rows.append(r)
-        r = np.zeros(nv)
-        r[p + s + 1], r[p + s], r[2 * p + s] = 1.0, -1.0, -dt
-        rows.append(r)
+    eq = _dynamics_constraints(p, dt)
     out = []
     for sense in (1.0, -1.0):
         c = np.zeros(nv)
         c[k] = sense
-        res = linprog(c, A_eq=np.array(rows) if rows else None, b_eq=np.zeros(len(rows)) if rows else None,
-                      bounds=bounds, method="highs")
+        res = linprog(c, **eq, bounds=bounds, method="highs")
         if res.status != 0:
             return None
         out.append(sense * res.fun)

@@ -168,6 +168,8 @@ def test_search_rejects_bad_arguments():
     wrong[5] = inverted
     with pytest.raises(ValueError, match="bounds"):
         _core.reach_plan(*wrong)
+    with pytest.raises(ValueError, match="backend"):
+        reach_accels(model, rig, state, w, DT, 1e-6, backend="gpu")
     nan = w.copy()
     nan[0, 0] = np.nan
     wrong = list(args)

@@ -525,6 +525,16 @@ GREEDY_TIME_SHARE = 0.25
 GREEDY_TIME_SHARE_WITH_REACH = 0.02
 
 
+def _look_views(model: MilpModel, rig: CameraRig, fov_margin: float, look_margin, backend: str):
+    """What the greedy and the look search plan looks from besides the model's angles: which
+    looks are allowed at all (the model's b upper bounds, (m, n, p)) and the half widths of the
+    view each must keep its object within ((m, n, p, 2), the model's shrunk views)."""
+    backend_name(backend)
+    lay = model.layout
+    allowed = model.col_upper[lay.b_all] > 0
+    return allowed, look_half_views(rig.fov, fov_margin, look_margin, lay.m, lay.n, lay.p)
+
+
 def greedy_accels(model: MilpModel, rig: CameraRig, state: CameraState, weights, dt: float, fov_margin: float,
                   look_margin=None, max_looks: int | None = None, backend: str = "rust", wait_penalty: float = 0.1,
                   reverse: bool = False, restarts: int = GREEDY_RESTARTS, alpha: float = 0.3,
@@ -534,11 +544,9 @@ def greedy_accels(model: MilpModel, rig: CameraRig, state: CameraState, weights,
     deterministic pass and ``restarts`` randomised ones (each pick among the looks within
     ``alpha`` of the best), the restarts cut short after ``max_seconds``. Computed in Rust.
     ``max_looks`` (looks each object pays) defaults to the model's."""
-    lay = model.layout
     if max_looks is None:
         max_looks = model.max_looks
-    half = look_half_views(rig.fov, fov_margin, look_margin, lay.m, lay.n, lay.p)
-    allowed = model.col_upper[lay.b_all] > 0
+    allowed, half = _look_views(model, rig, fov_margin, look_margin, backend)
     args = (model.angles, allowed, half, np.asarray(weights, dtype=np.float64), int(max_looks), rig.bounds,
             state.stacked(), float(dt), float(wait_penalty), bool(reverse), int(restarts), float(alpha), int(seed),
             float(max_seconds))
@@ -570,9 +578,7 @@ def reach_accels(model: MilpModel, rig: CameraRig, state: CameraState, weights, 
     within the same shrunk views as the model's and earn what its objective pays for them.
     None when no trajectory stays inside the bounds. With a round limit only (``max_seconds``
     inf) the result is reproducible, and the NumPy backend returns the same plan."""
-    lay = model.layout
-    half = look_half_views(rig.fov, fov_margin, look_margin, lay.m, lay.n, lay.p)
-    allowed = model.col_upper[lay.b_all] > 0
+    allowed, half = _look_views(model, rig, fov_margin, look_margin, backend)
     if int(threads) == 0 and backend != "rust":
         threads = os.cpu_count() or 1
     args = (model.angles, allowed, half, np.asarray(weights, dtype=np.float64), model.look_costs, rig.bounds,

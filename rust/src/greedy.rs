@@ -33,6 +33,19 @@ pub struct LookInputs<'a> {
     pub initial: &'a [f64],
 }
 
+impl LookInputs<'_> {
+    /// Camera i's (lower, upper) limits on `axis`, indexed by [`ANGLE`], [`RATE`], [`ACCEL`].
+    pub fn limits(&self, i: usize, axis: usize) -> [[f64; 2]; 3] {
+        let b = |q: usize, side: usize| self.bounds[((i * 3 + q) * 2 + axis) * 2 + side];
+        [ANGLE, RATE, ACCEL].map(|q| [b(q, 0), b(q, 1)])
+    }
+
+    /// Camera i's current angle, rate and acceleration on `axis` (same indices).
+    pub fn current(&self, i: usize, axis: usize) -> [f64; 3] {
+        [ANGLE, RATE, ACCEL].map(|q| self.initial[(i * 3 + q) * 2 + axis])
+    }
+}
+
 /// Inputs of [`greedy_plan`]: the looks (`g.angles`, ... through `Deref`) and the pass's settings.
 pub struct GreedyInput<'a> {
     pub looks: LookInputs<'a>,
@@ -147,8 +160,9 @@ pub fn next_u64(state: &mut u64) -> u64 {
     z ^ (z >> 31)
 }
 
+/// A uniform draw in [0, 1) from [`next_u64`] (53 bits).
 #[inline]
-fn uniform(state: &mut u64) -> f64 {
+pub fn uniform(state: &mut u64) -> f64 {
     (next_u64(state) >> 11) as f64 / (1u64 << 53) as f64
 }
 
@@ -273,15 +287,8 @@ pub fn greedy_plan(
     let mut tmp_x = vec![0.0; p];
     for step in 0..m {
         let i = if reverse { m - 1 - step } else { step };
-        let lim = |axis: usize| -> [[f64; 2]; 3] {
-            let b = |q: usize, side: usize| g.bounds[((i * 3 + q) * 2 + axis) * 2 + side];
-            [
-                [b(ANGLE, 0), b(ANGLE, 1)],
-                [b(RATE, 0), b(RATE, 1)],
-                [b(ACCEL, 0), b(ACCEL, 1)],
-            ]
-        };
-        let ini = |q: usize, axis: usize| g.initial[(i * 3 + q) * 2 + axis];
+        let lim = |axis: usize| g.limits(i, axis);
+        let ini = |q: usize, axis: usize| g.current(i, axis)[q];
         let mut x = [ini(ANGLE, 0), ini(ANGLE, 1)];
         let mut v = [ini(RATE, 0), ini(RATE, 1)];
         let mut k0 = 0usize;

@@ -20,7 +20,7 @@
 use std::cmp::Ordering;
 
 use crate::geometry::Dims;
-use crate::greedy::{next_u64, LookInputs};
+use crate::greedy::{next_u64, uniform, LookInputs};
 use crate::milp::{ACCEL, ANGLE, RATE};
 
 /// (angle, rate)
@@ -58,6 +58,20 @@ impl<'a> std::ops::Deref for ReachInput<'a> {
     type Target = LookInputs<'a>;
     fn deref(&self) -> &LookInputs<'a> {
         &self.looks
+    }
+}
+
+impl ReachInput<'_> {
+    /// What object j's r-th paid look costs, r = 0..looks_paid.
+    fn costs_of(&self, j: usize) -> &[f64] {
+        &self.costs[j * self.looks_paid..(j + 1) * self.looks_paid]
+    }
+
+    /// The angle interval camera i's look at (j, k) keeps it in on `axis` ([`look_interval`]).
+    fn interval(&self, i: usize, j: usize, k: usize, axis: usize) -> [f64; 2] {
+        let Dims { n, p, .. } = self.dims;
+        let t = (i * n + j) * p + k;
+        look_interval(self.angles[2 * t + axis], self.half[2 * t + axis])
     }
 }
 
@@ -404,16 +418,17 @@ fn extract_axis(
 
 /// One camera's axis models from the input.
 fn axis_models(g: &ReachInput, i: usize) -> [AxisModel; 2] {
-    let b = |q: usize, axis: usize, side: usize| g.bounds[((i * 3 + q) * 2 + axis) * 2 + side];
-    let ini = |q: usize, axis: usize| g.initial[(i * 3 + q) * 2 + axis];
-    [0, 1].map(|axis| AxisModel {
-        dt: g.dt,
-        x: [b(ANGLE, axis, 0), b(ANGLE, axis, 1)],
-        v: [b(RATE, axis, 0), b(RATE, axis, 1)],
-        a: [b(ACCEL, axis, 0), b(ACCEL, axis, 1)],
-        x0: ini(ANGLE, axis),
-        v0: ini(RATE, axis),
-        a0: ini(ACCEL, axis),
+    [0, 1].map(|axis| {
+        let (lim, cur) = (g.limits(i, axis), g.current(i, axis));
+        AxisModel {
+            dt: g.dt,
+            x: lim[ANGLE],
+            v: lim[RATE],
+            a: lim[ACCEL],
+            x0: cur[ANGLE],
+            v0: cur[RATE],
+            a0: cur[ACCEL],
+        }
     })
 }
 
@@ -467,7 +482,6 @@ impl<'a> LookSet<'a> {
 
     /// Recomputes camera i's sets from its looks; false if they cannot all be made.
     fn recompute(&mut self, i: usize) -> bool {
-        let Dims { n, p, .. } = self.g.dims;
         for axis in 0..2 {
             let ax = self.axes[i][axis];
             for (k, c) in self.cx.iter_mut().enumerate() {
@@ -478,9 +492,7 @@ impl<'a> LookSet<'a> {
                 };
             }
             for &(j, k) in &self.looks[i] {
-                let t = (i * n + j) * p + k;
-                let [lo, hi] =
-                    look_interval(self.g.angles[2 * t + axis], self.g.half[2 * t + axis]);
+                let [lo, hi] = self.g.interval(i, j, k, axis);
                 let c = &mut self.cx[k];
                 *c = [c[0].max(lo), c[1].min(hi)];
             }
@@ -494,11 +506,6 @@ impl<'a> LookSet<'a> {
         true
     }
 
-    fn costs(&self, j: usize) -> &[f64] {
-        let r = self.g.looks_paid;
-        &self.g.costs[j * r..(j + 1) * r]
-    }
-
     /// What seeing object j also at step k adds.
     fn gain(&self, j: usize, k: usize) -> f64 {
         let p = self.g.dims.p;
@@ -506,7 +513,7 @@ impl<'a> LookSet<'a> {
             return 0.0;
         }
         let w = self.g.weights[j * p + k];
-        let costs = self.costs(j);
+        let costs = self.g.costs_of(j);
         let seen = &self.seen[j];
         let at = seen.partition_point(|&x| x >= w);
         if at >= costs.len() {
@@ -536,10 +543,7 @@ impl<'a> LookSet<'a> {
         let t = j * p + k;
         let w = self.g.weights[t];
         let seen = &mut self.seen[j];
-        let before = object_value(
-            seen,
-            &self.g.costs[j * self.g.looks_paid..(j + 1) * self.g.looks_paid],
-        );
+        let before = object_value(seen, self.g.costs_of(j));
         if add {
             self.count[t] += 1;
             if self.count[t] > 1 {
@@ -556,19 +560,14 @@ impl<'a> LookSet<'a> {
                 seen.remove(at);
             }
         }
-        let after = object_value(
-            seen,
-            &self.g.costs[j * self.g.looks_paid..(j + 1) * self.g.looks_paid],
-        );
+        let after = object_value(seen, self.g.costs_of(j));
         self.value += after - before;
     }
 
     /// Whether camera i can add the look at (j, k) to its looks.
     fn can_add(&self, i: usize, j: usize, k: usize) -> bool {
-        let Dims { n, p, .. } = self.g.dims;
-        let t = (i * n + j) * p + k;
         (0..2).all(|axis| {
-            let [lo, hi] = look_interval(self.g.angles[2 * t + axis], self.g.half[2 * t + axis]);
+            let [lo, hi] = self.g.interval(i, j, k, axis);
             let w = self.sets[i][axis].window[k];
             lo <= w[1] + CLIP_TOL && hi >= w[0] - CLIP_TOL
         })
@@ -663,11 +662,9 @@ impl<'a> LookSet<'a> {
 
     /// Per step, the middle of the interval camera i's looks keep it in on `axis` (None: no look).
     fn look_centres(&self, i: usize, axis: usize) -> Vec<Option<f64>> {
-        let Dims { n, p, .. } = self.g.dims;
-        let mut iv: Vec<Option<[f64; 2]>> = vec![None; p];
+        let mut iv: Vec<Option<[f64; 2]>> = vec![None; self.g.dims.p];
         for &(j, k) in &self.looks[i] {
-            let t = (i * n + j) * p + k;
-            let [lo, hi] = look_interval(self.g.angles[2 * t + axis], self.g.half[2 * t + axis]);
+            let [lo, hi] = self.g.interval(i, j, k, axis);
             iv[k] = Some(match iv[k] {
                 Some(c) => [c[0].max(lo), c[1].min(hi)],
                 None => [lo, hi],
@@ -697,11 +694,6 @@ impl<'a> LookSet<'a> {
         }
         out
     }
-}
-
-#[inline]
-fn uniform(state: &mut u64) -> f64 {
-    (next_u64(state) >> 11) as f64 / (1u64 << 53) as f64
 }
 
 /// How long and how widely [`reach_best`] searches.
