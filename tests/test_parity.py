@@ -46,6 +46,30 @@ def test_local_angles_agree_on_non_contiguous_inputs():
     close(r, cc.local_angles(rig, np.ascontiguousarray(obj), backend="rust", camera_positions=np.ascontiguousarray(cams)))
 
 
+def test_fortran_ordered_inputs_are_read_in_c_order():
+    # A Fortran-ordered array is contiguous, but not in C order: the bindings once read its
+    # memory as if it were (found with world.positions[:, None], a column slice of the states).
+    rig = paper_rig(2)
+    obj = objects_near(rig, 5, 7, seed=2)
+    f_obj = np.asfortranarray(obj)
+    assert f_obj.flags.f_contiguous and not f_obj.flags.c_contiguous
+    close(cc.local_angles(rig, f_obj, backend="rust"), cc.local_angles(rig, obj, backend="numpy"))
+    w = weights_for(5, 7)
+    state = random_state(rig, 1)
+    r = cc.build_milp(rig, state, f_obj, np.asfortranarray(w), 0.02, backend="rust")
+    q = cc.build_milp(rig, state, obj, w, 0.02, backend="numpy")
+    np.testing.assert_array_equal(r.a_index, q.a_index)
+    close(r.a_value, q.a_value)
+    close(r.row_upper, q.row_upper)
+    means, covs = random_bank_arrays(6, seed=2)
+    bank_r = cc.KalmanBank(np.asfortranarray(means), np.asfortranarray(covs), 0.05, backend="rust")
+    bank_q = cc.KalmanBank(means, covs, 0.05, backend="numpy")
+    for a, b in zip(bank_r.forecast(3, True), bank_q.forecast(3, True)):
+        close(a, b)
+    pc = np.asfortranarray(covs[:, :3, :3].reshape(6, 1, 3, 3).repeat(4, axis=1))
+    close(cc.lambda_max(pc, backend="rust"), cc.lambda_max(np.ascontiguousarray(pc), backend="numpy"))
+
+
 def test_object_at_the_camera_gives_finite_angles_in_both_backends():
     rig = paper_rig(2)
     obj = objects_near(rig, 2, 4)

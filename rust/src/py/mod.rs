@@ -20,14 +20,18 @@ use crate::alloc::zeroed;
 use crate::geometry::{self, Dims};
 use crate::{greedy, kalman, milp, reach};
 
-/// The array's elements in C order, borrowed when already contiguous.
+/// The array's elements in C order, borrowed when already C-contiguous. (`as_slice` alone
+/// also accepts Fortran-ordered arrays, whose memory is not in C order: a transposed array or
+/// a column slice such as `states[:, :3][:, None]` would be read scrambled.)
 fn contiguous<'a, T: numpy::Element + Copy, D: Dimension>(
     a: &'a PyReadonlyArray<'_, T, D>,
 ) -> Cow<'a, [T]> {
-    match a.as_slice() {
-        Ok(s) => Cow::Borrowed(s),
-        Err(_) => Cow::Owned(a.as_array().iter().copied().collect()),
+    if a.is_c_contiguous() {
+        if let Ok(s) = a.as_slice() {
+            return Cow::Borrowed(s);
+        }
     }
+    Cow::Owned(a.as_array().iter().copied().collect())
 }
 
 /// Checks `a.shape()` against `want`, where `None` accepts any extent.
