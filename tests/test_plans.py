@@ -52,11 +52,16 @@ def test_plan_objective_matches_solver_and_sees_cover_looks():
     rig = paper_rig(2)
     obj = objects_near(rig, 6, 30, seed=1)
     w = weights_for(6, 30, seed=1)
-    plan = cc.plan(rig, cc.CameraState.zeros(2), obj, w, DT, time_limit=20, mip_rel_gap=0.0)
+    plan = cc.plan(rig, cc.CameraState.zeros(2), obj, w, DT, time_limit=20, mip_rel_gap=0.0, greedy=False,
+                   reach=False)
     assert plan.status == "optimal" and plan.source == "solver"
     assert plan.objective >= plan.solver_objective - 1e-6
     assert plan.gap == pytest.approx(0.0, abs=1e-9)
     assert plan.looks.any()
+    # with the starts, one that earns the optimum comes back instead of the solver's copy of it
+    started = cc.plan(rig, cc.CameraState.zeros(2), obj, w, DT, time_limit=20, mip_rel_gap=0.0)
+    assert started.status == "optimal"
+    assert started.objective >= plan.solver_objective - 1e-6
 
 
 def test_fallback_when_solver_fails_is_the_braking_plan(monkeypatch):
@@ -157,6 +162,32 @@ def test_time_limit_bounds_the_whole_call(monkeypatch):
     rig = paper_rig(2)
     cc.plan(rig, cc.CameraState.zeros(2), objects_near(rig, 10, 30), weights_for(10, 30), DT, time_limit=0.3)
     assert 0 < seen["limit"] <= 0.3 - solve_mod.FINISH_RESERVE
+
+
+def test_a_start_the_solver_does_not_beat_is_returned_with_its_own_trajectory():
+    """The solver given an optimal start returns a solution worth no more; the start's own
+    trajectory is then kept (its looks are centred; the solver's continuous values sit on the
+    views' edges, where in closed loop prediction errors turn looks into misses)."""
+    rig = paper_rig(2)
+    state = cc.CameraState.zeros(2)
+    kept = 0
+    for seed in range(4):
+        obj, w = objects_near(rig, 6, 12, seed=seed), weights_for(6, 12, seed=seed)
+        best = cc.plan(rig, state, obj, w, DT, time_limit=30, mip_rel_gap=0.0, greedy=False, reach=False)
+        assert best.status == "optimal"
+        again = cc.plan(rig, state, obj, w, DT, time_limit=30, mip_rel_gap=0.0, greedy=False, reach=False,
+                        warm_starts={"mine": best.accels})
+        assert again.status == "optimal"
+        assert again.objective >= best.objective - 1e-9
+        if again.objective <= best.objective + 1e-9:
+            # the start, or the braking plan when that already earns as much (tried first)
+            assert again.source in ("warm_start:mine", "fallback")
+            if again.source == "warm_start:mine":
+                np.testing.assert_array_equal(again.accels, best.accels)
+                kept += 1
+        else:
+            assert again.source == "solver"
+    assert kept >= 1
 
 
 def test_warm_start_is_kept_when_it_earns_more_and_handed_to_the_solver():

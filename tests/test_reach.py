@@ -104,6 +104,53 @@ def test_search_plans_are_valid_make_their_looks_and_reach_the_optimum(seed):
     assert_plan_valid(plan, rig, state, obj, DT)
 
 
+def _offsets_from_middles(ax, acc, iv):
+    """Per step with a look, the distance of the axis's trajectory from the middle of the looks'
+    interval there, in shares of its half width."""
+    q, out = (ax.x0, ax.v0), []
+    for k, a in enumerate(acc):
+        if iv[k] is not None:
+            lo, hi = iv[k]
+            out.append(abs(q[0] - 0.5 * (lo + hi)) / (0.5 * (hi - lo)))
+        q = ax.forward(q, a)
+    return np.array(out)
+
+
+def test_the_returned_trajectory_centres_its_looks_as_far_as_they_allow():
+    """The search's sets only promise each look's edge; the returned trajectory shrinks the
+    looks' intervals toward their middles as far as they still fit (one share for all, then each
+    look further), so its worst-placed look on each axis lies no farther from the middle than
+    that of the trajectory through the unshrunk sets (to the bisection's resolution: the latter
+    fits the share it leaves), every look stays inside its interval, and on dense look sets
+    many lie nearer the middle."""
+    from camcoord_rs.milp import DEFAULT_FOV_MARGIN
+
+    resolution = np_reach.CENTRING_MAX / 2 ** np_reach.CENTRING_ITERATIONS
+    gained = 0.0
+    for seed in range(4):
+        rig, state, obj, w, model = _search_inputs(2, 6, 20, seed)
+        lay = model.layout
+        half = look_half_views(rig.fov, DEFAULT_FOV_MARGIN, None, lay.m, lay.n, lay.p)
+        allowed = model.col_upper[lay.b_all] > 0
+        ls = np_reach.LookSet(model.angles, allowed, half, w, model.look_costs, rig.bounds, state.stacked(), DT)
+        ls.recreate(None, 0.0)  # the deterministic greedy insertion: a dense set
+        for i in range(lay.m):
+            for axis in range(2):
+                iv = ls.look_intervals(i, axis)
+                if all(c is None for c in iv):
+                    continue
+                ax = ls.axes[i][axis]
+                centres = [None if c is None else 0.5 * (c[0] + c[1]) for c in iv]
+                plain = _offsets_from_middles(ax, np_reach.extract_axis(ax, ls.sets[i][axis], centres), iv)
+                bwd, mids = ls.centred_sets(i, axis)
+                assert mids == centres
+                centred = _offsets_from_middles(ax, np_reach.extract_axis(ax, bwd, mids), iv)
+                assert centred.max() <= 1 + 1e-9 and plain.max() <= 1 + 1e-9
+                assert centred.max() <= max(plain.max(), 1 - np_reach.CENTRING_MAX) + resolution + 1e-9
+                gained += float(np.sum(plain - centred))
+    assert gained > 1.0
+
+
 def test_a_camera_at_its_limits_still_gets_a_valid_plan():
     """Rates at their bounds and an angle at its cable limit: the sets still hold a trajectory
     (braking along the bound), and the search's plan keeps inside every limit."""

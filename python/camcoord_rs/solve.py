@@ -643,9 +643,18 @@ def _solver_candidate(prep: _Prepared, x: np.ndarray) -> _Candidate | None:
     return _candidate(prep.rig, prep.state, accels, prep.dt, prep.model, prep.value, "solver")
 
 
+#: The solver's plan replaces the best start only when it earns more than this share above it.
+TIE_TOLERANCE = 1e-9
+
 def _finish(prep: _Prepared, result: SolverResult) -> Plan:
-    """The solver's plan, or the best known valid trajectory when it earns more (or the solver
-    has nothing): a warm start, else the braking plan."""
+    """The solver's plan when it earns more than the best known valid trajectory, else that one
+    (a warm start, else the braking plan; also when the solver has nothing).
+
+    A tie goes to the start: the solver given a start mostly returns its looks, but with its own
+    continuous values, a vertex of the LP that puts the cameras on the edges of the shrunk views,
+    while the greedy and the look search steer onto their looks' centres as far as the looks
+    allow. In closed loop that decides whether prediction errors turn looks into misses (20
+    objects, 8 seeds: object-steps tracked 87.4 % → 91.6 % on average, docs/tracking.md)."""
     rig, state, dt, lay = prep.rig, prep.state, prep.dt, prep.model.layout
     m, n, p = lay.m, lay.n, lay.p
     inc = prep.incumbent
@@ -660,7 +669,7 @@ def _finish(prep: _Prepared, result: SolverResult) -> Plan:
         # neither braking, nor any start, nor the solver found a valid trajectory
         accels = braking_plan_accels(rig, state, p, dt)
         raise ValueError(_hopeless_state_message(rig, state, *integrate(state, accels, dt)))
-    if cand is not None and (inc is None or cand.value >= inc.value):
+    if cand is not None and (inc is None or cand.value > inc.value + TIE_TOLERANCE * abs(inc.value)):
         looks = x[lay.b_all] > 0.5
         return Plan(cand.angles, cand.rates, cand.accels, cand.sees, looks, cand.value, result.objective,
                     result.bound, result.gap, result.status, "solver", result.solve_time, dt)

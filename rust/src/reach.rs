@@ -37,6 +37,11 @@ const MERGE_TOL: f64 = 1e-13;
 /// Each look's interval is narrowed by this much on either side (rad), so the trajectory
 /// through the sets keeps its looks inside the view after rounding, not on its edge.
 const LOOK_SLACK: f64 = 1e-9;
+/// The returned trajectory keeps each look within (1 − s) of its interval's half width of the
+/// middle, s up to this share ([`LookSet::centred_sets`]) ...
+const CENTRING_MAX: f64 = 0.9;
+/// ... found to 0.9 / 2^8 by bisection.
+const CENTRING_ITERATIONS: usize = 8;
 
 /// The angle interval a look keeps its camera in: the object's angle ± its half width, less
 /// [`LOOK_SLACK`] (half widths are at least `milp::MIN_HALF_VIEW`, far wider).
@@ -660,8 +665,8 @@ impl<'a> LookSet<'a> {
         }
     }
 
-    /// Per step, the middle of the interval camera i's looks keep it in on `axis` (None: no look).
-    fn look_centres(&self, i: usize, axis: usize) -> Vec<Option<f64>> {
+    /// Per step, the interval camera i's looks keep it in on `axis` (None: no look).
+    fn look_intervals(&self, i: usize, axis: usize) -> Vec<Option<[f64; 2]>> {
         let mut iv: Vec<Option<[f64; 2]>> = vec![None; self.g.dims.p];
         for &(j, k) in &self.looks[i] {
             let [lo, hi] = self.g.interval(i, j, k, axis);
@@ -670,9 +675,90 @@ impl<'a> LookSet<'a> {
                 None => [lo, hi],
             });
         }
-        iv.into_iter()
-            .map(|c| c.map(|c| 0.5 * (c[0] + c[1])))
-            .collect()
+        iv
+    }
+
+    /// The constraints of camera i's `axis` with the look at step k (interval `iv[k]`) shrunk
+    /// toward its middle by `share[k]`, into `self.cx`.
+    fn shrunk_constraints(
+        &mut self,
+        i: usize,
+        axis: usize,
+        iv: &[Option<[f64; 2]>],
+        share: &[f64],
+    ) {
+        let x = self.axes[i][axis].x;
+        for (k, c) in self.cx.iter_mut().enumerate() {
+            let base = if k == 0 {
+                [f64::NEG_INFINITY, f64::INFINITY]
+            } else {
+                x
+            };
+            *c = match iv[k] {
+                Some([a, b]) => {
+                    let (mid, h) = (0.5 * (a + b), (1.0 - share[k]) * (0.5 * (b - a)));
+                    [base[0].max(mid - h), base[1].min(mid + h)]
+                }
+                None => base,
+            };
+        }
+    }
+
+    /// Whether the constraints in `self.cx` can all be met on camera i's `axis`; the sets in `out`.
+    fn feasible(&mut self, i: usize, axis: usize, out: &mut AxisSets) -> bool {
+        self.cx.iter().all(|c| c[0] <= c[1] + CLIP_TOL)
+            && compute_axis(&self.axes[i][axis], &self.cx, out, &mut self.s)
+    }
+
+    /// Camera i's sets on `axis` with each look's interval shrunk toward its middle as far as
+    /// the looks can still all be made, and the middles. First every look by one share (the
+    /// largest ≤ [`CENTRING_MAX`] that fits, by bisection over [`CENTRING_ITERATIONS`] halvings),
+    /// then each look in turn further, the others held. A trajectory through these sets keeps
+    /// each object that share of the interval's half width inside it: the search's sets only
+    /// promise the edge, where a prediction error of a fraction of the view turns a look into a
+    /// miss (measured in closed loop at 20 objects: cameras at a median 0.7–0.8 of the half view
+    /// from the objects they were planned to see).
+    fn centred_sets(&mut self, i: usize, axis: usize) -> (AxisSets, Vec<Option<f64>>) {
+        let p = self.g.dims.p;
+        let iv = self.look_intervals(i, axis);
+        let centres = iv.iter().map(|c| c.map(|c| 0.5 * (c[0] + c[1]))).collect();
+        let mut best = self.sets[i][axis].clone();
+        let mut trial = AxisSets::default();
+        let mut share = vec![0.0f64; p];
+        let mut lows = vec![0.0f64; p];
+        let (mut lo, mut hi) = (0.0f64, CENTRING_MAX);
+        for _ in 0..CENTRING_ITERATIONS {
+            let mid = 0.5 * (lo + hi);
+            share.fill(mid);
+            self.shrunk_constraints(i, axis, &iv, &share);
+            if self.feasible(i, axis, &mut trial) {
+                lo = mid;
+                std::mem::swap(&mut best, &mut trial);
+            } else {
+                hi = mid;
+            }
+        }
+        lows.fill(lo);
+        for k in 0..p {
+            if iv[k].is_none() || lo >= CENTRING_MAX {
+                continue;
+            }
+            let (mut klo, mut khi) = (lo, CENTRING_MAX);
+            for _ in 0..CENTRING_ITERATIONS {
+                let mid = 0.5 * (klo + khi);
+                share.copy_from_slice(&lows);
+                share[k] = mid;
+                self.shrunk_constraints(i, axis, &iv, &share);
+                if self.feasible(i, axis, &mut trial) {
+                    klo = mid;
+                    std::mem::swap(&mut best, &mut trial);
+                } else {
+                    khi = mid;
+                }
+            }
+            lows[k] = klo;
+        }
+        (best, centres)
     }
 
     fn accels(&mut self) -> Vec<f64> {
@@ -680,13 +766,8 @@ impl<'a> LookSet<'a> {
         let mut out = vec![0.0; m * p * 2];
         for i in 0..m {
             for axis in 0..2 {
-                let centres = self.look_centres(i, axis);
-                let acc = extract_axis(
-                    &self.axes[i][axis],
-                    &self.sets[i][axis],
-                    &centres,
-                    &mut self.s,
-                );
+                let (sets, centres) = self.centred_sets(i, axis);
+                let acc = extract_axis(&self.axes[i][axis], &sets, &centres, &mut self.s);
                 for (k, a) in acc.into_iter().enumerate() {
                     out[(i * p + k) * 2 + axis] = a;
                 }

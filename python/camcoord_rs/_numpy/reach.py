@@ -17,6 +17,8 @@ from .greedy import MASK64, SplitMix64
 CLIP_TOL = 1e-12
 MERGE_TOL = 1e-13
 LOOK_SLACK = 1e-9
+CENTRING_MAX = 0.9
+CENTRING_ITERATIONS = 8
 ANGLE, RATE, ACCEL = 0, 1, 2
 
 
@@ -356,18 +358,68 @@ class LookSet:
                 self.mark(j, k, True)
             self.recompute(i)
 
-    def look_centres(self, i, axis):
+    def look_intervals(self, i, axis):
         iv = [None] * self.p
         for j, k in self.looks[i]:
             lo, hi = float(self.lo[i, j, k, axis]), float(self.hi[i, j, k, axis])
             iv[k] = (lo, hi) if iv[k] is None else (max(iv[k][0], lo), min(iv[k][1], hi))
-        return [None if c is None else 0.5 * (c[0] + c[1]) for c in iv]
+        return iv
+
+    def _shrunk_constraints(self, i, axis, iv, share):
+        x = self.axes[i][axis].x
+        cx = []
+        for k in range(self.p):
+            base = (-math.inf, math.inf) if k == 0 else x
+            if iv[k] is None:
+                cx.append(base)
+            else:
+                a, b = iv[k]
+                mid, h = 0.5 * (a + b), (1.0 - share[k]) * (0.5 * (b - a))
+                cx.append((max(base[0], mid - h), min(base[1], mid + h)))
+        return cx
+
+    def _feasible(self, i, axis, cx):
+        if not all(c[0] <= c[1] + CLIP_TOL for c in cx):
+            return False, None
+        ok, _, bwd, _ = compute_axis(self.axes[i][axis], cx)
+        return ok, bwd
+
+    def centred_sets(self, i, axis):
+        """(backward sets, middles) with the looks shrunk toward their middles (``centred_sets``)."""
+        iv = self.look_intervals(i, axis)
+        centres = [None if c is None else 0.5 * (c[0] + c[1]) for c in iv]
+        best = self.sets[i][axis]
+        lo, hi = 0.0, CENTRING_MAX
+        for _ in range(CENTRING_ITERATIONS):
+            mid = 0.5 * (lo + hi)
+            ok, bwd = self._feasible(i, axis, self._shrunk_constraints(i, axis, iv, [mid] * self.p))
+            if ok:
+                lo, best = mid, bwd
+            else:
+                hi = mid
+        lows = [lo] * self.p
+        for k in range(self.p):
+            if iv[k] is None or lo >= CENTRING_MAX:
+                continue
+            klo, khi = lo, CENTRING_MAX
+            for _ in range(CENTRING_ITERATIONS):
+                mid = 0.5 * (klo + khi)
+                share = list(lows)
+                share[k] = mid
+                ok, bwd = self._feasible(i, axis, self._shrunk_constraints(i, axis, iv, share))
+                if ok:
+                    klo, best = mid, bwd
+                else:
+                    khi = mid
+            lows[k] = klo
+        return best, centres
 
     def accels(self):
         out = np.zeros((self.m, self.p, 2))
         for i in range(self.m):
             for axis in range(2):
-                out[i, :, axis] = extract_axis(self.axes[i][axis], self.sets[i][axis], self.look_centres(i, axis))
+                bwd, centres = self.centred_sets(i, axis)
+                out[i, :, axis] = extract_axis(self.axes[i][axis], bwd, centres)
         return out
 
 
