@@ -10,7 +10,10 @@ allowed up to the edge of the view. ``improved`` changes only what the planner a
 * **a margin inside the view** — each planned look keeps the object ``margin_sigmas`` predicted
   angular standard deviations inside the field of view (at least ``min_margin_fraction``, at
   most ``max_margin_fraction`` of the half view), so that prediction errors of a few
-  thousandths of a radian do not turn it into a miss;
+  thousandths of a radian do not turn it into a miss. Two since session 11: the look search's
+  plans make their looks as close to the views' edges as the margins let them (its look sets are
+  taut), so the margin is what decides whether a look hits (at 10 objects, 8 seeds: 6 tracked
+  with two, 3 with one; docs/tracking.md);
 * **several looks per cycle** — each object may pay off at up to ``max_looks`` steps, its r-th
   look earning ``look_decay``^(r−1) of its best weight (a diminishing reward: a second look
   mostly refines the velocity; 1 pays every look in full);
@@ -109,7 +112,7 @@ class ImprovedPolicy:
     """
 
     late_weight: float = 0.6
-    margin_sigmas: float = 1.0
+    margin_sigmas: float = 2.0
     max_margin_fraction: float = 0.6
     min_margin_fraction: float = 0.0
     max_looks: int = 1

@@ -673,7 +673,7 @@ def _finish(prep: _Prepared, result: SolverResult) -> Plan:
         looks = x[lay.b_all] > 0.5
         return Plan(cand.angles, cand.rates, cand.accels, cand.sees, looks, cand.value, result.objective,
                     result.bound, result.gap, result.status, "solver", result.solve_time, dt)
-    # the solver answered but a warm start earns more: keep its status; it had nothing: fallback
+    # the solver answered but a warm start earns as much or more: keep its status; it had nothing: fallback
     status = result.status if result.col_value is not None and reason == result.status else f"fallback:{reason}"
     looks = np.zeros((m, n, p), dtype=bool)
     if prep.start is not None and inc.source != "fallback":  # prep.start is the incumbent's solution
@@ -796,7 +796,8 @@ def plan(
     warm_starts : dict of name -> (m, p, 2) array, optional
         Candidate accelerations (e.g. the previous plan shifted by the executed steps). The
         best valid one is handed to the solver as its starting incumbent, and returned instead
-        of the solver's plan when it earns more (``plan.source == "warm_start:<name>"``).
+        of the solver's plan unless that earns more (``plan.source == "warm_start:<name>"``; a
+        tie keeps the start's own trajectory, see :data:`TIE_TOLERANCE`).
     look_margin, max_looks, look_decay
         Per-look margins inside the view, looks paid per object per cycle, and how much less
         each further look earns (see :func:`build_milp`); ``plan.objective`` then counts them

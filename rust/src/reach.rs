@@ -710,14 +710,52 @@ impl<'a> LookSet<'a> {
             && compute_axis(&self.axes[i][axis], &self.cx, out, &mut self.s)
     }
 
+    /// Bisection for the largest share (from `lows`' share up to [`CENTRING_MAX`]) by which the
+    /// look at step `at` — or, with None, every look — can shrink toward its middle while the
+    /// others keep their shares `lows` and the looks still fit. The sets of the last share that
+    /// fit go to `best` (unchanged when none does); `share` and `trial` are scratch.
+    #[allow(clippy::too_many_arguments)]
+    fn largest_share(
+        &mut self,
+        i: usize,
+        axis: usize,
+        iv: &[Option<[f64; 2]>],
+        lows: &[f64],
+        at: Option<usize>,
+        share: &mut [f64],
+        best: &mut AxisSets,
+        trial: &mut AxisSets,
+    ) -> f64 {
+        let (mut lo, mut hi) = (at.map_or(0.0, |k| lows[k]), CENTRING_MAX);
+        for _ in 0..CENTRING_ITERATIONS {
+            let mid = 0.5 * (lo + hi);
+            match at {
+                None => share.fill(mid),
+                Some(k) => {
+                    share.copy_from_slice(lows);
+                    share[k] = mid;
+                }
+            }
+            self.shrunk_constraints(i, axis, iv, share);
+            if self.feasible(i, axis, trial) {
+                lo = mid;
+                std::mem::swap(best, trial);
+            } else {
+                hi = mid;
+            }
+        }
+        lo
+    }
+
     /// Camera i's sets on `axis` with each look's interval shrunk toward its middle as far as
     /// the looks can still all be made, and the middles. First every look by one share (the
     /// largest ≤ [`CENTRING_MAX`] that fits, by bisection over [`CENTRING_ITERATIONS`] halvings),
     /// then each look in turn further, the others held. A trajectory through these sets keeps
     /// each object that share of the interval's half width inside it: the search's sets only
     /// promise the edge, where a prediction error of a fraction of the view turns a look into a
-    /// miss (measured in closed loop at 20 objects: cameras at a median 0.7–0.8 of the half view
-    /// from the objects they were planned to see).
+    /// miss. Dense look sets are taut, so this gains little there (2 × 20 × 30 bench instances:
+    /// the looks' median distance from their middles 0.935 → 0.908 of the half width); the
+    /// margins the looks are planned with keep their objects inside.
     fn centred_sets(&mut self, i: usize, axis: usize) -> (AxisSets, Vec<Option<f64>>) {
         let p = self.g.dims.p;
         let iv = self.look_intervals(i, axis);
@@ -726,37 +764,21 @@ impl<'a> LookSet<'a> {
         let mut trial = AxisSets::default();
         let mut share = vec![0.0f64; p];
         let mut lows = vec![0.0f64; p];
-        let (mut lo, mut hi) = (0.0f64, CENTRING_MAX);
-        for _ in 0..CENTRING_ITERATIONS {
-            let mid = 0.5 * (lo + hi);
-            share.fill(mid);
-            self.shrunk_constraints(i, axis, &iv, &share);
-            if self.feasible(i, axis, &mut trial) {
-                lo = mid;
-                std::mem::swap(&mut best, &mut trial);
-            } else {
-                hi = mid;
-            }
-        }
+        let lo = self.largest_share(i, axis, &iv, &lows, None, &mut share, &mut best, &mut trial);
         lows.fill(lo);
         for k in 0..p {
-            if iv[k].is_none() || lo >= CENTRING_MAX {
-                continue;
+            if iv[k].is_some() {
+                lows[k] = self.largest_share(
+                    i,
+                    axis,
+                    &iv,
+                    &lows,
+                    Some(k),
+                    &mut share,
+                    &mut best,
+                    &mut trial,
+                );
             }
-            let (mut klo, mut khi) = (lo, CENTRING_MAX);
-            for _ in 0..CENTRING_ITERATIONS {
-                let mid = 0.5 * (klo + khi);
-                share.copy_from_slice(&lows);
-                share[k] = mid;
-                self.shrunk_constraints(i, axis, &iv, &share);
-                if self.feasible(i, axis, &mut trial) {
-                    klo = mid;
-                    std::mem::swap(&mut best, &mut trial);
-                } else {
-                    khi = mid;
-                }
-            }
-            lows[k] = klo;
         }
         (best, centres)
     }

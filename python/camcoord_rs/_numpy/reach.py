@@ -384,34 +384,28 @@ class LookSet:
         ok, _, bwd, _ = compute_axis(self.axes[i][axis], cx)
         return ok, bwd
 
-    def centred_sets(self, i, axis):
-        """(backward sets, middles) with the looks shrunk toward their middles (``centred_sets``)."""
-        iv = self.look_intervals(i, axis)
-        centres = [None if c is None else 0.5 * (c[0] + c[1]) for c in iv]
-        best = self.sets[i][axis]
-        lo, hi = 0.0, CENTRING_MAX
+    def _largest_share(self, i, axis, iv, lows, at, best):
+        """(share, sets) of ``reach.rs``'s ``largest_share``; ``best`` are the sets so far."""
+        lo, hi = (0.0 if at is None else lows[at]), CENTRING_MAX
         for _ in range(CENTRING_ITERATIONS):
             mid = 0.5 * (lo + hi)
-            ok, bwd = self._feasible(i, axis, self._shrunk_constraints(i, axis, iv, [mid] * self.p))
+            share = [mid] * self.p if at is None else lows[:at] + [mid] + lows[at + 1:]
+            ok, bwd = self._feasible(i, axis, self._shrunk_constraints(i, axis, iv, share))
             if ok:
                 lo, best = mid, bwd
             else:
                 hi = mid
+        return lo, best
+
+    def centred_sets(self, i, axis):
+        """(backward sets, middles) with the looks shrunk toward their middles (``centred_sets``)."""
+        iv = self.look_intervals(i, axis)
+        centres = [None if c is None else 0.5 * (c[0] + c[1]) for c in iv]
+        lo, best = self._largest_share(i, axis, iv, [0.0] * self.p, None, self.sets[i][axis])
         lows = [lo] * self.p
         for k in range(self.p):
-            if iv[k] is None or lo >= CENTRING_MAX:
-                continue
-            klo, khi = lo, CENTRING_MAX
-            for _ in range(CENTRING_ITERATIONS):
-                mid = 0.5 * (klo + khi)
-                share = list(lows)
-                share[k] = mid
-                ok, bwd = self._feasible(i, axis, self._shrunk_constraints(i, axis, iv, share))
-                if ok:
-                    klo, best = mid, bwd
-                else:
-                    khi = mid
-            lows[k] = klo
+            if iv[k] is not None:
+                lows[k], best = self._largest_share(i, axis, iv, lows, k, best)
         return best, centres
 
     def accels(self):
