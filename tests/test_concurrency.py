@@ -88,7 +88,8 @@ def test_plan_batch_equals_one_by_one():
         assert got.status == want.status == "optimal"
         assert got.solver_objective == pytest.approx(want.solver_objective, rel=1e-9)
     # a solve with HiGHS's default threads still works after the batch reset its scheduler
-    assert cc.plan(prob.rig, prob.state, prob.objects, prob.weights, prob.dt, time_limit=5).source == "solver"
+    after = cc.plan(prob.rig, prob.state, prob.objects, prob.weights, prob.dt, time_limit=5, greedy=False, reach=False)
+    assert after.source == "solver" and after.status == "optimal"
 
 
 def test_plan_batch_rejects_bad_arguments():

@@ -86,7 +86,8 @@ def test_csv_matches_json(run_dir):
     with open(run_dir / "cycles.csv") as f:
         cycles = list(csv.DictReader(f))
     assert len(cycles) == 2 * math.ceil(32 / 15)
-    assert {c["source"] for c in cycles} <= {"solver", "fallback"}
+    starts = {f"warm_start:{name}" for name in ("previous", "greedy", "reach")}
+    assert {c["source"] for c in cycles} <= {"solver", "fallback"} | starts
     assert all(float(c["solve_time"]) <= 1.0 + 0.5 for c in cycles)
 
 

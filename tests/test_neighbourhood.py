@@ -57,13 +57,21 @@ def test_restricted_optimum_is_feasible_and_no_better_and_the_trivial_bound_hold
 
 def test_real_time_plan_searches_neighbourhoods_and_beats_its_start():
     i = bench.make_inputs(2, 20, 30, seed=5)
-    greedy_only = cc.plan(i.rig, i.state, i.positions, i.weights, DT, time_limit=0.3, neighbourhood=False)
-    searched = cc.plan(i.rig, i.state, i.positions, i.weights, DT, time_limit=0.3)
+    # from the greedy start alone (the look search's plan is rarely beaten in 0.3 s; then it comes
+    # back itself, checked below)
+    greedy_only = cc.plan(i.rig, i.state, i.positions, i.weights, DT, time_limit=0.3, neighbourhood=False,
+                          reach=False)
+    searched = cc.plan(i.rig, i.state, i.positions, i.weights, DT, time_limit=0.3, reach=False)
     assert searched.status == "neighbourhood" and searched.source == "solver"
     assert_plan_valid(searched, i.rig, i.state, i.positions, DT)
     assert searched.objective >= greedy_only.objective - 1e-9
     assert searched.bound >= searched.objective
     assert 0 <= searched.gap < 1
+    # with the look search's start: still the neighbourhood search, its plan at least as good
+    with_reach = cc.plan(i.rig, i.state, i.positions, i.weights, DT, time_limit=0.3)
+    assert with_reach.status == "neighbourhood"
+    assert with_reach.source in ("solver", "warm_start:reach")
+    assert with_reach.objective >= searched.objective - 1e-9
     # the whole model for a long budget is still the default
     assert cc.plan(i.rig, i.state, i.positions, i.weights, DT, time_limit=1.5,
                    solver_options={"mip_max_nodes": 1}).status != "neighbourhood"
