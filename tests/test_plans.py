@@ -88,7 +88,6 @@ def test_fallback_when_solver_fails_is_the_braking_plan(monkeypatch):
 
 def test_hold_plan_when_at_rest_and_no_solution():
     rig = paper_rig(1)
-    obj = objects_near(rig, 2, 10)
     plan_accels = cc.braking_plan_accels(rig, cc.CameraState.zeros(1), 10, DT)
     assert np.array_equal(plan_accels, np.zeros((1, 10, 2)))
 

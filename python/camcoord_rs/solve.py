@@ -646,6 +646,7 @@ def _solver_candidate(prep: _Prepared, x: np.ndarray) -> _Candidate | None:
 #: The solver's plan replaces the best start only when it earns more than this share above it.
 TIE_TOLERANCE = 1e-9
 
+
 def _finish(prep: _Prepared, result: SolverResult) -> Plan:
     """The solver's plan when it earns more than the best known valid trajectory, else that one
     (a warm start, else the braking plan; also when the solver has nothing).
