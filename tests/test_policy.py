@@ -177,6 +177,31 @@ def _near_nadir_case(p=30):
     return rig, pos, cov, lam
 
 
+def test_unobserved_objects_weigh_unobserved_boost_times_more_on_every_target():
+    rig, pos, cov, lam = _near_nadir_case()
+    pol = ImprovedPolicy(unobserved_boost=3.0)
+    base = cycle_inputs("improved", rig, pos, cov, lam, 15, pol, backend="numpy")
+    young = np.array([True, False, False])
+    boosted = cycle_inputs("improved", rig, pos, cov, lam, 15, pol, backend="numpy", unobserved=young)
+    objects = base["targets"].objects
+    assert (objects == 0).sum() > 1  # object 0 is swept: its mean and its sweep points
+    np.testing.assert_allclose(boosted["weights"][objects == 0], 3.0 * base["weights"][objects == 0])
+    np.testing.assert_array_equal(boosted["weights"][objects != 0], base["weights"][objects != 0])
+    np.testing.assert_array_equal(boosted["objects"], base["objects"])
+    off = cycle_inputs("improved", rig, pos, cov, lam, 15, ImprovedPolicy(unobserved_boost=1.0), backend="numpy",
+                       unobserved=young)
+    np.testing.assert_array_equal(off["weights"], base["weights"])
+    # the paper mode ignores it
+    paper = cycle_inputs("paper", rig, pos, cov, lam, 15, pol, backend="numpy", unobserved=young)
+    np.testing.assert_array_equal(paper["weights"], cycle_inputs("paper", rig, pos, cov, lam, 15, pol,
+                                                                 backend="numpy")["weights"])
+    with pytest.raises(ValueError, match="unobserved"):
+        cycle_inputs("improved", rig, pos, cov, lam, 15, pol, backend="numpy", unobserved=young[:2])
+    for bad in (0.0, -1.0, np.inf, np.nan):
+        with pytest.raises(ValueError, match="unobserved_boost"):
+            ImprovedPolicy(unobserved_boost=bad)
+
+
 def test_sweep_points_turn_the_mean_about_the_cameras_vertical_axis():
     rig, pos, cov, lam = _near_nadir_case()
     searched = search_targets(rig, pos, cov, lam, 15, 1.5, 0.5, 4)

@@ -157,7 +157,8 @@ class RecedingHorizon:
         if self.truth is not None:
             pos = finite_array("truth(steps)", self.truth(steps), pos.shape)
             policy = clairvoyant_policy(policy)
-        inputs = cycle_inputs(self.mode, self.rig, pos, pos_cov, lam, self.execute, policy, self.bank.backend)
+        inputs = cycle_inputs(self.mode, self.rig, pos, pos_cov, lam, self.execute, policy, self.bank.backend,
+                              unobserved=self.bank.unobserved)
         self.last_targets = inputs.pop("targets")
         weights, pos = inputs.pop("weights"), inputs.pop("objects")
         model_options = dict(inputs, **{k: self.plan_options[k] for k in ("tighten", "backend", "pair_gap")})

@@ -39,6 +39,11 @@ allowed up to the edge of the view. ``improved`` changes only what the planner a
   uncertain) are searched per cycle — two by default since session 10: with the look search on
   reachable sets (``plan``'s ``reach``) the planner reaches these points far more often than the
   greedy did, and searching for four objects a cycle loses more of the others (docs/tracking.md);
+* **young objects** — an object no measurement has corrected since it was detected (a spawn, known
+  only from where it appeared) weighs ``unobserved_boost`` times more: it is cheap to find while
+  young and expensive once lost, which one cycle's weights do not see (at 20 objects most such
+  objects were never looked at until lost). Off by default: 3 changed nothing measurable (20
+  objects, 8 seeds: 92.2 % of object-steps tracked against 93.3 %; docs/tracking.md);
 * **earlier looks pay more** — step k of p also weighs 1 − ``weight_decay`` · k / (p − 1) (0.9 by
   default, like the paper's (p + 1 − k) factor): the look search otherwise puts looks anywhere in
   the horizon, and those after the executed steps are never made;
@@ -109,6 +114,9 @@ class ImprovedPolicy:
         sweep_step about that camera's vertical axis (:func:`sweep_targets`) ...
     sweep_threshold : float > 0
         ... (fraction of the half view).
+    unobserved_boost : float > 0
+        Weight factor of objects not yet measured since detection (``KalmanBank.unobserved``);
+        1 = off.
     """
 
     late_weight: float = 0.6
@@ -129,6 +137,7 @@ class ImprovedPolicy:
     sweep_step: float = 0.15
     sweep_points: int = 2
     sweep_threshold: float = 0.5
+    unobserved_boost: float = 1.0
 
     def __post_init__(self):
         if not 0 < self.late_weight <= 1:
@@ -165,6 +174,8 @@ class ImprovedPolicy:
             raise ValueError(f"sweep_points: must be >= 1, got {self.sweep_points}")
         if not (np.isfinite(self.sweep_threshold) and self.sweep_threshold > 0):
             raise ValueError(f"sweep_threshold: must be finite and > 0, got {self.sweep_threshold}")
+        if not (np.isfinite(self.unobserved_boost) and self.unobserved_boost > 0):
+            raise ValueError(f"unobserved_boost: must be finite and > 0 (1 for off), got {self.unobserved_boost}")
 
 
 def executed_weights(lam: np.ndarray, execute: int, late_weight: float, cap: float = np.inf,
@@ -389,13 +400,14 @@ def forecast_steps(mode: str, horizon: int, policy: ImprovedPolicy | None = None
 
 
 def cycle_inputs(mode: str, rig: CameraRig, positions, pos_cov, lam, execute: int,
-                 policy: ImprovedPolicy | None = None, backend: str = "rust") -> dict:
+                 policy: ImprovedPolicy | None = None, backend: str = "rust", unobserved=None) -> dict:
     """Keyword arguments for :func:`camcoord_rs.plan`: ``objects`` (the targets: the predicted
     means, plus search and sweep points in the improved mode), ``weights`` and, in the improved mode,
     ``look_margin``, ``max_looks`` and ``look_decay``; and ``targets`` (a :class:`SearchTargets`, not for plan).
 
     ``positions`` (n, q, 3), ``pos_cov`` (n, q, 3, 3) and ``lam`` (n, q) come from a forecast
     over q = :func:`forecast_steps` steps; the plan covers the first p = q − lookahead.
+    ``unobserved`` (n,) bool marks the objects not measured since detection (``unobserved_boost``).
     """
     if mode not in MODES:
         raise ValueError(f"mode: must be one of {MODES}, got {mode!r}")
@@ -414,6 +426,11 @@ def cycle_inputs(mode: str, rig: CameraRig, positions, pos_cov, lam, execute: in
     targets = sweep_targets(rig, targets, lam, execute, pol.sweep_step, pol.sweep_points, pol.sweep_threshold)
     weights = executed_weights(lam_ahead, execute, pol.late_weight, pol.weight_cap, pol.weight_curve,
                                pol.weight_scale, pol.weight_decay)
+    if unobserved is not None and pol.unobserved_boost != 1.0:
+        young = np.asarray(unobserved, dtype=bool)
+        if young.shape != (n,):
+            raise ValueError(f"unobserved: expected a bool array of shape ({n},), got {young.shape}")
+        weights[young] *= pol.unobserved_boost
     if pol.hit_power > 0:
         # a searched object's points carry their own odds (their Gaussian share): only the rest
         plain = np.setdiff1d(np.arange(n), targets.searched)

@@ -46,6 +46,9 @@ class KalmanBank:
     Attributes
     ----------
     means, covs : arrays as above, the current (a-posteriori or a-priori) estimates.
+    unobserved : (n,) bool array
+        Filters not corrected by any measurement since they were started (at construction or
+        :meth:`reset`): objects known only from where they were detected.
     """
 
     def __init__(self, means, covs, dt, accel_noise_var=0.1, meas_var=1e-3, backend="rust"):
@@ -56,6 +59,7 @@ class KalmanBank:
         x = finite_array("means", means, (None, 9))
         self.means = np.array(x, dtype=np.float64, copy=True)
         self.covs = _covariances("covs", covs, x.shape[0])
+        self.unobserved = np.ones(x.shape[0], dtype=bool)
 
     @property
     def n(self) -> int:
@@ -106,6 +110,7 @@ class KalmanBank:
             self.means, self.covs = _core.kalman_update(self.means, self.covs, mk, zz, self.meas_var)
         else:
             self.means, self.covs = _np_kalman.update(self.means, self.covs, mk, zz, self.meas_var)
+        self.unobserved &= ~mk
 
     def forecast(self, p: int, return_lambda_max: bool = False):
         """Predicted positions and position covariances over p steps; the bank is unchanged.
@@ -132,6 +137,7 @@ class KalmanBank:
             raise ValueError(f"index: must lie in [0, {self.n}), got {idx.tolist()}")
         self.means[idx] = finite_array("means", means, (idx.size, 9))
         self.covs[idx] = _covariances("covs", covs, idx.size)
+        self.unobserved[idx] = True
 
 
 def lambda_max(mats, backend: str = "rust") -> np.ndarray:
