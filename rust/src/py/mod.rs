@@ -34,6 +34,22 @@ fn contiguous<'a, T: numpy::Element + Copy, D: Dimension>(
     Cow::Owned(a.as_array().iter().copied().collect())
 }
 
+/// Checks what every planning kernel takes besides its own arrays: weights (n, p), camera
+/// bounds (m, 3, 2, 2), current camera states (m, 3, 2) and the step length.
+fn check_plan_inputs(
+    dims: Dims,
+    weights: &[usize],
+    bounds: &[usize],
+    initial: &[usize],
+    dt: f64,
+) -> PyResult<()> {
+    let Dims { m, n, p } = dims;
+    check_shape("weights", weights, &[Some(n), Some(p)])?;
+    check_shape("bounds", bounds, &[Some(m), Some(3), Some(2), Some(2)])?;
+    check_shape("initial", initial, &[Some(m), Some(3), Some(2)])?;
+    check_positive("dt", dt)
+}
+
 /// Checks `a.shape()` against `want`, where `None` accepts any extent.
 fn check_shape(name: &str, got: &[usize], want: &[Option<usize>]) -> PyResult<()> {
     let ok =
@@ -193,14 +209,7 @@ fn build_milp<'py>(
         ));
     }
     check_shape("fov", fov.shape(), &[Some(m), Some(2)])?;
-    check_shape(
-        "bounds",
-        bounds.shape(),
-        &[Some(m), Some(3), Some(2), Some(2)],
-    )?;
-    check_shape("initial", initial.shape(), &[Some(m), Some(3), Some(2)])?;
-    check_shape("weights", weights.shape(), &[Some(n), Some(p)])?;
-    check_positive("dt", dt)?;
+    check_plan_inputs(dims, weights.shape(), bounds.shape(), initial.shape(), dt)?;
     let (cams, mnt, objs) = (
         contiguous(&camera_positions),
         contiguous(&mount),
@@ -477,14 +486,7 @@ impl<'a> LookArrays<'a> {
         let Dims { m, n, p } = dims;
         check_shape("allowed", allowed.shape(), &[Some(m), Some(n), Some(p)])?;
         check_shape("half", half.shape(), &[Some(m), Some(n), Some(p), Some(2)])?;
-        check_shape("weights", weights.shape(), &[Some(n), Some(p)])?;
-        check_shape(
-            "bounds",
-            bounds.shape(),
-            &[Some(m), Some(3), Some(2), Some(2)],
-        )?;
-        check_shape("initial", initial.shape(), &[Some(m), Some(3), Some(2)])?;
-        check_positive("dt", dt)?;
+        check_plan_inputs(dims, weights.shape(), bounds.shape(), initial.shape(), dt)?;
         if p == 0 {
             return Err(PyValueError::new_err("angles: need at least one step"));
         }
