@@ -153,6 +153,31 @@ def test_report_states_measured_numbers_for_every_run(run_dir, tmp_path):
     assert "](figures/paper-reproduction/highs_fig6_max_lambda_max.png)" in text
 
 
+def test_report_puts_every_cycle_in_exactly_one_bucket(run_dir, tmp_path):
+    """A cycle stopped at its limit whose plan is a start (the solver did not beat it) counts as
+    "limit", like one whose plan is the solver's incumbent; only the braking fallback is "no solution"."""
+    import csv
+    import shutil
+
+    from camcoord_rs.report import summarize
+
+    folder = tmp_path / "run"
+    shutil.copytree(run_dir, folder)
+    with open(folder / "cycles.csv") as f:
+        cycles = list(csv.DictReader(f))
+    outcomes = iter([("optimal", "warm_start:greedy"), ("time_limit", "warm_start:reach"), ("deadline", "fallback"),
+                     ("time_limit", "solver"), ("deadline", "warm_start:previous"), ("optimal", "fallback")])
+    for c in cycles:
+        c["status"], c["source"] = next(outcomes)
+    with open(folder / "cycles.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(cycles[0]))
+        w.writeheader()
+        w.writerows(cycles)
+    _, rows = summarize(folder)
+    by_count = {r["objects"]: (r["optimal"], r["limit"], r["fallback"]) for r in rows}
+    assert by_count == {2: (1, 1, 1), 4: (1, 2, 0)}
+
+
 def test_capacity_study_writes_figure_table_and_json(tmp_path, capsys):
     assert main(["capacity", "--objects", "2", "3", "--seeds", "0", "--steps", "32", "--first", "10",
                  "--out", str(tmp_path), "--quiet"]) == 0

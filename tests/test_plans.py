@@ -356,9 +356,11 @@ def test_a_solver_that_overruns_its_time_limit_is_not_waited_for(monkeypatch):
     obj, w = objects_near(rig, 6, 30), weights_for(6, 30)
     state = cc.CameraState.zeros(2)
     t0 = time.perf_counter()
-    plan = cc.plan(rig, state, obj, w, DT, time_limit=0.3, neighbourhood=False)
+    # reach=False: the look search would take most of the 0.3 s, and on a slow machine leave the
+    # solver no time to start at all (status "fallback:skipped: ..."), which is not what is tested here
+    plan = cc.plan(rig, state, obj, w, DT, time_limit=0.3, neighbourhood=False, reach=False)
     assert time.perf_counter() - t0 < 0.8  # well before the slow solve could have answered
-    assert plan.status == "fallback:deadline" and plan.source in ("warm_start:greedy", "warm_start:reach")
+    assert plan.status == "fallback:deadline" and plan.source == "warm_start:greedy"
     assert_plan_valid(plan, rig, state, obj, DT)
     # a start's looks are the ones it was handed to the solver with: real ones, inside the views
     assert plan.looks.any() and not (plan.looks & ~plan.sees).any()
@@ -378,7 +380,7 @@ def test_a_dropped_solve_is_stopped_not_left_running(monkeypatch):
     obj, w = objects_near(rig, 20, 30, seed=3), weights_for(20, 30)
     state = cc.CameraState.zeros(2)
     t0 = time.perf_counter()
-    plan = cc.plan(rig, state, obj, w, DT, time_limit=0.3, neighbourhood=False)
+    plan = cc.plan(rig, state, obj, w, DT, time_limit=0.3, neighbourhood=False, reach=False)  # reach: as above
     assert plan.status in ("deadline", "fallback:deadline")
     assert_plan_valid(plan, rig, state, obj, DT)
     assert len(made) == 1

@@ -5,7 +5,7 @@ import pytest
 
 import camcoord_rs as cc
 from camcoord_rs.policy import (ImprovedPolicy, _erf, angular_margin, cycle_inputs, executed_weights, forecast_steps,
-                                hit_probability, search_targets, sweep_targets)
+                                hit_probability, near_factor, search_targets, sweep_targets)
 from camcoord_rs.geometry import in_view, local_angles
 from checks import assert_plan_valid
 from scenarios import paper_rig
@@ -94,7 +94,7 @@ def test_at_most_max_searched_objects_are_searched_most_uncertain_first():
 def test_cycle_inputs_split_a_searched_objects_weight_and_weigh_by_the_lookahead():
     rig = paper_rig(2)
     pol = ImprovedPolicy(lookahead=5, weight_cap=np.inf, late_weight=1.0, weight_curve="linear", max_searched=4,
-                         weight_decay=0.0)
+                         weight_decay=0.0, near_distance=0.0)
     n, p = 2, 8
     q = forecast_steps("improved", p, pol)
     assert q == 13 and forecast_steps("paper", p, pol) == p
@@ -200,6 +200,36 @@ def test_unobserved_objects_weigh_unobserved_boost_times_more_on_every_target():
     for bad in (0.0, -1.0, np.inf, np.nan):
         with pytest.raises(ValueError, match="unobserved_boost"):
             ImprovedPolicy(unobserved_boost=bad)
+
+
+def test_objects_nearer_than_near_distance_weigh_as_their_angular_uncertainty():
+    rig, pos, cov, lam = _near_nadir_case()
+    # distances from the camera at (0, 100, 0): object 0 ~40 m, object 1 50 m, object 2 ~50 m
+    dist = np.linalg.norm(pos[:, 0] - rig.positions[0], axis=-1)
+    assert np.allclose(dist[1], 50.0)
+    base = cycle_inputs("improved", rig, pos, cov, lam, 15, ImprovedPolicy(near_distance=0.0), backend="numpy")
+    near = cycle_inputs("improved", rig, pos, cov, lam, 15, ImprovedPolicy(near_distance=100.0), backend="numpy")
+    np.testing.assert_array_equal(near["objects"], base["objects"])
+    np.testing.assert_array_equal(near["look_margin"], base["look_margin"])  # only the weights change
+    pol = ImprovedPolicy(near_distance=0.0)
+    objects = base["targets"].objects
+    for j in range(3):
+        # every target of object j (its mean, sweep and search points) weighs as if λ were (100 / l)² λ
+        expected = executed_weights(lam[j:j + 1] * (100.0 / dist[j]) ** 2, 15, pol.late_weight, pol.weight_cap,
+                                    pol.weight_curve, pol.weight_scale, pol.weight_decay)[0]
+        share = base["targets"].share[objects == j]
+        np.testing.assert_allclose(near["weights"][objects == j], np.maximum(share[:, None] * expected, 1e-12),
+                                   rtol=1e-12)
+        assert (near["weights"][objects == j] > base["weights"][objects == j]).all()
+    # objects beyond near_distance keep their weights; 0 turns it off
+    far = cycle_inputs("improved", rig, pos, cov, lam, 15, ImprovedPolicy(near_distance=30.0), backend="numpy")
+    assert ImprovedPolicy().near_distance == 100.0  # the default
+    np.testing.assert_array_equal(far["weights"], base["weights"])
+    np.testing.assert_allclose(near_factor(rig, pos, 30.0), 1.0)
+    np.testing.assert_allclose(near_factor(rig, pos, 100.0)[1], (100.0 / 50.0) ** 2)
+    for bad in (-1.0, np.inf, np.nan):
+        with pytest.raises(ValueError, match="near_distance"):
+            ImprovedPolicy(near_distance=bad)
 
 
 def test_sweep_points_turn_the_mean_about_the_cameras_vertical_axis():

@@ -44,6 +44,13 @@ allowed up to the edge of the view. ``improved`` changes only what the planner a
   young and expensive once lost, which one cycle's weights do not see (at 20 objects most such
   objects were never looked at until lost). Off by default: 3 changed nothing measurable (20
   objects, 8 seeds: 92.2 % of object-steps tracked against 93.3 %; docs/tracking.md);
+* **near objects** — an object at distance l < ``near_distance`` from the nearest camera weighs
+  as if its λ_max were (``near_distance`` / l)² times larger: its position variance seen as an
+  angle from that camera, the quantity that decides whether a look at it hits. Tracking counts
+  λ_max alone, but a near object's angles grow uncertain (and move) fastest, so it must be seen
+  sooner to be found at all: at 20 objects loss onsets per object-step were 4–8 times as frequent
+  within 60 m of a camera as beyond 100 m, and looks at its mean hit 77–85 % against 98–100 %
+  (docs/tracking.md);
 * **earlier looks pay more** — step k of p also weighs 1 − ``weight_decay`` · k / (p − 1) (0.9 by
   default, like the paper's (p + 1 − k) factor): the look search otherwise puts looks anywhere in
   the horizon, and those after the executed steps are never made;
@@ -117,6 +124,9 @@ class ImprovedPolicy:
     unobserved_boost : float > 0
         Weight factor of objects not yet measured since detection (``KalmanBank.unobserved``);
         1 = off.
+    near_distance : float >= 0 (world units; 0 = off)
+        Objects nearer than this to the nearest camera weigh as if λ_max were
+        (near_distance / distance)² times larger (:func:`near_factor`).
     """
 
     late_weight: float = 0.6
@@ -138,6 +148,7 @@ class ImprovedPolicy:
     sweep_points: int = 2
     sweep_threshold: float = 0.5
     unobserved_boost: float = 1.0
+    near_distance: float = 100.0
 
     def __post_init__(self):
         if not 0 < self.late_weight <= 1:
@@ -176,6 +187,8 @@ class ImprovedPolicy:
             raise ValueError(f"sweep_threshold: must be finite and > 0, got {self.sweep_threshold}")
         if not (np.isfinite(self.unobserved_boost) and self.unobserved_boost > 0):
             raise ValueError(f"unobserved_boost: must be finite and > 0 (1 for off), got {self.unobserved_boost}")
+        if not (np.isfinite(self.near_distance) and self.near_distance >= 0):
+            raise ValueError(f"near_distance: must be finite and >= 0 (0 for off), got {self.near_distance}")
 
 
 def executed_weights(lam: np.ndarray, execute: int, late_weight: float, cap: float = np.inf,
@@ -242,6 +255,16 @@ def hit_probability(rig: CameraRig, positions: np.ndarray, lam: np.ndarray, came
     half = 0.5 * rig.fov[:, None, None, :]
     per_axis = _erf(half / (np.sqrt(2.0) * np.maximum(sigma, 1e-300)))
     return np.prod(per_axis, axis=-1).max(axis=0, initial=0.0)
+
+
+def near_factor(rig: CameraRig, positions: np.ndarray, near_distance: float, camera_positions=None) -> np.ndarray:
+    """(n, p) factor max(1, (near_distance / l)²), l the distance from each object's predicted
+    position to the nearest camera: λ_max times this factor is the object's position variance as
+    seen in angle from that camera, scaled to ``near_distance``, for objects nearer than that."""
+    positions = finite_array("positions", positions, (None, None, 3))
+    cams = rig.camera_positions(positions.shape[1], camera_positions)
+    dist = np.linalg.norm(positions[None, :, :, :] - cams[:, None, :, :], axis=-1).min(axis=0)
+    return np.maximum(1.0, (near_distance / np.maximum(dist, 1e-9)) ** 2)
 
 
 @dataclass(frozen=True)
@@ -424,6 +447,8 @@ def cycle_inputs(mode: str, rig: CameraRig, positions, pos_cov, lam, execute: in
     targets = search_targets(rig, positions, pos_cov, lam, execute, pol.search_spread, pol.search_threshold,
                              pol.max_searched)
     targets = sweep_targets(rig, targets, lam, execute, pol.sweep_step, pol.sweep_points, pol.sweep_threshold)
+    if pol.near_distance > 0:
+        lam_ahead = lam_ahead * near_factor(rig, positions, pol.near_distance)
     weights = executed_weights(lam_ahead, execute, pol.late_weight, pol.weight_cap, pol.weight_curve,
                                pol.weight_scale, pol.weight_decay)
     if unobserved is not None and pol.unobserved_boost != 1.0:

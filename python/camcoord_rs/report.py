@@ -45,9 +45,11 @@ def summarize(folder: Path) -> tuple[dict, list[dict]]:
             "final_err": run["max_error"][-1],
             "median_err": float(np.median(run["max_error"][first - 1:])),
             "cycles": len(mine),
+            # every cycle in one bucket: proved optimal; stopped at the limit with a plan (the
+            # solver's incumbent or a start it did not beat); no plan but the braking fallback
             "optimal": sum(s == "optimal" for s in statuses),
-            "limit": sum(c["source"] == "solver" and c["status"] != "optimal" for c in mine),
-            "fallback": sum(c["source"] == "fallback" for c in mine),
+            "limit": sum(c["status"] != "optimal" and c["source"] != "fallback" for c in mine),
+            "fallback": sum(c["status"] != "optimal" and c["source"] == "fallback" for c in mine),
             "median_solve": float(np.median([float(c["solve_time"]) for c in mine])),
             "median_gap": float(np.median(gaps)) if gaps else float("nan"),
             "seen": float(np.mean(run["in_view"])),

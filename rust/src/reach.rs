@@ -879,6 +879,13 @@ fn search(
     let mut cands = Vec::new();
     let mut rng = seed;
     ls.recreate(&mut rng, 0.0, &mut cands);
+    // What must still fit after the last round: rebuilding the best sets and the trajectory
+    // through them, whose centring costs about two full insertions (measured; the first
+    // insertion is timed here); and each round is started only if the longest so far still ends
+    // in time. Without this the search overran its deadline by ~10 % of a 0.3 s budget on a
+    // slow machine, leaving the solver no time at all.
+    let finish = 2.0 * started.elapsed().as_secs_f64();
+    let mut longest_round = 0.0f64;
     let mut best = (ls.value, ls.looks.clone());
     let mut current = best.clone();
     let (mut rounds, mut stale) = (0usize, 0usize);
@@ -892,7 +899,11 @@ fn search(
             (chain_best, chain_stale) = (ls.value, 0);
         }
         let elapsed = started.elapsed().as_secs_f64();
-        if elapsed >= opt.max_seconds || stale >= opt.max_stale || n == 0 || p < 2 {
+        if elapsed + longest_round + finish >= opt.max_seconds
+            || stale >= opt.max_stale
+            || n == 0
+            || p < 2
+        {
             break;
         }
         rounds += 1;
@@ -925,6 +936,7 @@ fn search(
         } else {
             0.0
         };
+        longest_round = longest_round.max(started.elapsed().as_secs_f64() - elapsed);
         if ls.value >= current.0 - share * best.0 - 1e-9 {
             current = (ls.value, ls.looks.clone());
             if ls.value > chain_best + 1e-9 {

@@ -424,6 +424,10 @@ def _search(args, seed, max_seconds, max_stale, restart_after, threshold, starte
     m, n, p = ls.m, ls.n, ls.p
     rng = SplitMix64(seed)
     ls.recreate(rng, 0.0)
+    # as reach.rs: leave time for the trajectory through the best sets (about two insertions)
+    # and start a round only if the longest so far still ends in time
+    finish = 2.0 * (time.perf_counter() - started)
+    longest_round = 0.0
     best = (ls.value, [list(lk) for lk in ls.looks])
     current = best
     rounds = stale = 0
@@ -435,7 +439,7 @@ def _search(args, seed, max_seconds, max_stale, restart_after, threshold, starte
             current = (ls.value, [list(lk) for lk in ls.looks])
             chain_best, chain_stale = ls.value, 0
         elapsed = time.perf_counter() - started
-        if elapsed >= max_seconds or stale >= max_stale or n == 0 or p < 2:
+        if elapsed + longest_round + finish >= max_seconds or stale >= max_stale or n == 0 or p < 2:
             break
         rounds += 1
         stale += 1
@@ -453,6 +457,7 @@ def _search(args, seed, max_seconds, max_stale, restart_after, threshold, starte
         else:
             ls.ruin(lambda i, j, k: rng.next_u64() % 4 == 0)
         ls.recreate(rng, 0.3 * rng.uniform())
+        longest_round = max(longest_round, time.perf_counter() - started - elapsed)
         share = threshold * max(1.0 - elapsed / max_seconds, 0.0) if math.isfinite(max_seconds) and max_seconds > 0 else 0.0
         if ls.value >= current[0] - share * best[0] - 1e-9:
             current = (ls.value, [list(lk) for lk in ls.looks])
