@@ -48,9 +48,10 @@ allowed up to the edge of the view. ``improved`` changes only what the planner a
   as if its λ_max were (``near_distance`` / l)² times larger: its position variance seen as an
   angle from that camera, the quantity that decides whether a look at it hits. Tracking counts
   λ_max alone, but a near object's angles grow uncertain (and move) fastest, so it must be seen
-  sooner to be found at all: at 20 objects loss onsets per object-step were 4–8 times as frequent
-  within 60 m of a camera as beyond 100 m, and looks at its mean hit 77–85 % against 98–100 %
-  (docs/tracking.md);
+  sooner to be found at all: at 20 objects, without this, tracked objects within 40 m of a camera
+  were lost 6–9 times per 1000 object-steps, beyond 100 m 0.4–0.8 times, and looks at their means
+  found them 82–84 % of the time against 96–99 %; with 100 m, 1.9–2.5 times and 89–90 %, and 4
+  points more object-steps tracked (docs/tracking.md, "Near objects");
 * **earlier looks pay more** — step k of p also weighs 1 − ``weight_decay`` · k / (p − 1) (0.9 by
   default, like the paper's (p + 1 − k) factor): the look search otherwise puts looks anywhere in
   the horizon, and those after the executed steps are never made;
@@ -447,7 +448,7 @@ def cycle_inputs(mode: str, rig: CameraRig, positions, pos_cov, lam, execute: in
     targets = search_targets(rig, positions, pos_cov, lam, execute, pol.search_spread, pol.search_threshold,
                              pol.max_searched)
     targets = sweep_targets(rig, targets, lam, execute, pol.sweep_step, pol.sweep_points, pol.sweep_threshold)
-    if pol.near_distance > 0:
+    if pol.near_distance > 0:  # the distance at the look's own step (with a lookahead, λ is later)
         lam_ahead = lam_ahead * near_factor(rig, positions, pol.near_distance)
     weights = executed_weights(lam_ahead, execute, pol.late_weight, pol.weight_cap, pol.weight_curve,
                                pol.weight_scale, pol.weight_decay)

@@ -803,7 +803,8 @@ impl<'a> LookSet<'a> {
 #[derive(Clone, Copy, Debug)]
 pub struct ReachOptions {
     pub seed: u64,
-    /// wall-time limit of the search (the first greedy insertion always runs)
+    /// wall-time limit of the search, the returned trajectory included: no round starts that
+    /// the longest so far says would end too late for it (the first greedy insertion always runs)
     pub max_seconds: f64,
     /// stop after this many ruin-and-recreate rounds in a row without a better look set
     pub max_stale: usize,
