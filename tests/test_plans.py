@@ -148,6 +148,18 @@ def test_mps_export_round_trips(tmp_path):
     assert (lp.num_col_, lp.num_row_) == (model.num_col, model.num_row)
 
 
+def test_the_solver_is_loaded_with_the_package_not_inside_the_first_budget():
+    """Importing highspy takes ~0.15 s; done on first use, the first plan() call of a process
+    spent it inside its time limit (310-323 ms for 0.3 s, measured). A fresh interpreter shows
+    whether importing the package already loaded it."""
+    import subprocess
+    import sys
+
+    code = "import sys, camcoord_rs; print('highspy' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "True"
+
+
 def test_time_limit_bounds_the_whole_call(monkeypatch):
     """The solver gets the budget minus what preprocessing used (and a reserve to finish)."""
     seen = {}

@@ -12,6 +12,10 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+# imported with the package, not on first use: the import takes ~0.15 s, which the first
+# plan() call of a process would otherwise spend inside its real-time budget (measured: 310-323 ms
+# for a 0.3 s call, 291-295 ms for the next ones; docs/tracking.md)
+import highspy
 import numpy as np
 
 from . import _core
@@ -236,8 +240,6 @@ def _use_highs_threads(threads: int) -> None:
     first solve, and fails every later solve that asks for another count (status kNotset, no
     solution). Reset this thread's scheduler when the count changes (0 = HiGHS's choice), and
     before this module's first solve in a thread, which may follow the caller's own solves."""
-    import highspy
-
     if getattr(_highs_thread, "threads", None) != threads:
         highspy.Highs.resetThreadScheduler(True)
     _highs_thread.threads = threads
@@ -363,8 +365,6 @@ def _run_by(h, threads: int, deadline: float) -> str | None:
 
 
 def _solve_highs(model, time_limit, mip_rel_gap, threads, random_seed, options, start=None) -> SolverResult:
-    import highspy
-
     t0 = time.perf_counter()
     try:
         h = model.to_highs()
@@ -885,8 +885,6 @@ def plan_batch(problems, time_limit: float = 10.0, workers: int | None = None, m
     """
     import os
     from concurrent.futures import ThreadPoolExecutor
-
-    import highspy
 
     problems = list(problems)
     for b, prob in enumerate(problems):
