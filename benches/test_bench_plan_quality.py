@@ -76,8 +76,9 @@ def test_plan_at_real_time_budget(benchmark, seed):
 
     result = benchmark.pedantic(once, rounds=1, iterations=1, warmup_rounds=0)
     # a slow machine can leave the paper's model without an incumbent after 10 s (earning 0)
-    info = {"ratio_to_highs_10s": result.objective / ref if ref > 0 else float("inf"), "highs_10s": ref, "objective": result.objective,
-            "highs_10s_bound": reference(seed).bound, "best_known": best, "ratio_to_best_known": result.objective / best,
+    info = {"ratio_to_highs_10s": result.objective / ref if ref > 0 else float("inf"), "highs_10s": ref,
+            "objective": result.objective, "highs_10s_bound": reference(seed).bound, "best_known": best,
+            "ratio_to_best_known": result.objective / best,
             "wall_time": walls[-1], "source": result.source, "status": result.status}
     try:
         import swiglpk  # noqa: F401

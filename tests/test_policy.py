@@ -223,13 +223,15 @@ def test_objects_nearer_than_near_distance_weigh_as_their_angular_uncertainty():
         assert (near["weights"][objects == j] > base["weights"][objects == j]).all()
     # objects beyond near_distance keep their weights; 0 turns it off
     far = cycle_inputs("improved", rig, pos, cov, lam, 15, ImprovedPolicy(near_distance=30.0), backend="numpy")
-    assert ImprovedPolicy().near_distance == 100.0  # the default
     np.testing.assert_array_equal(far["weights"], base["weights"])
+    assert ImprovedPolicy().near_distance == 100.0  # the default
     np.testing.assert_allclose(near_factor(rig, pos, 30.0), 1.0)
     np.testing.assert_allclose(near_factor(rig, pos, 100.0)[1], (100.0 / 50.0) ** 2)
     for bad in (-1.0, np.inf, np.nan):
         with pytest.raises(ValueError, match="near_distance"):
             ImprovedPolicy(near_distance=bad)
+        with pytest.raises(ValueError, match="near_distance"):
+            near_factor(rig, pos, bad)
 
 
 def test_sweep_points_turn_the_mean_about_the_cameras_vertical_axis():

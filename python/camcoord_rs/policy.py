@@ -188,8 +188,7 @@ class ImprovedPolicy:
             raise ValueError(f"sweep_threshold: must be finite and > 0, got {self.sweep_threshold}")
         if not (np.isfinite(self.unobserved_boost) and self.unobserved_boost > 0):
             raise ValueError(f"unobserved_boost: must be finite and > 0 (1 for off), got {self.unobserved_boost}")
-        if not (np.isfinite(self.near_distance) and self.near_distance >= 0):
-            raise ValueError(f"near_distance: must be finite and >= 0 (0 for off), got {self.near_distance}")
+        nonnegative_scalar("near_distance", self.near_distance, "off")
 
 
 def executed_weights(lam: np.ndarray, execute: int, late_weight: float, cap: float = np.inf,
@@ -213,6 +212,12 @@ def executed_weights(lam: np.ndarray, execute: int, late_weight: float, cap: flo
     return np.maximum(w, 1e-12)
 
 
+def _from_cameras(rig: CameraRig, positions: np.ndarray, camera_positions=None) -> np.ndarray:
+    """(m, n, p, 3) each object's predicted position relative to each camera."""
+    cams = rig.camera_positions(positions.shape[1], camera_positions)
+    return positions[None, :, :, :] - cams[:, None, :, :]
+
+
 def angular_sigma(rig: CameraRig, positions: np.ndarray, lam: np.ndarray, camera_positions=None) -> np.ndarray:
     """(m, n, p, 2) predicted angular standard deviations (rad) of each object seen from each
     camera, (elevation, azimuth).
@@ -223,8 +228,7 @@ def angular_sigma(rig: CameraRig, positions: np.ndarray, lam: np.ndarray, camera
     """
     positions = finite_array("positions", positions, (None, None, 3))
     lam = finite_array("lam", lam, positions.shape[:2])
-    cams = rig.camera_positions(positions.shape[1], camera_positions)
-    delta = positions[None, :, :, :] - cams[:, None, :, :]
+    delta = _from_cameras(rig, positions, camera_positions)
     dist = np.linalg.norm(delta, axis=-1)
     horizontal = np.hypot(delta[..., 0], delta[..., 2])
     return np.sqrt(np.maximum(lam, 0.0))[None, :, :, None] / np.maximum(np.stack([dist, horizontal], -1), 1e-9)
@@ -263,8 +267,8 @@ def near_factor(rig: CameraRig, positions: np.ndarray, near_distance: float, cam
     position to the nearest camera: λ_max times this factor is the object's position variance as
     seen in angle from that camera, scaled to ``near_distance``, for objects nearer than that."""
     positions = finite_array("positions", positions, (None, None, 3))
-    cams = rig.camera_positions(positions.shape[1], camera_positions)
-    dist = np.linalg.norm(positions[None, :, :, :] - cams[:, None, :, :], axis=-1).min(axis=0)
+    near_distance = nonnegative_scalar("near_distance", near_distance, "off")
+    dist = np.linalg.norm(_from_cameras(rig, positions, camera_positions), axis=-1).min(axis=0)
     return np.maximum(1.0, (near_distance / np.maximum(dist, 1e-9)) ** 2)
 
 
