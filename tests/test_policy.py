@@ -202,36 +202,54 @@ def test_unobserved_objects_weigh_unobserved_boost_times_more_on_every_target():
             ImprovedPolicy(unobserved_boost=bad)
 
 
-def test_objects_nearer_than_near_distance_weigh_as_their_angular_uncertainty():
+@pytest.mark.parametrize("measure, near", [("distance", 100.0), ("horizontal", 50.0)])
+def test_objects_nearer_than_near_distance_weigh_as_their_angular_uncertainty(measure, near):
     rig, pos, cov, lam = _near_nadir_case()
-    # distances from the camera at (0, 100, 0): object 0 ~40 m, object 1 50 m, object 2 ~50 m
-    dist = np.linalg.norm(pos[:, 0] - rig.positions[0], axis=-1)
-    assert np.allclose(dist[1], 50.0)
+    # from the camera at (0, 100, 0): distances ~40 m, 50 m, ~50 m; horizontal distances 1.5, 40, 5 m
+    delta = pos[:, 0] - rig.positions[0]
+    dist = np.linalg.norm(delta, axis=-1) if measure == "distance" else np.hypot(delta[:, 0], delta[:, 2])
+    assert np.allclose(dist[1], 50.0 if measure == "distance" else 40.0)
     base = cycle_inputs("improved", rig, pos, cov, lam, 15, ImprovedPolicy(near_distance=0.0), backend="numpy")
-    near = cycle_inputs("improved", rig, pos, cov, lam, 15, ImprovedPolicy(near_distance=100.0), backend="numpy")
-    np.testing.assert_array_equal(near["objects"], base["objects"])
-    np.testing.assert_array_equal(near["look_margin"], base["look_margin"])  # only the weights change
+    on = ImprovedPolicy(near_distance=near, near_measure=measure)
+    weighed = cycle_inputs("improved", rig, pos, cov, lam, 15, on, backend="numpy")
+    np.testing.assert_array_equal(weighed["objects"], base["objects"])
+    np.testing.assert_array_equal(weighed["look_margin"], base["look_margin"])  # only the weights change
     pol = ImprovedPolicy(near_distance=0.0)
     objects = base["targets"].objects
     for j in range(3):
-        # every target of object j (its mean, sweep and search points) weighs as if λ were (100 / l)² λ
-        expected = executed_weights(lam[j:j + 1] * (100.0 / dist[j]) ** 2, 15, pol.late_weight, pol.weight_cap,
+        # every target of object j (its mean, sweep and search points) weighs as if λ were (D / d)² λ
+        expected = executed_weights(lam[j:j + 1] * (near / dist[j]) ** 2, 15, pol.late_weight, pol.weight_cap,
                                     pol.weight_curve, pol.weight_scale, pol.weight_decay)[0]
         share = base["targets"].share[objects == j]
-        np.testing.assert_allclose(near["weights"][objects == j], np.maximum(share[:, None] * expected, 1e-12),
+        np.testing.assert_allclose(weighed["weights"][objects == j], np.maximum(share[:, None] * expected, 1e-12),
                                    rtol=1e-12)
-        assert (near["weights"][objects == j] > base["weights"][objects == j]).all()
+        assert (weighed["weights"][objects == j] > base["weights"][objects == j]).all()
     # objects beyond near_distance keep their weights; 0 turns it off
-    far = cycle_inputs("improved", rig, pos, cov, lam, 15, ImprovedPolicy(near_distance=30.0), backend="numpy")
+    beyond = 0.9 * dist.min()
+    far = cycle_inputs("improved", rig, pos, cov, lam, 15, ImprovedPolicy(near_distance=beyond, near_measure=measure),
+                       backend="numpy")
     np.testing.assert_array_equal(far["weights"], base["weights"])
-    assert ImprovedPolicy().near_distance == 100.0  # the default
-    np.testing.assert_allclose(near_factor(rig, pos, 30.0), 1.0)
-    np.testing.assert_allclose(near_factor(rig, pos, 100.0)[1], (100.0 / 50.0) ** 2)
+    np.testing.assert_allclose(near_factor(rig, pos, beyond, measure=measure), 1.0)
+    np.testing.assert_allclose(near_factor(rig, pos, near, measure=measure)[1], (near / dist[1]) ** 2)
     for bad in (-1.0, np.inf, np.nan):
         with pytest.raises(ValueError, match="near_distance"):
             ImprovedPolicy(near_distance=bad)
         with pytest.raises(ValueError, match="near_distance"):
             near_factor(rig, pos, bad)
+
+
+def test_near_objects_are_measured_horizontally_from_the_camera_that_sees_their_azimuth_best():
+    assert (ImprovedPolicy().near_distance, ImprovedPolicy().near_measure) == (50.0, "horizontal")  # the defaults
+    # two cameras 30 m apart; an object right under camera 0, 30 m beside camera 1's axis
+    rig = cc.CameraRig([[0.0, 100.0, 0.0], [30.0, 100.0, 0.0]], [[-np.pi / 2, 0.0]] * 2, (np.pi / 12, np.pi / 12),
+                       5 * np.pi, 10.0, 100.0)
+    pos = np.array([[[0.0, 20.0, 0.0]]])
+    np.testing.assert_allclose(near_factor(rig, pos, 50.0, measure="horizontal"), (50.0 / 30.0) ** 2)
+    np.testing.assert_allclose(near_factor(rig, pos, 100.0, measure="distance"), (100.0 / 80.0) ** 2)
+    with pytest.raises(ValueError, match="near_measure"):
+        ImprovedPolicy(near_measure="vertical")
+    with pytest.raises(ValueError, match="measure"):
+        near_factor(rig, pos, 50.0, measure="vertical")
 
 
 def test_sweep_points_turn_the_mean_about_the_cameras_vertical_axis():

@@ -44,14 +44,20 @@ allowed up to the edge of the view. ``improved`` changes only what the planner a
   young and expensive once lost, which one cycle's weights do not see (at 20 objects most such
   objects were never looked at until lost). Off by default: 3 changed nothing measurable (20
   objects, 8 seeds: 92.2 % of object-steps tracked against 93.3 %; docs/tracking.md);
-* **near objects** — an object at distance l < ``near_distance`` from the nearest camera weighs
-  as if its λ_max were (``near_distance`` / l)² times larger: its position variance seen as an
-  angle from that camera, the quantity that decides whether a look at it hits. Tracking counts
-  λ_max alone, but a near object's angles grow uncertain (and move) fastest, so it must be seen
-  sooner to be found at all: at 20 objects, without this, tracked objects within 40 m of a camera
-  were lost 6–9 times per 1000 object-steps, beyond 100 m 0.4–0.8 times, and looks at their means
-  found them 82–84 % of the time against 96–99 %; with 100 m, 1.9–2.5 times and 89–90 %, and 4
-  points more object-steps tracked (docs/tracking.md, "Near objects");
+* **near objects** — an object whose distance d from the cameras is below ``near_distance``
+  weighs as if its λ_max were (``near_distance`` / d)² times larger: its position variance seen as
+  an angle, the quantity that decides whether a look at it hits. Tracking counts λ_max alone, but
+  the angles of an object close to a camera, or close to its vertical axis, grow uncertain fastest,
+  so it must be seen sooner to be found at all. ``near_measure`` says which distance:
+  ``"horizontal"`` (default) the largest horizontal distance from a camera — an azimuth error is
+  the position error over it (SPEC §4's box test takes the azimuth, ill-conditioned under and
+  above a camera), and the camera that has the largest sees the object best — or ``"distance"``
+  the distance to the nearest camera (session 12's, with 100 m: within 40 m of a camera tracked
+  objects were lost 6–9 times per 1000 object-steps without it, 1.9–2.5 with it). With the
+  horizontal distance and 50 m, at 20 objects (three 8-seed runs against six): 95.8 % of
+  object-steps tracked against 94.0 % with the distance and 100 m, and loss onsets within 0.5 rad
+  of a camera's vertical 1.0–1.1 per 1000 against 1.8–2.1 (docs/tracking.md, "Misses at the
+  poles");
 * **earlier looks pay more** — step k of p also weighs 1 − ``weight_decay`` · k / (p − 1) (0.9 by
   default, like the paper's (p + 1 − k) factor): the look search otherwise puts looks anywhere in
   the horizon, and those after the executed steps are never made;
@@ -81,6 +87,7 @@ from .tracking import paper_weights
 
 MODES = ("paper", "improved")
 WEIGHT_CURVES = ("linear", "log")
+NEAR_MEASURES = ("horizontal", "distance")
 
 
 @dataclass(frozen=True)
@@ -126,8 +133,11 @@ class ImprovedPolicy:
         Weight factor of objects not yet measured since detection (``KalmanBank.unobserved``);
         1 = off.
     near_distance : float >= 0 (world units; 0 = off)
-        Objects nearer than this to the nearest camera weigh as if λ_max were
-        (near_distance / distance)² times larger (:func:`near_factor`).
+        Objects nearer than this weigh as if λ_max were (near_distance / distance)² times larger
+        (:func:`near_factor`) ...
+    near_measure : {"horizontal", "distance"}
+        ... the distance: the largest horizontal one from a camera, or the one to the nearest
+        camera.
     """
 
     late_weight: float = 0.6
@@ -149,7 +159,8 @@ class ImprovedPolicy:
     sweep_points: int = 2
     sweep_threshold: float = 0.5
     unobserved_boost: float = 1.0
-    near_distance: float = 100.0
+    near_distance: float = 50.0
+    near_measure: str = "horizontal"
 
     def __post_init__(self):
         if not 0 < self.late_weight <= 1:
@@ -189,6 +200,8 @@ class ImprovedPolicy:
         if not (np.isfinite(self.unobserved_boost) and self.unobserved_boost > 0):
             raise ValueError(f"unobserved_boost: must be finite and > 0 (1 for off), got {self.unobserved_boost}")
         nonnegative_scalar("near_distance", self.near_distance, "off")
+        if self.near_measure not in NEAR_MEASURES:
+            raise ValueError(f"near_measure: must be one of {NEAR_MEASURES}, got {self.near_measure!r}")
 
 
 def executed_weights(lam: np.ndarray, execute: int, late_weight: float, cap: float = np.inf,
@@ -262,13 +275,25 @@ def hit_probability(rig: CameraRig, positions: np.ndarray, lam: np.ndarray, came
     return np.prod(per_axis, axis=-1).max(axis=0, initial=0.0)
 
 
-def near_factor(rig: CameraRig, positions: np.ndarray, near_distance: float, camera_positions=None) -> np.ndarray:
-    """(n, p) factor max(1, (near_distance / l)²), l the distance from each object's predicted
-    position to the nearest camera: λ_max times this factor is the object's position variance as
-    seen in angle from that camera, scaled to ``near_distance``, for objects nearer than that."""
+def near_factor(rig: CameraRig, positions: np.ndarray, near_distance: float, camera_positions=None,
+                measure: str = "distance") -> np.ndarray:
+    """(n, p) factor max(1, (near_distance / d)²): λ_max times this factor is the object's position
+    variance seen as an angle, scaled to ``near_distance``, for objects nearer than that.
+
+    ``measure`` ``"distance"``: d is the distance from each object's predicted position to the
+    nearest camera (an elevation error is the position error over it); ``"horizontal"``: d is the
+    largest horizontal distance from a camera (an azimuth error is the position error over the
+    horizontal distance, and the camera that has the largest sees the azimuth best).
+    """
     positions = finite_array("positions", positions, (None, None, 3))
     near_distance = nonnegative_scalar("near_distance", near_distance, "off")
-    dist = np.linalg.norm(_from_cameras(rig, positions, camera_positions), axis=-1).min(axis=0)
+    delta = _from_cameras(rig, positions, camera_positions)
+    if measure == "distance":
+        dist = np.linalg.norm(delta, axis=-1).min(axis=0)
+    elif measure == "horizontal":
+        dist = np.hypot(delta[..., 0], delta[..., 2]).max(axis=0)
+    else:
+        raise ValueError(f"measure: must be one of {NEAR_MEASURES}, got {measure!r}")
     return np.maximum(1.0, (near_distance / np.maximum(dist, 1e-9)) ** 2)
 
 
@@ -453,7 +478,7 @@ def cycle_inputs(mode: str, rig: CameraRig, positions, pos_cov, lam, execute: in
                              pol.max_searched)
     targets = sweep_targets(rig, targets, lam, execute, pol.sweep_step, pol.sweep_points, pol.sweep_threshold)
     if pol.near_distance > 0:  # the distance at the look's own step (with a lookahead, λ is later)
-        lam_ahead = lam_ahead * near_factor(rig, positions, pol.near_distance)
+        lam_ahead = lam_ahead * near_factor(rig, positions, pol.near_distance, measure=pol.near_measure)
     weights = executed_weights(lam_ahead, execute, pol.late_weight, pol.weight_cap, pol.weight_curve,
                                pol.weight_scale, pol.weight_decay)
     if unobserved is not None and pol.unobserved_boost != 1.0:
