@@ -54,7 +54,7 @@ allowed up to the edge of the view. ``improved`` changes only what the planner a
   above a camera), and the camera that has the largest sees the object best — or ``"distance"``
   the distance to the nearest camera (session 12's, with 100 m: within 40 m of a camera tracked
   objects were lost 6–9 times per 1000 object-steps without it, 1.9–2.5 with it). With the
-  horizontal distance and 50 m, at 20 objects (three 8-seed runs against six): 95.8 % of
+  horizontal distance and 50 m, at 20 objects (four 8-seed runs against six): 95.7 % of
   object-steps tracked against 94.0 % with the distance and 100 m, and loss onsets within 0.5 rad
   of a camera's vertical 1.0–1.1 per 1000 against 1.8–2.1 (docs/tracking.md, "Misses at the
   poles");
