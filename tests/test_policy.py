@@ -245,6 +245,7 @@ def test_near_objects_are_measured_horizontally_from_the_camera_that_sees_their_
                        5 * np.pi, 10.0, 100.0)
     pos = np.array([[[0.0, 20.0, 0.0]]])
     np.testing.assert_allclose(near_factor(rig, pos, 50.0, measure="horizontal"), (50.0 / 30.0) ** 2)
+    np.testing.assert_array_equal(near_factor(rig, pos, 50.0), near_factor(rig, pos, 50.0, measure="horizontal"))
     np.testing.assert_allclose(near_factor(rig, pos, 100.0, measure="distance"), (100.0 / 80.0) ** 2)
     with pytest.raises(ValueError, match="near_measure"):
         ImprovedPolicy(near_measure="vertical")

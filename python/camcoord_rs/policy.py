@@ -276,14 +276,15 @@ def hit_probability(rig: CameraRig, positions: np.ndarray, lam: np.ndarray, came
 
 
 def near_factor(rig: CameraRig, positions: np.ndarray, near_distance: float, camera_positions=None,
-                measure: str = "distance") -> np.ndarray:
+                measure: str = "horizontal") -> np.ndarray:
     """(n, p) factor max(1, (near_distance / d)²): λ_max times this factor is the object's position
     variance seen as an angle, scaled to ``near_distance``, for objects nearer than that.
 
-    ``measure`` ``"distance"``: d is the distance from each object's predicted position to the
-    nearest camera (an elevation error is the position error over it); ``"horizontal"``: d is the
-    largest horizontal distance from a camera (an azimuth error is the position error over the
-    horizontal distance, and the camera that has the largest sees the azimuth best).
+    ``measure`` ``"horizontal"`` (as ``ImprovedPolicy``'s default): d is the largest horizontal
+    distance from a camera (an azimuth error is the position error over the horizontal distance,
+    and the camera that has the largest sees the azimuth best); ``"distance"``: d is the distance
+    from each object's predicted position to the nearest camera (an elevation error is the
+    position error over it).
     """
     positions = finite_array("positions", positions, (None, None, 3))
     near_distance = nonnegative_scalar("near_distance", near_distance, "off")
