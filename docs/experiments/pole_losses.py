@@ -2,7 +2,7 @@
 missed looks miss on, how retries after a miss fare, and planner variants that were tried and
 not shipped (docs/tracking.md, "Misses at the poles").
 
-    python pole_losses.py N SEEDS [--variant due|missed|truth] [--set planner.KEY=VALUE ...]
+    python pole_losses.py N SEEDS [--variant due[:F[:L]]|missed[:F]|truth] [--set planner.KEY=VALUE ...]
 
 e.g. ``python pole_losses.py 20 0,1,2,3,4,5,6,7`` (the defaults: near objects measured by their
 horizontal distance, 50 m) and ``... --set planner.near_measure=distance --set
@@ -16,10 +16,10 @@ means of tracked objects unseen for >= 20 steps: hit rate at the first try and a
 the camera's view.
 
 Variants (patched here, not package options):
-  due         objects tracked now (λ_max <= 10) whose forecast crosses 10 within the horizon weigh
-              10× (every target of theirs)
-  missed      an object with a missed look at its mean since its last sighting is planned with λ_max
-              and position covariance ×3 (margins, search, sweeps and weights)
+  due:F:L     objects tracked now (λ_max <= L) whose forecast crosses L within the horizon weigh
+              F× (every target of theirs); F 10 and L 10 unless given
+  missed:F    an object with a missed look at its mean since its last sighting is planned with λ_max
+              and position covariance ×F (margins, search, sweeps and weights); F 3 unless given
   truth       a diagnostic: the clairvoyant planner (true future positions) but with the real
               planner's σ-margins from the filters (no search or sweep points)
 """
@@ -32,18 +32,21 @@ import numpy as np
 import camcoord_rs.horizon as H
 import camcoord_rs.policy as POL
 from camcoord_rs.experiment import simulate
-from camcoord_rs.geometry import wrap_angle
+from camcoord_rs.geometry import local_angles, wrap_angle
 from camcoord_rs.scenario import apply_overrides, load_scenario, paper_scenario_path
 from camcoord_rs.sim.metrics import TRACKED
+from camcoord_rs.sim.world import PaperWorld
 
 FIRST, RETRY_GAP = 200, 20
 POLES = [0, 0.1, 0.2, 0.3, 0.5, 0.8, 1.2, np.pi / 2 + 1e-9]
 
 args = sys.argv[1:]
-variant = None
+variant, spec = None, "none"
 if "--variant" in args:
     i = args.index("--variant")
-    variant = args[i + 1]
+    spec = args[i + 1]
+    variant, *params = spec.split(":")
+    params = [float(x) for x in params]
     del args[i:i + 2]
 n, seeds = int(args[0]), [int(s) for s in args[1].split(",")]
 overrides = [a for a in args[2:] if a != "--set"]
@@ -52,14 +55,17 @@ s = replace(apply_overrides(load_scenario(paper_scenario_path()), overrides), re
 
 original_inputs = H.cycle_inputs
 if variant == "due":
+    boost, due_lambda = (params + [10.0, 10.0][len(params):])[:2]
+
     def due_inputs(mode, rig, positions, pos_cov, lam, execute, policy=None, backend="rust", unobserved=None):
         out = original_inputs(mode, rig, positions, pos_cov, lam, execute, policy, backend, unobserved)
         p = positions.shape[1] - POL.forecast_steps(mode, 0, policy)
-        due = (lam[:, 0] <= TRACKED) & (lam[:, p - 1] > TRACKED)
-        out["weights"] = out["weights"] * np.where(due[out["targets"].objects], 10.0, 1.0)[:, None]
+        due = (lam[:, 0] <= due_lambda) & (lam[:, p - 1] > due_lambda)
+        out["weights"] = out["weights"] * np.where(due[out["targets"].objects], boost, 1.0)[:, None]
         return out
     H.cycle_inputs = due_inputs
 elif variant == "missed":
+    inflation = params[0] if params else 3.0
     MISSED = {}
 
     def update(self, mask, z, _update=H.RecedingHorizon.update):
@@ -72,8 +78,8 @@ elif variant == "missed":
     def missed_inputs(mode, rig, positions, pos_cov, lam, execute, policy=None, backend="rust", unobserved=None):
         missed = next(iter(MISSED.values()), np.zeros(lam.shape[0], dtype=bool))  # this seed's loop
         lam, pos_cov = lam.copy(), pos_cov.copy()
-        lam[missed] *= 3.0
-        pos_cov[missed] *= 3.0
+        lam[missed] *= inflation
+        pos_cov[missed] *= inflation
         return original_inputs(mode, rig, positions, pos_cov, lam, execute, policy, backend, unobserved)
     H.cycle_inputs = missed_inputs
 elif variant == "truth":
@@ -91,6 +97,7 @@ for seed in seeds:
         MISSED.clear()
     r = simulate(s, n, seed)
     T = r.trajectory
+    rig = PaperWorld(s, n, seed).rig  # the run's cameras (the world draws them from the seed)
     lam, seen, respawned, at_mean = T["lambda_max"], T["observed"], T["respawned"], T["planned_at_mean"]
     points = T["planned"][FIRST:] & ~at_mean[FIRST:]
     at_points[0] += points.sum()
@@ -129,15 +136,10 @@ for seed in seeds:
                 tally[0] += 1
                 tally[1] += hit
                 if not hit and not missed:
-                    angles = T["camera_angles"][t]  # (m, 2) the cameras at the look's first step
-                    true = T["true_pos"][t, j]
-                    off = []
-                    for i in range(angles.shape[0]):
-                        d = true - T["camera_positions"][i]
-                        el = np.arcsin(d[1] / np.linalg.norm(d)) - T["mount"][i, 0]
-                        az = np.arctan2(d[2], d[0]) - T["mount"][i, 1]
-                        off.append(np.abs(wrap_angle(np.array([el, az]) - angles[i])) / half[i])
-                    off = np.array(off)
+                    # the object's angles from each camera against where the camera pointed, at the
+                    # look's first step, in half views per axis
+                    true = local_angles(rig, T["true_pos"][t:t + 1, j:j + 1])[:, 0, 0]  # (m, 2)
+                    off = np.abs(wrap_angle(true - T["camera_angles"][t])) / half
                     i = off.max(axis=1).argmin()  # the camera that came closest
                     miss_axis[off[i].argmax()] += 1
             if hit:
@@ -148,7 +150,7 @@ for seed in seeds:
     print(f"seed {seed} done", flush=True)
 
 metrics = np.array(metrics)
-print(f"{n} objects, seeds {seeds}, variant {variant or 'none'}, {' '.join(overrides) or 'defaults'}")
+print(f"{n} objects, seeds {seeds}, variant {spec}, {' '.join(overrides) or 'defaults'}")
 print(f"median metric {np.median(metrics):.3g} ({int((metrics <= TRACKED).sum())}/{metrics.size} tracked), "
       f"steps all tracked {np.mean(steps_share):.1%} (mean), object-steps tracked {np.mean(object_share):.2%} (mean; "
       + " ".join(f"{x:.3f}" for x in object_share) + ")")
