@@ -184,7 +184,7 @@ def test_capacity_study_writes_figure_table_and_json(tmp_path, capsys):
     doc = json.loads((tmp_path / "capacity.json").read_text())
     assert {(r["mode"], r["objects"]) for r in doc["rows"]} == {(m, n) for m in ("paper", "improved") for n in (2, 3)}
     for r in doc["rows"]:
-        assert r["metric"] > 0 and r["cycles"] == 3
+        assert r["metric"] > 0 and r["cycles"] == {"paper": 3, "improved": 7}[r["mode"]]  # 32 steps, e = 15 / 5
         assert 0 <= r["tracked_steps"] <= 1
         # the share of steps agrees with the metric: a 95th percentile ≤ 10 means ≥ 95 % tracked
         assert (r["tracked_steps"] >= 0.95) == (r["metric"] <= 10) or abs(r["tracked_steps"] - 0.95) < 0.05

@@ -56,6 +56,36 @@ def test_controller_rejects_bad_settings():
         Scenario(horizon=5, execute=7)
 
 
+def test_each_mode_executes_its_own_steps_per_cycle_and_real_time_budget():
+    """The paper mode executes the paper's e = 15 steps per plan, the improved mode its policy's
+    ``execute`` (5 by default); an explicit ``execute`` wins; in real time a cycle's budget is
+    e·Δt. The scenario routes run.execute / planner.execute the same way."""
+    sc = Scenario()
+    world = PaperWorld(sc, 3, seed=0)
+
+    def controller(**kwargs):
+        bank = cc.KalmanBank(world.states, np.tile(np.eye(9), (3, 1, 1)), sc.dt)
+        return cc.RecedingHorizon(world.rig, bank, sc.dt, realtime=True, **kwargs)
+
+    assert ImprovedPolicy().execute == 5
+    for kwargs, e in [(dict(), 15), (dict(mode="paper", policy=ImprovedPolicy(execute=3)), 15),
+                      (dict(mode="improved"), 5), (dict(mode="improved", policy=ImprovedPolicy(execute=7)), 7),
+                      (dict(mode="improved", execute=10), 10)]:
+        ctrl = controller(**kwargs)
+        assert ctrl.execute == e
+        assert ctrl.plan_options["time_limit"] == pytest.approx(e * sc.dt)
+        for _ in range(2 * e + 1):
+            ctrl.next_command()
+        assert len(ctrl.cycles) == 3  # at steps 0, e and 2e
+    assert Scenario(mode="paper").cycle_execute == 15
+    assert Scenario(mode="improved").cycle_execute == 5
+    assert Scenario(mode="improved", execute=10, policy=ImprovedPolicy(execute=4)).cycle_execute == 4
+    with pytest.raises(ValueError, match="execute: must be >= 1"):
+        ImprovedPolicy(execute=0)
+    run = simulate(Scenario(mode="improved", steps=12, realtime=True), 3, seed=0)
+    assert [c.step for c in run.cycles] == [0, 5, 10]
+
+
 def test_the_look_search_runs_unless_told_not_to(monkeypatch):
     """planner.reach (RecedingHorizon's reach) decides whether the look search starts the
     solves, in either mode."""
@@ -74,7 +104,7 @@ def test_the_look_search_runs_unless_told_not_to(monkeypatch):
         calls.clear()
         sc = Scenario(steps=16, time_limit=0.3, mode=mode, reach=key)
         run = simulate(sc, 3, seed=1)
-        assert len(run.cycles) == 2
+        assert len(run.cycles) == -(-16 // sc.cycle_execute)  # 2 cycles of 15 steps, 4 of 5
         assert bool(calls) == runs, (key, mode)
     with pytest.raises(Exception, match="planner.reach"):
         Scenario(reach="on")

@@ -8,7 +8,9 @@ an object count is tracked for a seed when it is ≤ 10 (:data:`TRACKED`).
 
 Beside it, why: how many distinct objects the cameras see per planning cycle, against the
 number they must see to keep every object tracked (:func:`~camcoord_rs.tracking.revisit_period`:
-each object at least once every G steps, so n objects need e·n/G per cycle of e steps), and how
+each object at least once every G steps, so n objects need e·n/G per cycle of e steps; e is
+``run.execute``, the paper's 15, in both modes, although the improved mode replans every
+``planner.execute`` steps), and how
 far apart the sightings of an object are (:func:`~camcoord_rs.sim.metrics.visit_statistics`).
 """
 
@@ -168,7 +170,7 @@ def capacity_figure(rows: list[dict], path: Path) -> Path:
     ax.set_yscale("log")
     ax.set_xlabel("objects")
     ax.set_ylabel("95th percentile of max λ_max(P)")
-    ax.set_title("Tracking capacity of two cameras, real-time planning (0.3 s per cycle)")
+    ax.set_title("Tracking capacity of two cameras, real-time planning (each cycle within e·Δt)")
     return finish(fig, ax, path)
 
 

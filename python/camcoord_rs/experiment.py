@@ -74,7 +74,7 @@ def simulate(scenario: Scenario, objects: int, seed: int, backend: str = "rust",
     p0 = s.initial_var * np.eye(9)
     bank = KalmanBank(world.states, np.tile(p0, (objects, 1, 1)), s.dt, s.accel_noise_var, s.meas_var,
                       backend=backend)
-    ctrl = RecedingHorizon(world.rig, bank, s.dt, s.horizon, s.execute, time_limit=s.time_limit,
+    ctrl = RecedingHorizon(world.rig, bank, s.dt, s.horizon, s.cycle_execute, time_limit=s.time_limit,
                            mip_rel_gap=s.mip_rel_gap, threads=s.threads or None, backend=backend, solver=s.solver,
                            realtime=s.realtime, tighten=s.tighten, mode=s.mode, policy=s.policy,
                            greedy=s.greedy, neighbourhood=s.neighbourhood_search,
@@ -232,7 +232,7 @@ def run_experiment(scenario: Scenario, out_dir, backend: str = "rust", show_prog
     ``runs/<run>_cycle<K>.mps``."""
     out_dir = Path(out_dir)
     (out_dir / "runs").mkdir(parents=True, exist_ok=True)
-    cycles_total = -(-scenario.steps // scenario.execute)
+    cycles_total = -(-scenario.steps // scenario.cycle_execute)
     for k in export_mps or ():
         if not 0 <= k < cycles_total:
             raise ValueError(f"export_mps: cycle {k} does not exist (the run has cycles 0..{cycles_total - 1})")

@@ -38,6 +38,10 @@ class CycleRecord:
     wall_time: float
 
 
+#: Steps executed per plan in the paper (its e).
+PAPER_EXECUTE = 15
+
+
 def shifted_accels(rig: CameraRig, previous: Plan, executed: int, dt: float):
     """The previous plan's accelerations from step ``executed`` on, extended by braking to
     the full horizon: the natural first guess for the next cycle (m, p, 2)."""
@@ -61,8 +65,9 @@ class RecedingHorizon:
         Step length (must equal the bank's).
     horizon : int
         Planning steps p (paper: 30), step 0 being the current state.
-    execute : int
-        Steps e < p executed per plan (paper: 15).
+    execute : int, optional
+        Steps e < p executed per plan. Default: the paper's 15 in the paper mode, the policy's
+        ``execute`` (5) in the improved mode.
     state : CameraState, optional
         Initial camera state (default: at rest at the mount orientation).
     time_limit, mip_rel_gap, threads, backend, solver
@@ -100,7 +105,7 @@ class RecedingHorizon:
         alone could give this planner on this rig.
     """
 
-    def __init__(self, rig: CameraRig, bank: KalmanBank, dt, horizon: int = 30, execute: int = 15,
+    def __init__(self, rig: CameraRig, bank: KalmanBank, dt, horizon: int = 30, execute: int | None = None,
                  state: CameraState | None = None, time_limit: float = 10.0, mip_rel_gap: float = 1e-4,
                  threads: int | None = None, backend: str = "rust", solver: str = "highs", realtime: bool = False,
                  warm_start: bool | None = None, tighten: bool = True, mode: str = "paper",
@@ -114,14 +119,16 @@ class RecedingHorizon:
         if abs(self.dt - bank.dt) > 1e-12 * self.dt:
             raise ValueError(f"dt: {self.dt} differs from the bank's dt {bank.dt}")
         self.horizon = positive_int("horizon", horizon, minimum=2)
+        if mode not in MODES:
+            raise ValueError(f"mode: must be one of {MODES}, got {mode!r}")
+        self.mode, self.policy = mode, policy
+        if execute is None:
+            execute = PAPER_EXECUTE if mode == "paper" else (policy or ImprovedPolicy()).execute
         self.execute = positive_int("execute", execute)
         if self.execute >= self.horizon:
             raise ValueError(f"execute: must be < horizon ({self.horizon}), got {self.execute}")
         self.state = CameraState.zeros(rig.m) if state is None else state
         rig.check_state(self.state)
-        if mode not in MODES:
-            raise ValueError(f"mode: must be one of {MODES}, got {mode!r}")
-        self.mode, self.policy = mode, policy
         self.realtime = bool(realtime)
         self.warm_start = self.realtime if warm_start is None else bool(warm_start)
         budget = self.execute * self.dt if self.realtime else time_limit

@@ -70,7 +70,15 @@ allowed up to the edge of the view. ``improved`` changes only what the planner a
   radians, sharing its weight by the Gaussian mass in azimuth they stand for: a camera that
   sweeps across the arc in consecutive steps (views overlapping when ``sweep_step`` is under the
   full view) earns the object's whole weight, and covers several times the azimuth a single
-  look does. From every other camera the points lie within a fraction of a view of the mean.
+  look does. From every other camera the points lie within a fraction of a view of the mean;
+* **replanning often** — the improved mode executes ``execute`` steps of each plan (5; the paper
+  15) and then plans again from the updated filters, each cycle within its own e·Δt (0.1 s in
+  real time): the same computing time per second, spent on plans that know about the last
+  sightings and misses three times sooner (an object found is not searched for another 10 steps,
+  a look planned from a stale forecast is redone from a fresh one). At 20 objects (16 seeds,
+  four runs against five) 96.4 % of the object-steps tracked against 95.5 % and all 20 at 54 % of
+  the steps against 49 % (12 of the 16 seeds up); at 40 objects (8 seeds) 82.7 % against 80.4 %;
+  e = 3 and e = 10 did no better than 15 (docs/tracking.md, "Replanning every 5 steps").
 
 Modes change only the planner; the simulated world is the same in every mode.
 """
@@ -138,6 +146,9 @@ class ImprovedPolicy:
     near_measure : {"horizontal", "distance"}
         ... the distance: the largest horizontal one from a camera, or the one to the nearest
         camera.
+    execute : int >= 1
+        Steps executed per planning cycle in the improved mode (SPEC §7's e, the paper's 15 stays
+        the paper mode's ``run.execute``); in real time each cycle's budget is execute · Δt.
     """
 
     late_weight: float = 0.6
@@ -161,6 +172,7 @@ class ImprovedPolicy:
     unobserved_boost: float = 1.0
     near_distance: float = 50.0
     near_measure: str = "horizontal"
+    execute: int = 5
 
     def __post_init__(self):
         if not 0 < self.late_weight <= 1:
@@ -202,6 +214,7 @@ class ImprovedPolicy:
         nonnegative_scalar("near_distance", self.near_distance, "off")
         if self.near_measure not in NEAR_MEASURES:
             raise ValueError(f"near_measure: must be one of {NEAR_MEASURES}, got {self.near_measure!r}")
+        positive_int("execute", self.execute)
 
 
 def executed_weights(lam: np.ndarray, execute: int, late_weight: float, cap: float = np.inf,

@@ -135,6 +135,8 @@ class Scenario:
                 raise ScenarioError(f"{key}: must be {meaning}, got {value!r}")
         if self.execute >= self.horizon:
             raise ScenarioError(f"run.execute: must be < run.horizon ({self.horizon}), got {self.execute}")
+        if self.policy.execute >= self.horizon:
+            raise ScenarioError(f"planner.execute: must be < run.horizon ({self.horizon}), got {self.policy.execute}")
         if self.neighbourhood == "on" and self.solver != "highs":
             raise ScenarioError(f'planner.neighbourhood: "on" needs solver.name = "highs", got {self.solver!r}')
         if self.spawn_vy_max < self.spawn_vy_min:
@@ -154,6 +156,12 @@ class Scenario:
         import tomli_w
 
         return tomli_w.dumps(self.to_dict())
+
+    @property
+    def cycle_execute(self) -> int:
+        """Steps executed per planning cycle in this scenario's mode: ``run.execute`` in the paper
+        mode, ``planner.execute`` in the improved one (whose real-time budget is that many Δt)."""
+        return self.policy.execute if self.mode == "improved" else self.execute
 
     @property
     def neighbourhood_search(self) -> bool | None:
