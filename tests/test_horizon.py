@@ -80,6 +80,10 @@ def test_each_mode_executes_its_own_steps_per_cycle_and_real_time_budget():
     assert Scenario(mode="paper").cycle_execute == 15
     assert Scenario(mode="improved").cycle_execute == 5
     assert Scenario(mode="improved", execute=10, policy=ImprovedPolicy(execute=4)).cycle_execute == 4
+    # a short horizon is fine in the paper mode, which never uses planner.execute
+    assert Scenario(mode="paper", horizon=4, execute=2).cycle_execute == 2
+    with pytest.raises(ValueError, match="planner.execute: must be < run.horizon"):
+        Scenario(mode="improved", horizon=4, execute=2)
     with pytest.raises(ValueError, match="execute: must be >= 1"):
         ImprovedPolicy(execute=0)
     run = simulate(Scenario(mode="improved", steps=12, realtime=True), 3, seed=0)

@@ -62,7 +62,8 @@ def test_the_shipped_file_lists_every_key_the_improved_mode_has():
         ("[planner]\nhit_power = -1.0\n", "planner.hit_power: must be finite and >= 0"),
         ("[planner]\nmax_looks = 2.0\n", "planner.max_looks: expected int"),
         ("[planner]\nexecute = 0\n", "planner.execute: must be >= 1"),
-        ("[run]\nhorizon = 10\nexecute = 5\n[planner]\nexecute = 10\n", "planner.execute: must be < run.horizon"),
+        ("[run]\nhorizon = 10\nexecute = 5\n[planner]\nmode = \"improved\"\nexecute = 10\n",
+         "planner.execute: must be < run.horizon"),
         ("[planner]\nneighbourhood = \"on\"\n[solver]\nname = \"glpk\"\n", "planner.neighbourhood.*highs"),
     ],
 )

@@ -2,7 +2,7 @@
 missed looks miss on, how retries after a miss fare, and planner variants that were tried and
 not shipped (docs/tracking.md, "Misses at the poles").
 
-    python pole_losses.py N SEEDS [--variant due[:F[:L]]|missed[:F]|truth] [--set planner.KEY=VALUE ...]
+    python pole_losses.py N SEEDS [--variant due[:F[:L]]|missed[:F]|truth|least[:X]|leastsig[:X]] [--set planner.KEY=VALUE ...]
 
 e.g. ``python pole_losses.py 20 0,1,2,3,4,5,6,7`` (the defaults: near objects measured by their
 horizontal distance, 50 m) and ``... --set planner.near_measure=distance --set
@@ -22,6 +22,9 @@ Variants (patched here, not package options):
               and position covariance ×F (margins, search, sweeps and weights); F 3 unless given
   truth       a diagnostic: the clairvoyant planner (true future positions) but with the real
               planner's σ-margins from the filters (no search or sweep points)
+  least:X     session 14: search the least uncertain lost objects first (smallest λ_max), not the
+              most uncertain, skipping those above X half views of angular σ (none unless given);
+              leastsig:X the same ranked by angular σ (√λ_max over the distance)
 """
 
 import sys
@@ -85,8 +88,32 @@ elif variant == "missed":
 elif variant == "truth":
     H.clairvoyant_policy = lambda policy: replace(policy or POL.ImprovedPolicy(), search_spread=0.0, sweep_step=0.0)
     s = replace(s, clairvoyant=True)
+elif variant in ("least", "leastsig"):
+    hopeless = params[0] if params else np.inf
+    original_search = POL.search_targets
+
+    def search_in_order(rig, positions, pos_cov, lam, execute, spread, threshold, max_searched, camera_positions=None):
+        # every lost object's points, most uncertain first, then keep max_searched of them in
+        # this variant's order: least uncertain first (λ_max, or leastsig: √λ_max / distance),
+        # none above `hopeless` half views
+        n, p = positions.shape[:2]
+        every = original_search(rig, positions, pos_cov, lam, execute, spread, threshold, n, camera_positions)
+        if every.searched.size == 0 or max_searched == 0:
+            return every
+        ref = POL._middle_executed_step(execute, p)
+        cams = rig.camera_positions(p, camera_positions)
+        dist = np.linalg.norm(positions[None, every.searched, ref] - cams[:, None, ref], axis=-1).min(axis=0)
+        sigma = np.sqrt(lam[every.searched, ref]) / np.maximum(dist, 1e-9)
+        key = sigma if variant == "leastsig" else lam[every.searched, ref]
+        keep = np.argsort(key, kind="stable")[(sigma <= hopeless * 0.5 * rig.fov.min())[np.argsort(key, kind="stable")]]
+        chosen = every.searched[keep[:max_searched]]
+        rows = np.concatenate([np.arange(n), n + np.flatnonzero(np.isin(np.repeat(every.searched, 6), chosen))])
+        share = every.share[rows].copy()
+        share[np.setdiff1d(every.searched, chosen)] = 1.0  # objects not searched after all: their mean only
+        return POL.SearchTargets(every.positions[rows], every.objects[rows], share, chosen)
+    POL.search_targets = search_in_order
 elif variant is not None:
-    sys.exit(f"--variant: one of due, missed, truth, got {variant!r}")
+    sys.exit(f"--variant: one of due, missed, truth, least, leastsig, got {variant!r}")
 
 metrics, steps_share, object_share = [], [], []
 onsets, tracked_steps = np.zeros(len(POLES) - 1), np.zeros(len(POLES) - 1)

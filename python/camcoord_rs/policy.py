@@ -74,11 +74,12 @@ allowed up to the edge of the view. ``improved`` changes only what the planner a
 * **replanning often** — the improved mode executes ``execute`` steps of each plan (5; the paper
   15) and then plans again from the updated filters, each cycle within its own e·Δt (0.1 s in
   real time): the same computing time per second, spent on plans that know about the last
-  sightings and misses three times sooner (an object found is not searched for another 10 steps,
-  a look planned from a stale forecast is redone from a fresh one). At 20 objects (16 seeds,
+  sightings and misses three times sooner (an object found stops being searched for within 5
+  steps, not 15; a look planned from a stale forecast is redone from a fresh one). At 20 objects (16 seeds,
   four runs against five) 96.4 % of the object-steps tracked against 95.5 % and all 20 at 54 % of
   the steps against 49 % (12 of the 16 seeds up); at 40 objects (8 seeds) 82.7 % against 80.4 %;
-  e = 3 and e = 10 did no better than 15 (docs/tracking.md, "Replanning every 5 steps").
+  e = 3 and e = 10 gave nothing measurable (one run each; docs/tracking.md, "Replanning every 5
+  steps").
 
 Modes change only the planner; the simulated world is the same in every mode.
 """

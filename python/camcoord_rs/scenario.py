@@ -135,7 +135,7 @@ class Scenario:
                 raise ScenarioError(f"{key}: must be {meaning}, got {value!r}")
         if self.execute >= self.horizon:
             raise ScenarioError(f"run.execute: must be < run.horizon ({self.horizon}), got {self.execute}")
-        if self.policy.execute >= self.horizon:
+        if self.mode == "improved" and self.policy.execute >= self.horizon:  # the paper mode never uses it
             raise ScenarioError(f"planner.execute: must be < run.horizon ({self.horizon}), got {self.policy.execute}")
         if self.neighbourhood == "on" and self.solver != "highs":
             raise ScenarioError(f'planner.neighbourhood: "on" needs solver.name = "highs", got {self.solver!r}')
