@@ -105,8 +105,9 @@ elif variant in ("least", "leastsig"):
         dist = np.linalg.norm(positions[None, every.searched, ref] - cams[:, None, ref], axis=-1).min(axis=0)
         sigma = np.sqrt(lam[every.searched, ref]) / np.maximum(dist, 1e-9)
         key = sigma if variant == "leastsig" else lam[every.searched, ref]
-        keep = np.argsort(key, kind="stable")[(sigma <= hopeless * 0.5 * rig.fov.min())[np.argsort(key, kind="stable")]]
-        chosen = every.searched[keep[:max_searched]]
+        order = np.argsort(key, kind="stable")
+        order = order[sigma[order] <= hopeless * 0.5 * rig.fov.min()]
+        chosen = every.searched[order[:max_searched]]
         rows = np.concatenate([np.arange(n), n + np.flatnonzero(np.isin(np.repeat(every.searched, 6), chosen))])
         share = every.share[rows].copy()
         share[np.setdiff1d(every.searched, chosen)] = 1.0  # objects not searched after all: their mean only

@@ -18,7 +18,7 @@ import numpy as np
 
 from ._validate import finite_array, positive_int, positive_scalar
 from .rig import CameraRig, CameraState
-from .policy import MODES, ImprovedPolicy, clairvoyant_policy, cycle_inputs, forecast_steps
+from .policy import MODES, ImprovedPolicy, clairvoyant_policy, cycle_inputs, executed_steps, forecast_steps
 from .solve import Plan, braking_plan_accels, plan
 from .tracking import KalmanBank
 
@@ -36,10 +36,6 @@ class CycleRecord:
     gap: float
     solve_time: float
     wall_time: float
-
-
-#: Steps executed per plan in the paper (its e).
-PAPER_EXECUTE = 15
 
 
 def shifted_accels(rig: CameraRig, previous: Plan, executed: int, dt: float):
@@ -122,9 +118,7 @@ class RecedingHorizon:
         if mode not in MODES:
             raise ValueError(f"mode: must be one of {MODES}, got {mode!r}")
         self.mode, self.policy = mode, policy
-        if execute is None:
-            execute = PAPER_EXECUTE if mode == "paper" else (policy or ImprovedPolicy()).execute
-        self.execute = positive_int("execute", execute)
+        self.execute = positive_int("execute", executed_steps(mode, policy) if execute is None else execute)
         if self.execute >= self.horizon:
             raise ValueError(f"execute: must be < horizon ({self.horizon}), got {self.execute}")
         self.state = CameraState.zeros(rig.m) if state is None else state

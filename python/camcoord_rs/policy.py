@@ -461,6 +461,16 @@ def clairvoyant_policy(policy: ImprovedPolicy | None) -> ImprovedPolicy:
                    max_margin_fraction=max(CLAIRVOYANT_MARGIN, pol.max_margin_fraction))
 
 
+#: Steps executed per plan in the paper (its e): the paper mode's, unless a scenario says otherwise.
+PAPER_EXECUTE = 15
+
+
+def executed_steps(mode: str, policy: ImprovedPolicy | None = None, paper: int = PAPER_EXECUTE) -> int:
+    """Steps e executed per plan in ``mode``: ``paper`` in the paper mode (a scenario's
+    ``run.execute``), the policy's ``execute`` in the improved one."""
+    return (policy or ImprovedPolicy()).execute if mode == "improved" else paper
+
+
 def forecast_steps(mode: str, horizon: int, policy: ImprovedPolicy | None = None) -> int:
     """Steps the Kalman forecast must cover for :func:`cycle_inputs`: the horizon, plus the
     improved mode's lookahead."""

@@ -16,7 +16,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from .policy import MODES, ImprovedPolicy
+from .policy import MODES, PAPER_EXECUTE, ImprovedPolicy, executed_steps
 
 SOLVERS = ("highs", "glpk")
 
@@ -91,7 +91,7 @@ class Scenario:
     seeds: tuple[int, ...] = (0,)
     dt: float = 0.02
     horizon: int = 30
-    execute: int = 15
+    execute: int = PAPER_EXECUTE
     cameras: int = 2
     camera_height: float = 100.0
     camera_xz_variance: float = 30.0
@@ -161,7 +161,7 @@ class Scenario:
     def cycle_execute(self) -> int:
         """Steps executed per planning cycle in this scenario's mode: ``run.execute`` in the paper
         mode, ``planner.execute`` in the improved one (whose real-time budget is that many Δt)."""
-        return self.policy.execute if self.mode == "improved" else self.execute
+        return executed_steps(self.mode, self.policy, self.execute)
 
     @property
     def neighbourhood_search(self) -> bool | None:
