@@ -2,7 +2,7 @@
 missed looks miss on, how retries after a miss fare, and planner variants that were tried and
 not shipped (docs/tracking.md, "Misses at the poles").
 
-    python pole_losses.py N SEEDS [--variant due[:F[:L]]|missed[:F]|truth|least[:X]|leastsig[:X]] [--set planner.KEY=VALUE ...]
+    python pole_losses.py N SEEDS [--variant due[:F[:L]]|missed[:F]|truth|least[:X]|leastsig[:X]] [--budget X] [--set planner.KEY=VALUE ...]
 
 e.g. ``python pole_losses.py 20 0,1,2,3,4,5,6,7`` (the defaults: near objects measured by their
 horizontal distance, 50 m) and ``... --set planner.near_measure=distance --set
@@ -25,6 +25,9 @@ Variants (patched here, not package options):
   least:X     session 14: search the least uncertain lost objects first (smallest λ_max), not the
               most uncertain, skipping those above X half views of angular σ (none unless given);
               leastsig:X the same ranked by angular σ (√λ_max over the distance)
+
+--budget X (session 15, a diagnostic): every cycle gets X times its real-time budget (e·Δt) of
+wall time, the world unchanged: what more computing per cycle would give.
 """
 
 import sys
@@ -51,6 +54,18 @@ if "--variant" in args:
     variant, *params = spec.split(":")
     params = [float(x) for x in params]
     del args[i:i + 2]
+budget_factor = 1.0
+if "--budget" in args:
+    i = args.index("--budget")
+    budget_factor = float(args[i + 1])
+    del args[i:i + 2]
+if budget_factor != 1.0:
+    original_init = H.RecedingHorizon.__init__
+
+    def scaled_init(self, *a, **k):
+        original_init(self, *a, **k)
+        self.plan_options["time_limit"] *= budget_factor  # the real-time budget e·Δt (realtime=True)
+    H.RecedingHorizon.__init__ = scaled_init
 n, seeds = int(args[0]), [int(s) for s in args[1].split(",")]
 overrides = [a for a in args[2:] if a != "--set"]
 s = replace(apply_overrides(load_scenario(paper_scenario_path()), overrides), realtime=True, mode="improved",
@@ -178,7 +193,8 @@ for seed in seeds:
     print(f"seed {seed} done", flush=True)
 
 metrics = np.array(metrics)
-print(f"{n} objects, seeds {seeds}, variant {spec}, {' '.join(overrides) or 'defaults'}")
+print(f"{n} objects, seeds {seeds}, variant {spec}, {' '.join(overrides) or 'defaults'}"
+      + (f", budget ×{budget_factor:g}" if budget_factor != 1.0 else ""))
 print(f"median metric {np.median(metrics):.3g} ({int((metrics <= TRACKED).sum())}/{metrics.size} tracked), "
       f"steps all tracked {np.mean(steps_share):.1%} (mean), object-steps tracked {np.mean(object_share):.2%} (mean; "
       + " ".join(f"{x:.3f}" for x in object_share) + ")")
