@@ -115,11 +115,8 @@ elif variant in ("least", "leastsig"):
         every = original_search(rig, positions, pos_cov, lam, execute, spread, threshold, n, camera_positions)
         if every.searched.size == 0 or max_searched == 0:
             return every
-        ref = POL._middle_executed_step(execute, p)
-        cams = rig.camera_positions(p, camera_positions)
-        dist = np.linalg.norm(positions[None, every.searched, ref] - cams[:, None, ref], axis=-1).min(axis=0)
-        sigma = np.sqrt(lam[every.searched, ref]) / np.maximum(dist, 1e-9)
-        key = sigma if variant == "leastsig" else lam[every.searched, ref]
+        sigma = POL._lost_sigma(rig, positions, lam, execute, camera_positions)[every.searched]
+        key = sigma if variant == "leastsig" else lam[every.searched, POL._middle_executed_step(execute, p)]
         order = np.argsort(key, kind="stable")
         order = order[sigma[order] <= hopeless * 0.5 * rig.fov.min()]
         chosen = every.searched[order[:max_searched]]

@@ -350,6 +350,16 @@ def _middle_executed_step(execute: int, p: int) -> int:
     return min(max(execute // 2, 0), p - 1)
 
 
+def _lost_sigma(rig: CameraRig, positions: np.ndarray, lam: np.ndarray, execute: int, camera_positions=None):
+    """(n,) the angular standard deviation (rad) by which :func:`search_targets` judges an object
+    lost: √λ_max over its distance to the nearest camera, at the middle executed step."""
+    p = positions.shape[1]
+    ref = _middle_executed_step(execute, p)
+    cams = rig.camera_positions(p, camera_positions)
+    dist = np.linalg.norm(positions[None, :, ref, :] - cams[:, None, ref, :], axis=-1).min(axis=0)
+    return np.sqrt(np.maximum(lam[:, ref], 0.0)) / np.maximum(dist, 1e-9)
+
+
 def search_targets(rig: CameraRig, positions: np.ndarray, pos_cov: np.ndarray, lam: np.ndarray, execute: int,
                    spread: float, threshold: float, max_searched: int, camera_positions=None) -> SearchTargets:
     """Search points covering the uncertainty regions of the objects a look at the mean would miss.
@@ -371,9 +381,7 @@ def search_targets(rig: CameraRig, positions: np.ndarray, pos_cov: np.ndarray, l
     if n == 0 or spread == 0 or max_searched == 0:
         return SearchTargets.plain(positions)
     ref = _middle_executed_step(execute, p)
-    cams = rig.camera_positions(p, camera_positions)
-    dist = np.linalg.norm(positions[None, :, ref, :] - cams[:, None, ref, :], axis=-1).min(axis=0)
-    sigma = np.sqrt(np.maximum(lam[:, ref], 0.0)) / np.maximum(dist, 1e-9)
+    sigma = _lost_sigma(rig, positions, lam, execute, camera_positions)
     lost = np.flatnonzero(sigma > threshold * 0.5 * rig.fov.min())
     searched = lost[np.argsort(-lam[lost, ref], kind="stable")][:max_searched]
     if searched.size == 0:
