@@ -2,7 +2,7 @@
 missed looks miss on, how retries after a miss fare, and planner variants that were tried and
 not shipped (docs/tracking.md, "Misses at the poles").
 
-    python pole_losses.py N SEEDS [--variant due[:F[:L]]|missed[:F]|truth|least[:X]|leastsig[:X]] [--budget X] [--set planner.KEY=VALUE ...]
+    python pole_losses.py N SEEDS [--variant due[:F[:L]]|missed[:F]|truth|least[:X]|leastsig[:X]|steep[:A]] [--budget X] [--set planner.KEY=VALUE ...]
 
 e.g. ``python pole_losses.py 20 0,1,2,3,4,5,6,7`` (the defaults: near objects measured by their
 horizontal distance, 50 m) and ``... --set planner.near_measure=distance --set
@@ -22,6 +22,8 @@ Variants (patched here, not package options):
               and position covariance ×F (margins, search, sweeps and weights); F 3 unless given
   truth       a diagnostic: the clairvoyant planner (true future positions) but with the real
               planner's σ-margins from the filters (no search or sweep points)
+  steep:A     session 16: every look weighs 1 + A·min(1, (λ_eff/10)²) times more, λ_eff the λ_max
+              (times the near factor) it is weighed by; A 2 unless given
   least:X     session 14: search the least uncertain lost objects first (smallest λ_max), not the
               most uncertain, skipping those above X half views of angular σ (none unless given);
               leastsig:X the same ranked by angular σ (√λ_max over the distance)
@@ -125,8 +127,16 @@ elif variant in ("least", "leastsig"):
         share[np.setdiff1d(every.searched, chosen)] = 1.0  # objects not searched after all: their mean only
         return POL.SearchTargets(every.positions[rows], every.objects[rows], share, chosen)
     POL.search_targets = search_in_order
+elif variant == "steep":
+    factor = params[0] if params else 2.0
+    original_weights = POL.executed_weights
+
+    def steep_weights(lam, execute, late_weight, cap=np.inf, curve="linear", scale=1.0, decay=0.0):
+        w = original_weights(lam, execute, late_weight, cap, curve, scale, decay)
+        return w * (1.0 + factor * np.minimum(1.0, (np.maximum(lam, 0.0) / TRACKED) ** 2))
+    POL.executed_weights = steep_weights
 elif variant is not None:
-    sys.exit(f"--variant: one of due, missed, truth, least, leastsig, got {variant!r}")
+    sys.exit(f"--variant: one of due, missed, truth, least, leastsig, steep, got {variant!r}")
 
 metrics, steps_share, object_share = [], [], []
 onsets, tracked_steps = np.zeros(len(POLES) - 1), np.zeros(len(POLES) - 1)

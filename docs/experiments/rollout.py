@@ -5,10 +5,12 @@ the looks). An instrumented research loop on private API, not part of the packag
 Env: N, STEPS, SEED, MODE (real|clair), CANDS (GRASP seeds), BOOST (top-U boosted), B (factor),
 D (depth), COST (excess|count|steps|capped), TAU0, CAP, RESTARTS, BASE_RESTARTS, OFF=1 (plan()'s
 plan only), JUDGE (model|truth|mixed = truth for tracked objects|lost = truth for lost objects),
-NEG=1 (with negsearch's particle clouds, which also judge clouded objects' sightings), NPS,
+NEG=1 (search on the package's particle beliefs, planner.search_belief = "particles", which then also
+judge the clouded objects' sightings; NEG=0: search_belief = "gaussian", session 9's default), NPS,
 PLAN_BUDGET (s; plan()'s budget per cycle instead of e·Δt, so that plan and rollout share one cycle).
 Prints one JSON line: metric (95th percentile of max λ_max over the window), steps_ok, objok."""
 import copy, json, os, time
+from dataclasses import replace
 import numpy as np
 from camcoord_rs.scenario import load_scenario, paper_scenario_path
 from camcoord_rs.experiment import simulate
@@ -51,12 +53,7 @@ def world_future(world, steps):
 NEG = env("NEG", 0)
 NPS = env("NPS", 200)
 PLAN_BUDGET = env("PLAN_BUDGET", 0.0)
-if NEG:
-    import negsearch
-    negsearch.install()
-    BASE = negsearch.Neg
-else:
-    BASE = H.RecedingHorizon
+BASE = H.RecedingHorizon
 
 
 class Roll(BASE):
@@ -101,7 +98,8 @@ class Roll(BASE):
         self._cloud_pos = {}
         if NEG and not RCLAIR:
             Fk = np.stack([np.linalg.matrix_power(F, kk) for kk in range(T + 1)])
-            for j, (X, w) in self.clouds.items():
+            for j in np.flatnonzero(self.beliefs.active):
+                X, w = self.beliefs.states[j], self.beliefs.weights[j]
                 idx = np.random.default_rng(j).choice(len(w), size=NPS, p=w / w.sum())
                 self._cloud_pos[j] = np.einsum("kab,nb->nka", Fk[:, POS, :], X[idx])  # (NPS, T+1, 3)
         state, pos, weights, opts = self.last_problem
@@ -231,8 +229,9 @@ def _init(self, *a, **k):
     _orig_init(self, *a, **k); WORLD["w"] = self
 W.PaperWorld.__init__ = _init
 
-sc = load_scenario(paper_scenario_path()).override(steps=STEPS, mode="improved", realtime=True,
-                                                   clairvoyant=CLAIR, time_limit=0.3, threads=1)
+sc = load_scenario(paper_scenario_path())
+sc = sc.override(steps=STEPS, mode="improved", realtime=True, clairvoyant=CLAIR, time_limit=0.3, threads=1,
+                 policy=replace(sc.policy, search_belief="particles" if NEG else "gaussian"))
 t0 = time.time()
 run = simulate(sc, N, SEED)
 lam = np.array(run.series["max_lambda_max"])[FIRST:]

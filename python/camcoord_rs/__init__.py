@@ -6,6 +6,7 @@ and solves it with HiGHS, and :class:`RecedingHorizon` executes the first steps 
 """
 
 from . import _core  # the compiled extension is required: a missing build is an ImportError here
+from .belief import LostBeliefs
 from .geometry import in_view, local_angles, unwrap_azimuth
 from .horizon import RecedingHorizon
 from .layout import MilpLayout
@@ -21,6 +22,7 @@ __all__ = [
     "CameraRig",
     "CameraState",
     "KalmanBank",
+    "LostBeliefs",
     "MilpLayout",
     "MilpModel",
     "Plan",

@@ -20,7 +20,8 @@ from ._validate import finite_array, positive_int, positive_scalar
 from .rig import CameraRig, CameraState
 from .policy import MODES, ImprovedPolicy, clairvoyant_policy, cycle_inputs, executed_steps, forecast_steps
 from .solve import Plan, braking_plan_accels, plan
-from .tracking import KalmanBank
+from .belief import LostBeliefs
+from .tracking import KalmanBank, lambda_max
 
 
 @dataclass(frozen=True)
@@ -99,6 +100,16 @@ class RecedingHorizon:
         in the paper mode the looks stay where the paper puts them, on the view's edge, where
         solver tolerances can turn one into a miss. What it tracks is what better estimates
         alone could give this planner on this rig.
+    seed : int
+        Seed of the planner's own random draws: the particle beliefs of lost objects (improved
+        mode with ``policy.search_belief = "particles"``, :mod:`camcoord_rs.belief`).
+
+    Attributes
+    ----------
+    beliefs : LostBeliefs or None
+        The particle beliefs of the objects the filters have lost, which :meth:`predict` and
+        :meth:`update` keep and the improved mode's search plans on; None when not used (paper
+        mode, ``search_belief = "gaussian"``, no search, or the clairvoyant planner).
     """
 
     def __init__(self, rig: CameraRig, bank: KalmanBank, dt, horizon: int = 30, execute: int | None = None,
@@ -106,8 +117,9 @@ class RecedingHorizon:
                  threads: int | None = None, backend: str = "rust", solver: str = "highs", realtime: bool = False,
                  warm_start: bool | None = None, tighten: bool = True, mode: str = "paper",
                  policy: ImprovedPolicy | None = None, greedy: bool = True, neighbourhood: bool | None = False,
-                 pair_gap: int | None = None, truth=None, reach: bool = True):
+                 pair_gap: int | None = None, truth=None, reach: bool = True, seed: int = 0):
         self.rig, self.bank = rig, bank
+        seed = positive_int("seed", seed, minimum=0)
         if truth is not None and not callable(truth):
             raise ValueError(f"truth: must be callable (steps -> (n, steps, 3) positions), got {type(truth).__name__}")
         self.truth = truth
@@ -145,6 +157,12 @@ class RecedingHorizon:
         # much less: a feedback loop that keeps cycles on time.
         self._overrun = 0.0
         self._forecast_lambda: np.ndarray | None = None  # (n, steps) λ_max the latest plan was made with
+        pol = policy or ImprovedPolicy()
+        self.beliefs: LostBeliefs | None = None
+        if (mode == "improved" and truth is None and pol.search_belief == "particles" and pol.search_spread > 0
+                and pol.max_searched > 0):
+            self.beliefs = LostBeliefs(bank.n, bank.transition, bank.process_noise, pol.belief_particles,
+                                       pol.belief_start, pol.belief_miss_weight, seed=seed)
 
     def replan(self) -> Plan:
         """Forecast, weigh (41), solve the MILP; the new plan starts at the current state."""
@@ -159,7 +177,7 @@ class RecedingHorizon:
             pos = finite_array("truth(steps)", self.truth(steps), pos.shape)
             policy = clairvoyant_policy(policy)
         inputs = cycle_inputs(self.mode, self.rig, pos, pos_cov, lam, self.execute, policy, self.bank.backend,
-                              unobserved=self.bank.unobserved)
+                              unobserved=self.bank.unobserved, beliefs=self.beliefs)
         self.last_targets = inputs.pop("targets")
         weights, pos = inputs.pop("weights"), inputs.pop("objects")
         model_options = dict(inputs, **{k: self.plan_options[k] for k in ("tighten", "backend", "pair_gap")})
@@ -218,9 +236,16 @@ class RecedingHorizon:
         return self._forecast_lambda[:, self._k].copy()
 
     def predict(self) -> None:
-        """Advance the filters to the current step (a-priori estimates)."""
+        """Advance the filters (a-priori estimates) and the lost objects' beliefs to the current step."""
         self.bank.predict()
+        if self.beliefs is not None:
+            self.beliefs.predict()
 
     def update(self, mask, z) -> None:
-        """Correct the filters of the objects in view (``mask`` (n,) bool, ``z`` (n, 3))."""
+        """Correct the filters of the objects in view (``mask`` (n,) bool, ``z`` (n, 3)), and tell
+        the lost objects' beliefs where the cameras looked (at :attr:`state`, this step's command)."""
         self.bank.update(mask, z)
+        if self.beliefs is not None:
+            bank = self.bank
+            self.beliefs.update(self.rig, self.state.angles, np.asarray(mask, dtype=bool), bank.means, bank.covs,
+                                lambda_max(bank.position_covs, backend=bank.backend), bank.restarts)

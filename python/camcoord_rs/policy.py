@@ -38,7 +38,12 @@ allowed up to the edge of the view. ``improved`` changes only what the planner a
   the plan sweeps the cameras across the region. At most ``max_searched`` objects (the most
   uncertain) are searched per cycle — two by default since session 10: with the look search on
   reachable sets (``plan``'s ``reach``) the planner reaches these points far more often than the
-  greedy did, and searching for four objects a cycle loses more of the others (docs/tracking.md);
+  greedy did, and searching for four objects a cycle loses more of the others (docs/tracking.md).
+  With ``search_belief = "particles"`` (the default since session 16) the mean and the six points
+  of a searched object are instead the seven cluster means of a particle belief of where it can
+  be (:mod:`camcoord_rs.belief`, kept by the controller), which drops the places the cameras
+  have looked at without finding it: the filter's Gaussian does not, so its search points stay
+  where the cameras already looked in vain;
 * **young objects** — an object no measurement has corrected since it was detected (a spawn, known
   only from where it appeared) weighs ``unobserved_boost`` times more: it is cheap to find while
   young and expensive once lost, which one cycle's weights do not see (at 20 objects most such
@@ -97,6 +102,7 @@ from .tracking import paper_weights
 MODES = ("paper", "improved")
 WEIGHT_CURVES = ("linear", "log")
 NEAR_MEASURES = ("horizontal", "distance")
+SEARCH_BELIEFS = ("particles", "gaussian")
 
 
 @dataclass(frozen=True)
@@ -129,6 +135,14 @@ class ImprovedPolicy:
         at ± search_spread std devs along the principal axes of their position covariance ...
     max_searched : int >= 0
         ... for at most this many objects per cycle, the most uncertain first.
+    search_belief : {"particles", "gaussian"}
+        Where a searched object's mean and search points go: ``"particles"`` the clusters of
+        its particle belief, which knows where the cameras looked and did not find it
+        (:mod:`camcoord_rs.belief`; kept by :class:`~camcoord_rs.horizon.RecedingHorizon`),
+        ``"gaussian"`` its filter's covariance axes only.
+    belief_particles : int >= 10; belief_start : float > 0 (length²); belief_miss_weight : float in [0, 1)
+        Particles per cloud; the λ_max above which an unseen object gets one; the factor on a
+        particle's weight for every step it was in a camera's view while the object was not seen.
     hit_power : float >= 0
         Looks at an object not searched weigh P^hit_power more, P the chance that a look at its
         predicted mean sees it (:func:`hit_probability`); 0 = off.
@@ -166,6 +180,10 @@ class ImprovedPolicy:
     search_spread: float = 1.5
     search_threshold: float = 0.5
     max_searched: int = 2
+    search_belief: str = "particles"
+    belief_particles: int = 1000
+    belief_start: float = 3.0
+    belief_miss_weight: float = 1e-3
     hit_power: float = 0.0
     sweep_step: float = 0.15
     sweep_points: int = 2
@@ -204,6 +222,12 @@ class ImprovedPolicy:
             raise ValueError(f"search_threshold: must be > 0, got {self.search_threshold}")
         if self.max_searched < 0:
             raise ValueError(f"max_searched: must be >= 0, got {self.max_searched}")
+        if self.search_belief not in SEARCH_BELIEFS:
+            raise ValueError(f"search_belief: must be one of {SEARCH_BELIEFS}, got {self.search_belief!r}")
+        positive_int("belief_particles", self.belief_particles, minimum=10)
+        positive_scalar("belief_start", self.belief_start)
+        if not 0 <= self.belief_miss_weight < 1:
+            raise ValueError(f"belief_miss_weight: must lie in [0, 1), got {self.belief_miss_weight}")
         nonnegative_scalar("hit_power", self.hit_power, "off")
         nonnegative_scalar("sweep_step", self.sweep_step, "no sweeps")
         if self.sweep_points < 1:
@@ -403,6 +427,28 @@ def search_targets(rig: CameraRig, positions: np.ndarray, pos_cov: np.ndarray, l
     )
 
 
+def belief_search_targets(targets: SearchTargets, beliefs) -> SearchTargets:
+    """``targets`` (from :func:`search_targets`, no sweep points yet) with every searched object
+    that has a particle cloud in ``beliefs`` (:class:`~camcoord_rs.belief.LostBeliefs`) searched
+    on it: its mean and six search points become the cloud's seven cluster means moved over the
+    horizon, each paying its cluster's share of the object's weight."""
+    if targets.swept.size:
+        raise ValueError("targets: must not have sweep points yet (add them after the belief's search)")
+    n, p = beliefs.n, targets.positions.shape[1]
+    if targets.positions.shape[0] != n + 6 * targets.searched.size:
+        raise ValueError(f"targets: expected {n} objects and six points per searched object, got "
+                         f"{targets.positions.shape[0]} targets")
+    if beliefs.clusters != 7:
+        raise ValueError(f"beliefs: seven clusters replace the mean and six points, got {beliefs.clusters}")
+    positions, share = targets.positions.copy(), targets.share.copy()
+    for slot, j in enumerate(targets.searched):  # at most max_searched objects
+        if not beliefs.active[j]:
+            continue
+        rows = np.concatenate([[j], n + 6 * slot + np.arange(6)])
+        positions[rows], share[rows] = beliefs.search_positions(int(j), p)
+    return SearchTargets(positions, targets.objects, share, targets.searched, targets.swept)
+
+
 def sweep_targets(rig: CameraRig, targets: SearchTargets, lam: np.ndarray, execute: int, step: float, points: int,
                   threshold: float, camera_positions=None) -> SearchTargets:
     """``targets`` plus sweep points for the objects whose azimuth a single look would miss.
@@ -486,7 +532,7 @@ def forecast_steps(mode: str, horizon: int, policy: ImprovedPolicy | None = None
 
 
 def cycle_inputs(mode: str, rig: CameraRig, positions, pos_cov, lam, execute: int,
-                 policy: ImprovedPolicy | None = None, backend: str = "rust", unobserved=None) -> dict:
+                 policy: ImprovedPolicy | None = None, backend: str = "rust", unobserved=None, beliefs=None) -> dict:
     """Keyword arguments for :func:`camcoord_rs.plan`: ``objects`` (the targets: the predicted
     means, plus search and sweep points in the improved mode), ``weights`` and, in the improved mode,
     ``look_margin``, ``max_looks`` and ``look_decay``; and ``targets`` (a :class:`SearchTargets`, not for plan).
@@ -494,6 +540,8 @@ def cycle_inputs(mode: str, rig: CameraRig, positions, pos_cov, lam, execute: in
     ``positions`` (n, q, 3), ``pos_cov`` (n, q, 3, 3) and ``lam`` (n, q) come from a forecast
     over q = :func:`forecast_steps` steps; the plan covers the first p = q − lookahead.
     ``unobserved`` (n,) bool marks the objects not measured since detection (``unobserved_boost``).
+    ``beliefs`` (a :class:`~camcoord_rs.belief.LostBeliefs`, improved mode): searched objects
+    that have a particle cloud are searched on it (:func:`belief_search_targets`).
     """
     if mode not in MODES:
         raise ValueError(f"mode: must be one of {MODES}, got {mode!r}")
@@ -509,6 +557,8 @@ def cycle_inputs(mode: str, rig: CameraRig, positions, pos_cov, lam, execute: in
     n = positions.shape[0]
     targets = search_targets(rig, positions, pos_cov, lam, execute, pol.search_spread, pol.search_threshold,
                              pol.max_searched)
+    if beliefs is not None:
+        targets = belief_search_targets(targets, beliefs)
     targets = sweep_targets(rig, targets, lam, execute, pol.sweep_step, pol.sweep_points, pol.sweep_threshold)
     if pol.near_distance > 0:  # the distance at the look's own step (with a lookahead, λ is later)
         lam_ahead = lam_ahead * near_factor(rig, positions, pol.near_distance, measure=pol.near_measure)

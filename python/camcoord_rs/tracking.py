@@ -49,6 +49,8 @@ class KalmanBank:
     unobserved : (n,) bool array
         Filters not corrected by any measurement since they were started (at construction or
         :meth:`reset`): objects known only from where they were detected.
+    restarts : (n,) int array
+        How often each filter has been restarted by :meth:`reset` (a new object in its place).
     """
 
     def __init__(self, means, covs, dt, accel_noise_var=0.1, meas_var=1e-3, backend="rust"):
@@ -60,6 +62,7 @@ class KalmanBank:
         self.means = np.array(x, dtype=np.float64, copy=True)
         self.covs = _covariances("covs", covs, x.shape[0])
         self.unobserved = np.ones(x.shape[0], dtype=bool)
+        self.restarts = np.zeros(x.shape[0], dtype=np.int64)
 
     @property
     def n(self) -> int:
@@ -138,6 +141,7 @@ class KalmanBank:
         self.means[idx] = finite_array("means", means, (idx.size, 9))
         self.covs[idx] = _covariances("covs", covs, idx.size)
         self.unobserved[idx] = True
+        np.add.at(self.restarts, idx, 1)
 
 
 def lambda_max(mats, backend: str = "rust") -> np.ndarray:
