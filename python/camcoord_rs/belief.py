@@ -31,9 +31,7 @@ import numpy as np
 from ._validate import finite_array, positive_int, positive_scalar
 from .geometry import in_view
 from .rig import CameraRig
-
-#: Rows of the 9-dimensional state that hold the position (x, y, z).
-_POSITION = np.array([0, 3, 6])
+from .tracking import POSITION
 
 
 class LostBeliefs:
@@ -136,7 +134,7 @@ class LostBeliefs:
         idx = np.flatnonzero(self.active)
         if idx.size:
             cam = finite_array("camera_angles", camera_angles, (rig.m, 2))
-            pts = self.states[idx][:, :, _POSITION].reshape(-1, 1, 3)
+            pts = self.states[idx][:, :, POSITION].reshape(-1, 1, 3)
             looked = in_view(rig, np.broadcast_to(cam[:, None, :], (rig.m, 1, 2)), pts)[:, :, 0].any(axis=0)
             w = np.where(looked.reshape(idx.size, self.particles), self.weights[idx] * self.miss_weight,
                          self.weights[idx])
@@ -181,7 +179,7 @@ class LostBeliefs:
         if not self.active[j]:
             raise ValueError(f"j: object {j} has no cloud")
         x, w = self.states[j], self.weights[j]
-        pos_t = np.ascontiguousarray(x[:, _POSITION].T)  # (3, particles): NumPy is slow on length-3 inner axes
+        pos_t = np.ascontiguousarray(x[:, POSITION].T)  # (3, particles): NumPy is slow on length-3 inner axes
         k = self.clusters
         # k-means++ seeding: each further centre drawn by weight times squared distance to the
         # nearest centre so far, so that separate parts of the belief get clusters of their own
@@ -219,5 +217,5 @@ class LostBeliefs:
             powers[0] = np.eye(9)
             for k in range(1, steps):
                 powers[k] = self.transition @ powers[k - 1]
-            self._powers = powers[:, _POSITION, :]
+            self._powers = powers[:, POSITION, :]
         return self._powers[:steps]
