@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import camcoord_rs as cc
-from camcoord_rs import bench
+from camcoord_rs import bench, solve
 from checks import assert_plan_valid
 from scenarios import objects_near, paper_rig, weights_for
 
@@ -55,23 +55,39 @@ def test_restricted_optimum_is_feasible_and_no_better_and_the_trivial_bound_hold
     assert np.all(rows <= model.row_upper + 1e-6) and np.all(rows >= model.row_lower - 1e-6)
 
 
-def test_real_time_plan_searches_neighbourhoods_and_beats_its_start():
+def test_real_time_plan_searches_neighbourhoods_and_beats_its_start(monkeypatch):
+    # Budgets up to SHORT_BUDGET count as real time; the largest one leaves the searches the most
+    # room, so a loaded machine (CI) does not decide what the assertions see.
+    budget = solve.SHORT_BUDGET
     i = bench.make_inputs(2, 20, 30, seed=5)
-    # from the greedy start alone (the look search's plan is rarely beaten in 0.3 s; then it comes
-    # back itself, checked below)
-    greedy_only = cc.plan(i.rig, i.state, i.positions, i.weights, DT, time_limit=0.3, neighbourhood=False,
+    # from the greedy start alone (the look search's plan is rarely beaten in real time)
+    greedy_only = cc.plan(i.rig, i.state, i.positions, i.weights, DT, time_limit=budget, neighbourhood=False,
                           reach=False)
-    searched = cc.plan(i.rig, i.state, i.positions, i.weights, DT, time_limit=0.3, reach=False)
+    searched = cc.plan(i.rig, i.state, i.positions, i.weights, DT, time_limit=budget, reach=False)
     assert searched.status == "neighbourhood" and searched.source == "solver"
     assert_plan_valid(searched, i.rig, i.state, i.positions, DT)
     assert searched.objective >= greedy_only.objective - 1e-9
     assert searched.bound >= searched.objective
     assert 0 <= searched.gap < 1
-    # with the look search's start: still the neighbourhood search, its plan at least as good
+    # With the look search's start, a real-time budget still runs the neighbourhood search from
+    # it. How far that search gets in what the look search leaves of the budget depends on the
+    # machine's load, so the spy gives it a fixed extra second: the assertions are about what it
+    # returns, not about the clock.
+    starts = []
+    search = solve._solve_neighbourhoods
+
+    def with_time(prep, deadline, *args):
+        starts.append((prep.incumbent.source, prep.incumbent.value))
+        return search(prep, deadline + 1.0, *args)
+
+    monkeypatch.setattr(solve, "_solve_neighbourhoods", with_time)
     with_reach = cc.plan(i.rig, i.state, i.positions, i.weights, DT, time_limit=0.3)
+    assert [source for source, _ in starts] == ["warm_start:reach"]
     assert with_reach.status == "neighbourhood"
     assert with_reach.source in ("solver", "warm_start:reach")
-    assert with_reach.objective >= searched.objective - 1e-9
+    assert with_reach.objective >= starts[0][1] - 1e-9
+    assert_plan_valid(with_reach, i.rig, i.state, i.positions, DT)
+    monkeypatch.undo()
     # the whole model for a long budget is still the default
     assert cc.plan(i.rig, i.state, i.positions, i.weights, DT, time_limit=1.5,
                    solver_options={"mip_max_nodes": 1}).status != "neighbourhood"

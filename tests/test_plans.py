@@ -402,16 +402,25 @@ def test_a_dropped_solve_is_stopped_not_left_running(monkeypatch):
     assert made[0].returned and made[0].returned[0] - t0 < 1.0
 
 
-def test_ctrl_c_during_a_long_solve_stops_it_at_once(monkeypatch):
+@pytest.mark.parametrize("to_thread", [False, True], ids=["to_the_process", "to_another_thread"])
+def test_ctrl_c_during_a_long_solve_stops_it_at_once(monkeypatch, to_thread):
     """Ctrl-C while HiGHS runs a 30 s solve: the KeyboardInterrupt reaches the caller within a
     fraction of a second, and the solve is stopped (not left to run its 30 s on a solver thread,
-    which the interpreter would then wait for at exit)."""
+    which the interpreter would then wait for at exit). The kernel may hand the signal to any
+    thread; handed to one other than the main thread, Python raises it only when the main thread
+    runs again, so the plan must not sleep through the whole solve."""
     import os
     import signal
     import threading
 
+    def send():
+        if to_thread:  # to this timer thread itself
+            signal.pthread_kill(threading.get_ident(), signal.SIGINT)
+        else:
+            os.kill(os.getpid(), signal.SIGINT)
+
     # a real SIGINT, 0.3 s into the solve (not into the model building)
-    ctrl_c = threading.Timer(0.3, os.kill, (os.getpid(), signal.SIGINT))
+    ctrl_c = threading.Timer(0.3, send)
 
     class CtrlC(HighsStandIn):
         def run(self):

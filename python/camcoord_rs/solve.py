@@ -247,6 +247,8 @@ def _use_highs_threads(threads: int) -> None:
 
 #: Seconds past its time limit that a HiGHS solve is waited for before the plan goes on without it.
 DEADLINE_GRACE = 0.01
+#: Seconds between the main thread's looks at a running solve, so a Ctrl-C takes effect at once.
+SIGNAL_POLL = 0.05
 
 
 class _SolverThread:
@@ -353,7 +355,11 @@ def _run_by(h, threads: int, deadline: float) -> str | None:
 
     worker.submit(solve)
     try:
-        finished = done.wait(max(deadline - time.perf_counter(), 0.0))
+        finished = done.is_set()
+        # Short waits, not one long one: the kernel may hand a Ctrl-C to any thread (a solver or
+        # timer thread), and Python then raises it only when the main thread runs again.
+        while not finished and (left := deadline - time.perf_counter()) > 0:
+            finished = done.wait(min(left, SIGNAL_POLL))
     except KeyboardInterrupt:
         stop.set()
         done.wait()
