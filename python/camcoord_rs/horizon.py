@@ -18,7 +18,8 @@ import numpy as np
 
 from ._validate import finite_array, positive_int, positive_scalar
 from .rig import CameraRig, CameraState
-from .policy import MODES, ImprovedPolicy, clairvoyant_policy, cycle_inputs, executed_steps, forecast_steps
+from .policy import (MODES, SEARCH_POINTS, ImprovedPolicy, clairvoyant_policy, cycle_inputs, executed_steps,
+                     forecast_steps)
 from .solve import Plan, braking_plan_accels, plan
 from .belief import LostBeliefs
 from .tracking import KalmanBank, lambda_max
@@ -162,7 +163,8 @@ class RecedingHorizon:
         if (mode == "improved" and truth is None and pol.search_belief == "particles" and pol.search_spread > 0
                 and pol.max_searched > 0):
             self.beliefs = LostBeliefs(bank.n, bank.transition, bank.process_noise, pol.belief_particles,
-                                       pol.belief_start, pol.belief_miss_weight, seed=seed)
+                                       pol.belief_start, pol.belief_miss_weight,
+                                       clusters=1 + SEARCH_POINTS, seed=seed)  # the mean and each search point
 
     def replan(self) -> Plan:
         """Forecast, weigh (41), solve the MILP; the new plan starts at the current state."""

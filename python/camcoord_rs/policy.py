@@ -103,6 +103,8 @@ MODES = ("paper", "improved")
 WEIGHT_CURVES = ("linear", "log")
 NEAR_MEASURES = ("horizontal", "distance")
 SEARCH_BELIEFS = ("particles", "gaussian")
+#: Search points per searched object: ± along each of its position covariance's three axes.
+SEARCH_POINTS = 6
 
 
 @dataclass(frozen=True)
@@ -418,11 +420,11 @@ def search_targets(rig: CameraRig, positions: np.ndarray, pos_cov: np.ndarray, l
     # The mean and each point stand for the Gaussian mass around them (density ratio e^{-s²/2}).
     q = np.exp(-0.5 * spread * spread)
     share = np.ones(n)
-    share[searched] = 1.0 / (1.0 + 6.0 * q)
+    share[searched] = 1.0 / (1.0 + SEARCH_POINTS * q)
     return SearchTargets(
         positions=np.concatenate([positions, points], axis=0),
-        objects=np.concatenate([np.arange(n), np.repeat(searched, 6)]),
-        share=np.concatenate([share, np.full(6 * searched.size, q / (1.0 + 6.0 * q))]),
+        objects=np.concatenate([np.arange(n), np.repeat(searched, SEARCH_POINTS)]),
+        share=np.concatenate([share, np.full(SEARCH_POINTS * searched.size, q / (1.0 + SEARCH_POINTS * q))]),
         searched=searched,
     )
 
@@ -435,16 +437,16 @@ def belief_search_targets(targets: SearchTargets, beliefs) -> SearchTargets:
     if targets.swept.size:
         raise ValueError("targets: must not have sweep points yet (add them after the belief's search)")
     n, p = beliefs.n, targets.positions.shape[1]
-    if targets.positions.shape[0] != n + 6 * targets.searched.size:
+    if targets.positions.shape[0] != n + SEARCH_POINTS * targets.searched.size:
         raise ValueError(f"targets: expected {n} objects and six points per searched object, got "
                          f"{targets.positions.shape[0]} targets")
-    if beliefs.clusters != 7:
+    if beliefs.clusters != 1 + SEARCH_POINTS:
         raise ValueError(f"beliefs: seven clusters replace the mean and six points, got {beliefs.clusters}")
     positions, share = targets.positions.copy(), targets.share.copy()
     for slot, j in enumerate(targets.searched):  # at most max_searched objects
         if not beliefs.active[j]:
             continue
-        rows = np.concatenate([[j], n + 6 * slot + np.arange(6)])
+        rows = np.concatenate([[j], n + SEARCH_POINTS * slot + np.arange(SEARCH_POINTS)])
         positions[rows], share[rows] = beliefs.search_positions(int(j), p)
     return SearchTargets(positions, targets.objects, share, targets.searched, targets.swept)
 
