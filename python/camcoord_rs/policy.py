@@ -364,6 +364,13 @@ class SearchTargets:
     searched: np.ndarray
     swept: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
 
+    def not_searched(self, n: int) -> np.ndarray:
+        """(n,) bool: the objects this cycle does not search. (A mask rather than np.setdiff1d,
+        which imports numpy.ma on its first call: 20 ms of the first real-time cycle.)"""
+        mask = np.ones(n, dtype=bool)
+        mask[self.searched] = False
+        return mask
+
     @classmethod
     def plain(cls, positions: np.ndarray) -> "SearchTargets":
         """The objects themselves and nothing searched."""
@@ -478,7 +485,7 @@ def sweep_targets(rig: CameraRig, targets: SearchTargets, lam: np.ndarray, execu
     cam = azimuth_sigma.argmax(axis=0)
     sigma = azimuth_sigma[cam, np.arange(n)]
     swept = np.flatnonzero(sigma > threshold * 0.5 * rig.fov[cam, 1])
-    swept = np.setdiff1d(swept, targets.searched)
+    swept = swept[targets.not_searched(n)[swept]]
     if swept.size == 0:
         return targets
     centre = rig.camera_positions(p, camera_positions)[cam[swept]]  # (W, p, 3)
@@ -573,7 +580,7 @@ def cycle_inputs(mode: str, rig: CameraRig, positions, pos_cov, lam, execute: in
         weights[young] *= pol.unobserved_boost
     if pol.hit_power > 0:
         # a searched object's points carry their own odds (their Gaussian share): only the rest
-        plain = np.setdiff1d(np.arange(n), targets.searched)
+        plain = np.flatnonzero(targets.not_searched(n))
         weights[plain] *= hit_probability(rig, positions[plain], lam[plain]) ** pol.hit_power
     margin = angular_margin(rig, positions, lam, pol.margin_sigmas, pol.max_margin_fraction,
                             min_fraction=pol.min_margin_fraction)
