@@ -7,7 +7,8 @@ import pytest
 import camcoord_rs as cc
 from camcoord_rs.belief import LostBeliefs
 from camcoord_rs.geometry import in_view, local_angles
-from camcoord_rs.policy import ImprovedPolicy, belief_search_targets, cycle_inputs, search_targets
+from camcoord_rs.policy import (ImprovedPolicy, SearchTargets, belief_search_targets, cycle_inputs,
+                                search_targets)
 
 DT = 0.02
 POSITION = [0, 3, 6]
@@ -158,6 +159,24 @@ def test_searched_objects_with_a_cloud_are_searched_on_its_clusters():
     assert not np.allclose(inputs["targets"].positions[rows], targets.positions[rows])
     plain = cycle_inputs("improved", rig, pos, cov, lam, 2, ImprovedPolicy())
     np.testing.assert_array_equal(plain["targets"].positions[rows], targets.positions[rows])
+
+
+def test_belief_search_rejects_targets_and_beliefs_that_do_not_fit():
+    rig = one_camera_above_origin()
+    bank = bank_of([lost_state(), lost_state(-20.0)], 30.0)
+    pos, cov, lam = bank.forecast(6, return_lambda_max=True)
+    targets = search_targets(rig, pos, cov, lam, 2, 1.5, 0.5, 2)
+    assert targets.searched.size == 2
+    beliefs = LostBeliefs(2, bank.transition, bank.process_noise, particles=50, seed=1)
+    short = SearchTargets(targets.positions[:-1], targets.objects[:-1], targets.share[:-1], targets.searched)
+    with pytest.raises(ValueError, match="targets: expected 2 objects and 6 points"):
+        belief_search_targets(short, beliefs)
+    swept = SearchTargets(targets.positions, targets.objects, targets.share, targets.searched, np.array([0]))
+    with pytest.raises(ValueError, match="targets: must not have sweep points"):
+        belief_search_targets(swept, beliefs)
+    three = LostBeliefs(2, bank.transition, bank.process_noise, particles=50, clusters=3, seed=1)
+    with pytest.raises(ValueError, match="beliefs: 7 clusters"):
+        belief_search_targets(targets, three)
 
 
 def test_beliefs_reject_bad_arguments():

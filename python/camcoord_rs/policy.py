@@ -445,10 +445,11 @@ def belief_search_targets(targets: SearchTargets, beliefs) -> SearchTargets:
         raise ValueError("targets: must not have sweep points yet (add them after the belief's search)")
     n, p = beliefs.n, targets.positions.shape[1]
     if targets.positions.shape[0] != n + SEARCH_POINTS * targets.searched.size:
-        raise ValueError(f"targets: expected {n} objects and six points per searched object, got "
+        raise ValueError(f"targets: expected {n} objects and {SEARCH_POINTS} points per searched object, got "
                          f"{targets.positions.shape[0]} targets")
     if beliefs.clusters != 1 + SEARCH_POINTS:
-        raise ValueError(f"beliefs: seven clusters replace the mean and six points, got {beliefs.clusters}")
+        raise ValueError(f"beliefs: {1 + SEARCH_POINTS} clusters replace the mean and {SEARCH_POINTS} points, "
+                         f"got {beliefs.clusters}")
     positions, share = targets.positions.copy(), targets.share.copy()
     for slot, j in enumerate(targets.searched):  # at most max_searched objects
         if not beliefs.active[j]:
