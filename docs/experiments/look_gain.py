@@ -93,10 +93,9 @@ def cycle_inputs(mode, rig, positions, pos_cov, lam, execute, policy=None, backe
     gain = np.log1p(near * lam_no / s) - np.log1p(near * lam_look / s)
     shipped = np.log1p(near * lam / s)
     w = {"gain": gain, "max": np.maximum(gain, shipped), "tracked": np.where(lam <= 10.0, gain, shipped)}[variant]
-    w = np.maximum(w, 0.0)
-    if pol.weight_decay and p > 1:
-        w = w * (1.0 - pol.weight_decay * np.arange(p) / (p - 1))
-    w[:, execute + 1:] *= pol.late_weight
+    # the shipped step decay, late weight and cap on these weights ("linear": taken as they are)
+    w = P.executed_weights(np.maximum(w, 0.0), execute, pol.late_weight, pol.weight_cap, "linear", 1.0,
+                           pol.weight_decay)
     targets = out["targets"]
     out["weights"] = np.maximum(w[targets.objects] * targets.share[:, None], 1e-12)
     return out
