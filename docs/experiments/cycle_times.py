@@ -1,0 +1,38 @@
+"""Session 18: the improved mode's cycle wall times in one real-time run (docs/tracking.md, the full
+study's cycles).
+
+    python cycle_times.py N SEED
+
+e.g. ``python cycle_times.py 60 1``: median, 99th percentile and worst wall time of the planning
+cycles (budget 0.1 s), how many exceed it, and the five slowest with their status and source.
+"""
+
+import sys
+from dataclasses import replace
+
+import numpy as np
+
+from camcoord_rs.experiment import simulate
+from camcoord_rs.horizon import RecedingHorizon
+from camcoord_rs.scenario import load_scenario, paper_scenario_path
+
+n, seed = int(sys.argv[1]), int(sys.argv[2])
+cycles = []
+plain = RecedingHorizon.replan
+
+
+def replan(self):
+    out = plain(self)
+    cycles.append(self.cycles[-1])
+    return out
+
+
+RecedingHorizon.replan = replan
+s = replace(load_scenario(paper_scenario_path()), realtime=True, mode="improved", steps=1000)
+simulate(s, n, seed)
+wall = np.array([c.wall_time for c in cycles])
+print(f"{n} objects, seed {seed}: {wall.size} cycles, median {np.median(wall):.4f} s, 99th percentile "
+      f"{np.percentile(wall, 99):.4f} s, worst {wall.max():.4f} s, {(wall > 0.1).sum()} over 0.1 s")
+for i in np.argsort(-wall)[:5]:
+    c = cycles[i]
+    print(f"  step {c.step}: {c.wall_time:.4f} s, status {c.status}, source {c.source}")
