@@ -174,6 +174,10 @@ def test_belief_search_rejects_targets_and_beliefs_that_do_not_fit():
     swept = SearchTargets(targets.positions, targets.objects, targets.share, targets.searched, np.array([0]))
     with pytest.raises(ValueError, match="targets: must not have sweep points"):
         belief_search_targets(swept, beliefs)
+    np.testing.assert_array_equal(targets.not_searched(3), [False, False, True])
+    for bad in (1, -1):
+        with pytest.raises(ValueError, match="^n: "):
+            targets.not_searched(bad)
     three = LostBeliefs(2, bank.transition, bank.process_noise, particles=50, clusters=3, seed=1)
     with pytest.raises(ValueError, match="beliefs: 7 clusters"):
         belief_search_targets(targets, three)

@@ -367,6 +367,9 @@ class SearchTargets:
     def not_searched(self, n: int) -> np.ndarray:
         """(n,) bool: the objects this cycle does not search. (A mask rather than np.setdiff1d,
         which imports numpy.ma on its first call: 20 ms of the first real-time cycle.)"""
+        n = positive_int("n", n, minimum=0)
+        if self.searched.size and self.searched.max() >= n:
+            raise ValueError(f"n: the targets search object {self.searched.max()}, so n must exceed it, got {n}")
         mask = np.ones(n, dtype=bool)
         mask[self.searched] = False
         return mask
