@@ -114,6 +114,54 @@ def test_the_look_search_runs_unless_told_not_to(monkeypatch):
         Scenario(reach="on")
 
 
+def test_a_work_limit_makes_real_time_runs_reproducible_without_the_solver(monkeypatch):
+    """solver.work_limit: every cycle's look search runs that many rounds in each of
+    WORK_SEARCHES searches, no deadline, and no solver runs; so two runs are the same step for
+    step (a real-time run without it stops its search by the clock), and every plan is valid."""
+    from camcoord_rs import solve
+
+    searches = []
+    real = solve.reach_accels
+
+    def recording(*args, **kwargs):
+        searches.append({k: kwargs[k] for k in ("max_seconds", "max_rounds", "threads")})
+        return real(*args, **kwargs)
+
+    def no_solver(*args, **kwargs):
+        raise AssertionError("a work-limited cycle ran the solver")
+
+    monkeypatch.setattr(solve, "reach_accels", recording)
+    monkeypatch.setattr(solve, "solve_model", no_solver)
+    sc = Scenario(mode="improved", realtime=True, steps=40, work_limit=12)
+    runs = [simulate(sc, 8, seed=2) for _ in range(2)]
+    np.testing.assert_array_equal(runs[0].trajectory["camera_angles"], runs[1].trajectory["camera_angles"])
+    assert runs[0].series["max_lambda_max"] == runs[1].series["max_lambda_max"]
+    assert {c.status for c in runs[0].cycles} == {"fallback:skipped: work limit"}
+    assert searches and all(s == dict(max_seconds=np.inf, max_rounds=12, threads=solve.WORK_SEARCHES)
+                            for s in searches)
+    with pytest.raises(ValueError, match="solver.work_limit: must be >= 0"):
+        Scenario(work_limit=-1)
+
+
+def test_every_work_limited_cycle_plan_is_valid():
+    sc = Scenario(steps=30)
+    world = PaperWorld(sc, 5, seed=4)
+    bank = cc.KalmanBank(world.states, np.tile(np.eye(9), (5, 1, 1)), sc.dt)
+    ctrl = cc.RecedingHorizon(world.rig, bank, sc.dt, mode="improved", realtime=True, work_limit=5)
+    for _ in range(sc.steps):
+        if ctrl.replan_due:
+            start = ctrl.state
+            assert_plan_valid(ctrl.replan(), world.rig, start, ctrl.last_problem[1], sc.dt)
+        command = ctrl.next_command()
+        world.step()
+        ctrl.predict()
+        _, seen, z = world.observe(command.angles)
+        ctrl.update(seen, z)
+    assert len(ctrl.cycles) == 6
+    with pytest.raises(ValueError, match="work_limit: must be >= 0"):
+        cc.RecedingHorizon(world.rig, bank, sc.dt, work_limit=-2)
+
+
 def test_metrics_match_hand_computed_values():
     true = np.array([[0.0, 0.0, 0.0], [3.0, 4.0, 0.0]])
     est = np.array([[1.0, 0.0, 0.0], [3.0, 4.0, 2.0]])

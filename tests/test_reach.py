@@ -10,6 +10,7 @@ import pytest
 import camcoord_rs as cc
 from camcoord_rs import _core
 from camcoord_rs._numpy import reach as np_reach
+from camcoord_rs._numpy.reach import NO_ROUND_LIMIT
 from camcoord_rs.milp import look_half_views
 from camcoord_rs.solve import _candidate, _plan_valuer, _value_of_seen, reach_accels
 from checks import assert_plan_valid, axis_window_lp, kinematically_feasible
@@ -91,7 +92,7 @@ def test_search_plans_are_valid_make_their_looks_and_reach_the_optimum(seed):
     half = look_half_views(rig.fov, DEFAULT_FOV_MARGIN, None, lay.m, lay.n, lay.p)
     allowed = model.col_upper[lay.b_all] > 0
     accels, value, rounds = _core.reach_plan(model.angles, allowed, half, w, model.look_costs, rig.bounds,
-                                             state.stacked(), DT, 3, math.inf, 300, 50, 1, 0.0)
+                                             state.stacked(), DT, 3, math.inf, 300, NO_ROUND_LIMIT, 50, 1, 0.0)
     assert rounds >= 300
     cand, made = _looks_value(model, rig, w, accels, state, DEFAULT_FOV_MARGIN)
     assert made >= value - 1e-9
@@ -185,13 +186,15 @@ SHAPES = [(1, 1, 2), (2, 5, 17), (3, 4, 7), (1, 0, 5), (4, 3, 2), (2, 1, 1), (2,
 
 @pytest.mark.parametrize("m,n,p", SHAPES)
 @pytest.mark.parametrize("looks", [(1, 1.0), (2, 0.5)])
-def test_search_agrees_with_its_numpy_twin(m, n, p, looks):
-    """With a round limit the two backends make the same decisions: the same plan, bit for bit
-    (parity checked to 1e-12)."""
+@pytest.mark.parametrize("limit", [dict(max_stale=12), dict(max_stale=10**9, max_rounds=7, threshold=0.2)])
+def test_search_agrees_with_its_numpy_twin(m, n, p, looks, limit):
+    """With a limit on rounds (in a row without improvement, or in all, where the accepting
+    threshold falls over the rounds) instead of a deadline the two backends make the same
+    decisions: the same plan, bit for bit (parity checked to 1e-12)."""
     rig, state, obj, w, model = _search_inputs(m, n, p, m + n + p, *looks)
     lm = np.full((m, n, p), 0.005)
     for margin in (None, lm):
-        plans = [reach_accels(model, rig, state, w, DT, 1e-6, margin, seed=5, max_seconds=math.inf, max_stale=12,
+        plans = [reach_accels(model, rig, state, w, DT, 1e-6, margin, seed=5, max_seconds=math.inf, **limit,
                               restart_after=4, threads=2, backend=b) for b in ("rust", "numpy")]
         assert plans[0] is not None
         close(plans[0], plans[1])
@@ -202,9 +205,10 @@ def test_search_rejects_bad_arguments():
     lay = model.layout
     half = look_half_views(rig.fov, 1e-6, None, lay.m, lay.n, lay.p)
     allowed = model.col_upper[lay.b_all] > 0
-    args = [model.angles, allowed, half, w, model.look_costs, rig.bounds, state.stacked(), DT, 0, 1.0, 10, 5, 1, 0.0]
+    args = [model.angles, allowed, half, w, model.look_costs, rig.bounds, state.stacked(), DT, 0, 1.0, 10, NO_ROUND_LIMIT, 5, 1,
+            0.0]
     for at, bad, word in ((4, np.zeros((3, 0)), "costs"), (3, w[:, :2], "weights"), (9, -1.0, "max_seconds"),
-                          (13, 1.5, "threshold"), (7, 0.0, "dt")):
+                          (14, 1.5, "threshold"), (7, 0.0, "dt")):
         wrong = list(args)
         wrong[at] = bad
         with pytest.raises(ValueError, match=word):
@@ -223,3 +227,18 @@ def test_search_rejects_bad_arguments():
     wrong[3] = nan
     with pytest.raises(ValueError, match="finite"):
         _core.reach_plan(*wrong)
+
+
+def test_plan_with_a_work_limit_returns_the_same_valid_plan_every_time():
+    """plan(work_limit=R): a fixed amount of search, no solver, so the same plan however long it
+    takes; more rounds never earn less than none (the search keeps its best)."""
+    rig, state, obj, w, _ = _search_inputs(2, 12, 30, 7)
+    plans = [cc.plan(rig, state, obj, w, DT, time_limit=1e-3, work_limit=25) for _ in range(2)]
+    np.testing.assert_array_equal(plans[0].accels, plans[1].accels)
+    assert plans[0].status == "fallback:skipped: work limit" and plans[0].source.startswith("warm_start:")
+    assert_plan_valid(plans[0], rig, state, obj, DT)
+    assert plans[0].objective >= cc.plan(rig, state, obj, w, DT, work_limit=0).objective - 1e-9
+    with pytest.raises(ValueError, match="neighbourhood: a work limit runs no solver"):
+        cc.plan(rig, state, obj, w, DT, work_limit=5, neighbourhood=True)
+    with pytest.raises(ValueError, match="work_limit: must be an integer"):
+        cc.plan(rig, state, obj, w, DT, work_limit=2.5)

@@ -30,7 +30,7 @@ def _scenario_from_args(args):
     if args.seed is not None:
         overrides.append(f"run.seeds={list(args.seed)}")
     for flag, key in (("steps", "run.steps"), ("time_limit", "solver.time_limit"), ("mip_rel_gap", "solver.mip_rel_gap"),
-                      ("threads", "solver.threads")):
+                      ("threads", "solver.threads"), ("work_limit", "solver.work_limit")):
         if getattr(args, flag) is not None:
             overrides.append(f"{key}={getattr(args, flag)}")
     if args.solver:
@@ -50,7 +50,8 @@ def _experiment(args) -> int:
     if not args.quiet:
         print(f"scenario: {args.scenario or paper_scenario_path()}  objects={list(scenario.objects)} "
               f"seeds={list(scenario.seeds)} steps={scenario.steps} solver={scenario.solver} "
-              f"time_limit={scenario.time_limit}s  ->  {out}", file=sys.stderr)
+              + (f"work_limit={scenario.work_limit} rounds" if scenario.work_limit else f"time_limit={scenario.time_limit}s")
+              + f"  ->  {out}", file=sys.stderr)
     doc = run_experiment(scenario, out, backend=args.backend, show_progress=not args.quiet,
                          figures=not args.no_figures, snapshot_step=args.snapshot_step, animate=args.animate,
                          export_mps=args.export_mps)
@@ -148,6 +149,9 @@ def build_parser() -> argparse.ArgumentParser:
     ex.add_argument("--time-limit", type=float, help="solver time limit per cycle in s (solver.time_limit)")
     ex.add_argument("--mip-rel-gap", type=float, help="relative gap at which the solver stops (solver.mip_rel_gap)")
     ex.add_argument("--threads", type=int, help="solver threads, 0 = the solver's choice (solver.threads)")
+    ex.add_argument("--work-limit", type=int, metavar="ROUNDS",
+                    help="bound each cycle by work, not wall time: ROUNDS look-search rounds per search and no "
+                         "solver, reproducible on any machine (solver.work_limit; 0 = by time)")
     ex.add_argument("--solver", choices=SOLVERS, help="MILP solver (solver.name)")
     ex.add_argument("--mode", choices=MODES, help="observation policy (planner.mode)")
     ex.add_argument("--realtime", action="store_true",

@@ -101,6 +101,12 @@ class RecedingHorizon:
         in the paper mode the looks stay where the paper puts them, on the view's edge, where
         solver tolerances can turn one into a miss. What it tracks is what better estimates
         alone could give this planner on this rig.
+    work_limit : int, optional
+        Bound every cycle by work instead of wall time (see :func:`plan`): the look search runs
+        this many rounds per search and no solver runs, so a run gives the same result on any
+        machine and under any load (a real-time run does not: how far the search gets within
+        the budget depends on both). With ``realtime`` the cycles still warm-start from the
+        previous plan; ``time_limit`` and the real-time budget are not used.
     seed : int
         Seed of the planner's own random draws: the particle beliefs of lost objects (improved
         mode with ``policy.search_belief = "particles"``, :mod:`camcoord_rs.belief`).
@@ -118,7 +124,8 @@ class RecedingHorizon:
                  threads: int | None = None, backend: str = "rust", solver: str = "highs", realtime: bool = False,
                  warm_start: bool | None = None, tighten: bool = True, mode: str = "paper",
                  policy: ImprovedPolicy | None = None, greedy: bool = True, neighbourhood: bool | None = False,
-                 pair_gap: int | None = None, truth=None, reach: bool = True, seed: int = 0):
+                 pair_gap: int | None = None, truth=None, reach: bool = True, seed: int = 0,
+                 work_limit: int | None = None):
         self.rig, self.bank = rig, bank
         seed = positive_int("seed", seed, minimum=0)
         if truth is not None and not callable(truth):
@@ -141,9 +148,11 @@ class RecedingHorizon:
         budget = self.execute * self.dt if self.realtime else time_limit
         if pair_gap is not None:  # checked here, not at the first cycle
             pair_gap = positive_int("pair_gap", pair_gap, minimum=0)
+        if work_limit is not None:
+            work_limit = positive_int("work_limit", work_limit, minimum=0)
         self.plan_options = dict(time_limit=budget, mip_rel_gap=mip_rel_gap, threads=threads, backend=backend,
                                  solver=solver, tighten=tighten, greedy=greedy, neighbourhood=neighbourhood,
-                                 pair_gap=pair_gap, reach=bool(reach))
+                                 pair_gap=pair_gap, reach=bool(reach), work_limit=work_limit)
         self.current_plan: Plan | None = None
         #: (state, positions, weights, model options) the latest plan was made from, e.g. to
         #: export its model with build_milp(rig, state, positions, weights, dt, **options)
@@ -189,10 +198,10 @@ class RecedingHorizon:
             starts = {"previous": shifted_accels(self.rig, self.current_plan, self._k, self.dt)}
         options = dict(self.plan_options)
         budget = options["time_limit"]
-        if self.realtime:  # the forecast and weights above come out of the same budget
+        if self.realtime and options["work_limit"] is None:  # the forecast and weights come out of the budget
             options["time_limit"] = max(budget - (time.perf_counter() - t0) - self._overrun, 1e-3)
         new = plan(self.rig, self.state, pos, weights, self.dt, warm_starts=starts, **inputs, **options)
-        if self.realtime:
+        if self.realtime and options["work_limit"] is None:
             over = (time.perf_counter() - t0) - budget
             self._overrun = min(max(self._overrun + 0.5 * over, 0.0), 0.5 * budget)
         self.current_plan, self._k = new, 0

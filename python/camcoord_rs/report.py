@@ -189,7 +189,10 @@ def write_report(runs: dict[str, Path], out: Path, figure_dir: Path | None = Non
         starts = [name for name, on in (("greedy", pl.get("greedy", True)), ("look-search", pl.get("reach", False))) if on]
         start = (f"{' and '.join(starts)} start and fallback" if starts
                  else "no greedy or look-search start (hold/brake when the solver has nothing)")
-        parts += [f"- **{label}**: solver `{sc['solver']['name']}`, time limit {sc['solver']['time_limit']} s, "
+        work = sc["solver"].get("work_limit", 0)  # runs made before solver.work_limit existed were timed
+        budget = (f"work limit {work} look-search rounds per search, no solver" if work
+                  else f"solver `{sc['solver']['name']}`, time limit {sc['solver']['time_limit']} s")
+        parts += [f"- **{label}**: {budget}, "
                   f"threads {sc['solver']['threads'] or 'solver default'}, mode `{pl['mode']}`, {model}, {start}, "
                   f"{sc['run']['steps']} steps, seeds {sc['run']['seeds']}, objects {sc['run']['objects']}."]
     parts += [

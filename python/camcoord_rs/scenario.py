@@ -73,6 +73,7 @@ _SCHEMA: dict[str, tuple[str, type, Any, str]] = {
     "solver.time_limit": ("time_limit", float, _positive, "> 0 (seconds per planning cycle)"),
     "solver.mip_rel_gap": ("mip_rel_gap", float, lambda v: 0 <= v < 1, "in [0, 1)"),
     "solver.threads": ("threads", int, _non_negative, ">= 0 (0 = the solver's choice)"),
+    "solver.work_limit": ("work_limit", int, _non_negative, ">= 0 (0 = bound cycles by wall time)"),
 }
 # The improved mode's keys are ImprovedPolicy's fields, under [planner]: it declares them, holds
 # their defaults and checks their values (its errors are re-keyed to planner.KEY).
@@ -121,6 +122,7 @@ class Scenario:
     time_limit: float = 10.0
     mip_rel_gap: float = 1e-4
     threads: int = 0
+    work_limit: int = 0
 
     def __post_init__(self):
         if not isinstance(self.policy, ImprovedPolicy):

@@ -21,7 +21,7 @@ import numpy as np
 from . import _core
 from ._numpy import greedy as _np_greedy
 from ._numpy import reach as _np_reach
-from ._validate import backend_name, positive_scalar
+from ._validate import backend_name, positive_int, positive_scalar
 from .geometry import in_view_of_angles
 from .milp import DEFAULT_FOV_MARGIN, MilpModel, best_looks, build_milp, look_costs, look_half_views
 from .rig import CameraRig, CameraState
@@ -531,6 +531,15 @@ GREEDY_TIME_SHARE = 0.25
 GREEDY_TIME_SHARE_WITH_REACH = 0.02
 
 
+#: With a work limit (:func:`plan`'s ``work_limit``) instead of a deadline: the look search runs
+#: this many independent searches whatever the machine's cores (so the plan does not depend on
+#: them) ...
+WORK_SEARCHES = 2
+#: ... and the greedy this many randomised passes (about what fits into its share of a 0.1 s
+#: real-time cycle at 20 objects, ~0.06 ms each).
+WORK_GREEDY_RESTARTS = 30
+
+
 def _look_views(model: MilpModel, rig: CameraRig, fov_margin: float, look_margin, backend: str):
     """What the greedy and the look search plan looks from besides the model's angles: which
     looks are allowed at all (the model's b upper bounds, (m, n, p)) and the half widths of the
@@ -574,21 +583,23 @@ REACH_THRESHOLD = 0.0
 def reach_accels(model: MilpModel, rig: CameraRig, state: CameraState, weights, dt: float, fov_margin: float,
                  look_margin=None, seed: int = 0, max_seconds: float = 0.1, max_stale: int = REACH_MAX_STALE,
                  restart_after: int = REACH_RESTART_AFTER, threads: int = 0, threshold: float = REACH_THRESHOLD,
-                 backend: str = "rust") -> np.ndarray | None:
+                 backend: str = "rust", max_rounds: int | None = None) -> np.ndarray | None:
     """Accelerations (m, p, 2) of the best set of looks found by a local search that decides
     exactly, on reachable sets, which looks each camera can still add (``reach.rs``): a greedy
     insertion, then rounds of ruin and recreate (remove some looks, insert greedily again, keep
     what earns at least as much), starting afresh after ``restart_after`` rounds without
     improvement, in ``threads`` independent searches (0: one per core), until ``max_seconds``
-    have passed or ``max_stale`` rounds in a row found nothing better. The looks keep objects
-    within the same shrunk views as the model's and earn what its objective pays for them.
-    None when no trajectory stays inside the bounds. With a round limit only (``max_seconds``
-    inf) the result is reproducible, and the NumPy backend returns the same plan."""
+    have passed, ``max_stale`` rounds in a row found nothing better or each search has run
+    ``max_rounds`` rounds. The looks keep objects within the same shrunk views as the model's
+    and earn what its objective pays for them. None when no trajectory stays inside the bounds.
+    With round limits only (``max_seconds`` inf) the result is reproducible, and the NumPy
+    backend returns the same plan."""
     allowed, half = _look_views(model, rig, fov_margin, look_margin, backend)
     if int(threads) == 0 and backend != "rust":
         threads = os.cpu_count() or 1
+    rounds = _np_reach.NO_ROUND_LIMIT if max_rounds is None else positive_int("max_rounds", max_rounds, minimum=0)
     args = (model.angles, allowed, half, np.asarray(weights, dtype=np.float64), model.look_costs, rig.bounds,
-            state.stacked(), float(dt), int(seed), float(max_seconds), int(max_stale), int(restart_after),
+            state.stacked(), float(dt), int(seed), float(max_seconds), int(max_stale), rounds, int(restart_after),
             int(threads), float(threshold))
     out = _core.reach_plan(*args) if backend == "rust" else _np_reach.reach_best(*args)
     return None if out is None else out[0]
@@ -596,7 +607,7 @@ def reach_accels(model: MilpModel, rig: CameraRig, state: CameraState, weights, 
 
 def _prepare(rig, state, objects, weights, dt, time_limit, mip_rel_gap, solver, backend, camera_positions,
              fov_margin, tighten=True, warm_starts=None, look_margin=None, max_looks=1, greedy=True,
-             pair_gap=None, look_decay=1.0, reach=True) -> _Prepared:
+             pair_gap=None, look_decay=1.0, reach=True, work_limit=None) -> _Prepared:
     backend_name(backend)
     positive_scalar("time_limit", time_limit)
     if solver not in SOLVERS:
@@ -616,13 +627,21 @@ def _prepare(rig, state, objects, weights, dt, time_limit, mip_rel_gap, solver, 
     best = _candidate(rig, state, braking_plan_accels(rig, state, lay.p, dt), dt, model, value, "fallback")
     starts = [(f"warm_start:{name}", accels) for name, accels in (warm_starts or {}).items()]
     greedy_share = GREEDY_TIME_SHARE_WITH_REACH if reach else GREEDY_TIME_SHARE
+    if work_limit is None:
+        greedy_work = dict(max_seconds=greedy_share * time_limit)
+    else:
+        greedy_work = dict(restarts=WORK_GREEDY_RESTARTS)
     if greedy and lay.n:
         starts.append(("warm_start:greedy", greedy_accels(model, rig, state, weights, dt, fov_margin, look_margin,
-                                                          backend=backend, max_seconds=greedy_share * time_limit)))
+                                                          backend=backend, **greedy_work)))
     if reach and lay.n:
-        # its share counts from the start of the call, so a slow model build eats into it
+        if work_limit is None:
+            # its share counts from the start of the call, so a slow model build eats into it
+            reach_work = dict(max_seconds=max(REACH_TIME_SHARE * time_limit - (time.perf_counter() - started), 0.0))
+        else:
+            reach_work = dict(max_seconds=np.inf, max_rounds=work_limit, threads=WORK_SEARCHES)
         accels = reach_accels(model, rig, state, weights, dt, fov_margin, look_margin, backend=backend,
-                              max_seconds=max(REACH_TIME_SHARE * time_limit - (time.perf_counter() - started), 0.0))
+                              **reach_work)
         if accels is not None:
             starts.append(("warm_start:reach", accels))
     for name, accels in starts:
@@ -775,6 +794,7 @@ def plan(
     pair_gap: int | None = None,
     look_decay: float = 1.0,
     reach: bool = True,
+    work_limit: int | None = None,
 ) -> Plan:
     """Plan every camera's pan/tilt trajectory for one cycle (SPEC §5).
 
@@ -826,6 +846,14 @@ def plan(
     pair_gap : int, optional
         Add the valid inequalities excluding pairs of looks one camera cannot both make, for
         looks at most this many steps apart (see :func:`build_milp`); changes no optimum.
+    work_limit : int, optional
+        Bound the call by work instead of wall time: the look search (``reach``) runs this many
+        rounds in each of :data:`WORK_SEARCHES` searches, the greedy
+        :data:`WORK_GREEDY_RESTARTS` randomised passes, and no solver runs (``time_limit`` is
+        not used; status ``"fallback:skipped: work limit"``). The same inputs then give the
+        same plan on any machine and under any load, which is what studies comparing planners
+        need. Within a 0.1 s real-time cycle the solver hardly ever gets time after the search
+        anyway (docs/tracking.md); about 80 rounds take that long at 20 objects on 2 cores.
 
     Returns
     -------
@@ -843,10 +871,18 @@ def plan(
     t0 = time.perf_counter()
     if neighbourhood and solver != "highs":
         raise ValueError(f"neighbourhood: the neighbourhood search needs solver='highs', got solver={solver!r}")
+    if work_limit is not None:
+        work_limit = positive_int("work_limit", work_limit, minimum=0)
+        if neighbourhood:
+            raise ValueError("neighbourhood: a work limit runs no solver, so no neighbourhood search either; "
+                             "pass work_limit=None or neighbourhood=None")
     prep = _prepare(rig, state, objects, weights, dt, time_limit, mip_rel_gap, solver, backend, camera_positions,
-                    fov_margin, tighten, warm_starts, look_margin, max_looks, greedy, pair_gap, look_decay, reach)
+                    fov_margin, tighten, warm_starts, look_margin, max_looks, greedy, pair_gap, look_decay, reach,
+                    work_limit)
     left = time_limit - (time.perf_counter() - t0) - FINISH_RESERVE
-    if left <= 1e-3:
+    if work_limit is not None:
+        result = SolverResult("skipped: work limit", None, np.nan, np.nan, np.inf, 0.0)
+    elif left <= 1e-3:
         result = SolverResult("skipped: no time left after preprocessing", None, np.nan, np.nan, np.inf, 0.0)
     else:
         options = dict(solver_options or {})

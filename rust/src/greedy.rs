@@ -422,11 +422,11 @@ pub fn greedy_plan(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     /// One camera at rest at angle 0, objects standing still at fixed (phi, theta); views ±0.1.
-    fn input<'a>(
+    pub(crate) fn input<'a>(
         angles: &'a [f64],
         allowed: &'a [bool],
         half: &'a [f64],
@@ -453,7 +453,7 @@ mod tests {
         }
     }
 
-    fn fixture(
+    pub(crate) fn fixture(
         objects: &[(f64, f64)],
         p: usize,
     ) -> (Vec<f64>, Vec<bool>, Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>) {

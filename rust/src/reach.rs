@@ -808,6 +808,10 @@ pub struct ReachOptions {
     pub max_seconds: f64,
     /// stop after this many ruin-and-recreate rounds in a row without a better look set
     pub max_stale: usize,
+    /// stop after this many ruin-and-recreate rounds in all (per search): with `max_seconds`
+    /// infinite, a bound on work rather than wall time, so the result does not depend on the
+    /// machine or its load
+    pub max_rounds: usize,
     /// independent searches run side by side (from different seeds; the best is kept)
     pub threads: usize,
     /// start afresh (a randomised greedy insertion) after this many rounds in a row without
@@ -902,6 +906,7 @@ fn search(
         let elapsed = started.elapsed().as_secs_f64();
         if elapsed + longest_round + finish >= opt.max_seconds
             || stale >= opt.max_stale
+            || rounds >= opt.max_rounds
             || n == 0
             || p < 2
         {
@@ -932,11 +937,15 @@ fn search(
         }
         let alpha = 0.3 * uniform(&mut rng);
         ls.recreate(&mut rng, alpha, &mut cands);
-        let share = if opt.max_seconds.is_finite() && opt.max_seconds > 0.0 {
-            opt.threshold * (1.0 - elapsed / opt.max_seconds).max(0.0)
+        // the share falls over the time limit, or else over the round limit
+        let progress = if opt.max_seconds.is_finite() && opt.max_seconds > 0.0 {
+            Some(elapsed / opt.max_seconds)
+        } else if opt.max_rounds < usize::MAX {
+            Some(rounds as f64 / opt.max_rounds as f64)
         } else {
-            0.0
+            None
         };
+        let share = progress.map_or(0.0, |q| opt.threshold * (1.0 - q).max(0.0));
         longest_round = longest_round.max(started.elapsed().as_secs_f64() - elapsed);
         if ls.value >= current.0 - share * best.0 - 1e-9 {
             current = (ls.value, ls.looks.clone());
@@ -957,6 +966,40 @@ fn search(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_round_limit_bounds_the_work_and_makes_the_result_reproducible() {
+        // many objects spread over the view: every search has more to try than 9 rounds
+        let p = 20;
+        let objects: Vec<(f64, f64)> = (0..8)
+            .map(|j| (0.4 * (j as f64 - 3.5), 0.1 * (j % 3) as f64))
+            .collect();
+        let (a, al, h, w, b, ini) = crate::greedy::tests::fixture(&objects, p);
+        let g = crate::greedy::tests::input(&a, &al, &h, &w, &b, &ini, objects.len(), p);
+        let costs = vec![0.0; objects.len()];
+        let input = ReachInput {
+            looks: g.looks,
+            costs: &costs,
+            looks_paid: 1,
+        };
+        let opt = ReachOptions {
+            seed: 3,
+            max_seconds: f64::INFINITY,
+            max_stale: usize::MAX,
+            max_rounds: 9,
+            threads: 2,
+            restart_after: 4,
+            threshold: 0.1,
+        };
+        let first = reach_best(&input, &opt).expect("feasible");
+        let again = reach_best(&input, &opt).expect("feasible");
+        assert_eq!(first.rounds, 18, "9 rounds in each of 2 searches");
+        assert_eq!(first.accels, again.accels);
+        assert_eq!(first.value, again.value);
+        let longer = reach_best(&input, &ReachOptions { max_rounds: 40, ..opt }).expect("feasible");
+        assert_eq!(longer.rounds, 80);
+        assert!(longer.value >= first.value - 1e-12, "more rounds never lose: the best is kept");
+    }
 
     fn axis() -> AxisModel {
         AxisModel {

@@ -19,6 +19,8 @@ MERGE_TOL = 1e-13
 LOOK_SLACK = 1e-9
 CENTRING_MAX = 0.9
 CENTRING_ITERATIONS = 8
+#: ``max_rounds`` meaning no round limit (reach.rs's usize::MAX)
+NO_ROUND_LIMIT = 2**64 - 1
 ANGLE, RATE, ACCEL = 0, 1, 2
 
 
@@ -417,7 +419,7 @@ class LookSet:
         return out
 
 
-def _search(args, seed, max_seconds, max_stale, restart_after, threshold, started):
+def _search(args, seed, max_seconds, max_stale, max_rounds, restart_after, threshold, started):
     ls = LookSet(*args)
     if not ls.ok:
         return None
@@ -439,7 +441,8 @@ def _search(args, seed, max_seconds, max_stale, restart_after, threshold, starte
             current = (ls.value, [list(lk) for lk in ls.looks])
             chain_best, chain_stale = ls.value, 0
         elapsed = time.perf_counter() - started
-        if elapsed + longest_round + finish >= max_seconds or stale >= max_stale or n == 0 or p < 2:
+        if (elapsed + longest_round + finish >= max_seconds or stale >= max_stale or rounds >= max_rounds or n == 0
+                or p < 2):
             break
         rounds += 1
         stale += 1
@@ -458,7 +461,13 @@ def _search(args, seed, max_seconds, max_stale, restart_after, threshold, starte
             ls.ruin(lambda i, j, k: rng.next_u64() % 4 == 0)
         ls.recreate(rng, 0.3 * rng.uniform())
         longest_round = max(longest_round, time.perf_counter() - started - elapsed)
-        share = threshold * max(1.0 - elapsed / max_seconds, 0.0) if math.isfinite(max_seconds) and max_seconds > 0 else 0.0
+        # the share falls over the time limit, or else over the round limit (as reach.rs)
+        if math.isfinite(max_seconds) and max_seconds > 0:
+            share = threshold * max(1.0 - elapsed / max_seconds, 0.0)
+        elif max_rounds < NO_ROUND_LIMIT:
+            share = threshold * max(1.0 - rounds / max_rounds, 0.0)
+        else:
+            share = 0.0
         if ls.value >= current[0] - share * best[0] - 1e-9:
             current = (ls.value, [list(lk) for lk in ls.looks])
             if ls.value > chain_best + 1e-9:
@@ -471,8 +480,8 @@ def _search(args, seed, max_seconds, max_stale, restart_after, threshold, starte
     return best[0], best[1], rounds
 
 
-def reach_best(angles, allowed, half, weights, costs, bounds, initial, dt, seed, max_seconds, max_stale, restart_after,
-               threads, threshold):
+def reach_best(angles, allowed, half, weights, costs, bounds, initial, dt, seed, max_seconds, max_stale, max_rounds,
+               restart_after, threads, threshold):
     """(accelerations (m, p, 2), value of the looks, rounds) as ``_core.reach_plan``, or None.
     The ``threads`` searches run one after the other (on a shared deadline)."""
     started = time.perf_counter()
@@ -480,8 +489,8 @@ def reach_best(angles, allowed, half, weights, costs, bounds, initial, dt, seed,
             np.asarray(weights, dtype=np.float64), np.asarray(costs, dtype=np.float64),
             np.asarray(bounds, dtype=np.float64), np.asarray(initial, dtype=np.float64), float(dt))
     threads = max(int(threads), 1)
-    runs = [_search(args, (int(seed) + 0x5851F42D4C957F2D * t) & MASK64, max_seconds, max_stale, restart_after,
-                    threshold, started) for t in range(threads)]
+    runs = [_search(args, (int(seed) + 0x5851F42D4C957F2D * t) & MASK64, max_seconds, max_stale, max_rounds,
+                    restart_after, threshold, started) for t in range(threads)]
     runs = [r for r in runs if r is not None]
     if not runs:
         return None
