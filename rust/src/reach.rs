@@ -996,9 +996,19 @@ mod tests {
         assert_eq!(first.rounds, 18, "9 rounds in each of 2 searches");
         assert_eq!(first.accels, again.accels);
         assert_eq!(first.value, again.value);
-        let longer = reach_best(&input, &ReachOptions { max_rounds: 40, ..opt }).expect("feasible");
+        let longer = reach_best(
+            &input,
+            &ReachOptions {
+                max_rounds: 40,
+                ..opt
+            },
+        )
+        .expect("feasible");
         assert_eq!(longer.rounds, 80);
-        assert!(longer.value >= first.value - 1e-12, "more rounds never lose: the best is kept");
+        assert!(
+            longer.value >= first.value - 1e-12,
+            "more rounds never lose: the best is kept"
+        );
     }
 
     fn axis() -> AxisModel {
