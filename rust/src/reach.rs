@@ -818,7 +818,8 @@ pub struct ReachOptions {
     /// improving the current chain's best
     pub restart_after: usize,
     /// threshold accepting: a round's look set is kept when it earns at least the current one
-    /// less this share of the best, the share falling linearly to 0 over `max_seconds`
+    /// less this share of the best, the share falling linearly to 0 over `max_seconds` (over
+    /// `max_rounds` when `max_seconds` is infinite)
     pub threshold: f64,
 }
 
@@ -872,7 +873,8 @@ pub fn reach_best(g: &ReachInput, opt: &ReachOptions) -> Option<ReachResult> {
 }
 
 /// One search: the deterministic greedy insertion, then ruin and recreate from `seed` until
-/// the deadline or `opt.max_stale` rounds without improvement. The best value, its looks, rounds.
+/// the deadline, `opt.max_stale` rounds without improvement or `opt.max_rounds` rounds. The
+/// best value, its looks, rounds.
 fn search(
     g: &ReachInput,
     opt: &ReachOptions,

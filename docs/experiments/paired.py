@@ -1,0 +1,97 @@
+"""Session 20: a planner variant against the defaults, paired by seed (docs/tracking.md, "A loop
+bounded by work").
+
+    python paired.py run TAG N SEEDS [--set section.key=value ...] [--patch FILE]
+    python paired.py compare BASE[,BASE2...] VARIANT[,VARIANT2...]
+
+``run`` simulates the improved mode (1000 steps, real-time settings, every cycle bounded by
+``solver.work_limit`` = 80 look-search rounds unless ``--set solver.work_limit=...`` says
+otherwise, 0 for the wall clock) for N objects on each seed of SEEDS (``0-15`` or ``0,3,7``) and
+writes ``runs/TAG.json``: per seed the tracking metric (95th percentile over steps 200–1000 of
+max λ_max), the share of steps with every object tracked, the share of object-steps tracked and
+the distinct sightings. ``--patch FILE`` executes FILE first (a variant that is not an option).
+Work-bounded runs give the same rows on any machine and under any load, so several can run side
+by side. ``compare`` prints, for the seeds all the named runs share, the mean of each side
+(several runs of one side are averaged per seed first) and the paired difference with its
+standard error and the seeds up.
+"""
+
+import json
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+OUT = Path("runs")
+FIRST = 200
+WORK_LIMIT = 80
+
+
+def seeds_of(text):
+    """``0-15`` or ``0,3,7`` → a list of ints."""
+    if "-" in text:
+        lo, hi = (int(x) for x in text.split("-"))
+        return list(range(lo, hi + 1))
+    return [int(x) for x in text.split(",")]
+
+
+def run(tag, n, seeds, overrides, patch=None):
+    if patch:
+        exec(compile(Path(patch).read_text(), patch, "exec"), {"__name__": "patch"})
+    from camcoord_rs.experiment import simulate
+    from camcoord_rs.scenario import apply_overrides, load_scenario, paper_scenario_path
+    from camcoord_rs.sim.metrics import TRACKED
+
+    if not any(o.startswith("solver.work_limit=") for o in overrides):
+        overrides = [f"solver.work_limit={WORK_LIMIT}", *overrides]
+    s = replace(apply_overrides(load_scenario(paper_scenario_path()), overrides), realtime=True, mode="improved",
+                steps=1000)
+    rows = {}
+    for seed in seeds:
+        t0 = time.perf_counter()
+        r = simulate(s, n, seed)
+        lam = np.asarray(r.trajectory["lambda_max"])[FIRST - 1:]
+        worst = lam.max(axis=1)
+        rows[seed] = dict(metric=float(np.percentile(worst, 95)), steps=float((worst <= TRACKED).mean()),
+                          objsteps=float((lam <= TRACKED).mean()),
+                          visits=int(np.asarray(r.trajectory["observed"])[FIRST - 1:].sum()))
+        print(seed, {k: round(v, 4) for k, v in rows[seed].items()}, f"{time.perf_counter() - t0:.0f} s", flush=True)
+    OUT.mkdir(exist_ok=True)
+    (OUT / f"{tag}.json").write_text(json.dumps(dict(n=n, overrides=overrides, patch=patch, runs=rows)))
+    metrics = [v["metric"] for v in rows.values()]
+    print(f"{tag}: median metric {np.median(metrics):.3g}, tracked {sum(m <= TRACKED for m in metrics)}/{len(metrics)}, "
+          f"steps {100 * np.mean([v['steps'] for v in rows.values()]):.2f} %, "
+          f"object-steps {100 * np.mean([v['objsteps'] for v in rows.values()]):.2f} %")
+
+
+def compare(base, variant):
+    sides = [[json.loads((OUT / f"{t}.json").read_text())["runs"] for t in tags.split(",")] for tags in (base, variant)]
+    seeds = sorted(set.intersection(*(set(r) for side in sides for r in side)), key=int)
+    if len(seeds) < 2:
+        raise SystemExit(f"the runs share {len(seeds)} seed(s); need at least 2")
+    for q in ("objsteps", "steps"):
+        b, v = (np.array([np.mean([r[s][q] for r in side]) for s in seeds]) for side in sides)
+        d = 100 * (v - b)
+        print(f"{q}: {base} {100 * b.mean():.2f}  {variant} {100 * v.mean():.2f}  paired {d.mean():+.2f} "
+              f"(se {d.std(ddof=1) / np.sqrt(d.size):.2f}), up {int((d > 0).sum())}/{d.size}")
+
+
+if __name__ == "__main__":
+    args = sys.argv[1:]
+    if args[:1] == ["compare"] and len(args) == 3:
+        compare(args[1], args[2])
+    elif args[:1] == ["run"] and len(args) >= 4:
+        rest, overrides, patch = args[4:], [], None
+        while rest:
+            flag, value, rest = rest[0], rest[1], rest[2:]
+            if flag == "--set":
+                overrides.append(value)
+            elif flag == "--patch":
+                patch = value
+            else:
+                raise SystemExit(f"unknown option {flag}")
+        run(args[1], int(args[2]), seeds_of(args[3]), overrides, patch)
+    else:
+        raise SystemExit(__doc__)
