@@ -17,6 +17,7 @@ standard error and the seeds up.
 """
 
 import json
+import subprocess
 import sys
 import time
 from dataclasses import replace
@@ -35,6 +36,18 @@ def seeds_of(text):
         lo, hi = (int(x) for x in text.split("-"))
         return list(range(lo, hi + 1))
     return [int(x) for x in text.split(",")]
+
+
+def code_version():
+    """The checkout's commit (with "+changes" when files differ from it), None outside git: the
+    rows hold only for the planner they were made with."""
+    try:
+        head = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True,
+                               text=True, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return None
+    return head + ("+changes" if dirty else "")
 
 
 def run(tag, n, seeds, overrides, patch=None):
@@ -59,7 +72,8 @@ def run(tag, n, seeds, overrides, patch=None):
                           visits=int(np.asarray(r.trajectory["observed"])[FIRST - 1:].sum()))
         print(seed, {k: round(v, 4) for k, v in rows[seed].items()}, f"{time.perf_counter() - t0:.0f} s", flush=True)
     OUT.mkdir(exist_ok=True)
-    (OUT / f"{tag}.json").write_text(json.dumps(dict(n=n, overrides=overrides, patch=patch, runs=rows)))
+    (OUT / f"{tag}.json").write_text(json.dumps(dict(n=n, overrides=overrides, patch=patch, code=code_version(),
+                                                     runs=rows), indent=0))
     metrics = [v["metric"] for v in rows.values()]
     print(f"{tag}: median metric {np.median(metrics):.3g}, tracked {sum(m <= TRACKED for m in metrics)}/{len(metrics)}, "
           f"steps {100 * np.mean([v['steps'] for v in rows.values()]):.2f} %, "
