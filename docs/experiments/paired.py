@@ -50,17 +50,30 @@ def code_version():
     return head + ("+changes" if dirty else "")
 
 
+def with_work_limit(overrides):
+    """``overrides`` with ``solver.work_limit`` = :data:`WORK_LIMIT` first unless they set it."""
+    if any(o.startswith("solver.work_limit=") for o in overrides):
+        return list(overrides)
+    return [f"solver.work_limit={WORK_LIMIT}", *overrides]
+
+
+def improved_scenario(overrides):
+    """The paper scenario with ``overrides`` (:func:`with_work_limit`), improved mode, real-time
+    settings, 1000 steps: what every session-20 run simulates."""
+    from camcoord_rs.scenario import apply_overrides, load_scenario, paper_scenario_path
+
+    return replace(apply_overrides(load_scenario(paper_scenario_path()), with_work_limit(overrides)), realtime=True,
+                   mode="improved", steps=1000)
+
+
 def run(tag, n, seeds, overrides, patch=None):
     if patch:
         exec(compile(Path(patch).read_text(), patch, "exec"), {"__name__": "patch"})
     from camcoord_rs.experiment import simulate
-    from camcoord_rs.scenario import apply_overrides, load_scenario, paper_scenario_path
     from camcoord_rs.sim.metrics import TRACKED
 
-    if not any(o.startswith("solver.work_limit=") for o in overrides):
-        overrides = [f"solver.work_limit={WORK_LIMIT}", *overrides]
-    s = replace(apply_overrides(load_scenario(paper_scenario_path()), overrides), realtime=True, mode="improved",
-                steps=1000)
+    overrides = with_work_limit(overrides)
+    s = improved_scenario(overrides)
     rows = {}
     for seed in seeds:
         t0 = time.perf_counter()

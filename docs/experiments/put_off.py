@@ -3,8 +3,8 @@
 
     python put_off.py N SEEDS [--set section.key=value ...]
 
-e.g. ``python put_off.py 20 0,1,2,3``. Runs the improved mode (real-time settings, 1000 steps,
-``solver.work_limit`` 80 unless set) and records, for every plan, the first step at which it pays
+e.g. ``python put_off.py 20 0,1,2,3``. Runs ``paired.improved_scenario`` (improved mode,
+real-time settings, 1000 steps, ``solver.work_limit`` 80 unless set) and records, for every plan, the first step at which it pays
 a look at each object (at its mean or one of its search or sweep points). For every loss onset
 after step 200 (λ_max passing 10) it looks at the plans of the 60 steps before: *put off* when
 some plan had a look at the object but only after its executed steps, *executed* when one had a
@@ -14,24 +14,19 @@ object, with one within the executed steps and with one after them.
 """
 
 import sys
-from dataclasses import replace
 
 import numpy as np
 
 import camcoord_rs.horizon as H
 from camcoord_rs.experiment import simulate
-from camcoord_rs.scenario import apply_overrides, load_scenario, paper_scenario_path
 from camcoord_rs.sim.metrics import TRACKED
+from paired import improved_scenario
 
 FIRST, BEFORE = 200, 60
 
 args = sys.argv[1:]
 n, seeds = int(args[0]), [int(x) for x in args[1].split(",")]
-overrides = [a for a in args[2:] if a != "--set"]
-if not any(o.startswith("solver.work_limit=") for o in overrides):
-    overrides.insert(0, "solver.work_limit=80")
-s = replace(apply_overrides(load_scenario(paper_scenario_path()), overrides), realtime=True, mode="improved",
-            steps=1000)
+s = improved_scenario([a for a in args[2:] if a != "--set"])
 e = s.cycle_execute
 counts = dict(onsets=0, none=0, put_off=0, executed=0)
 plans_before = []

@@ -198,10 +198,11 @@ class RecedingHorizon:
             starts = {"previous": shifted_accels(self.rig, self.current_plan, self._k, self.dt)}
         options = dict(self.plan_options)
         budget = options["time_limit"]
-        if self.realtime and options["work_limit"] is None:  # the forecast and weights come out of the budget
+        timed = self.realtime and options["work_limit"] is None  # a work limit replaces the clock
+        if timed:  # the forecast and weights above come out of the same budget
             options["time_limit"] = max(budget - (time.perf_counter() - t0) - self._overrun, 1e-3)
         new = plan(self.rig, self.state, pos, weights, self.dt, warm_starts=starts, **inputs, **options)
-        if self.realtime and options["work_limit"] is None:
+        if timed:
             over = (time.perf_counter() - t0) - budget
             self._overrun = min(max(self._overrun + 0.5 * over, 0.0), 0.5 * budget)
         self.current_plan, self._k = new, 0
