@@ -853,7 +853,7 @@ def plan(
         not used; status ``"fallback:skipped: work limit"``). The same inputs then give the
         same plan on any machine and under any load, which is what studies comparing planners
         need. Within a 0.1 s real-time cycle the solver hardly ever gets time after the search
-        anyway (docs/tracking.md); about 80 rounds take that long at 20 objects on 2 cores.
+        anyway (docs/tracking.md); 45–85 rounds take that long at 20 objects on 2 cores.
 
     Returns
     -------
