@@ -20,6 +20,7 @@ from camcoord_rs.experiment import simulate
 from camcoord_rs.scenario import apply_overrides, load_scenario, paper_scenario_path
 from camcoord_rs.sim.metrics import TRACKED
 from camcoord_rs.sim.world import PaperWorld
+from visit_gaps import runs_of
 
 FIRST, LONG, AXIS, NEAR = 200, 30, 15.0, 50.0
 
@@ -36,8 +37,7 @@ print(f"{n} objects, seed {seed}: metric {np.percentile(window, 95):.3g}, object
       f"{100 * (lam[FIRST:] <= TRACKED).mean():.2f} %")
 rows = []
 for j in range(n):
-    edges = np.diff(np.r_[0, (lam[:, j] > TRACKED).astype(int), 0])
-    for a, b in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)):
+    for a, b in zip(*runs_of(lam[:, j] > TRACKED)):
         if a < FIRST or b - a < LONG:
             continue
         dist = np.linalg.norm(true[a, j] - cams, axis=1).min()

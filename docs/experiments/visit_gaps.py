@@ -28,23 +28,27 @@ from camcoord_rs.sim.metrics import TRACKED
 
 FIRST, LONG, MAX_LOST = 200, 50, 4
 
-args = sys.argv[1:]
-n, seeds = int(args[0]), [int(x) for x in args[1].split(",")]
-args = args[2:]
-if "--budget" in args:
-    at = args.index("--budget")
-    budget = float(args[at + 1])
-    del args[at:at + 2]
-    plain_init = H.RecedingHorizon.__init__
 
-    def more_time(self, *a, **k):
-        plain_init(self, *a, **k)
-        self.plan_options["time_limit"] *= budget
+def from_argv(argv):
+    """(N, seeds, scenario) from the command line above (``--budget`` patches the loop)."""
+    args = list(argv)
+    n, seeds = int(args[0]), [int(x) for x in args[1].split(",")]
+    args = args[2:]
+    if "--budget" in args:
+        at = args.index("--budget")
+        budget = float(args[at + 1])
+        del args[at:at + 2]
+        plain_init = H.RecedingHorizon.__init__
 
-    H.RecedingHorizon.__init__ = more_time
-overrides = [a for a in args if a != "--set"]
-s = replace(apply_overrides(load_scenario(paper_scenario_path()), overrides), realtime=True, mode="improved",
-            steps=1000)
+        def more_time(self, *a, **k):
+            plain_init(self, *a, **k)
+            self.plan_options["time_limit"] *= budget
+
+        H.RecedingHorizon.__init__ = more_time
+    overrides = [a for a in args if a != "--set"]
+    s = replace(apply_overrides(load_scenario(paper_scenario_path()), overrides), realtime=True, mode="improved",
+                steps=1000)
+    return n, seeds, s
 
 
 def runs_of(flags):
@@ -110,4 +114,5 @@ def report(trajectories, n, seeds):
 
 
 if __name__ == "__main__":
+    n, seeds, s = from_argv(sys.argv[1:])
     report([simulate(s, n, seed).trajectory for seed in seeds], n, seeds)

@@ -426,6 +426,7 @@ pub(crate) mod tests {
     use super::*;
 
     /// One camera at rest at angle 0, objects standing still at fixed (phi, theta); views ±0.1.
+    #[allow(clippy::too_many_arguments)] // one argument per array of the kernel's input
     pub(crate) fn input<'a>(
         angles: &'a [f64],
         allowed: &'a [bool],
@@ -453,10 +454,10 @@ pub(crate) mod tests {
         }
     }
 
-    pub(crate) fn fixture(
-        objects: &[(f64, f64)],
-        p: usize,
-    ) -> (Vec<f64>, Vec<bool>, Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>) {
+    /// angles, allowed, half, weights, bounds, initial: the arrays of [`input`].
+    pub(crate) type Fixture = (Vec<f64>, Vec<bool>, Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>);
+
+    pub(crate) fn fixture(objects: &[(f64, f64)], p: usize) -> Fixture {
         let n = objects.len();
         let mut angles = vec![0.0; n * p * 2];
         for (j, &(phi, theta)) in objects.iter().enumerate() {
@@ -557,7 +558,7 @@ pub(crate) mod tests {
             x += 0.02 * v + 0.5 * 0.02 * 0.02 * a;
             v += 0.02 * a;
             assert!(
-                x <= 15.0 && x >= -15.0 && v.abs() <= 10.0 + 1e-9,
+                (-15.0..=15.0).contains(&x) && v.abs() <= 10.0 + 1e-9,
                 "step {k}: x {x}, v {v}"
             );
         }

@@ -4,6 +4,10 @@
 //! The kernel modules are plain Rust over flat slices and never touch Python; the PyO3
 //! bindings live in `py` and are compiled only with the `python` feature (maturin sets it).
 
+// The kernels walk several flat arrays with one index (camera, object, step, axis); an index
+// loop says that more plainly than zipped iterators.
+#![allow(clippy::needless_range_loop)]
+
 pub mod alloc;
 pub mod fastmath;
 pub mod geometry;

@@ -20,6 +20,9 @@ use crate::alloc::zeroed;
 use crate::geometry::{self, Dims};
 use crate::{greedy, kalman, milp, reach};
 
+/// A NumPy array handed back to Python.
+type PyArr<'py, T, D> = Bound<'py, PyArray<T, D>>;
+
 /// The array's elements in C order, borrowed when already C-contiguous. (`as_slice` alone
 /// also accepts Fortran-ordered arrays, whose memory is not in C order: a transposed array or
 /// a column slice such as `states[:, :3][:, None]` would be read scrambled.)
@@ -82,7 +85,7 @@ fn to_numpy<'py, T: numpy::Element, Sh: IntoDimension>(
     py: Python<'py>,
     shape: Sh,
     data: Vec<T>,
-) -> PyResult<Bound<'py, PyArray<T, Sh::Dim>>> {
+) -> PyResult<PyArr<'py, T, Sh::Dim>> {
     let arr = Array::from_shape_vec(shape, data)
         .map_err(|e| PyValueError::new_err(format!("internal shape error: {e}")))?;
     Ok(arr.into_pyarray(py))
@@ -120,10 +123,7 @@ fn local_angles<'py>(
     mount: PyReadonlyArray2<'py, f64>,
     objects: PyReadonlyArray3<'py, f64>,
     theta0: Option<PyReadonlyArray1<'py, f64>>,
-) -> PyResult<(
-    Bound<'py, PyArray<f64, numpy::Ix4>>,
-    Bound<'py, PyArray<bool, numpy::Ix3>>,
-)> {
+) -> PyResult<(PyArr<'py, f64, numpy::Ix4>, PyArr<'py, bool, numpy::Ix3>)> {
     check_shape("mount", mount.shape(), &[None, Some(2)])?;
     let dims = dims_of(&camera_positions, &objects, mount.shape()[0])?;
     if let Some(t0) = &theta0 {
@@ -162,7 +162,7 @@ fn unwrap_azimuth<'py>(
     py: Python<'py>,
     angles: PyReadonlyArray4<'py, f64>,
     theta0: PyReadonlyArray1<'py, f64>,
-) -> PyResult<Bound<'py, PyArray<f64, numpy::Ix4>>> {
+) -> PyResult<PyArr<'py, f64, numpy::Ix4>> {
     let s = angles.shape().to_vec();
     check_shape("angles", &s, &[None, None, None, Some(2)])?;
     check_shape("theta0", theta0.shape(), &[Some(s[0])])?;
@@ -334,10 +334,7 @@ fn kalman_predict<'py>(
     bank_arrays(py, n, x, p)
 }
 
-type BankArrays<'py> = (
-    Bound<'py, PyArray<f64, numpy::Ix2>>,
-    Bound<'py, PyArray<f64, numpy::Ix3>>,
-);
+type BankArrays<'py> = (PyArr<'py, f64, numpy::Ix2>, PyArr<'py, f64, numpy::Ix3>);
 
 /// A bank's new (means (n, 9), covs (n, 9, 9)) handed to NumPy.
 fn bank_arrays<'py>(
@@ -377,6 +374,14 @@ fn kalman_update<'py>(
     bank_arrays(py, n, x, p)
 }
 
+/// Positions (n, steps, 3), position covariances (n, steps, 3, 3), their largest eigenvalues
+/// (n, steps).
+type Forecast<'py> = (
+    PyArr<'py, f64, numpy::Ix3>,
+    PyArr<'py, f64, numpy::Ix4>,
+    PyArr<'py, f64, numpy::Ix2>,
+);
+
 /// Forecast over `steps` steps: positions (n, steps, 3), position covariances
 /// (n, steps, 3, 3) and their largest eigenvalues (n, steps).
 #[pyfunction]
@@ -387,11 +392,7 @@ fn kalman_forecast<'py>(
     dt: f64,
     accel_noise_var: f64,
     steps: usize,
-) -> PyResult<(
-    Bound<'py, PyArray<f64, numpy::Ix3>>,
-    Bound<'py, PyArray<f64, numpy::Ix4>>,
-    Bound<'py, PyArray<f64, numpy::Ix2>>,
-)> {
+) -> PyResult<Forecast<'py>> {
     let n = bank_size(&means, &covs)?;
     check_positive("dt", dt)?;
     check_positive("accel_noise_var", accel_noise_var)?;
@@ -424,7 +425,7 @@ fn kalman_forecast<'py>(
 fn lambda_max<'py>(
     py: Python<'py>,
     mats: PyReadonlyArray3<'py, f64>,
-) -> PyResult<Bound<'py, PyArray<f64, numpy::Ix1>>> {
+) -> PyResult<PyArr<'py, f64, numpy::Ix1>> {
     check_shape("mats", mats.shape(), &[None, Some(3), Some(3)])?;
     let n = mats.shape()[0];
     let a = contiguous(&mats);
@@ -444,7 +445,7 @@ fn reachable_angles<'py>(
     initial: PyReadonlyArray3<'py, f64>,
     dt: f64,
     steps: usize,
-) -> PyResult<Bound<'py, PyArray<f64, numpy::Ix4>>> {
+) -> PyResult<PyArr<'py, f64, numpy::Ix4>> {
     check_shape("bounds", bounds.shape(), &[None, Some(3), Some(2), Some(2)])?;
     let m = bounds.shape()[0];
     check_shape("initial", initial.shape(), &[Some(m), Some(3), Some(2)])?;
@@ -492,7 +493,10 @@ impl<'a> LookArrays<'a> {
         }
         let bounds = contiguous(bounds);
         // the kernels clamp into these ranges (and `f64::clamp` panics on an inverted one)
-        if bounds.chunks_exact(2).any(|lh| !(lh[0] <= lh[1])) {
+        if bounds
+            .chunks_exact(2)
+            .any(|lh| lh[0].is_nan() || lh[1].is_nan() || lh[0] > lh[1])
+        {
             return Err(PyValueError::new_err(
                 "bounds: every (lower, upper) pair must be ordered and not NaN",
             ));
@@ -541,7 +545,7 @@ fn greedy_plan<'py>(
     alpha: f64,
     seed: u64,
     max_seconds: f64,
-) -> PyResult<Bound<'py, PyArray<f64, numpy::Ix3>>> {
+) -> PyResult<PyArr<'py, f64, numpy::Ix3>> {
     let arrays = LookArrays::check(&angles, &allowed, &half, &weights, &bounds, &initial, dt)?;
     let Dims { m, p, .. } = arrays.dims;
     if !(0.0..=1.0).contains(&alpha) {
@@ -549,7 +553,7 @@ fn greedy_plan<'py>(
             "alpha: must lie in [0, 1], got {alpha}"
         )));
     }
-    if !(max_seconds >= 0.0) {
+    if max_seconds.is_nan() || max_seconds < 0.0 {
         return Err(PyValueError::new_err(format!(
             "max_seconds: must be >= 0 (inf for no limit), got {max_seconds}"
         )));
@@ -565,6 +569,9 @@ fn greedy_plan<'py>(
     });
     to_numpy(py, (m, p, 2), out)
 }
+
+/// The accelerations (m, p, 2), their plan's value and the rounds the search ran.
+type ReachResult<'py> = (PyArr<'py, f64, numpy::Ix3>, f64, usize);
 
 /// (accelerations (m, p, 2), value of its looks, rounds) of the best look set the reachable-set
 /// search finds (see `reach.rs`), or None when no trajectory stays inside the bounds.
@@ -587,7 +594,7 @@ fn reach_plan<'py>(
     restart_after: usize,
     threads: usize,
     threshold: f64,
-) -> PyResult<Option<(Bound<'py, PyArray<f64, numpy::Ix3>>, f64, usize)>> {
+) -> PyResult<Option<ReachResult<'py>>> {
     let arrays = LookArrays::check(&angles, &allowed, &half, &weights, &bounds, &initial, dt)?;
     let Dims { m, n, p } = arrays.dims;
     check_shape("costs", costs.shape(), &[Some(n), None])?;
@@ -597,7 +604,7 @@ fn reach_plan<'py>(
             "costs: need at least one look per object (shape (n, r), r >= 1)",
         ));
     }
-    if !(max_seconds >= 0.0) {
+    if max_seconds.is_nan() || max_seconds < 0.0 {
         return Err(PyValueError::new_err(format!(
             "max_seconds: must be >= 0 (inf for no limit), got {max_seconds}"
         )));
