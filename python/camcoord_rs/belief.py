@@ -33,6 +33,11 @@ from .geometry import in_view
 from .rig import CameraRig
 from .tracking import POSITION
 
+# The λ_max (length²) above which an unseen object gets a cloud. 1, not 3 (session 21): with the
+# 67-step revisit period of 20 objects λ_max passes 1 about 14 steps before 3, so the cloud starts
+# recording the empty looks at the mean that often follow a loss that much sooner.
+DEFAULT_START = 1.0
+
 
 class LostBeliefs:
     """Particle clouds of the objects a bank of filters has lost (see the module docstring).
@@ -66,7 +71,7 @@ class LostBeliefs:
         Their normalised weights.
     """
 
-    def __init__(self, n: int, transition, process_noise, particles: int = 1000, start: float = 3.0,
+    def __init__(self, n: int, transition, process_noise, particles: int = 1000, start: float = DEFAULT_START,
                  miss_weight: float = 1e-3, clusters: int = 7, seed: int = 0):
         self.n = positive_int("n", n, minimum=0)
         self.transition = finite_array("transition", transition, (9, 9)).astype(np.float64)

@@ -96,6 +96,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ._validate import finite_array, nonnegative_scalar, positive_int, positive_scalar
+from .belief import DEFAULT_START as DEFAULT_BELIEF_START
 from .rig import CameraRig
 from .tracking import paper_weights
 
@@ -184,7 +185,7 @@ class ImprovedPolicy:
     max_searched: int = 2
     search_belief: str = "particles"
     belief_particles: int = 1000
-    belief_start: float = 3.0
+    belief_start: float = DEFAULT_BELIEF_START
     belief_miss_weight: float = 1e-3
     hit_power: float = 0.0
     sweep_step: float = 0.15
