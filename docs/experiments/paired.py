@@ -9,11 +9,13 @@ bounded by work").
 otherwise, 0 for the wall clock) for N objects on each seed of SEEDS (``0-15`` or ``0,3,7``) and
 writes ``runs/TAG.json``: per seed the tracking metric (95th percentile over steps 200–1000 of
 max λ_max), the share of steps with every object tracked, the share of object-steps tracked and
-the distinct sightings. ``--patch FILE`` executes FILE first (a variant that is not an option).
-Work-bounded runs give the same rows on any machine and under any load, so several can run side
-by side. ``compare`` prints, for the seeds all the named runs share, the mean of each side
-(several runs of one side are averaged per seed first) and the paired difference with its
-standard error and the seeds up.
+the distinct sightings, with the commit and the library versions they were made with.
+``--patch FILE`` executes FILE first (a variant that is not an option). Work-bounded runs give
+the same rows under any load, so several can run side by side, and on any machine with the same
+library versions (``versions``; with others the rows differ, and ``compare`` says so).
+``compare`` prints, for the seeds all the named runs share, the mean of each side (several runs
+of one side are averaged per seed first) and the paired difference with its standard error and
+the seeds up.
 """
 
 import json
@@ -48,6 +50,22 @@ def code_version():
     except (OSError, subprocess.CalledProcessError):
         return None
     return head + ("+changes" if dirty else "")
+
+
+def library_versions():
+    """Python's, NumPy's, HiGHS's and SciPy's versions: the rows of one commit rerun to the digit
+    only with the same ones (session 22: a fresh install of the same commit, NumPy 2.4.6, gave
+    other rows on every seed tried; one rounding apart, the closed loop takes another path)."""
+    import platform
+    from importlib.metadata import PackageNotFoundError, version
+
+    out = {"python": platform.python_version()}
+    for name in ("numpy", "highspy", "scipy"):
+        try:
+            out[name] = version(name)
+        except PackageNotFoundError:
+            out[name] = None
+    return out
 
 
 def with_work_limit(overrides):
@@ -86,7 +104,7 @@ def run(tag, n, seeds, overrides, patch=None):
         print(seed, {k: round(v, 4) for k, v in rows[seed].items()}, f"{time.perf_counter() - t0:.0f} s", flush=True)
     OUT.mkdir(exist_ok=True)
     (OUT / f"{tag}.json").write_text(json.dumps(dict(n=n, overrides=overrides, patch=patch, code=code_version(),
-                                                     runs=rows), indent=0))
+                                                     versions=library_versions(), runs=rows), indent=0))
     metrics = [v["metric"] for v in rows.values()]
     print(f"{tag}: median metric {np.median(metrics):.3g}, tracked {sum(m <= TRACKED for m in metrics)}/{len(metrics)}, "
           f"steps {100 * np.mean([v['steps'] for v in rows.values()]):.2f} %, "
@@ -94,7 +112,11 @@ def run(tag, n, seeds, overrides, patch=None):
 
 
 def compare(base, variant):
-    sides = [[json.loads((OUT / f"{t}.json").read_text())["runs"] for t in tags.split(",")] for tags in (base, variant)]
+    stored = {t: json.loads((OUT / f"{t}.json").read_text()) for tags in (base, variant) for t in tags.split(",")}
+    sides = [[stored[t]["runs"] for t in tags.split(",")] for tags in (base, variant)]
+    made = {t: json.dumps(d.get("versions")) for t, d in stored.items()}
+    if len(set(made.values())) > 1:  # still a fair comparison, but no longer of the same paths up to the change
+        print("note: the runs were made with other libraries:", "; ".join(f"{t} {v}" for t, v in made.items()))
     seeds = sorted(set.intersection(*(set(r) for side in sides for r in side)), key=int)
     if len(seeds) < 2:
         raise SystemExit(f"the runs share {len(seeds)} seed(s); need at least 2")

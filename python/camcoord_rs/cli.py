@@ -151,7 +151,7 @@ def build_parser() -> argparse.ArgumentParser:
     ex.add_argument("--threads", type=int, help="solver threads, 0 = the solver's choice (solver.threads)")
     ex.add_argument("--work-limit", type=int, metavar="ROUNDS",
                     help="bound each cycle by work, not wall time: ROUNDS look-search rounds per search and no "
-                         "solver, reproducible on any machine (solver.work_limit; 0 = by time)")
+                         "solver, reproducible under any load (solver.work_limit; 0 = by time)")
     ex.add_argument("--solver", choices=SOLVERS, help="MILP solver (solver.name)")
     ex.add_argument("--mode", choices=MODES, help="observation policy (planner.mode)")
     ex.add_argument("--realtime", action="store_true",
