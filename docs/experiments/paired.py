@@ -9,10 +9,11 @@ bounded by work").
 otherwise, 0 for the wall clock) for N objects on each seed of SEEDS (``0-15`` or ``0,3,7``) and
 writes ``runs/TAG.json``: per seed the tracking metric (95th percentile over steps 200–1000 of
 max λ_max), the share of steps with every object tracked, the share of object-steps tracked and
-the distinct sightings, with the commit and the library versions they were made with.
+the distinct sightings, with the commit and the library versions they were made with, after
+every seed: run again with the same settings, it goes on with the seeds the file lacks.
 ``--patch FILE`` executes FILE first (a variant that is not an option). Work-bounded runs give
 the same rows under any load, so several can run side by side, and on any machine with the same
-library versions (``versions``; with others the rows differ, and ``compare`` says so).
+library versions (``versions``; ``compare`` says when its sides were made with others).
 ``compare`` prints, for the seeds all the named runs share, the mean of each side (several runs
 of one side are averaged per seed first) and the paired difference with its standard error and
 the seeds up.
@@ -53,9 +54,9 @@ def code_version():
 
 
 def library_versions():
-    """Python's, NumPy's, HiGHS's and SciPy's versions: the rows of one commit rerun to the digit
-    only with the same ones (session 22: a fresh install of the same commit, NumPy 2.4.6, gave
-    other rows on every seed tried; one rounding apart, the closed loop takes another path)."""
+    """Python's, NumPy's, HiGHS's and SciPy's versions, stored with the rows: a fresh install of
+    the same commit reran stored rows to the digit (session 23), but a rounding apart, as another
+    NumPy might make, the closed loop takes another path."""
     import platform
     from importlib.metadata import PackageNotFoundError, version
 
@@ -85,6 +86,8 @@ def improved_scenario(overrides):
 
 
 def run(tag, n, seeds, overrides, patch=None):
+    """Simulate ``seeds`` and store their rows in ``runs/TAG.json`` after every seed, so a run cut
+    off keeps what it did; rerun with the same settings, it goes on with the seeds it lacks."""
     if patch:
         exec(compile(Path(patch).read_text(), patch, "exec"), {"__name__": "patch"})
     from camcoord_rs.experiment import simulate
@@ -92,8 +95,21 @@ def run(tag, n, seeds, overrides, patch=None):
 
     overrides = with_work_limit(overrides)
     s = improved_scenario(overrides)
+    head = dict(n=n, overrides=overrides, patch=patch, code=code_version(), versions=library_versions())
+    path = OUT / f"{tag}.json"
     rows = {}
+    if path.exists():
+        stored = json.loads(path.read_text())
+        differ = [k for k, v in head.items() if stored.get(k) != v]
+        if differ:
+            raise SystemExit(f"{path} holds a run with other {', '.join(differ)}: "
+                             f"{ {k: stored.get(k) for k in differ} }; pick another tag or delete it")
+        rows = {int(k): v for k, v in stored["runs"].items()}
+        print(f"{path}: going on from {len(rows)} stored seeds", flush=True)
+    OUT.mkdir(exist_ok=True)
     for seed in seeds:
+        if seed in rows:
+            continue
         t0 = time.perf_counter()
         r = simulate(s, n, seed)
         lam = np.asarray(r.trajectory["lambda_max"])[FIRST - 1:]
@@ -102,9 +118,10 @@ def run(tag, n, seeds, overrides, patch=None):
                           objsteps=float((lam <= TRACKED).mean()),
                           visits=int(np.asarray(r.trajectory["observed"])[FIRST - 1:].sum()))
         print(seed, {k: round(v, 4) for k, v in rows[seed].items()}, f"{time.perf_counter() - t0:.0f} s", flush=True)
-    OUT.mkdir(exist_ok=True)
-    (OUT / f"{tag}.json").write_text(json.dumps(dict(n=n, overrides=overrides, patch=patch, code=code_version(),
-                                                     versions=library_versions(), runs=rows), indent=0))
+        partial = path.with_suffix(".part")  # written whole, then renamed: a cut-off write loses nothing
+        partial.write_text(json.dumps(dict(head, runs=dict(sorted(rows.items()))), indent=0))
+        partial.replace(path)
+    rows = {seed: rows[seed] for seed in seeds}
     metrics = [v["metric"] for v in rows.values()]
     print(f"{tag}: median metric {np.median(metrics):.3g}, tracked {sum(m <= TRACKED for m in metrics)}/{len(metrics)}, "
           f"steps {100 * np.mean([v['steps'] for v in rows.values()]):.2f} %, "
