@@ -131,7 +131,7 @@ def run(tag, n, seeds, overrides, patch=None):
 def compare(base, variant):
     stored = {t: json.loads((OUT / f"{t}.json").read_text()) for tags in (base, variant) for t in tags.split(",")}
     sides = [[stored[t]["runs"] for t in tags.split(",")] for tags in (base, variant)]
-    made = {t: json.dumps(d.get("versions")) for t, d in stored.items()}
+    made = {t: json.dumps(d["versions"]) for t, d in stored.items() if d.get("versions")}  # none before session 23
     if len(set(made.values())) > 1:  # still a fair comparison, but no longer of the same paths up to the change
         print("note: the runs were made with other libraries:", "; ".join(f"{t} {v}" for t, v in made.items()))
     seeds = sorted(set.intersection(*(set(r) for side in sides for r in side)), key=int)
