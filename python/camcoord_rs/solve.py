@@ -853,7 +853,8 @@ def plan(
         not used; status ``"fallback:skipped: work limit"``). The same inputs then give the
         same plan under any load (and on another machine with the same NumPy and HiGHS), which
         is what studies comparing planners need. Within a 0.1 s real-time cycle the solver
-        hardly ever gets time after the search anyway (docs/tracking.md); 45–85 rounds take that long at 20 objects on 2 cores.
+        hardly ever gets time after the search anyway (docs/tracking.md); 45–85 rounds take
+        that long at 20 objects on 2 cores.
 
     Returns
     -------
