@@ -42,12 +42,13 @@ def seeds_of(text):
 
 
 def code_version():
-    """The checkout's commit (with "+changes" when files differ from it), None outside git: the
-    rows hold only for the planner they were made with."""
+    """The checkout's commit (with "+changes" when files other than the rows in :data:`OUT` differ
+    from it: a run writes those itself), None outside git: the rows hold only for the planner they
+    were made with."""
     try:
         head = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True,
-                               text=True, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--", ":(top)",
+                                f":(exclude){OUT}"], capture_output=True, text=True, check=True).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         return None
     return head + ("+changes" if dirty else "")
