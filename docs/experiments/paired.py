@@ -11,7 +11,8 @@ writes ``runs/TAG.json``: per seed the tracking metric (95th percentile over ste
 max λ_max), the share of steps with every object tracked, the share of object-steps tracked and
 the distinct sightings, with the commit and the library versions they were made with, after
 every seed: run again with the same settings, it goes on with the seeds the file lacks.
-``--patch FILE`` executes FILE first (a variant that is not an option). Work-bounded runs give
+``--patch FILE`` executes FILE first (a variant that is not an option); the environment variables it
+reads are its settings and are stored with the rows (``patch_env``). Work-bounded runs give
 the same rows under any load, so several can run side by side, and on any machine with the same
 library versions (``versions``; ``compare`` says when its sides were made with others).
 ``compare`` prints, for the seeds all the named runs share, the mean of each side (several runs
@@ -20,6 +21,8 @@ the seeds up.
 """
 
 import json
+import os
+import re
 import subprocess
 import sys
 import time
@@ -70,6 +73,13 @@ def library_versions():
     return out
 
 
+def patch_settings(patch):
+    """The environment variables a patch reads (``os.environ.get("NAME", ...)`` in its text) and
+    their values here: a patch's settings, stored with the rows and checked when a run goes on."""
+    names = re.findall(r"""os\.environ\.get\(["'](\w+)["']""", Path(patch).read_text())
+    return {name: os.environ.get(name) for name in sorted(set(names))}
+
+
 def with_work_limit(overrides):
     """``overrides`` with ``solver.work_limit`` = :data:`WORK_LIMIT` first unless they set it."""
     if any(o.startswith("solver.work_limit=") for o in overrides):
@@ -97,6 +107,8 @@ def run(tag, n, seeds, overrides, patch=None):
     overrides = with_work_limit(overrides)
     s = improved_scenario(overrides)
     head = dict(n=n, overrides=overrides, patch=patch, code=code_version(), versions=library_versions())
+    if patch and patch_settings(patch):
+        head["patch_env"] = patch_settings(patch)
     path = OUT / f"{tag}.json"
     rows = {}
     if path.exists():
