@@ -1,18 +1,23 @@
-"""Session 24: a tour across cycles, earliest deadline first (docs/tracking.md, "A tour across
-cycles"). A patch for ``paired.py``:
+"""Session 24: a tour across cycles (docs/tracking.md, "A tour across cycles"). A patch for
+``paired.py``:
 
-    TOUR_BOOST=2 python paired.py run tour2 20 0-47 --patch tour.py
+    TOUR_BOOST=2 python paired.py run tourA 20 0-47 --patch tour.py
+    TOUR_SEARCH=1 TOUR_FLY=1 TOUR_BOOST=2 python paired.py run tourS 20 0-47 --patch tour.py
 
 Before every cycle of the improved mode the cameras' next ``TOUR_T`` (100) steps are scheduled as
-one tour: each object not searched falls due when its forecast λ_max passes ``TOUR_DUE`` (10), and
-the objects are taken in the order they fall due, each by the camera that can reach it first (slews
-timed on the rig's rate and acceleration limits, to within half the half view, the object's angles
-taken at the time of arrival), the camera then free a step later at that object's angles. An object
-the tour reaches within the first ``TOUR_WINDOW`` (30: the plan's horizon) steps, and with at most
-``TOUR_SLACK`` (inf) steps to spare before it falls due, weighs ``TOUR_BOOST`` times more in this
-cycle's plan; the one-cycle search still places every look and may take any other object on the
-way. This is what the one-cycle objective cannot see: an object due after the horizon that only
-a camera leaving now can reach in time.
+one tour. Each object not searched falls due when its forecast λ_max passes ``TOUR_DUE`` (10;
+objects already past it are left to the search and sweeps unless ``TOUR_LOST`` is 1). The objects
+are taken in the order they fall due, each by the camera that reaches it first, its angles taken
+where the camera will meet it; a slew is timed per axis on the rig's rate and acceleration limits
+to within ``TOUR_TOL`` (0.5) of the half view, the slower axis deciding, from rest to rest, or with
+``TOUR_FLY`` 1 from the camera's current rates through the object at speed (a camera need not stop
+to see an object for one step). With ``TOUR_SEARCH`` 1 the tour is then improved by moving one
+object at a time to the place, in either camera's sequence, that lowers the summed lateness (steps
+past due) most (two passes). An object the tour reaches within the first ``TOUR_WINDOW`` (30: the
+plan's horizon) steps, with at most ``TOUR_SLACK`` (inf) steps to spare before it falls due,
+weighs ``TOUR_BOOST`` times more in this cycle's plan; the one-cycle search still places every
+look and may take any other object on the way. This is what the one-cycle objective cannot see: an
+object due after the horizon that only a camera leaving now reaches in time.
 """
 
 import os
