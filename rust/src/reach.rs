@@ -1109,6 +1109,12 @@ mod tests {
     }
 
     proptest! {
+        // Many random look sets of the second test are infeasible by design (looks placed beyond
+        // the reach as well as within it) and are rejected: proptest's default budget of 1024
+        // rejects for 256 cases ran out once in session 24's CI (248 cases kept; 0 of 12 reruns
+        // failed). A larger budget keeps the cases and the test's power and ends that flake.
+        #![proptest_config(ProptestConfig { max_global_rejects: 16384, ..ProptestConfig::default() })]
+
         /// Intervals around an actual trajectory's angles never make the sets empty, and every
         /// window holds that trajectory's angle: the sets lose no trajectory.
         #[test]
