@@ -5,16 +5,17 @@ bounded by work").
     python paired.py compare BASE[,BASE2...] VARIANT[,VARIANT2...]
 
 ``run`` simulates the improved mode (1000 steps, real-time settings, every cycle bounded by
-``solver.work_limit`` = 80 look-search rounds unless ``--set solver.work_limit=...`` says
-otherwise, 0 for the wall clock) for N objects on each seed of SEEDS (``0-15`` or ``0,3,7``) and
-writes ``runs/TAG.json``: per seed the tracking metric (95th percentile over steps 200–1000 of
-max λ_max), the share of steps with every object tracked, the share of object-steps tracked and
-the object-steps seen (``visits``: every step an object is in some view), with the commit and the
-library versions they were made with, after every seed: run again with the same settings, it goes on with the seeds the file lacks.
-``--patch FILE`` executes FILE first (a variant that is not an option); the environment variables it
-reads are its settings and are stored with the rows (``patch_env``). Work-bounded runs give
-the same rows under any load, so several can run side by side, and on any machine with the same
-library versions (``versions``; ``compare`` says when its sides were made with others).
+``solver.work_limit`` = 80 look-search rounds unless ``--set solver.work_limit=...`` says otherwise,
+0 for the wall clock) for N objects on each seed of SEEDS (``0-15`` or ``0,3,7``) and writes
+``runs/TAG.json``: per seed the tracking metric (95th percentile over steps 200–1000 of max λ_max),
+the share of steps with every object tracked, the share of object-steps tracked and the object-steps
+seen (``visits``: every step an object is in some view), with the commit and the library versions
+they were made with, after every seed: run again with the same settings, it goes on with the seeds
+the file lacks. ``--patch FILE`` executes FILE first (a variant that is not an option); the
+environment variables it reads are its settings and are stored with the rows (``patch_env``).
+Work-bounded runs give the same rows under any load, so several can run side by side, and on any
+machine with the same library versions (``versions``; ``compare`` says when its sides were made with
+others).
 ``compare`` prints, for the seeds all the named runs share, the mean of each side (several runs
 of one side are averaged per seed first) and the paired difference with its standard error and
 the seeds up.
