@@ -81,6 +81,25 @@ def patch_settings(patch):
     return {name: os.environ.get(name) for name in sorted(set(names))}
 
 
+def apply_patch(patch):
+    """Execute the patch file ``patch`` (a variant that is not an option) before anything imports
+    what it replaces."""
+    exec(compile(Path(patch).read_text(), patch, "exec"), {"__name__": "patch"})
+
+
+def row_of(trajectory):
+    """The row stored per seed: the tracking metric (95th percentile over steps FIRST… of max
+    λ_max), the shares of steps with every object tracked and of object-steps tracked, and the
+    object-steps seen (``visits``), from a simulation's ``trajectory``."""
+    from camcoord_rs.sim.metrics import TRACKED
+
+    lam = np.asarray(trajectory["lambda_max"])[FIRST - 1:]
+    worst = lam.max(axis=1)
+    return dict(metric=float(np.percentile(worst, 95)), steps=float((worst <= TRACKED).mean()),
+                objsteps=float((lam <= TRACKED).mean()),
+                visits=int(np.asarray(trajectory["observed"])[FIRST - 1:].sum()))
+
+
 def with_work_limit(overrides):
     """``overrides`` with ``solver.work_limit`` = :data:`WORK_LIMIT` first unless they set it."""
     if any(o.startswith("solver.work_limit=") for o in overrides):
@@ -101,15 +120,16 @@ def run(tag, n, seeds, overrides, patch=None):
     """Simulate ``seeds`` and store their rows in ``runs/TAG.json`` after every seed, so a run cut
     off keeps what it did; rerun with the same settings, it goes on with the seeds it lacks."""
     if patch:
-        exec(compile(Path(patch).read_text(), patch, "exec"), {"__name__": "patch"})
+        apply_patch(patch)
     from camcoord_rs.experiment import simulate
     from camcoord_rs.sim.metrics import TRACKED
 
     overrides = with_work_limit(overrides)
     s = improved_scenario(overrides)
     head = dict(n=n, overrides=overrides, patch=patch, code=code_version(), versions=library_versions())
-    if patch and patch_settings(patch):
-        head["patch_env"] = patch_settings(patch)
+    settings = patch_settings(patch) if patch else {}
+    if settings:
+        head["patch_env"] = settings
     path = OUT / f"{tag}.json"
     rows = {}
     if path.exists():
@@ -125,12 +145,7 @@ def run(tag, n, seeds, overrides, patch=None):
         if seed in rows:
             continue
         t0 = time.perf_counter()
-        r = simulate(s, n, seed)
-        lam = np.asarray(r.trajectory["lambda_max"])[FIRST - 1:]
-        worst = lam.max(axis=1)
-        rows[seed] = dict(metric=float(np.percentile(worst, 95)), steps=float((worst <= TRACKED).mean()),
-                          objsteps=float((lam <= TRACKED).mean()),
-                          visits=int(np.asarray(r.trajectory["observed"])[FIRST - 1:].sum()))
+        rows[seed] = row_of(simulate(s, n, seed).trajectory)
         print(seed, {k: round(v, 4) for k, v in rows[seed].items()}, f"{time.perf_counter() - t0:.0f} s", flush=True)
         partial = path.with_suffix(".part")  # written whole, then renamed: a cut-off write loses nothing
         partial.write_text(json.dumps(dict(head, runs=dict(sorted(rows.items()))), indent=0))

@@ -14,7 +14,7 @@ import sys
 
 import numpy as np
 
-from paired import FIRST, improved_scenario
+from paired import FIRST, apply_patch, improved_scenario, row_of
 
 N = 20
 
@@ -22,19 +22,17 @@ N = 20
 def main(argv):
     seed, rest = int(argv[0]), argv[1:]
     if rest[:1] == ["--patch"]:
-        exec(compile(open(rest[1]).read(), rest[1], "exec"), {"__name__": "patch"})
+        apply_patch(rest[1])
         rest = rest[2:]
     from camcoord_rs.experiment import simulate
     from camcoord_rs.geometry import in_view
-    from camcoord_rs.sim.metrics import TRACKED
     from camcoord_rs.sim.world import PaperWorld
+    from camcoord_rs.tracking import revisit_period
 
     s = improved_scenario(rest)
     t = simulate(s, N, seed).trajectory
     lam, seen = np.asarray(t["lambda_max"]), np.asarray(t["observed"])
-    worst = lam[FIRST - 1:].max(axis=1)
-    print(f"seed {seed}: metric {np.percentile(worst, 95):.6g}, steps {(worst <= TRACKED).mean():.4f}, "
-          f"object-steps {(lam[FIRST - 1:] <= TRACKED).mean():.4f}, visits {int(seen[FIRST - 1:].sum())}")
+    print(f"seed {seed}:", {k: round(v, 4) for k, v in row_of(t).items()})
     rig = PaperWorld(s, N, seed).rig
     views = in_view(rig, np.asarray(t["camera_angles"]).transpose(1, 0, 2), np.asarray(t["true_pos"]).transpose(1, 0, 2))
     for i, v in enumerate(views):  # (n, steps) per camera
@@ -45,9 +43,10 @@ def main(argv):
     length = ends[1] - starts[1]
     late = starts[1] >= FIRST - 1
     at = lam[starts[1][late], starts[0][late]]
-    periods = (lam.shape[0] - FIRST + 1) / 67
+    period = revisit_period(s.dt, s.accel_noise_var, s.meas_var)  # 67 steps here
+    periods = (lam.shape[0] - FIRST + 1) / period
     print(f"visits: {length.size}, {length.mean():.2f} steps on average; after step {FIRST}: {late.sum()} "
-          f"({late.sum() / N / periods:.2f} per object per 67 steps), starting at λ_max "
+          f"({late.sum() / N / periods:.2f} per object per {period} steps), starting at λ_max "
           + ", ".join(f"< {q:g}: {(at < q).mean():.0%}" for q in (0.3, 1, 3, 10)))
     planned, forecast = np.asarray(t["planned_at_mean"])[FIRST - 1:], np.asarray(t["forecast_lambda"])[FIRST - 1:]
     hit = seen[FIRST - 1:]

@@ -20,6 +20,7 @@ look and may take any other object on the way. This is what the one-cycle object
 object due after the horizon that only a camera leaving now reaches in time.
 """
 
+import math
 import os
 
 import numpy as np
@@ -36,7 +37,6 @@ SEARCH = os.environ.get("TOUR_SEARCH", "0") == "1"  # 1: improve the tour by mov
 FLY = os.environ.get("TOUR_FLY", "0") == "1"  # 1: slews pass through objects at speed (final rate free)
 TOL = float(os.environ.get("TOUR_TOL", "0.5"))  # a slew ends within this fraction of the half view
 LOST = os.environ.get("TOUR_LOST", "0") == "1"  # 1: objects already past TOUR_DUE stay in the tour (due now)
-STATS = {"cycles": 0, "boosted": 0, "late": 0}
 _last = {}
 _plain_replan, _plain_plan = H.RecedingHorizon.replan, H.plan
 
@@ -45,8 +45,6 @@ def _axis_time(d, v0, rate, acc, tol, fly):
     """Time (and the rate at arrival) for one axis to come within ``tol`` of a displacement ``d``
     from rate ``v0``: from rest to rest (``fly`` False) or at full speed through it (``fly`` True:
     the final rate is free, as a camera need not stop to see an object for one step)."""
-    import math
-
     if abs(d) <= tol:
         return 0.0, (v0 if fly else 0.0)
     sign = 1.0 if d > 0 else -1.0
@@ -66,9 +64,9 @@ def _axis_time(d, v0, rate, acc, tol, fly):
 
 def _leg(rig, dt):
     """leg(i, (angles, rates), to) → (steps, (angles, rates) at arrival): camera ``i``'s slew to
-    an object at angles ``to``, each axis by :func:`_axis_time`, the slower axis setting the steps."""
-    import math
-
+    an object at angles ``to``, each axis by :func:`_axis_time`, the slower axis setting the steps.
+    Scalar arithmetic throughout (the azimuth wrapped as ``geometry.wrap_angle`` does): the tour's
+    search calls it thousands of times a cycle, where NumPy's per-call cost would dominate."""
     specs = []
     for i in range(rig.m):
         rate = [min(-rig.rate_limits[i, a, 0], rig.rate_limits[i, a, 1]) for a in range(2)]
@@ -185,9 +183,6 @@ def plan(rig, state, objects, weights, dt, **options):
     if ctrl.mode == "improved":
         reach, due = tour(ctrl)
         boost = (reach < WINDOW) & (due - reach <= SLACK)
-        STATS["cycles"] += 1
-        STATS["boosted"] += int(boost.sum())
-        STATS["late"] += int((reach < 10 ** 9).any() and (due - reach < 0)[reach < 10 ** 9].any())
         objs = ctrl.last_targets.objects
         weights = np.where(boost[objs][:, None], weights * BOOST, weights)
     return _plain_plan(rig, state, objects, weights, dt, **options)
