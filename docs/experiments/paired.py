@@ -23,6 +23,7 @@ the seeds up.
 
 import json
 import os
+import platform
 import re
 import subprocess
 import sys
@@ -30,7 +31,16 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
-import numpy as np
+# NumPy's OpenBLAS picks its kernels by the CPU when it loads, and the kernels round differently: on
+# a CPU with AVX-512 (OpenBLAS's SkylakeX kernels) seed 0 of `d1` took another path than on the
+# machines the stored rows were made on, and with the Haswell kernels (any x86-64 with AVX2) it
+# reran to the digit (session 25). So every run here loads those unless OPENBLAS_CORETYPE says
+# otherwise; it has to be set before NumPy is first imported, hence here, and scripts that import
+# this module import it first.
+if platform.machine().lower() in ("x86_64", "amd64"):
+    os.environ.setdefault("OPENBLAS_CORETYPE", "Haswell")
+
+import numpy as np  # noqa: E402
 
 OUT = Path("runs")
 FIRST = 200
@@ -72,6 +82,23 @@ def library_versions():
         except PackageNotFoundError:
             out[name] = None
     return out
+
+
+def blas_core():
+    """The OpenBLAS kernels NumPy loaded ("Haswell", "SkylakeX", ...; None when it cannot tell),
+    stored with the rows: rows made with other kernels are other paths (see the top of this file)."""
+    import ctypes
+    import glob
+
+    for lib in glob.glob(os.path.join(os.path.dirname(np.__path__[0]), "numpy.libs", "*openblas*")):
+        for name in ("scipy_openblas_get_corename64_", "scipy_openblas_get_corename", "openblas_get_corename"):
+            try:
+                fn = getattr(ctypes.CDLL(lib), name)
+            except (OSError, AttributeError):
+                continue
+            fn.restype = ctypes.c_char_p
+            return fn().decode()
+    return None
 
 
 def patch_settings(patch):
@@ -126,7 +153,8 @@ def run(tag, n, seeds, overrides, patch=None):
 
     overrides = with_work_limit(overrides)
     s = improved_scenario(overrides)
-    head = dict(n=n, overrides=overrides, patch=patch, code=code_version(), versions=library_versions())
+    head = dict(n=n, overrides=overrides, patch=patch, code=code_version(), versions=library_versions(),
+                blas=blas_core())
     settings = patch_settings(patch) if patch else {}
     if settings:
         head["patch_env"] = settings
@@ -134,7 +162,9 @@ def run(tag, n, seeds, overrides, patch=None):
     rows = {}
     if path.exists():
         stored = json.loads(path.read_text())
-        differ = [k for k, v in head.items() if stored.get(k) != v]
+        # rows stored before session 25 do not say their kernels: they were the Haswell ones or others
+        # that round alike (Zen), and d1's seed 0 reruns with them, so such a file goes on with any
+        differ = [k for k, v in head.items() if stored.get(k, v if k == "blas" else None) != v]
         if differ:
             raise SystemExit(f"{path} holds a run with other {', '.join(differ)}: "
                              f"{ {k: stored.get(k) for k in differ} }; pick another tag or delete it")
@@ -163,6 +193,9 @@ def compare(base, variant):
     made = {t: json.dumps(d["versions"]) for t, d in stored.items() if d.get("versions")}  # none before session 23
     if len(set(made.values())) > 1:  # still a fair comparison, but no longer of the same paths up to the change
         print("note: the runs were made with other libraries:", "; ".join(f"{t} {v}" for t, v in made.items()))
+    kernels = {t: d["blas"] for t, d in stored.items() if d.get("blas")}  # none before session 25
+    if len(set(kernels.values())) > 1:
+        print("note: the runs were made with other BLAS kernels:", "; ".join(f"{t} {v}" for t, v in kernels.items()))
     seeds = sorted(set.intersection(*(set(r) for side in sides for r in side)), key=int)
     if len(seeds) < 2:
         raise SystemExit(f"the runs share {len(seeds)} seed(s); need at least 2")

@@ -12,9 +12,9 @@ environment, as in ``paired.py``).
 
 import sys
 
-import numpy as np
+from paired import FIRST, apply_patch, improved_scenario, row_of  # first: it picks NumPy's BLAS kernels
 
-from paired import FIRST, apply_patch, improved_scenario, row_of
+import numpy as np  # noqa: E402
 
 N = 20
 
