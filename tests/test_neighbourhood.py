@@ -72,7 +72,10 @@ def test_real_time_plan_searches_neighbourhoods_and_beats_its_start(monkeypatch)
     # With the look search's start, a real-time budget still runs the neighbourhood search from
     # it. How far that search gets in what the look search leaves of the budget depends on the
     # machine's load, so the spy gives it a fixed extra second: the assertions are about what it
-    # returns, not about the clock.
+    # returns, not about the clock. The look search gets a third of the budget, not 85 %: on a
+    # loaded machine (two simulations beside this test on 2 cores) it overran its share, the model
+    # and the search took the whole budget, and the neighbourhood search was skipped before the spy
+    # could extend it (with 0.3 s and with 1 s).
     starts = []
     search = solve._solve_neighbourhoods
 
@@ -81,7 +84,8 @@ def test_real_time_plan_searches_neighbourhoods_and_beats_its_start(monkeypatch)
         return search(prep, deadline + 1.0, *args)
 
     monkeypatch.setattr(solve, "_solve_neighbourhoods", with_time)
-    with_reach = cc.plan(i.rig, i.state, i.positions, i.weights, DT, time_limit=0.3)
+    monkeypatch.setattr(solve, "REACH_TIME_SHARE", 0.3)
+    with_reach = cc.plan(i.rig, i.state, i.positions, i.weights, DT, time_limit=budget)
     assert [source for source, _ in starts] == ["warm_start:reach"]
     assert with_reach.status == "neighbourhood"
     assert with_reach.source in ("solver", "warm_start:reach")
