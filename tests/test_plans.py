@@ -171,7 +171,10 @@ def test_time_limit_bounds_the_whole_call(monkeypatch):
 
     monkeypatch.setattr(solve_mod, "solve_model", spy)
     rig = paper_rig(2)
-    cc.plan(rig, cc.CameraState.zeros(2), objects_near(rig, 10, 30), weights_for(10, 30), DT, time_limit=0.3)
+    # reach=False: the look search's 85 % of the budget, overrun on a loaded machine, once left the
+    # solver no time at all (not called, nothing to check); the greedy's share is cut short by the clock
+    cc.plan(rig, cc.CameraState.zeros(2), objects_near(rig, 10, 30), weights_for(10, 30), DT, time_limit=0.3,
+            reach=False)
     assert 0 < seen["limit"] <= 0.3 - solve_mod.FINISH_RESERVE
 
 

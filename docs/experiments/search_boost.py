@@ -11,6 +11,10 @@ share of the mass, so every one of them weighs less than a tracked object's look
 is put off until its cloud has spread. With ``SB_BOOST`` B every target of a searched object weighs B
 times more; with ``SB_NORM`` 1 its targets' shares are divided by the largest of them, so the most
 likely cluster pays the object's whole weight (the others in proportion; applied before the boost).
+With ``SB_MAXLAM`` L (inf) only objects whose λ_max is now at most L are treated so: a cloud young
+enough to be found soon, not one that has spread over the sky.
+
+    SB_NORM=1 SB_MAXLAM=100 python paired.py run sbn100 20 0-47 --patch search_boost.py
 """
 
 import os
@@ -21,6 +25,7 @@ import camcoord_rs.horizon as H
 
 BOOST = float(os.environ.get("SB_BOOST", "1"))
 NORM = os.environ.get("SB_NORM", "0") == "1"
+MAXLAM = float(os.environ.get("SB_MAXLAM", "inf"))
 _plain_cycle_inputs = H.cycle_inputs
 
 
@@ -36,6 +41,10 @@ def _cycle_inputs(mode, rig, positions, pos_cov, lam, execute, policy=None, back
     if mode != "improved" or out["targets"].searched.size == 0:
         return out
     rows, owner = searched_rows(out["targets"])
+    young = lam[owner, 0] <= MAXLAM
+    rows, owner = rows[young], owner[young]
+    if rows.size == 0:
+        return out
     w = out["weights"]  # (targets, p): the object's weight times the target's share
     if NORM:
         share = out["targets"].share[rows]
