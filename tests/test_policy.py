@@ -5,7 +5,7 @@ import pytest
 
 import camcoord_rs as cc
 from camcoord_rs.policy import (ImprovedPolicy, _erf, angular_margin, cycle_inputs, executed_weights, forecast_steps,
-                                hit_probability, near_factor, search_targets, sweep_targets)
+                                hit_probability, near_factor, search_targets, searched_weights, sweep_targets)
 from camcoord_rs.geometry import in_view, local_angles
 from checks import assert_plan_valid
 from scenarios import paper_rig
@@ -112,6 +112,65 @@ def test_cycle_inputs_split_a_searched_objects_weight_and_weigh_by_the_lookahead
     # the weights come from λ five steps later, and a searched object's add up to its own
     np.testing.assert_allclose(inp["weights"][1], lam[1, 5:])
     np.testing.assert_allclose(inp["weights"][t.objects == 0].sum(axis=0), lam[0, 5:])
+
+
+def _two_lost_and_one_tracked(pol):
+    """cycle_inputs for three objects, 0 and 2 lost (λ_max now 1e2 and 1e4), 1 tracked."""
+    rig = paper_rig(2)
+    n, p = 3, 8
+    pos = np.zeros((n, p, 3))
+    pos[:, :, 1] = 40.0
+    pos[1, :, 0] = 10.0
+    pos[2, :, 2] = -10.0
+    cov = np.tile(1e-4 * np.eye(3), (n, p, 1, 1))
+    cov[0] = np.diag([1e2, 30.0, 10.0])  # lost, anisotropic: the axes' points get unequal shares
+    cov[2] = np.diag([1e4, 1e3, 3e3])
+    lam = np.linalg.eigvalsh(cov)[..., -1]
+    return cycle_inputs("improved", rig, pos, cov, lam, execute=4, policy=pol, backend="numpy"), lam
+
+
+def test_searched_objects_can_pay_from_their_likeliest_target_and_weigh_more():
+    base = dict(weight_curve="linear", weight_decay=0.0, late_weight=1.0, near_distance=0.0, max_searched=2,
+                search_belief="gaussian")
+    plain, lam = _two_lost_and_one_tracked(ImprovedPolicy(**base))
+    t = plain["targets"]
+    assert sorted(t.searched.tolist()) == [0, 2]
+    for j in (0, 2):  # as shipped: a searched object's targets add up to its weight
+        np.testing.assert_allclose(plain["weights"][t.objects == j].sum(axis=0), lam[j])
+    # "top": each target's share over the largest of its object's, times the boost; the tracked
+    # object untouched; past search_boost_max_lambda (object 2, λ 1e4) nothing changes
+    pol = ImprovedPolicy(**base, search_share="top", search_boost=3.0, search_boost_max_lambda=1e3)
+    inp, _ = _two_lost_and_one_tracked(pol)
+    np.testing.assert_array_equal(inp["objects"], plain["objects"])
+    mine = t.objects == 0
+    share = t.share[mine]
+    assert share.max() < 0.5  # the weight really was split
+    np.testing.assert_allclose(inp["weights"][mine], 3.0 * lam[0] * (share / share.max())[:, None])
+    np.testing.assert_allclose(inp["weights"][mine].max(axis=0), 3.0 * lam[0])  # the likeliest pays it all, ×3
+    np.testing.assert_array_equal(inp["weights"][~mine], plain["weights"][~mine])
+    # the boost alone keeps the split: the targets add up to three times the weight
+    inp, _ = _two_lost_and_one_tracked(ImprovedPolicy(**base, search_boost=3.0))
+    for j in (0, 2):
+        np.testing.assert_allclose(inp["weights"][t.objects == j].sum(axis=0), 3.0 * lam[j])
+    np.testing.assert_array_equal(inp["weights"][t.objects == 1], plain["weights"][t.objects == 1])
+
+
+def test_searched_weights_rejects_bad_arguments_by_name():
+    inp, lam = _two_lost_and_one_tracked(ImprovedPolicy(search_belief="gaussian"))
+    t, w = inp["targets"], inp["weights"]
+    np.testing.assert_array_equal(searched_weights(w, t, lam[:, 0]), w)  # the defaults change nothing
+    with pytest.raises(ValueError, match="share: must be one of"):
+        searched_weights(w, t, lam[:, 0], share="best")
+    with pytest.raises(ValueError, match="weights: expected"):
+        searched_weights(w[:-1], t, lam[:, 0])
+    with pytest.raises(ValueError, match="lam_now: contains NaN"):
+        searched_weights(w, t, np.full(3, np.nan))
+    for kwargs, needle in [(dict(search_share="best"), "search_share: must be one of"),
+                           (dict(search_boost=0.0), "search_boost: must be finite and > 0"),
+                           (dict(search_boost=np.inf), "search_boost: must be finite and > 0"),
+                           (dict(search_boost_max_lambda=0.0), "search_boost_max_lambda: must be > 0")]:
+        with pytest.raises(ValueError, match=needle):
+            ImprovedPolicy(**kwargs)
 
 
 def test_erf_matches_the_standard_library():

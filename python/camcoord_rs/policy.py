@@ -43,7 +43,12 @@ allowed up to the edge of the view. ``improved`` changes only what the planner a
   of a searched object are instead the seven cluster means of a particle belief of where it can
   be (:mod:`camcoord_rs.belief`, kept by the controller), which drops the places the cameras
   have looked at without finding it: the filter's Gaussian does not, so its search points stay
-  where the cameras already looked in vain;
+  where the cameras already looked in vain. Split seven ways, each target weighs less than a look
+  at a tracked object; with ``search_share = "top"`` the likeliest target pays the whole weight
+  (the others in proportion) and ``search_boost`` multiplies them all, both only while the
+  object's λ_max is at most ``search_boost_max_lambda`` (off by default: at 20 objects they cut
+  the median tracking metric tenfold but lose object-steps on the seeds where the cameras chase
+  several lost objects; docs/tracking.md, "Where the gap is");
 * **young objects** — an object no measurement has corrected since it was detected (a spawn, known
   only from where it appeared) weighs ``unobserved_boost`` times more: it is cheap to find while
   young and expensive once lost, which one cycle's weights do not see (at 20 objects most such
@@ -104,6 +109,7 @@ MODES = ("paper", "improved")
 WEIGHT_CURVES = ("linear", "log")
 NEAR_MEASURES = ("horizontal", "distance")
 SEARCH_BELIEFS = ("particles", "gaussian")
+SEARCH_SHARES = ("mass", "top")
 #: Search points per searched object: ± along each of its position covariance's three axes.
 SEARCH_POINTS = 6
 
@@ -143,6 +149,12 @@ class ImprovedPolicy:
         its particle belief, which knows where the cameras looked and did not find it
         (:mod:`camcoord_rs.belief`; kept by :class:`~camcoord_rs.horizon.RecedingHorizon`),
         ``"gaussian"`` its filter's covariance axes only.
+    search_share : {"mass", "top"}; search_boost : float > 0; search_boost_max_lambda : float > 0
+        What a searched object's targets pay: ``"mass"`` each its share of the object's weight
+        (the Gaussian or cluster mass it stands for), ``"top"`` its share over the largest share
+        among them (the likeliest target pays the whole weight); times search_boost (1 = off).
+        Both only while the object's λ_max is now at most search_boost_max_lambda (inf: always);
+        past it, ``"mass"`` and no boost (:func:`searched_weights`).
     belief_particles : int >= 10; belief_start : float > 0 (length²); belief_miss_weight : float in [0, 1)
         Particles per cloud; the λ_max above which an unseen object gets one; the factor on a
         particle's weight for every step it was in a camera's view while the object was not seen.
@@ -184,6 +196,9 @@ class ImprovedPolicy:
     search_threshold: float = 0.5
     max_searched: int = 2
     search_belief: str = "particles"
+    search_share: str = "mass"
+    search_boost: float = 1.0
+    search_boost_max_lambda: float = np.inf
     belief_particles: int = 1000
     belief_start: float = DEFAULT_BELIEF_START
     belief_miss_weight: float = 1e-3
@@ -227,6 +242,12 @@ class ImprovedPolicy:
             raise ValueError(f"max_searched: must be >= 0, got {self.max_searched}")
         if self.search_belief not in SEARCH_BELIEFS:
             raise ValueError(f"search_belief: must be one of {SEARCH_BELIEFS}, got {self.search_belief!r}")
+        if self.search_share not in SEARCH_SHARES:
+            raise ValueError(f"search_share: must be one of {SEARCH_SHARES}, got {self.search_share!r}")
+        if not (np.isfinite(self.search_boost) and self.search_boost > 0):
+            raise ValueError(f"search_boost: must be finite and > 0 (1 for off), got {self.search_boost}")
+        if not self.search_boost_max_lambda > 0:
+            raise ValueError(f"search_boost_max_lambda: must be > 0 (inf: always), got {self.search_boost_max_lambda}")
         positive_int("belief_particles", self.belief_particles, minimum=10)
         positive_scalar("belief_start", self.belief_start)
         if not 0 <= self.belief_miss_weight < 1:
@@ -463,6 +484,39 @@ def belief_search_targets(targets: SearchTargets, beliefs) -> SearchTargets:
     return SearchTargets(positions, targets.objects, share, targets.searched, targets.swept)
 
 
+def searched_weights(weights: np.ndarray, targets: SearchTargets, lam_now, share: str = "mass", boost: float = 1.0,
+                     max_lambda: float = np.inf) -> np.ndarray:
+    """``weights`` (targets, p), each target's share of its object's weight, with the targets of
+    every object ``targets`` searches whose λ_max now (``lam_now`` (n,)) is at most ``max_lambda``
+    paying more: with ``share`` ``"top"`` divided by the largest share among that object's targets
+    (the likeliest pays the whole weight), and times ``boost``.
+
+    Why: a searched object's weight is split among its seven targets, so each weighs less than a
+    look at a tracked object and the plans put the search off while the object's cloud spreads;
+    a lost object found at once is what the planner needs most (docs/tracking.md, "Where the gap
+    is": planning lost objects on the truth closes 24 of the 31 points of steps all tracked
+    between the real and the clairvoyant planner at 20 objects).
+    """
+    if share not in SEARCH_SHARES:
+        raise ValueError(f"share: must be one of {SEARCH_SHARES}, got {share!r}")
+    lam_now = finite_array("lam_now", lam_now, (None,))
+    out = np.array(weights, dtype=np.float64)
+    if out.shape[0] != targets.objects.size:
+        raise ValueError(f"weights: expected {targets.objects.size} rows (one per target), got {out.shape[0]}")
+    rows = np.flatnonzero(np.isin(targets.objects, targets.searched))
+    owner = targets.objects[rows]
+    young = lam_now[owner] <= max_lambda
+    rows, owner = rows[young], owner[young]
+    if rows.size == 0:
+        return out
+    if share == "top":
+        top = np.zeros(lam_now.size)
+        np.maximum.at(top, owner, targets.share[rows])
+        out[rows] /= np.maximum(top[owner], 1e-12)[:, None]
+    out[rows] *= boost
+    return out
+
+
 def sweep_targets(rig: CameraRig, targets: SearchTargets, lam: np.ndarray, execute: int, step: float, points: int,
                   threshold: float, camera_positions=None) -> SearchTargets:
     """``targets`` plus sweep points for the objects whose azimuth a single look would miss.
@@ -593,9 +647,13 @@ def cycle_inputs(mode: str, rig: CameraRig, positions, pos_cov, lam, execute: in
     # points cover the azimuth of theirs: no margin on them either (the mean keeps its own).
     margin[:, targets.searched] = 0.0
     margin = np.concatenate([margin, np.zeros((rig.m, targets.objects.size - n) + margin.shape[2:])], axis=1)
+    weights = np.maximum(weights[targets.objects] * targets.share[:, None], 1e-12)
+    if pol.search_share != "mass" or pol.search_boost != 1.0:
+        weights = searched_weights(weights, targets, lam[:, 0], pol.search_share, pol.search_boost,
+                                   pol.search_boost_max_lambda)
     return {
         "objects": targets.positions,
-        "weights": np.maximum(weights[targets.objects] * targets.share[:, None], 1e-12),
+        "weights": weights,
         "look_margin": margin,
         "max_looks": pol.max_looks,
         "look_decay": pol.look_decay,
