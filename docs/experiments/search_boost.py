@@ -15,13 +15,17 @@ With ``SB_MAXLAM`` L (inf) only objects whose λ_max is now at most L are treate
 enough to be found soon, not one that has spread over the sky.
 
     SB_NORM=1 SB_MAXLAM=100 python paired.py run sbn100 20 0-47 --patch search_boost.py
+
+Since this session these are the options ``planner.search_boost``, ``planner.search_share = "top"``
+and ``planner.search_boost_max_lambda`` (this patch now calls the function they use, the same
+arithmetic as its first version, which made the rows stored; ``--set planner.search_share=top``
+reran ``sbn``'s seed 0 to the digit).
 """
 
 import os
 
-import numpy as np
-
 import camcoord_rs.horizon as H
+from camcoord_rs.policy import searched_weights
 
 BOOST = float(os.environ.get("SB_BOOST", "1"))
 NORM = os.environ.get("SB_NORM", "0") == "1"
@@ -29,29 +33,12 @@ MAXLAM = float(os.environ.get("SB_MAXLAM", "inf"))
 _plain_cycle_inputs = H.cycle_inputs
 
 
-def searched_rows(targets):
-    """(rows, owner) the targets of searched objects (their means and search points) and whose."""
-    rows = np.flatnonzero(np.isin(targets.objects, targets.searched))
-    return rows, targets.objects[rows]
-
-
 def _cycle_inputs(mode, rig, positions, pos_cov, lam, execute, policy=None, backend="rust", unobserved=None,
                   beliefs=None):
     out = _plain_cycle_inputs(mode, rig, positions, pos_cov, lam, execute, policy, backend, unobserved, beliefs)
-    if mode != "improved" or out["targets"].searched.size == 0:
-        return out
-    rows, owner = searched_rows(out["targets"])
-    young = lam[owner, 0] <= MAXLAM
-    rows, owner = rows[young], owner[young]
-    if rows.size == 0:
-        return out
-    w = out["weights"]  # (targets, p): the object's weight times the target's share
-    if NORM:
-        share = out["targets"].share[rows]
-        top = np.zeros(int(owner.max()) + 1)
-        np.maximum.at(top, owner, share)
-        w[rows] /= np.maximum(top[owner], 1e-12)[:, None]
-    w[rows] *= BOOST
+    if mode == "improved":
+        out["weights"] = searched_weights(out["weights"], out["targets"], lam[:, 0], "top" if NORM else "mass", BOOST,
+                                          MAXLAM)
     return out
 
 
