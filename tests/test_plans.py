@@ -431,6 +431,9 @@ def test_ctrl_c_during_a_long_solve_stops_it_at_once(monkeypatch, to_thread):
             return super().run()
 
     made = stand_in_for_highs(monkeypatch, CtrlC)
+    # Python's own Ctrl-C handler: a process started in the background by a non-interactive shell
+    # (nohup …&, some CI runners) inherits SIGINT ignored, and then no KeyboardInterrupt ever comes
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)
     rig = paper_rig(2)
     obj, w = objects_near(rig, 20, 30, seed=3), weights_for(20, 30)
     try:
@@ -441,6 +444,7 @@ def test_ctrl_c_during_a_long_solve_stops_it_at_once(monkeypatch, to_thread):
         raised = time.perf_counter()
     finally:
         ctrl_c.cancel()
+        signal.signal(signal.SIGINT, before)
     assert raised - t0 < 3.0
     assert len(made) == 1 and made[0].returned and made[0].returned[0] <= raised
 
