@@ -165,6 +165,8 @@ def test_searched_weights_rejects_bad_arguments_by_name():
         searched_weights(w[:-1], t, lam[:, 0])
     with pytest.raises(ValueError, match="lam_now: contains NaN"):
         searched_weights(w, t, np.full(3, np.nan))
+    with pytest.raises(ValueError, match=r"lam_now: expected one value per object \(3 or more\), got 2"):
+        searched_weights(w, t, lam[:2, 0])
     for kwargs, needle in [(dict(search_share="best"), "search_share: must be one of"),
                            (dict(search_boost=0.0), "search_boost: must be finite and > 0"),
                            (dict(search_boost=np.inf), "search_boost: must be finite and > 0"),

@@ -19,7 +19,7 @@ import numpy as np
 
 import camcoord_rs.experiment as E
 import camcoord_rs.horizon as H
-from camcoord_rs.policy import ImprovedPolicy, executed_weights, near_factor
+from camcoord_rs.policy import ImprovedPolicy, object_weights
 
 FROM = float(os.environ.get("LT_FROM", "10"))
 _world = {}
@@ -50,13 +50,7 @@ def _cycle_inputs(mode, rig, positions, pos_cov, lam, execute, policy=None, back
     # the first n targets are the objects' means (not searched, no sweep: weight share 1); give the
     # known ones the weight their filters' uncertainty asks for, as cycle_inputs computes it
     p = out["weights"].shape[1]
-    lam_ahead = lam_real[:, q - p:]
-    if pol.near_distance > 0:
-        lam_ahead = lam_ahead * near_factor(rig, positions[:, :p], pol.near_distance, measure=pol.near_measure)
-    real = executed_weights(lam_ahead, execute, pol.late_weight, pol.weight_cap, pol.weight_curve, pol.weight_scale,
-                            pol.weight_decay)
-    if unobserved is not None and pol.unobserved_boost != 1.0:
-        real[np.asarray(unobserved, dtype=bool)] *= pol.unobserved_boost
+    real = object_weights(rig, positions[:, :p], lam_real[:, q - p:], execute, pol, unobserved)
     assert np.array_equal(out["targets"].objects[known], known)
     out["weights"][known] = np.maximum(real[known], 1e-12)
     return out

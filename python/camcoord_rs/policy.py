@@ -500,6 +500,9 @@ def searched_weights(weights: np.ndarray, targets: SearchTargets, lam_now, share
     if share not in SEARCH_SHARES:
         raise ValueError(f"share: must be one of {SEARCH_SHARES}, got {share!r}")
     lam_now = finite_array("lam_now", lam_now, (None,))
+    if targets.objects.size and lam_now.size <= targets.objects.max():
+        raise ValueError(f"lam_now: expected one value per object ({targets.objects.max() + 1} or more), "
+                         f"got {lam_now.size}")
     out = np.array(weights, dtype=np.float64)
     if out.shape[0] != targets.objects.size:
         raise ValueError(f"weights: expected {targets.objects.size} rows (one per target), got {out.shape[0]}")
@@ -599,6 +602,26 @@ def forecast_steps(mode: str, horizon: int, policy: ImprovedPolicy | None = None
     return horizon + ((policy or ImprovedPolicy()).lookahead if mode == "improved" else 0)
 
 
+def object_weights(rig: CameraRig, positions: np.ndarray, lam_ahead: np.ndarray, execute: int,
+                   policy: ImprovedPolicy, unobserved=None) -> np.ndarray:
+    """(n, p) what a look at each object at each step weighs in the improved mode, before its
+    weight is shared among its targets: :func:`executed_weights` of ``lam_ahead`` (λ_max at each
+    step, or ``lookahead`` steps later), near objects weighed up by :func:`near_factor` at their
+    ``positions`` (n, p, 3), objects in ``unobserved`` (n,) bool by ``unobserved_boost``."""
+    pol = policy
+    if pol.near_distance > 0:  # the distance at the look's own step (with a lookahead, λ is later)
+        lam_ahead = lam_ahead * near_factor(rig, positions, pol.near_distance, measure=pol.near_measure)
+    weights = executed_weights(lam_ahead, execute, pol.late_weight, pol.weight_cap, pol.weight_curve,
+                               pol.weight_scale, pol.weight_decay)
+    if unobserved is not None and pol.unobserved_boost != 1.0:
+        n = positions.shape[0]
+        young = np.asarray(unobserved, dtype=bool)
+        if young.shape != (n,):
+            raise ValueError(f"unobserved: expected a bool array of shape ({n},), got {young.shape}")
+        weights[young] *= pol.unobserved_boost
+    return weights
+
+
 def cycle_inputs(mode: str, rig: CameraRig, positions, pos_cov, lam, execute: int,
                  policy: ImprovedPolicy | None = None, backend: str = "rust", unobserved=None, beliefs=None) -> dict:
     """Keyword arguments for :func:`camcoord_rs.plan`: ``objects`` (the targets: the predicted
@@ -628,15 +651,7 @@ def cycle_inputs(mode: str, rig: CameraRig, positions, pos_cov, lam, execute: in
     if beliefs is not None:
         targets = belief_search_targets(targets, beliefs)
     targets = sweep_targets(rig, targets, lam, execute, pol.sweep_step, pol.sweep_points, pol.sweep_threshold)
-    if pol.near_distance > 0:  # the distance at the look's own step (with a lookahead, λ is later)
-        lam_ahead = lam_ahead * near_factor(rig, positions, pol.near_distance, measure=pol.near_measure)
-    weights = executed_weights(lam_ahead, execute, pol.late_weight, pol.weight_cap, pol.weight_curve,
-                               pol.weight_scale, pol.weight_decay)
-    if unobserved is not None and pol.unobserved_boost != 1.0:
-        young = np.asarray(unobserved, dtype=bool)
-        if young.shape != (n,):
-            raise ValueError(f"unobserved: expected a bool array of shape ({n},), got {young.shape}")
-        weights[young] *= pol.unobserved_boost
+    weights = object_weights(rig, positions, lam_ahead, execute, pol, unobserved)
     if pol.hit_power > 0:
         # a searched object's points carry their own odds (their Gaussian share): only the rest
         plain = np.flatnonzero(targets.not_searched(n))
