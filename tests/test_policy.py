@@ -1,5 +1,7 @@
 """The improved mode's pieces (camcoord_rs.policy), each pinned against hand-computed values."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -155,6 +157,34 @@ def test_searched_objects_can_pay_from_their_likeliest_target_and_weigh_more():
     np.testing.assert_array_equal(inp["weights"][t.objects == 1], plain["weights"][t.objects == 1])
 
 
+def test_the_boost_guard_limits_which_searched_objects_weigh_more():
+    base = dict(weight_curve="linear", weight_decay=0.0, late_weight=1.0, near_distance=0.0, max_searched=2,
+                search_belief="gaussian", search_boost=3.0)
+    plain, lam = _two_lost_and_one_tracked(ImprovedPolicy(**{**base, "search_boost": 1.0}))
+    every, _ = _two_lost_and_one_tracked(ImprovedPolicy(**base))
+    t = plain["targets"]
+    assert sorted(t.searched.tolist()) == [0, 2] and lam[0, 0] < lam[2, 0]
+    # "likeliest": object 0 (λ_max 1e2) weighs three times more, object 2 (1e4) as without the boost
+    inp, _ = _two_lost_and_one_tracked(ImprovedPolicy(**base, search_boost_guard="likeliest"))
+    np.testing.assert_allclose(inp["weights"][t.objects == 0], every["weights"][t.objects == 0])
+    np.testing.assert_array_equal(inp["weights"][t.objects != 0], plain["weights"][t.objects != 0])
+    # "alone": two objects searched, so nobody weighs more ...
+    inp, _ = _two_lost_and_one_tracked(ImprovedPolicy(**base, search_boost_guard="alone"))
+    np.testing.assert_array_equal(inp["weights"], plain["weights"])
+    # ... and with one searched object it boosts as "none" does
+    one = ImprovedPolicy(**{**base, "max_searched": 1})
+    for guard in ("alone", "likeliest"):
+        inp, _ = _two_lost_and_one_tracked(replace(one, search_boost_guard=guard))
+        ref, _ = _two_lost_and_one_tracked(one)
+        assert inp["targets"].searched.tolist() == [2]
+        np.testing.assert_array_equal(inp["weights"], ref["weights"])
+    assert not np.array_equal(ref["weights"], _two_lost_and_one_tracked(replace(one, search_boost=1.0))[0]["weights"])
+    # with the λ limit, "likeliest" picks among the objects under it
+    capped = ImprovedPolicy(**base, search_boost_guard="likeliest", search_boost_max_lambda=50.0)
+    inp, _ = _two_lost_and_one_tracked(capped)
+    np.testing.assert_array_equal(inp["weights"], plain["weights"])
+
+
 def test_searched_weights_rejects_bad_arguments_by_name():
     inp, lam = _two_lost_and_one_tracked(ImprovedPolicy(search_belief="gaussian"))
     t, w = inp["targets"], inp["weights"]
@@ -165,12 +195,15 @@ def test_searched_weights_rejects_bad_arguments_by_name():
         searched_weights(w[:-1], t, lam[:, 0])
     with pytest.raises(ValueError, match="lam_now: contains NaN"):
         searched_weights(w, t, np.full(3, np.nan))
+    with pytest.raises(ValueError, match="guard: must be one of"):
+        searched_weights(w, t, lam[:, 0], guard="first")
     with pytest.raises(ValueError, match=r"lam_now: expected one value per object \(3 or more\), got 2"):
         searched_weights(w, t, lam[:2, 0])
     for kwargs, needle in [(dict(search_share="best"), "search_share: must be one of"),
                            (dict(search_boost=0.0), "search_boost: must be finite and > 0"),
                            (dict(search_boost=np.inf), "search_boost: must be finite and > 0"),
-                           (dict(search_boost_max_lambda=0.0), "search_boost_max_lambda: must be > 0")]:
+                           (dict(search_boost_max_lambda=0.0), "search_boost_max_lambda: must be > 0"),
+                           (dict(search_boost_guard="all"), "search_boost_guard: must be one of")]:
         with pytest.raises(ValueError, match=needle):
             ImprovedPolicy(**kwargs)
 

@@ -110,6 +110,8 @@ WEIGHT_CURVES = ("linear", "log")
 NEAR_MEASURES = ("horizontal", "distance")
 SEARCH_BELIEFS = ("particles", "gaussian")
 SEARCH_SHARES = ("mass", "top")
+#: Which searched objects :func:`searched_weights` weighs up (``search_boost_guard``).
+SEARCH_BOOST_GUARDS = ("none", "likeliest", "alone")
 #: Search points per searched object: ± along each of its position covariance's three axes.
 SEARCH_POINTS = 6
 
@@ -155,6 +157,10 @@ class ImprovedPolicy:
         among them (the likeliest target pays the whole weight); times search_boost (1 = off).
         Both only while the object's λ_max is now at most search_boost_max_lambda (inf: always);
         past it, ``"mass"`` and no boost (:func:`searched_weights`).
+    search_boost_guard : {"none", "likeliest", "alone"}
+        Which searched objects get that: ``"none"`` every one, ``"likeliest"`` only the one with
+        the smallest λ_max now (the most compact belief), ``"alone"`` only in cycles that search
+        a single object: guards against the cascade where chasing two lost objects loses a third.
     belief_particles : int >= 10; belief_start : float > 0 (length²); belief_miss_weight : float in [0, 1)
         Particles per cloud; the λ_max above which an unseen object gets one; the factor on a
         particle's weight for every step it was in a camera's view while the object was not seen.
@@ -199,6 +205,7 @@ class ImprovedPolicy:
     search_share: str = "mass"
     search_boost: float = 1.0
     search_boost_max_lambda: float = np.inf
+    search_boost_guard: str = "none"
     belief_particles: int = 1000
     belief_start: float = DEFAULT_BELIEF_START
     belief_miss_weight: float = 1e-3
@@ -248,6 +255,9 @@ class ImprovedPolicy:
             raise ValueError(f"search_boost: must be finite and > 0 (1 for off), got {self.search_boost}")
         if not self.search_boost_max_lambda > 0:
             raise ValueError(f"search_boost_max_lambda: must be > 0 (inf: always), got {self.search_boost_max_lambda}")
+        if self.search_boost_guard not in SEARCH_BOOST_GUARDS:
+            raise ValueError(f"search_boost_guard: must be one of {SEARCH_BOOST_GUARDS}, "
+                             f"got {self.search_boost_guard!r}")
         positive_int("belief_particles", self.belief_particles, minimum=10)
         positive_scalar("belief_start", self.belief_start)
         if not 0 <= self.belief_miss_weight < 1:
@@ -485,11 +495,13 @@ def belief_search_targets(targets: SearchTargets, beliefs) -> SearchTargets:
 
 
 def searched_weights(weights: np.ndarray, targets: SearchTargets, lam_now, share: str = "mass", boost: float = 1.0,
-                     max_lambda: float = np.inf) -> np.ndarray:
+                     max_lambda: float = np.inf, guard: str = "none") -> np.ndarray:
     """``weights`` (targets, p), each target's share of its object's weight, with the targets of
     every object ``targets`` searches whose λ_max now (``lam_now`` (n,)) is at most ``max_lambda``
     paying more: with ``share`` ``"top"`` divided by the largest share among that object's targets
-    (the likeliest pays the whole weight), and times ``boost``.
+    (the likeliest pays the whole weight), and times ``boost``. ``guard`` limits which of them do:
+    ``"none"`` all, ``"likeliest"`` only the one with the smallest λ_max now (ties: the lower
+    index), ``"alone"`` all only when ``targets`` searches a single object (else none).
 
     Why: a searched object's weight is split among its seven targets, so each weighs less than a
     look at a tracked object and the plans put the search off while the object's cloud spreads;
@@ -499,6 +511,8 @@ def searched_weights(weights: np.ndarray, targets: SearchTargets, lam_now, share
     """
     if share not in SEARCH_SHARES:
         raise ValueError(f"share: must be one of {SEARCH_SHARES}, got {share!r}")
+    if guard not in SEARCH_BOOST_GUARDS:
+        raise ValueError(f"guard: must be one of {SEARCH_BOOST_GUARDS}, got {guard!r}")
     lam_now = finite_array("lam_now", lam_now, (None,))
     if targets.objects.size and lam_now.size <= targets.objects.max():
         raise ValueError(f"lam_now: expected one value per object ({targets.objects.max() + 1} or more), "
@@ -508,8 +522,13 @@ def searched_weights(weights: np.ndarray, targets: SearchTargets, lam_now, share
         raise ValueError(f"weights: expected {targets.objects.size} rows (one per target), got {out.shape[0]}")
     rows = np.flatnonzero(np.isin(targets.objects, targets.searched))
     owner = targets.objects[rows]
-    young = lam_now[owner] <= max_lambda
-    rows, owner = rows[young], owner[young]
+    chosen = lam_now[owner] <= max_lambda
+    if guard == "alone" and targets.searched.size > 1:
+        chosen[:] = False
+    elif guard == "likeliest" and chosen.any():
+        candidates = np.unique(owner[chosen])  # sorted, so argmin's tie goes to the lower index
+        chosen &= owner == candidates[np.argmin(lam_now[candidates])]
+    rows, owner = rows[chosen], owner[chosen]
     if rows.size == 0:
         return out
     if share == "top":
@@ -665,7 +684,7 @@ def cycle_inputs(mode: str, rig: CameraRig, positions, pos_cov, lam, execute: in
     weights = np.maximum(weights[targets.objects] * targets.share[:, None], 1e-12)
     if pol.search_share != "mass" or pol.search_boost != 1.0:
         weights = searched_weights(weights, targets, lam[:, 0], pol.search_share, pol.search_boost,
-                                   pol.search_boost_max_lambda)
+                                   pol.search_boost_max_lambda, pol.search_boost_guard)
     return {
         "objects": targets.positions,
         "weights": weights,
