@@ -96,7 +96,7 @@ def test_at_most_max_searched_objects_are_searched_most_uncertain_first():
 def test_cycle_inputs_split_a_searched_objects_weight_and_weigh_by_the_lookahead():
     rig = paper_rig(2)
     pol = ImprovedPolicy(lookahead=5, weight_cap=np.inf, late_weight=1.0, weight_curve="linear", max_searched=4,
-                         weight_decay=0.0, near_distance=0.0)
+                         weight_decay=0.0, near_distance=0.0, search_boost=1.0)  # the split alone, no boost
     n, p = 2, 8
     q = forecast_steps("improved", p, pol)
     assert q == 13 and forecast_steps("paper", p, pol) == p
@@ -133,7 +133,7 @@ def _two_lost_and_one_tracked(pol):
 
 def test_searched_objects_can_pay_from_their_likeliest_target_and_weigh_more():
     base = dict(weight_curve="linear", weight_decay=0.0, late_weight=1.0, near_distance=0.0, max_searched=2,
-                search_belief="gaussian")
+                search_belief="gaussian", search_boost=1.0, search_boost_guard="none")
     plain, lam = _two_lost_and_one_tracked(ImprovedPolicy(**base))
     t = plain["targets"]
     assert sorted(t.searched.tolist()) == [0, 2]
@@ -141,7 +141,7 @@ def test_searched_objects_can_pay_from_their_likeliest_target_and_weigh_more():
         np.testing.assert_allclose(plain["weights"][t.objects == j].sum(axis=0), lam[j])
     # "top": each target's share over the largest of its object's, times the boost; the tracked
     # object untouched; past search_boost_max_lambda (object 2, λ 1e4) nothing changes
-    pol = ImprovedPolicy(**base, search_share="top", search_boost=3.0, search_boost_max_lambda=1e3)
+    pol = ImprovedPolicy(**{**base, "search_boost": 3.0}, search_share="top", search_boost_max_lambda=1e3)
     inp, _ = _two_lost_and_one_tracked(pol)
     np.testing.assert_array_equal(inp["objects"], plain["objects"])
     mine = t.objects == 0
@@ -151,7 +151,7 @@ def test_searched_objects_can_pay_from_their_likeliest_target_and_weigh_more():
     np.testing.assert_allclose(inp["weights"][mine].max(axis=0), 3.0 * lam[0])  # the likeliest pays it all, ×3
     np.testing.assert_array_equal(inp["weights"][~mine], plain["weights"][~mine])
     # the boost alone keeps the split: the targets add up to three times the weight
-    inp, _ = _two_lost_and_one_tracked(ImprovedPolicy(**base, search_boost=3.0))
+    inp, _ = _two_lost_and_one_tracked(ImprovedPolicy(**{**base, "search_boost": 3.0}))
     for j in (0, 2):
         np.testing.assert_allclose(inp["weights"][t.objects == j].sum(axis=0), 3.0 * lam[j])
     np.testing.assert_array_equal(inp["weights"][t.objects == 1], plain["weights"][t.objects == 1])
@@ -160,8 +160,9 @@ def test_searched_objects_can_pay_from_their_likeliest_target_and_weigh_more():
 def test_the_boost_guard_limits_which_searched_objects_weigh_more():
     base = dict(weight_curve="linear", weight_decay=0.0, late_weight=1.0, near_distance=0.0, max_searched=2,
                 search_belief="gaussian", search_boost=3.0)
+    assert (ImprovedPolicy().search_boost, ImprovedPolicy().search_boost_guard) == (3.0, "alone")  # the defaults
     plain, lam = _two_lost_and_one_tracked(ImprovedPolicy(**{**base, "search_boost": 1.0}))
-    every, _ = _two_lost_and_one_tracked(ImprovedPolicy(**base))
+    every, _ = _two_lost_and_one_tracked(ImprovedPolicy(**base, search_boost_guard="none"))
     t = plain["targets"]
     assert sorted(t.searched.tolist()) == [0, 2] and lam[0, 0] < lam[2, 0]
     # "likeliest": object 0 (λ_max 1e2) weighs three times more, object 2 (1e4) as without the boost
@@ -172,7 +173,7 @@ def test_the_boost_guard_limits_which_searched_objects_weigh_more():
     inp, _ = _two_lost_and_one_tracked(ImprovedPolicy(**base, search_boost_guard="alone"))
     np.testing.assert_array_equal(inp["weights"], plain["weights"])
     # ... and with one searched object it boosts as "none" does
-    one = ImprovedPolicy(**{**base, "max_searched": 1})
+    one = ImprovedPolicy(**{**base, "max_searched": 1}, search_boost_guard="none")
     for guard in ("alone", "likeliest"):
         inp, _ = _two_lost_and_one_tracked(replace(one, search_boost_guard=guard))
         ref, _ = _two_lost_and_one_tracked(one)
@@ -298,17 +299,18 @@ def test_unobserved_objects_weigh_unobserved_boost_times_more_on_every_target():
 
 @pytest.mark.parametrize("measure, near", [("distance", 100.0), ("horizontal", 50.0)])
 def test_objects_nearer_than_near_distance_weigh_as_their_angular_uncertainty(measure, near):
-    rig, pos, cov, lam = _near_nadir_case()
+    rig, pos, cov, lam = _near_nadir_case()  # (the search boost off: the weights here are the near factor's)
     # from the camera at (0, 100, 0): distances ~40 m, 50 m, ~50 m; horizontal distances 1.5, 40, 5 m
     delta = pos[:, 0] - rig.positions[0]
     dist = np.linalg.norm(delta, axis=-1) if measure == "distance" else np.hypot(delta[:, 0], delta[:, 2])
     assert np.allclose(dist[1], 50.0 if measure == "distance" else 40.0)
-    base = cycle_inputs("improved", rig, pos, cov, lam, 15, ImprovedPolicy(near_distance=0.0), backend="numpy")
-    on = ImprovedPolicy(near_distance=near, near_measure=measure)
+    base = cycle_inputs("improved", rig, pos, cov, lam, 15, ImprovedPolicy(near_distance=0.0, search_boost=1.0),
+                        backend="numpy")
+    on = ImprovedPolicy(near_distance=near, near_measure=measure, search_boost=1.0)
     weighed = cycle_inputs("improved", rig, pos, cov, lam, 15, on, backend="numpy")
     np.testing.assert_array_equal(weighed["objects"], base["objects"])
     np.testing.assert_array_equal(weighed["look_margin"], base["look_margin"])  # only the weights change
-    pol = ImprovedPolicy(near_distance=0.0)
+    pol = ImprovedPolicy(near_distance=0.0, search_boost=1.0)
     objects = base["targets"].objects
     for j in range(3):
         # every target of object j (its mean, sweep and search points) weighs as if λ were (D / d)² λ
@@ -320,8 +322,8 @@ def test_objects_nearer_than_near_distance_weigh_as_their_angular_uncertainty(me
         assert (weighed["weights"][objects == j] > base["weights"][objects == j]).all()
     # objects beyond near_distance keep their weights; 0 turns it off
     beyond = 0.9 * dist.min()
-    far = cycle_inputs("improved", rig, pos, cov, lam, 15, ImprovedPolicy(near_distance=beyond, near_measure=measure),
-                       backend="numpy")
+    far_policy = ImprovedPolicy(near_distance=beyond, near_measure=measure, search_boost=1.0)
+    far = cycle_inputs("improved", rig, pos, cov, lam, 15, far_policy, backend="numpy")
     np.testing.assert_array_equal(far["weights"], base["weights"])
     np.testing.assert_allclose(near_factor(rig, pos, beyond, measure=measure), 1.0)
     np.testing.assert_allclose(near_factor(rig, pos, near, measure=measure)[1], (near / dist[1]) ** 2)

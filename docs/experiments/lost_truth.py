@@ -10,7 +10,9 @@ no search or sweep points, the margin of a well-known object; its looks weigh wh
 λ_max says, as usual. The filters, the beliefs of the others and the world are unchanged; such an
 object is measured only when a camera has it in view, so the cameras still have to get there. With
 ``LT_FROM`` 10 that is a search that finds every lost object at the first look (an upper bound of
-any search); with 3, also the looks at objects about to be lost never miss.
+any search); with 3, also the looks at objects about to be lost never miss. The rows stored were
+made with session 25's defaults: since session 26 add ``--set planner.search_boost=1`` to rerun
+them (the other objects' searches are boosted by default now).
 """
 
 import os

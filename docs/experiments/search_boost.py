@@ -19,7 +19,9 @@ enough to be found soon, not one that has spread over the sky.
 Since this session these are the options ``planner.search_boost``, ``planner.search_share = "top"``
 and ``planner.search_boost_max_lambda`` (this patch now calls the function they use, the same
 arithmetic as its first version, which made the rows stored; ``--set planner.search_share=top``
-reran ``sbn``'s seed 0 to the digit).
+reran ``sbn``'s seed 0 to the digit). Since session 26 the package boosts by default
+(``search_boost`` 3 in cycles that search one object), and this patch's boost comes on top:
+its session-25 rows need ``--set planner.search_boost=1`` now.
 """
 
 import os

@@ -44,11 +44,15 @@ allowed up to the edge of the view. ``improved`` changes only what the planner a
   be (:mod:`camcoord_rs.belief`, kept by the controller), which drops the places the cameras
   have looked at without finding it: the filter's Gaussian does not, so its search points stay
   where the cameras already looked in vain. Split seven ways, each target weighs less than a look
-  at a tracked object; with ``search_share = "top"`` the likeliest target pays the whole weight
-  (the others in proportion) and ``search_boost`` multiplies them all, both only while the
-  object's λ_max is at most ``search_boost_max_lambda`` (off by default: at 20 objects they cut
-  the median tracking metric tenfold but lose object-steps on the seeds where the cameras chase
-  several lost objects; docs/tracking.md, "Where the gap is");
+  at a tracked object, and the plans put the search off while the cloud spreads. So
+  ``search_boost`` (3 by default, since session 26) multiplies them all, in the cycles that search
+  a single object only (``search_boost_guard = "alone"``): boosting every searched object lowered
+  the tracking metric at 20 objects about sixfold but started cascades on a few seeds, where the
+  cameras chased two lost objects and lost a third; with the guard the metric falls nearly as far
+  (median 347–417 → 37 over 48 seeds) and the object-steps stay where they were, at 20 and at 40
+  objects (docs/tracking.md, "A guarded search boost"). With ``search_share = "top"`` the
+  likeliest target pays the whole weight (the others in proportion); ``search_boost_max_lambda``
+  limits both to objects whose λ_max is at most that (both off);
 * **young objects** — an object no measurement has corrected since it was detected (a spawn, known
   only from where it appeared) weighs ``unobserved_boost`` times more: it is cheap to find while
   young and expensive once lost, which one cycle's weights do not see (at 20 objects most such
@@ -203,9 +207,9 @@ class ImprovedPolicy:
     max_searched: int = 2
     search_belief: str = "particles"
     search_share: str = "mass"
-    search_boost: float = 1.0
+    search_boost: float = 3.0
     search_boost_max_lambda: float = np.inf
-    search_boost_guard: str = "none"
+    search_boost_guard: str = "alone"
     belief_particles: int = 1000
     belief_start: float = DEFAULT_BELIEF_START
     belief_miss_weight: float = 1e-3
