@@ -524,12 +524,12 @@ def searched_weights(weights: np.ndarray, targets: SearchTargets, lam_now, share
     out = np.array(weights, dtype=np.float64)
     if out.shape[0] != targets.objects.size:
         raise ValueError(f"weights: expected {targets.objects.size} rows (one per target), got {out.shape[0]}")
+    if guard == "alone" and targets.searched.size > 1:
+        return out
     rows = np.flatnonzero(np.isin(targets.objects, targets.searched))
     owner = targets.objects[rows]
     chosen = lam_now[owner] <= max_lambda
-    if guard == "alone" and targets.searched.size > 1:
-        chosen[:] = False
-    elif guard == "likeliest" and chosen.any():
+    if guard == "likeliest" and chosen.any():
         candidates = np.unique(owner[chosen])  # sorted, so argmin's tie goes to the lower index
         chosen &= owner == candidates[np.argmin(lam_now[candidates])]
     rows, owner = rows[chosen], owner[chosen]
