@@ -284,15 +284,33 @@ fn compute_axis(ax: &AxisModel, cx: &[[f64; 2]], sets: &mut AxisSets, s: &mut Sc
     sets.fwd.resize(p, Vec::new());
     sets.bwd.resize(p, Vec::new());
     sets.window.resize(p, [0.0, 0.0]);
+    update_axis(ax, cx, sets, s, 0, p - 1)
+}
+
+/// [`compute_axis`] for sets already computed for constraints that differ from `cx` only at
+/// steps `first..=last`: F_k depends on the constraints up to k and B_k on those from k on, so
+/// only F_first.. and ..=B_last are propagated again (the same arithmetic, so the same sets to
+/// the bit); every window is recomputed.
+fn update_axis(
+    ax: &AxisModel,
+    cx: &[[f64; 2]],
+    sets: &mut AxisSets,
+    s: &mut Scratch,
+    first: usize,
+    last: usize,
+) -> bool {
+    let p = cx.len();
     // forward
-    let f0 = &mut sets.fwd[0];
-    f0.clear();
-    f0.push([ax.x0, ax.v0]);
-    clip_box(f0, cx[0], None, &mut s.tmp);
-    if f0.is_empty() {
-        return false;
+    if first == 0 {
+        let f0 = &mut sets.fwd[0];
+        f0.clear();
+        f0.push([ax.x0, ax.v0]);
+        clip_box(f0, cx[0], None, &mut s.tmp);
+        if f0.is_empty() {
+            return false;
+        }
     }
-    for k in 0..p - 1 {
+    for k in first.saturating_sub(1)..p - 1 {
         let ar = ax.accel_range(k);
         s.pts.clear();
         for &q in &sets.fwd[k] {
@@ -309,16 +327,18 @@ fn compute_axis(ax: &AxisModel, cx: &[[f64; 2]], sets: &mut AxisSets, s: &mut Sc
         }
     }
     // backward
-    let last = &mut sets.bwd[p - 1];
-    last.clear();
-    if p == 1 {
-        last.extend_from_slice(&sets.fwd[0]);
-    } else {
-        let [lo, hi] = cx[p - 1];
-        let [vlo, vhi] = ax.v;
-        last.extend_from_slice(&[[lo, vlo], [hi, vlo], [hi, vhi], [lo, vhi]]);
+    if last == p - 1 {
+        let end = &mut sets.bwd[p - 1];
+        end.clear();
+        if p == 1 {
+            end.extend_from_slice(&sets.fwd[0]);
+        } else {
+            let [lo, hi] = cx[p - 1];
+            let [vlo, vhi] = ax.v;
+            end.extend_from_slice(&[[lo, vlo], [hi, vlo], [hi, vhi], [lo, vhi]]);
+        }
     }
-    for k in (0..p - 1).rev() {
+    for k in (0..(p - 1).min(last + 1)).rev() {
         let ar = ax.accel_range(k);
         s.pts.clear();
         for &q in &sets.bwd[k + 1] {
@@ -461,6 +481,28 @@ struct LookSet<'a> {
     value: f64,
     s: Scratch,
     cx: Vec<[f64; 2]>,
+    /// per camera and axis, the constraints its sets hold for (empty: none yet, or the last
+    /// computation failed and left them partial), so [`Self::recompute`] redoes only the steps
+    /// that changed
+    sets_cx: Vec<[Vec<[f64; 2]>; 2]>,
+}
+
+/// A look set with its sets, to go back to without recomputing them ([`LookSet::restore`]).
+#[derive(Clone, Default)]
+struct Snapshot {
+    value: f64,
+    looks: Looks,
+    sets: Vec<[AxisSets; 2]>,
+    sets_cx: Vec<[Vec<[f64; 2]>; 2]>,
+}
+
+impl Snapshot {
+    fn save(&mut self, ls: &LookSet) {
+        self.value = ls.value;
+        self.looks.clone_from(&ls.looks);
+        self.sets.clone_from(&ls.sets);
+        self.sets_cx.clone_from(&ls.sets_cx);
+    }
 }
 
 impl<'a> LookSet<'a> {
@@ -476,6 +518,7 @@ impl<'a> LookSet<'a> {
             value: 0.0,
             s: Scratch::default(),
             cx: vec![[0.0; 2]; p],
+            sets_cx: vec![[Vec::new(), Vec::new()]; m],
         };
         for i in 0..m {
             if !this.recompute(i) {
@@ -504,9 +547,28 @@ impl<'a> LookSet<'a> {
             if self.cx.iter().any(|c| c[0] > c[1] + CLIP_TOL) {
                 return false;
             }
-            if !compute_axis(&ax, &self.cx, &mut self.sets[i][axis], &mut self.s) {
+            let done = &mut self.sets_cx[i][axis];
+            let sets = &mut self.sets[i][axis];
+            let ok = if done.is_empty() {
+                compute_axis(&ax, &self.cx, sets, &mut self.s)
+            } else {
+                // bitwise, so that sets reused are exactly the ones a full computation gives
+                let same = |k: &usize| done[*k][0].to_bits() == self.cx[*k][0].to_bits()
+                    && done[*k][1].to_bits() == self.cx[*k][1].to_bits();
+                let p = self.cx.len();
+                match (0..p).find(|k| !same(k)) {
+                    None => true,
+                    Some(first) => {
+                        let last = (0..p).rev().find(|k| !same(k)).unwrap_or(first);
+                        update_axis(&ax, &self.cx, sets, &mut self.s, first, last)
+                    }
+                }
+            };
+            if !ok {
+                done.clear();
                 return false;
             }
+            done.clone_from(&self.cx);
         }
         true
     }
@@ -653,7 +715,26 @@ impl<'a> LookSet<'a> {
         }
     }
 
-    fn restore(&mut self, looks: &[Vec<(usize, usize)>]) {
+    /// Back to `snap`'s looks and sets. The looks are unmarked and marked again in the order
+    /// [`Self::restore_looks`] does, so that `value` accumulates the same rounding.
+    fn restore(&mut self, snap: &Snapshot) {
+        for i in 0..self.looks.len() {
+            for (j, k) in std::mem::take(&mut self.looks[i]) {
+                self.mark(j, k, false);
+            }
+        }
+        for (i, l) in snap.looks.iter().enumerate() {
+            self.looks[i].clone_from(l);
+            for &(j, k) in l {
+                self.mark(j, k, true);
+            }
+        }
+        self.sets.clone_from(&snap.sets);
+        self.sets_cx.clone_from(&snap.sets_cx);
+    }
+
+    /// Back to `looks`, their sets computed anew.
+    fn restore_looks(&mut self, looks: &[Vec<(usize, usize)>]) {
         self.ruin(|_, _, _| true);
         for (i, l) in looks.iter().enumerate() {
             self.looks[i] = l.clone();
@@ -864,7 +945,7 @@ pub fn reach_best(g: &ReachInput, opt: &ReachOptions) -> Option<ReachResult> {
     }
     let (value, looks) = best?;
     let mut ls = LookSet::new(g)?;
-    ls.restore(&looks);
+    ls.restore_looks(&looks);
     Some(ReachResult {
         accels: ls.accels(),
         value,
@@ -894,7 +975,8 @@ fn search(
     let finish = 2.0 * started.elapsed().as_secs_f64();
     let mut longest_round = 0.0f64;
     let mut best = (ls.value, ls.looks.clone());
-    let mut current = best.clone();
+    let mut current = Snapshot::default();
+    current.save(&ls);
     let (mut rounds, mut stale) = (0usize, 0usize);
     let (mut chain_best, mut chain_stale) = (best.0, 0usize);
     loop {
@@ -902,7 +984,7 @@ fn search(
             ls.ruin(|_, _, _| true);
             let alpha = 0.3 * uniform(&mut rng);
             ls.recreate(&mut rng, alpha, &mut cands);
-            current = (ls.value, ls.looks.clone());
+            current.save(&ls);
             (chain_best, chain_stale) = (ls.value, 0);
         }
         let elapsed = started.elapsed().as_secs_f64();
@@ -949,17 +1031,17 @@ fn search(
         };
         let share = progress.map_or(0.0, |q| opt.threshold * (1.0 - q).max(0.0));
         longest_round = longest_round.max(started.elapsed().as_secs_f64() - elapsed);
-        if ls.value >= current.0 - share * best.0 - 1e-9 {
-            current = (ls.value, ls.looks.clone());
+        if ls.value >= current.value - share * best.0 - 1e-9 {
+            current.save(&ls);
             if ls.value > chain_best + 1e-9 {
                 (chain_best, chain_stale) = (ls.value, 0);
             }
             if ls.value > best.0 + 1e-9 {
-                best = current.clone();
+                best = (ls.value, ls.looks.clone());
                 stale = 0;
             }
         } else {
-            ls.restore(&current.1);
+            ls.restore(&current);
         }
     }
     Some((best.0, best.1, rounds))
@@ -1011,6 +1093,73 @@ mod tests {
             longer.value >= first.value - 1e-12,
             "more rounds never lose: the best is kept"
         );
+    }
+
+    /// The sets `ls` holds for camera i, computed from scratch.
+    fn fresh_sets(ls: &mut LookSet, i: usize) -> [AxisSets; 2] {
+        let mut out = [AxisSets::default(), AxisSets::default()];
+        ls.sets_cx[i] = [Vec::new(), Vec::new()];
+        let kept = std::mem::replace(&mut ls.sets[i], [AxisSets::default(), AxisSets::default()]);
+        assert!(ls.recompute(i), "the looks held are feasible");
+        std::mem::swap(&mut out, &mut ls.sets[i]);
+        ls.sets[i] = kept;
+        assert!(out.iter().all(|s| s.window.len() == ls.g.dims.p));
+        out
+    }
+
+    #[test]
+    fn sets_updated_step_by_step_and_restored_are_the_sets_computed_afresh() {
+        let p = 20;
+        let objects: Vec<(f64, f64)> = (0..8)
+            .map(|j| (0.4 * (j as f64 - 3.5), 0.1 * (j % 3) as f64))
+            .collect();
+        let (a, al, h, w, b, ini) = crate::greedy::tests::fixture(&objects, p);
+        let g = crate::greedy::tests::input(&a, &al, &h, &w, &b, &ini, objects.len(), p);
+        let costs = vec![0.0; objects.len()];
+        let input = ReachInput {
+            looks: g.looks,
+            costs: &costs,
+            looks_paid: 1,
+        };
+        let mut ls = LookSet::new(&input).expect("feasible");
+        let (mut rng, mut cands) = (7u64, Vec::new());
+        ls.recreate(&mut rng, 0.3, &mut cands);
+        let mut snap = Snapshot::default();
+        snap.save(&ls);
+        let mut compared = 0;
+        for round in 0..40 {
+            let k1 = (next_u64(&mut rng) % p as u64) as usize;
+            ls.ruin(|_, j, k| (j + round) % 3 == 0 || (k >= k1 && k < k1 + 4));
+            ls.recreate(&mut rng, 0.3, &mut cands);
+            for i in 0..ls.looks.len() {
+                let fresh = fresh_sets(&mut ls, i);
+                for axis in 0..2 {
+                    let (got, want) = (&ls.sets[i][axis], &fresh[axis]);
+                    assert_eq!(got.window, want.window, "round {round}, camera {i}, axis {axis}");
+                    assert_eq!(got.fwd, want.fwd);
+                    assert_eq!(got.bwd, want.bwd);
+                    compared += 1;
+                }
+            }
+            if round % 2 == 0 {
+                // back to the snapshot, as a rejected round is: the same value and looks as
+                // rebuilding them from the looks alone
+                ls.restore(&snap);
+                let mut rebuilt = LookSet::new(&input).expect("feasible");
+                rebuilt.restore_looks(&snap.looks);
+                assert_eq!(ls.looks, rebuilt.looks);
+                assert!((ls.value - rebuilt.value).abs() < 1e-9);
+                for i in 0..ls.looks.len() {
+                    for axis in 0..2 {
+                        assert_eq!(ls.sets[i][axis].window, rebuilt.sets[i][axis].window);
+                    }
+                }
+            } else {
+                snap.save(&ls);
+            }
+        }
+        assert_eq!(compared, 40 * 2 * ls.looks.len());
+        assert!(!snap.looks.iter().all(|l| l.is_empty()), "the test adds looks");
     }
 
     fn axis() -> AxisModel {
