@@ -553,8 +553,10 @@ impl<'a> LookSet<'a> {
                 compute_axis(&ax, &self.cx, sets, &mut self.s)
             } else {
                 // bitwise, so that sets reused are exactly the ones a full computation gives
-                let same = |k: &usize| done[*k][0].to_bits() == self.cx[*k][0].to_bits()
-                    && done[*k][1].to_bits() == self.cx[*k][1].to_bits();
+                let same = |k: &usize| {
+                    done[*k][0].to_bits() == self.cx[*k][0].to_bits()
+                        && done[*k][1].to_bits() == self.cx[*k][1].to_bits()
+                };
                 let p = self.cx.len();
                 match (0..p).find(|k| !same(k)) {
                     None => true,
@@ -1099,7 +1101,7 @@ mod tests {
     fn fresh_sets(ls: &mut LookSet, i: usize) -> [AxisSets; 2] {
         let mut out = [AxisSets::default(), AxisSets::default()];
         ls.sets_cx[i] = [Vec::new(), Vec::new()];
-        let kept = std::mem::replace(&mut ls.sets[i], [AxisSets::default(), AxisSets::default()]);
+        let kept = std::mem::take(&mut ls.sets[i]);
         assert!(ls.recompute(i), "the looks held are feasible");
         std::mem::swap(&mut out, &mut ls.sets[i]);
         ls.sets[i] = kept;
@@ -1135,7 +1137,10 @@ mod tests {
                 let fresh = fresh_sets(&mut ls, i);
                 for axis in 0..2 {
                     let (got, want) = (&ls.sets[i][axis], &fresh[axis]);
-                    assert_eq!(got.window, want.window, "round {round}, camera {i}, axis {axis}");
+                    assert_eq!(
+                        got.window, want.window,
+                        "round {round}, camera {i}, axis {axis}"
+                    );
                     assert_eq!(got.fwd, want.fwd);
                     assert_eq!(got.bwd, want.bwd);
                     compared += 1;
@@ -1159,7 +1164,10 @@ mod tests {
             }
         }
         assert_eq!(compared, 40 * 2 * ls.looks.len());
-        assert!(!snap.looks.iter().all(|l| l.is_empty()), "the test adds looks");
+        assert!(
+            !snap.looks.iter().all(|l| l.is_empty()),
+            "the test adds looks"
+        );
     }
 
     fn axis() -> AxisModel {
