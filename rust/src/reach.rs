@@ -183,6 +183,12 @@ fn clip_box(poly: &mut Vec<Pt>, x: [f64; 2], rate: Option<[f64; 2]>, tmp: &mut V
         if poly.is_empty() {
             return;
         }
+        if poly.len() > 1 && poly.iter().all(|&q| dot(n, q) - c <= CLIP_TOL) {
+            // what `clip` returns when nothing is cut off, without copying (most steps: the
+            // limits and looks bind at a few)
+            merge_close(poly);
+            continue;
+        }
         clip(poly, n, c, tmp);
         std::mem::swap(poly, tmp);
     }
@@ -266,7 +272,9 @@ pub struct AxisSets {
     fwd: Vec<Vec<Pt>>,
     bwd: Vec<Vec<Pt>>,
     /// (lo, hi) angle range of the states at step k on trajectories meeting every constraint
+    /// (where `window_known` says; [`AxisSets::window_at`] computes the others)
     pub window: Vec<[f64; 2]>,
+    window_known: Vec<bool>,
 }
 
 /// Scratch buffers, reused between computations.
@@ -284,13 +292,20 @@ fn compute_axis(ax: &AxisModel, cx: &[[f64; 2]], sets: &mut AxisSets, s: &mut Sc
     sets.fwd.resize(p, Vec::new());
     sets.bwd.resize(p, Vec::new());
     sets.window.resize(p, [0.0, 0.0]);
-    update_axis(ax, cx, sets, s, 0, p - 1)
+    sets.window_known.resize(p, false);
+    if !update_axis(ax, cx, sets, s, 0, p - 1) {
+        return false;
+    }
+    for k in 0..p {
+        sets.window_at(k, s);
+    }
+    true
 }
 
-/// [`compute_axis`] for sets already computed for constraints that differ from `cx` only at
-/// steps `first..=last`: F_k depends on the constraints up to k and B_k on those from k on, so
-/// only F_first.. and ..=B_last are propagated again (the same arithmetic, so the same sets to
-/// the bit); every window is recomputed.
+/// The propagation of [`compute_axis`], without the windows (all marked unknown), for sets
+/// already computed for constraints that differ from `cx` only at steps `first..=last`: F_k
+/// depends on the constraints up to k and B_k on those from k on, so only F_first.. and
+/// ..=B_last are propagated again (the same arithmetic, so the same sets to the bit).
 fn update_axis(
     ax: &AxisModel,
     cx: &[[f64; 2]],
@@ -300,31 +315,9 @@ fn update_axis(
     last: usize,
 ) -> bool {
     let p = cx.len();
-    // forward
-    if first == 0 {
-        let f0 = &mut sets.fwd[0];
-        f0.clear();
-        f0.push([ax.x0, ax.v0]);
-        clip_box(f0, cx[0], None, &mut s.tmp);
-        if f0.is_empty() {
-            return false;
-        }
-    }
-    for k in first.saturating_sub(1)..p - 1 {
-        let ar = ax.accel_range(k);
-        s.pts.clear();
-        for &q in &sets.fwd[k] {
-            s.pts.push(ax.forward(q, ar[0]));
-            if ar[1] > ar[0] {
-                s.pts.push(ax.forward(q, ar[1]));
-            }
-        }
-        let next = &mut sets.fwd[k + 1];
-        hull(&mut s.pts, next);
-        clip_box(next, cx[k + 1], Some(ax.v), &mut s.tmp);
-        if next.is_empty() {
-            return false;
-        }
+    sets.window_known.fill(false);
+    if forward_pass(ax, cx, &mut sets.fwd, s, first).is_err() {
+        return false;
     }
     // backward
     if last == p - 1 {
@@ -351,11 +344,19 @@ fn update_axis(
         hull(&mut s.pts, cur);
         clip_box(cur, cx[k], (k > 0).then_some(ax.v), &mut s.tmp);
     }
-    // windows: the angle range of F_k ∩ B_k
-    for k in 0..p {
-        half_planes(&sets.bwd[k], &mut s.planes);
+    true
+}
+
+impl AxisSets {
+    /// The window of step k (computed when first asked for after the sets changed): the angle
+    /// range of F_k ∩ B_k.
+    fn window_at(&mut self, k: usize, s: &mut Scratch) -> [f64; 2] {
+        if self.window_known[k] {
+            return self.window[k];
+        }
+        half_planes(&self.bwd[k], &mut s.planes);
         s.pts.clear();
-        s.pts.extend_from_slice(&sets.fwd[k]);
+        s.pts.extend_from_slice(&self.fwd[k]);
         for &(n, c) in &s.planes {
             if s.pts.is_empty() {
                 break;
@@ -363,14 +364,93 @@ fn update_axis(
             clip(&s.pts, n, c, &mut s.tmp);
             std::mem::swap(&mut s.pts, &mut s.tmp);
         }
-        sets.window[k] = if s.pts.is_empty() {
+        self.window[k] = if s.pts.is_empty() {
             // rounding only (F_k feasible means some state of it continues): keep F_k's range
-            x_range(&sets.fwd[k])
+            x_range(&self.fwd[k])
         } else {
             x_range(&s.pts)
         };
+        self.window_known[k] = true;
+        self.window[k]
     }
-    true
+}
+
+/// The forward sets F_first.. of one axis for the constraints `cx`, each from the one before
+/// (F_0 anew when `first` is 0); Err(k) when F_k comes out empty (no trajectory meets the
+/// constraints up to step k; the later sets are then stale).
+fn forward_pass(
+    ax: &AxisModel,
+    cx: &[[f64; 2]],
+    fwd: &mut [Vec<Pt>],
+    s: &mut Scratch,
+    first: usize,
+) -> Result<(), usize> {
+    let p = cx.len();
+    if first == 0 {
+        let f0 = &mut fwd[0];
+        f0.clear();
+        f0.push([ax.x0, ax.v0]);
+        clip_box(f0, cx[0], None, &mut s.tmp);
+        if f0.is_empty() {
+            return Err(0);
+        }
+    }
+    for k in first.saturating_sub(1)..p - 1 {
+        let ar = ax.accel_range(k);
+        s.pts.clear();
+        for &q in &fwd[k] {
+            s.pts.push(ax.forward(q, ar[0]));
+            if ar[1] > ar[0] {
+                s.pts.push(ax.forward(q, ar[1]));
+            }
+        }
+        let next = &mut fwd[k + 1];
+        hull(&mut s.pts, next);
+        clip_box(next, cx[k + 1], Some(ax.v), &mut s.tmp);
+        if next.is_empty() {
+            return Err(k + 1);
+        }
+    }
+    Ok(())
+}
+
+/// Forward sets kept between feasibility tests whose constraints differ in a few steps only
+/// ([`forward_feasible`]).
+#[derive(Default)]
+struct ForwardSets {
+    fwd: Vec<Vec<Pt>>,
+    /// the constraints the sets were computed for ...
+    cx: Vec<[f64; 2]>,
+    /// ... and how many of them (from step 0) are right for those
+    valid: usize,
+}
+
+/// Whether some trajectory meets every constraint `cx` on the axis: what [`compute_axis`]
+/// returns (only its forward pass can fail), from the first step where `cx` differs from the
+/// constraints `f` holds sets for.
+fn forward_feasible(ax: &AxisModel, cx: &[[f64; 2]], f: &mut ForwardSets, s: &mut Scratch) -> bool {
+    let p = cx.len();
+    if f.cx.len() != p {
+        f.fwd.resize(p, Vec::new());
+        f.cx.resize(p, [0.0; 2]);
+        f.valid = 0;
+    }
+    let first = (0..f.valid)
+        .find(|&k| {
+            f.cx[k][0].to_bits() != cx[k][0].to_bits() || f.cx[k][1].to_bits() != cx[k][1].to_bits()
+        })
+        .unwrap_or(f.valid);
+    f.cx.copy_from_slice(cx);
+    match forward_pass(ax, cx, &mut f.fwd, s, first) {
+        Ok(()) => {
+            f.valid = p;
+            true
+        }
+        Err(k) => {
+            f.valid = k + 1;
+            false
+        }
+    }
 }
 
 fn x_range(poly: &[Pt]) -> [f64; 2] {
@@ -485,6 +565,10 @@ struct LookSet<'a> {
     /// computation failed and left them partial), so [`Self::recompute`] redoes only the steps
     /// that changed
     sets_cx: Vec<[Vec<[f64; 2]>; 2]>,
+    /// (n, p) [`Self::gain`] of every look, valid for the objects `gains_valid` says: a look's
+    /// gain changes only when its object's looks do
+    gains: Vec<f64>,
+    gains_valid: Vec<bool>,
 }
 
 /// A look set with its sets, to go back to without recomputing them ([`LookSet::restore`]).
@@ -519,6 +603,8 @@ impl<'a> LookSet<'a> {
             s: Scratch::default(),
             cx: vec![[0.0; 2]; p],
             sets_cx: vec![[Vec::new(), Vec::new()]; m],
+            gains: vec![0.0; n * p],
+            gains_valid: vec![false; n],
         };
         for i in 0..m {
             if !this.recompute(i) {
@@ -610,6 +696,7 @@ impl<'a> LookSet<'a> {
     fn mark(&mut self, j: usize, k: usize, add: bool) {
         let p = self.g.dims.p;
         let t = j * p + k;
+        self.gains_valid[j] = false;
         let w = self.g.weights[t];
         let seen = &mut self.seen[j];
         let before = object_value(seen, self.g.costs_of(j));
@@ -634,10 +721,10 @@ impl<'a> LookSet<'a> {
     }
 
     /// Whether camera i can add the look at (j, k) to its looks.
-    fn can_add(&self, i: usize, j: usize, k: usize) -> bool {
+    fn can_add(&mut self, i: usize, j: usize, k: usize) -> bool {
         (0..2).all(|axis| {
             let [lo, hi] = self.g.interval(i, j, k, axis);
-            let w = self.sets[i][axis].window[k];
+            let w = self.sets[i][axis].window_at(k, &mut self.s);
             lo <= w[1] + CLIP_TOL && hi >= w[0] - CLIP_TOL
         })
     }
@@ -651,8 +738,14 @@ impl<'a> LookSet<'a> {
             cands.clear();
             let mut best = 0.0f64;
             for j in 0..n {
+                if !self.gains_valid[j] {
+                    for k in 0..p {
+                        self.gains[j * p + k] = self.gain(j, k);
+                    }
+                    self.gains_valid[j] = true;
+                }
                 for k in 0..p {
-                    let gain = self.gain(j, k);
+                    let gain = self.gains[j * p + k];
                     if gain <= 1e-12 || gain < (1.0 - alpha) * best {
                         continue;
                     }
@@ -787,16 +880,17 @@ impl<'a> LookSet<'a> {
         }
     }
 
-    /// Whether the constraints in `self.cx` can all be met on camera i's `axis`; the sets in `out`.
-    fn feasible(&mut self, i: usize, axis: usize, out: &mut AxisSets) -> bool {
+    /// Whether the constraints in `self.cx` can all be met on camera i's `axis` (forward sets
+    /// in `work`).
+    fn feasible(&mut self, i: usize, axis: usize, work: &mut ForwardSets) -> bool {
         self.cx.iter().all(|c| c[0] <= c[1] + CLIP_TOL)
-            && compute_axis(&self.axes[i][axis], &self.cx, out, &mut self.s)
+            && forward_feasible(&self.axes[i][axis], &self.cx, work, &mut self.s)
     }
 
     /// Bisection for the largest share (from `lows`' share up to [`CENTRING_MAX`]) by which the
     /// look at step `at` — or, with None, every look — can shrink toward its middle while the
-    /// others keep their shares `lows` and the looks still fit. The sets of the last share that
-    /// fit go to `best` (unchanged when none does); `share` and `trial` are scratch.
+    /// others keep their shares `lows` and the looks still fit; whether any share tried fit.
+    /// `share` and `work` are scratch.
     #[allow(clippy::too_many_arguments)]
     fn largest_share(
         &mut self,
@@ -806,10 +900,10 @@ impl<'a> LookSet<'a> {
         lows: &[f64],
         at: Option<usize>,
         share: &mut [f64],
-        best: &mut AxisSets,
-        trial: &mut AxisSets,
-    ) -> f64 {
+        work: &mut ForwardSets,
+    ) -> (f64, bool) {
         let (mut lo, mut hi) = (at.map_or(0.0, |k| lows[k]), CENTRING_MAX);
+        let mut fit = false;
         for _ in 0..CENTRING_ITERATIONS {
             let mid = 0.5 * (lo + hi);
             match at {
@@ -820,14 +914,14 @@ impl<'a> LookSet<'a> {
                 }
             }
             self.shrunk_constraints(i, axis, iv, share);
-            if self.feasible(i, axis, trial) {
+            if self.feasible(i, axis, work) {
                 lo = mid;
-                std::mem::swap(best, trial);
+                fit = true;
             } else {
                 hi = mid;
             }
         }
-        lo
+        (lo, fit)
     }
 
     /// Camera i's sets on `axis` with each look's interval shrunk toward its middle as far as
@@ -838,31 +932,34 @@ impl<'a> LookSet<'a> {
     /// promise the edge, where a prediction error of a fraction of the view turns a look into a
     /// miss. Dense look sets are taut, so this gains little there (2 × 20 × 30 bench instances:
     /// the looks' median distance from their middles 0.935 → 0.908 of the half width); the
-    /// margins the looks are planned with keep their objects inside.
+    /// margins the looks are planned with keep their objects inside. The bisections test
+    /// feasibility on forward sets alone, recomputed from the step whose constraint changed;
+    /// the sets of the shares found are computed once at the end.
     fn centred_sets(&mut self, i: usize, axis: usize) -> (AxisSets, Vec<Option<f64>>) {
         let p = self.g.dims.p;
         let iv = self.look_intervals(i, axis);
         let centres = iv.iter().map(|c| c.map(|c| 0.5 * (c[0] + c[1]))).collect();
-        let mut best = self.sets[i][axis].clone();
-        let mut trial = AxisSets::default();
+        let mut work = ForwardSets::default();
         let mut share = vec![0.0f64; p];
         let mut lows = vec![0.0f64; p];
-        let lo = self.largest_share(i, axis, &iv, &lows, None, &mut share, &mut best, &mut trial);
+        let (lo, mut fit) = self.largest_share(i, axis, &iv, &lows, None, &mut share, &mut work);
         lows.fill(lo);
         for k in 0..p {
             if iv[k].is_some() {
-                lows[k] = self.largest_share(
-                    i,
-                    axis,
-                    &iv,
-                    &lows,
-                    Some(k),
-                    &mut share,
-                    &mut best,
-                    &mut trial,
-                );
+                let (low, fits) =
+                    self.largest_share(i, axis, &iv, &lows, Some(k), &mut share, &mut work);
+                lows[k] = low;
+                fit |= fits;
             }
         }
+        if !fit {
+            // no share fits (rounding only): the search's own sets
+            return (self.sets[i][axis].clone(), centres);
+        }
+        self.shrunk_constraints(i, axis, &iv, &lows);
+        let mut best = AxisSets::default();
+        let ok = compute_axis(&self.axes[i][axis], &self.cx, &mut best, &mut self.s);
+        debug_assert!(ok, "the shares found fit");
         (best, centres)
     }
 
@@ -1097,7 +1194,15 @@ mod tests {
         );
     }
 
-    /// The sets `ls` holds for camera i, computed from scratch.
+    /// Every window of `sets`, those not known yet computed.
+    fn all_windows(sets: &mut AxisSets) -> Vec<[f64; 2]> {
+        let mut s = Scratch::default();
+        (0..sets.window.len())
+            .map(|k| sets.window_at(k, &mut s))
+            .collect()
+    }
+
+    /// The sets `ls` holds for camera i, computed from scratch (every window with them).
     fn fresh_sets(ls: &mut LookSet, i: usize) -> [AxisSets; 2] {
         let mut out = [AxisSets::default(), AxisSets::default()];
         ls.sets_cx[i] = [Vec::new(), Vec::new()];
@@ -1136,11 +1241,13 @@ mod tests {
             for i in 0..ls.looks.len() {
                 let fresh = fresh_sets(&mut ls, i);
                 for axis in 0..2 {
-                    let (got, want) = (&ls.sets[i][axis], &fresh[axis]);
+                    assert!(fresh[axis].window_known.iter().all(|&known| known));
                     assert_eq!(
-                        got.window, want.window,
+                        all_windows(&mut ls.sets[i][axis]),
+                        fresh[axis].window,
                         "round {round}, camera {i}, axis {axis}"
                     );
+                    let (got, want) = (&ls.sets[i][axis], &fresh[axis]);
                     assert_eq!(got.fwd, want.fwd);
                     assert_eq!(got.bwd, want.bwd);
                     compared += 1;
@@ -1156,7 +1263,10 @@ mod tests {
                 assert!((ls.value - rebuilt.value).abs() < 1e-9);
                 for i in 0..ls.looks.len() {
                     for axis in 0..2 {
-                        assert_eq!(ls.sets[i][axis].window, rebuilt.sets[i][axis].window);
+                        assert_eq!(
+                            all_windows(&mut ls.sets[i][axis]),
+                            all_windows(&mut rebuilt.sets[i][axis])
+                        );
                     }
                 }
             } else {
