@@ -466,3 +466,22 @@ def test_a_dropped_solve_still_returns_the_solutions_it_found(monkeypatch):
     plan = cc.plan(rig, state, obj, w, DT, time_limit=0.5, greedy=False, reach=False, neighbourhood=False)
     assert plan.status == "deadline" and plan.source == "solver" and plan.objective > 0
     assert_plan_valid(plan, rig, state, obj, DT)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(1, 4), st.integers(1, 40), st.integers(0, 10_000))
+def test_integrate_is_the_step_by_step_recursion_to_the_bit(m, p, seed):
+    # integrate's running sums must add exactly what SPEC §2's recursion adds, in its order: the
+    # closed-loop rows reproduce to the digit only if every trajectory does
+    rng = np.random.default_rng(seed)
+    state = cc.CameraState(rng.uniform(-3, 3, (m, 2)), rng.uniform(-10, 10, (m, 2)), rng.uniform(-100, 100, (m, 2)))
+    accels = rng.uniform(-100, 100, (m, p, 2))
+    angles, rates = cc.integrate(state, accels, DT)
+    want_angles, want_rates = np.empty((m, p, 2)), np.empty((m, p, 2))
+    want_angles[:, 0], want_rates[:, 0] = state.angles, state.rates
+    for k in range(p - 1):
+        want_angles[:, k + 1] = want_angles[:, k] + DT * want_rates[:, k] + 0.5 * DT * DT * accels[:, k]
+        want_rates[:, k + 1] = want_rates[:, k] + DT * accels[:, k]
+    assert angles.shape == rates.shape == (m, p, 2)
+    np.testing.assert_array_equal(angles, want_angles)
+    np.testing.assert_array_equal(rates, want_rates)

@@ -89,14 +89,19 @@ class Plan:
 
 def integrate(state: CameraState, accels: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
     """Angles and rates (m, p, 2) from the current state and accelerations (m, p, 2), SPEC §2."""
+    # The recursion x_{k+1} = (x_k + Δt·v_k) + ½Δt²·a_k, v_{k+1} = v_k + Δt·a_k as running sums:
+    # `accumulate` adds strictly in order, so interleaving the two terms of each angle step gives
+    # the same additions in the same order as a loop over k, to the bit, ~15x faster (p = 30).
     m, p, _ = accels.shape
-    angles = np.empty((m, p, 2))
-    rates = np.empty((m, p, 2))
-    angles[:, 0], rates[:, 0] = state.angles, state.rates
-    for k in range(p - 1):  # the recursion is sequential in k; it is vectorised over cameras/axes
-        angles[:, k + 1] = angles[:, k] + dt * rates[:, k] + 0.5 * dt * dt * accels[:, k]
-        rates[:, k + 1] = rates[:, k] + dt * accels[:, k]
-    return angles, rates
+    steps = np.empty((m, p, 2))
+    steps[:, 0] = state.rates
+    steps[:, 1:] = dt * accels[:, :-1]
+    rates = np.add.accumulate(steps, axis=1)
+    terms = np.empty((m, 2 * p - 1, 2))
+    terms[:, 0] = state.angles
+    terms[:, 1::2] = dt * rates[:, :-1]
+    terms[:, 2::2] = 0.5 * dt * dt * accels[:, :-1]
+    return np.ascontiguousarray(np.add.accumulate(terms, axis=1)[:, ::2]), rates
 
 
 def _clip_to_bounds(rig: CameraRig, angles: np.ndarray, rates: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
