@@ -1150,21 +1150,29 @@ fn search(
 mod tests {
     use super::*;
 
+    /// `$input`: a [`ReachInput`] of 8 objects spread over the view for `$p` steps (more to
+    /// try than a few rounds of search), its arrays held in the caller's scope.
+    macro_rules! spread_objects {
+        ($input:ident, $p:expr) => {
+            let objects: Vec<(f64, f64)> = (0..8)
+                .map(|j| (0.4 * (j as f64 - 3.5), 0.1 * (j % 3) as f64))
+                .collect();
+            let (a, al, h, w, b, ini) = crate::greedy::tests::fixture(&objects, $p);
+            let g = crate::greedy::tests::input(&a, &al, &h, &w, &b, &ini, objects.len(), $p);
+            let costs = vec![0.0; objects.len()];
+            let $input = ReachInput {
+                looks: g.looks,
+                costs: &costs,
+                looks_paid: 1,
+            };
+        };
+    }
+
     #[test]
     fn a_round_limit_bounds_the_work_and_makes_the_result_reproducible() {
         // many objects spread over the view: every search has more to try than 9 rounds
         let p = 20;
-        let objects: Vec<(f64, f64)> = (0..8)
-            .map(|j| (0.4 * (j as f64 - 3.5), 0.1 * (j % 3) as f64))
-            .collect();
-        let (a, al, h, w, b, ini) = crate::greedy::tests::fixture(&objects, p);
-        let g = crate::greedy::tests::input(&a, &al, &h, &w, &b, &ini, objects.len(), p);
-        let costs = vec![0.0; objects.len()];
-        let input = ReachInput {
-            looks: g.looks,
-            costs: &costs,
-            looks_paid: 1,
-        };
+        spread_objects!(input, p);
         let opt = ReachOptions {
             seed: 3,
             max_seconds: f64::INFINITY,
@@ -1217,17 +1225,7 @@ mod tests {
     #[test]
     fn sets_updated_step_by_step_and_restored_are_the_sets_computed_afresh() {
         let p = 20;
-        let objects: Vec<(f64, f64)> = (0..8)
-            .map(|j| (0.4 * (j as f64 - 3.5), 0.1 * (j % 3) as f64))
-            .collect();
-        let (a, al, h, w, b, ini) = crate::greedy::tests::fixture(&objects, p);
-        let g = crate::greedy::tests::input(&a, &al, &h, &w, &b, &ini, objects.len(), p);
-        let costs = vec![0.0; objects.len()];
-        let input = ReachInput {
-            looks: g.looks,
-            costs: &costs,
-            looks_paid: 1,
-        };
+        spread_objects!(input, p);
         let mut ls = LookSet::new(&input).expect("feasible");
         let (mut rng, mut cands) = (7u64, Vec::new());
         ls.recreate(&mut rng, 0.3, &mut cands);
