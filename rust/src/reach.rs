@@ -414,6 +414,12 @@ fn forward_pass(
     Ok(())
 }
 
+/// Whether two constraints are the same to the bit: sets computed for one are then exactly the
+/// sets a computation for the other gives, so they can be kept.
+fn same_bits(a: [f64; 2], b: [f64; 2]) -> bool {
+    a[0].to_bits() == b[0].to_bits() && a[1].to_bits() == b[1].to_bits()
+}
+
 /// Forward sets kept between feasibility tests whose constraints differ in a few steps only
 /// ([`forward_feasible`]).
 #[derive(Default)]
@@ -436,9 +442,7 @@ fn forward_feasible(ax: &AxisModel, cx: &[[f64; 2]], f: &mut ForwardSets, s: &mu
         f.valid = 0;
     }
     let first = (0..f.valid)
-        .find(|&k| {
-            f.cx[k][0].to_bits() != cx[k][0].to_bits() || f.cx[k][1].to_bits() != cx[k][1].to_bits()
-        })
+        .find(|&k| !same_bits(f.cx[k], cx[k]))
         .unwrap_or(f.valid);
     f.cx.copy_from_slice(cx);
     match forward_pass(ax, cx, &mut f.fwd, s, first) {
@@ -572,7 +576,7 @@ struct LookSet<'a> {
 }
 
 /// A look set with its sets, to go back to without recomputing them ([`LookSet::restore`]).
-#[derive(Clone, Default)]
+#[derive(Default)]
 struct Snapshot {
     value: f64,
     looks: Looks,
@@ -638,11 +642,7 @@ impl<'a> LookSet<'a> {
             let ok = if done.is_empty() {
                 compute_axis(&ax, &self.cx, sets, &mut self.s)
             } else {
-                // bitwise, so that sets reused are exactly the ones a full computation gives
-                let same = |k: &usize| {
-                    done[*k][0].to_bits() == self.cx[*k][0].to_bits()
-                        && done[*k][1].to_bits() == self.cx[*k][1].to_bits()
-                };
+                let same = |k: &usize| same_bits(done[*k], self.cx[*k]);
                 let p = self.cx.len();
                 match (0..p).find(|k| !same(k)) {
                     None => true,
