@@ -12,8 +12,8 @@ also drew the particle clouds' k-means seeding from their random generator again
 carry a perturbation of the beliefs' random stream that the real planner does not have, and this
 version (one call, the boost applied after it as ``cycle_inputs`` applies it) does not rerun them:
 its seed 0 gave metric 323 / 36.7 % of the steps, the stored row 719 / 34.0 %. Session 27 reran
-seeds 0–23 with this version (``cb3c`` 0–11 and ``cb3d`` 12–23 side by side on 450cb19, pooled as
-``cb3cd``: ``paired.py compare ga3 cb3cd``).
+seeds 0–23 with this version (``cb3c`` 0–11 and ``cb3d`` 12–23 side by side on 450cb19:
+``paired.py compare ga3 cb3c+cb3d``).
 """
 
 import os

@@ -17,8 +17,10 @@ Work-bounded runs give the same rows under any load, so several can run side by 
 machine with the same library versions (``versions``; ``compare`` says when its sides were made with
 others).
 ``compare`` prints, for the seeds all the named runs share, the mean of each side (several runs
-of one side are averaged per seed first) and the paired difference with its standard error and
-the seeds up.
+of one side, ``a,b``, are averaged per seed first; ``a+b`` pools runs made on disjoint seeds) and
+the paired difference with its standard error and the seeds up, for the object-steps and the
+steps all tracked; the median metric of each side (seeds tracked) with the mean paired log₁₀
+ratio; and the sightings a run.
 """
 
 import json
@@ -187,9 +189,25 @@ def run(tag, n, seeds, overrides, patch=None):
           f"object-steps {100 * np.mean([v['objsteps'] for v in rows.values()]):.2f} %")
 
 
+def _side_runs(tags, stored):
+    """The runs of one side of ``compare``: ``a,b`` are two runs of the side (averaged per seed),
+    ``a+b`` one run pooled from runs on disjoint seeds (e.g. two halves run side by side)."""
+    out = []
+    for item in tags.split(","):
+        pooled = {}
+        for t in item.split("+"):
+            clash = set(pooled) & set(stored[t]["runs"])
+            if clash:
+                raise SystemExit(f"{item}: {t} repeats seeds {sorted(clash, key=int)}; pool runs on disjoint seeds with +")
+            pooled.update(stored[t]["runs"])
+        out.append(pooled)
+    return out
+
+
 def compare(base, variant):
-    stored = {t: json.loads((OUT / f"{t}.json").read_text()) for tags in (base, variant) for t in tags.split(",")}
-    sides = [[stored[t]["runs"] for t in tags.split(",")] for tags in (base, variant)]
+    names = {t for tags in (base, variant) for item in tags.split(",") for t in item.split("+")}
+    stored = {t: json.loads((OUT / f"{t}.json").read_text()) for t in names}
+    sides = [_side_runs(tags, stored) for tags in (base, variant)]
     made = {t: json.dumps(d["versions"]) for t, d in stored.items() if d.get("versions")}  # none before session 23
     if len(set(made.values())) > 1:  # still a fair comparison, but no longer of the same paths up to the change
         print("note: the runs were made with other libraries:", "; ".join(f"{t} {v}" for t, v in made.items()))
@@ -199,11 +217,32 @@ def compare(base, variant):
     seeds = sorted(set.intersection(*(set(r) for side in sides for r in side)), key=int)
     if len(seeds) < 2:
         raise SystemExit(f"the runs share {len(seeds)} seed(s); need at least 2")
+
+    def per_seed(side, q, f=lambda x: x):
+        return np.array([np.mean([f(r[s][q]) for r in side]) for s in seeds])
+
     for q in ("objsteps", "steps"):
-        b, v = (np.array([np.mean([r[s][q] for r in side]) for s in seeds]) for side in sides)
+        b, v = (per_seed(side, q) for side in sides)
         d = 100 * (v - b)
         print(f"{q}: {base} {100 * b.mean():.2f}  {variant} {100 * v.mean():.2f}  paired {d.mean():+.2f} "
               f"(se {d.std(ddof=1) / np.sqrt(d.size):.2f}), up {int((d > 0).sum())}/{d.size}")
+    # the tracking metric is chaotic and spans orders of magnitude: medians, and log ratios paired
+    # (several runs of a side: the geometric mean per seed)
+    from camcoord_rs.sim.metrics import TRACKED
+
+    logs = [per_seed(side, "metric", np.log10) for side in sides]
+    medians = []
+    for tags, log, side in zip((base, variant), logs, sides):
+        tracked = sum(r[s]["metric"] <= TRACKED for r in side for s in seeds)
+        medians.append(f"{tags} {10 ** np.median(log):.3g} (tracked {tracked}/{len(side) * len(seeds)})")
+    d = logs[1] - logs[0]
+    print(f"metric: median {'  '.join(medians)}; mean log10 ratio {d.mean():+.2f} "
+          f"(se {d.std(ddof=1) / np.sqrt(d.size):.2f}), lower on {int((d < 0).sum())}/{d.size}")
+    if all("visits" in r[s] for side in sides for r in side for s in seeds):  # none before session 23
+        b, v = (per_seed(side, "visits") for side in sides)
+        d = v - b
+        print(f"sightings a run: {base} {b.mean():.0f}  {variant} {v.mean():.0f}  paired {d.mean():+.0f} "
+              f"(se {d.std(ddof=1) / np.sqrt(d.size):.0f})")
 
 
 if __name__ == "__main__":
