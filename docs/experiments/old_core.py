@@ -14,12 +14,19 @@ same code.
 import importlib.util
 import os
 
-from camcoord_rs import solve
 
-_path = os.environ.get("OLD_CORE", "")
-if not _path:
-    raise SystemExit("old_core.py: set OLD_CORE to the path of the other build's _core extension module")
-_spec = importlib.util.spec_from_file_location("camcoord_rs._core", _path)
-_module = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(_module)
-solve._core = _module
+def load_core(path):
+    """The extension module at ``path`` (another build's ``camcoord_rs/_core*.so``)."""
+    spec = importlib.util.spec_from_file_location("camcoord_rs._core", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+if __name__ == "patch":  # run by paired.py --patch; reach_speed.py imports load_core only
+    from camcoord_rs import solve
+
+    _path = os.environ.get("OLD_CORE", "")
+    if not _path:
+        raise SystemExit("old_core.py: set OLD_CORE to the path of the other build's _core extension module")
+    solve._core = load_core(_path)

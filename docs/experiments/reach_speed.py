@@ -12,7 +12,6 @@ every plan is the same to the bit, and the median over the cycles of each build'
 and of their ratio.
 """
 
-import importlib.util
 import os
 import sys
 import time
@@ -25,12 +24,11 @@ import numpy as np  # noqa: E402
 from camcoord_rs import _core, solve  # noqa: E402
 from camcoord_rs.experiment import simulate  # noqa: E402
 from camcoord_rs.scenario import load_scenario, paper_scenario_path  # noqa: E402
+from old_core import load_core  # noqa: E402
 
 other_path = sys.argv[1]
 n, seed, steps = (int(x) for x in (sys.argv[2:5] + ["20", "0", "600"][len(sys.argv[2:5]):]))
-spec = importlib.util.spec_from_file_location("camcoord_rs._core", other_path)
-other = importlib.util.module_from_spec(spec)
-spec.loader.exec_module(other)
+other = load_core(other_path)
 
 calls = []
 

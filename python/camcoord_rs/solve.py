@@ -91,7 +91,7 @@ def integrate(state: CameraState, accels: np.ndarray, dt: float) -> tuple[np.nda
     """Angles and rates (m, p, 2) from the current state and accelerations (m, p, 2), SPEC §2."""
     # The recursion x_{k+1} = (x_k + Δt·v_k) + ½Δt²·a_k, v_{k+1} = v_k + Δt·a_k as running sums:
     # `accumulate` adds strictly in order, so interleaving the two terms of each angle step gives
-    # the same additions in the same order as a loop over k, to the bit, ~15x faster (p = 30).
+    # the same additions in the same order as a loop over k, to the bit, without a Python loop.
     m, p, _ = accels.shape
     steps = np.empty((m, p, 2))
     steps[:, 0] = state.rates
