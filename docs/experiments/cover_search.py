@@ -1,0 +1,91 @@
+"""Session 28 (exploratory): search targets placed where one view holds most of a lost object's
+belief. A patch for ``paired.py`` on top of the defaults: a searched object with a particle cloud
+is searched, instead of on the seven k-means clusters of its cloud (each paying its cluster's
+weight, wherever in the cluster a look grazes it), on seven boxes chosen greedily at the middle
+executed step: each the box of ``CS_BOX`` of the half view (1: a whole view) around one particle's
+direction from one camera that holds the most weight not yet held by an earlier box (candidates:
+the ``CS_CANDIDATES`` heaviest particles). Each box's target is the weighted mean state of the
+particles in it, moved by the motion model; it pays the weight its box holds and keeps ``CS_FRAC``
+of the half view inside the view's edge, so that a look at it points near the box's middle (with
+``CS_BOX`` ≤ ``CS_FRAC`` the view then holds the whole box, at the step it was chosen for and from
+its camera). (docs/tracking.md, "How much of the belief a search look holds".)
+
+    CS_BOX=1 CS_FRAC=0.5 python paired.py run cs1 20 0-47 --patch cover_search.py
+"""
+
+import os
+
+import numpy as np
+
+import camcoord_rs.horizon as H
+import camcoord_rs.policy as P
+from camcoord_rs.geometry import local_angles_and_mask, wrap_angle
+from camcoord_rs.tracking import POSITION
+
+FRAC = float(os.environ.get("CS_FRAC", "0.5"))
+BOX = float(os.environ.get("CS_BOX", "1.0"))
+CANDIDATES = int(os.environ.get("CS_CANDIDATES", "200"))
+_plain_cycle_inputs = H.cycle_inputs
+
+
+def cover_boxes(rig, beliefs, j, p, ref, boxes):
+    """(boxes, p, 3) targets and (boxes,) the weight each holds, for object ``j``'s cloud."""
+    x, w = beliefs.states[j], beliefs.weights[j]
+    powers = beliefs._position_powers(p)  # (p, 3, 9)
+    at_ref = x @ powers[ref].T  # (particles, 3)
+    ang, ok = local_angles_and_mask(rig, at_ref[:, None, :])  # (m, particles, 1, 2)
+    ang, ok = ang[:, :, 0], ok[:, :, 0]
+    pick = np.argsort(-w, kind="stable")[:CANDIDATES]
+    inside = []
+    for i in range(rig.m):
+        half = BOX * 0.5 * rig.fov[i]
+        d0 = np.abs(ang[i, :, None, 0] - ang[i, pick, 0][None, :]) <= half[0]
+        d1 = np.abs(wrap_angle(ang[i, :, None, 1] - ang[i, pick, 1][None, :])) <= half[1]
+        inside.append(d0 & d1 & ok[i, :, None])
+    inside = np.concatenate(inside, axis=1).astype(np.float64)  # (particles, m · candidates)
+    left = w.copy()
+    states, held = np.zeros((boxes, 9)), np.zeros(boxes)
+    for b in range(boxes):
+        mass = left @ inside
+        c = int(np.argmax(mass))
+        member = left * inside[:, c]
+        held[b] = member.sum()
+        if held[b] <= 0:  # nothing left to hold: the remaining boxes repeat the last one, paying nothing
+            states[b] = states[b - 1] if b else x[pick[0]]
+            continue
+        states[b] = member @ x / held[b]
+        left = left * (1.0 - inside[:, c])
+    return np.einsum("kab,cb->cka", powers, states), held
+
+
+def _cycle_inputs(mode, rig, positions, pos_cov, lam, execute, policy=None, backend="rust", unobserved=None,
+                  beliefs=None):
+    out = _plain_cycle_inputs(mode, rig, positions, pos_cov, lam, execute, policy, backend, unobserved, beliefs)
+    targets = out["targets"]
+    if mode != "improved" or beliefs is None or targets.searched.size == 0:
+        return out
+    n, p = beliefs.n, targets.positions.shape[1]
+    ref = P._middle_executed_step(execute, p)
+    pos, margin, shares = targets.positions.copy(), np.array(out["look_margin"], dtype=np.float64), targets.share.copy()
+    weights = np.array(out["weights"], dtype=np.float64)
+    for slot, j in enumerate(targets.searched):
+        if not beliefs.active[j]:
+            continue
+        rows = np.concatenate([[j], n + P.SEARCH_POINTS * slot + np.arange(P.SEARCH_POINTS)])
+        boxes, held = cover_boxes(rig, beliefs, int(j), p, ref, rows.size)
+        # the weights cycle_inputs gave these rows are the object's weight times each cluster's
+        # share (boost included): the same object's weight times the weight each box holds
+        share = targets.share[rows]
+        object_weight = weights[rows] / np.maximum(share, 1e-300)[:, None]
+        pos[rows] = boxes
+        weights[rows] = np.maximum(object_weight * held[:, None], 1e-12)
+        margin[:, rows] = FRAC * 0.5 * rig.fov[:, None, None, :]
+        shares[rows] = held
+    out["objects"] = pos
+    out["weights"] = weights
+    out["look_margin"] = margin
+    out["targets"] = P.SearchTargets(pos, targets.objects, shares, targets.searched, targets.swept)
+    return out
+
+
+H.cycle_inputs = _cycle_inputs
