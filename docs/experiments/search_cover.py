@@ -1,7 +1,7 @@
 """Session 28: how much of a lost object's belief the search looks cover (docs/tracking.md, "How
 much of the belief a search look covers").
 
-    python search_cover.py SEEDS [section.key=value ...]
+    python search_cover.py SEEDS [--patch FILE] [section.key=value ...]
 
 Simulates ``paired.py``'s loop (20 objects, work-bounded, improved mode; the plans are the real
 planner's: this only records) and, at every step of steps 200… at which an object has a particle
@@ -18,12 +18,13 @@ cloud (:class:`~camcoord_rs.belief.LostBeliefs`), records before the cloud takes
 
 It prints, per kind of look, the steps, the hit rate, the mean covered weight and the mean best
 weight; a search look that covers little of what one view could is a placement problem, one that
-covers what it could is the belief's spread.
+covers what it could is the belief's spread. ``--patch`` executes a patch first (its settings from
+the environment, as in ``paired.py``), e.g. ``cover_search.py``.
 """
 
 import sys
 
-from paired import FIRST, improved_scenario, seeds_of  # first: it picks NumPy's BLAS kernels
+from paired import FIRST, apply_patch, improved_scenario, seeds_of  # first: it picks NumPy's BLAS kernels
 
 import numpy as np  # noqa: E402
 
@@ -86,6 +87,9 @@ def install_recorder():
 
 def main(argv):
     seeds, rest = seeds_of(argv[0]), argv[1:]
+    if rest[:1] == ["--patch"]:
+        apply_patch(rest[1])
+        rest = rest[2:]
     install_recorder()
     from camcoord_rs.experiment import simulate
 
