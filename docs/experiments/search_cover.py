@@ -1,5 +1,5 @@
-"""Session 28: how much of a lost object's belief the search looks cover (docs/tracking.md, "How
-much of the belief a search look covers").
+"""Session 28: how much of a lost object's belief the looks hold (docs/tracking.md, "How
+much of the belief a search look holds").
 
     python search_cover.py SEEDS [--patch FILE] [section.key=value ...]
 
