@@ -8,7 +8,8 @@ the ``CS_CANDIDATES`` heaviest particles). Each box's target is the weighted mea
 particles in it, moved by the motion model; it pays the weight its box holds and keeps ``CS_FRAC``
 of the half view inside the view's edge, so that a look at it points near the box's middle (with
 ``CS_BOX`` ≤ ``CS_FRAC`` the view then holds the whole box, at the step it was chosen for and from
-its camera). (docs/tracking.md, "How much of the belief a search look holds".)
+its camera). With ``CS_STEPWISE=1`` the views are chosen afresh at every step of the horizon (the
+b-th target at step k is step k's b-th view, paying what it holds then). (docs/tracking.md, "How much of the belief a search look holds".)
 
     CS_BOX=1 CS_FRAC=0.5 python paired.py run cs1 20 0-47 --patch cover_search.py
 """
@@ -24,18 +25,16 @@ from camcoord_rs.tracking import POSITION
 
 FRAC = float(os.environ.get("CS_FRAC", "0.5"))
 BOX = float(os.environ.get("CS_BOX", "1.0"))
+STEPWISE = os.environ.get("CS_STEPWISE", "0") == "1"
 CANDIDATES = int(os.environ.get("CS_CANDIDATES", "200"))
 _plain_cycle_inputs = H.cycle_inputs
 
 
-def cover_boxes(rig, beliefs, j, p, ref, boxes):
-    """(boxes, p, 3) targets and (boxes,) the weight each holds, for object ``j``'s cloud."""
-    x, w = beliefs.states[j], beliefs.weights[j]
-    powers = beliefs._position_powers(p)  # (p, 3, 9)
-    at_ref = x @ powers[ref].T  # (particles, 3)
-    ang, ok = local_angles_and_mask(rig, at_ref[:, None, :])  # (m, particles, 1, 2)
+def greedy_views(rig, at, w, pick, boxes):
+    """(boxes, particles) the weight of each particle (positions ``at`` (particles, 3), weights
+    ``w``) that each of ``boxes`` greedy views holds (candidates: the particles ``pick``)."""
+    ang, ok = local_angles_and_mask(rig, at[:, None, :])  # (m, particles, 1, 2)
     ang, ok = ang[:, :, 0], ok[:, :, 0]
-    pick = np.argsort(-w, kind="stable")[:CANDIDATES]
     inside = []
     for i in range(rig.m):
         half = BOX * 0.5 * rig.fov[i]
@@ -44,17 +43,34 @@ def cover_boxes(rig, beliefs, j, p, ref, boxes):
         inside.append(d0 & d1 & ok[i, :, None])
     inside = np.concatenate(inside, axis=1).astype(np.float64)  # (particles, m · candidates)
     left = w.copy()
-    states, held = np.zeros((boxes, 9)), np.zeros(boxes)
+    members = np.zeros((boxes, w.size))
     for b in range(boxes):
-        mass = left @ inside
-        c = int(np.argmax(mass))
-        member = left * inside[:, c]
-        held[b] = member.sum()
-        if held[b] <= 0:  # nothing left to hold: the remaining boxes repeat the last one, paying nothing
-            states[b] = states[b - 1] if b else x[pick[0]]
-            continue
-        states[b] = member @ x / held[b]
+        c = int(np.argmax(left @ inside))
+        members[b] = left * inside[:, c]
         left = left * (1.0 - inside[:, c])
+    return members
+
+
+def cover_boxes(rig, beliefs, j, p, ref, boxes):
+    """(boxes, p, 3) targets and the weight each holds, (boxes,) or with ``CS_STEPWISE`` (boxes, p),
+    for object ``j``'s cloud."""
+    x, w = beliefs.states[j], beliefs.weights[j]
+    powers = beliefs._position_powers(p)  # (p, 3, 9)
+    pick = np.argsort(-w, kind="stable")[:CANDIDATES]
+    if STEPWISE:  # the views chosen afresh at every step: box b at step k is that step's b-th view
+        out, held = np.zeros((boxes, p, 3)), np.zeros((boxes, p))
+        for k in range(p):
+            at = x @ powers[k].T
+            members = greedy_views(rig, at, w, pick, boxes)
+            held[:, k] = members.sum(axis=1)
+            # a view that holds nothing (the cloud is spent) keeps the heaviest particle, paying nothing
+            out[:, k] = np.where(held[:, k, None] > 0, members @ at / np.maximum(held[:, k, None], 1e-300), at[pick[0]])
+        return out, held
+    members = greedy_views(rig, x @ powers[ref].T, w, pick, boxes)
+    held = members.sum(axis=1)
+    states = np.zeros((boxes, 9))
+    for b in range(boxes):  # a view that holds nothing (the cloud is spent) repeats the one before, paying nothing
+        states[b] = members[b] @ x / held[b] if held[b] > 0 else (states[b - 1] if b else x[pick[0]])
     return np.einsum("kab,cb->cka", powers, states), held
 
 
@@ -78,9 +94,9 @@ def _cycle_inputs(mode, rig, positions, pos_cov, lam, execute, policy=None, back
         share = targets.share[rows]
         object_weight = weights[rows] / np.maximum(share, 1e-300)[:, None]
         pos[rows] = boxes
-        weights[rows] = np.maximum(object_weight * held[:, None], 1e-12)
+        weights[rows] = np.maximum(object_weight * (held if held.ndim == 2 else held[:, None]), 1e-12)
         margin[:, rows] = FRAC * 0.5 * rig.fov[:, None, None, :]
-        shares[rows] = held
+        shares[rows] = held if held.ndim == 1 else held[:, ref]
     out["objects"] = pos
     out["weights"] = weights
     out["look_margin"] = margin
