@@ -30,18 +30,25 @@ CANDIDATES = int(os.environ.get("CS_CANDIDATES", "200"))
 _plain_cycle_inputs = H.cycle_inputs
 
 
-def greedy_views(rig, at, w, pick, boxes):
-    """(boxes, particles) the weight of each particle (positions ``at`` (particles, 3), weights
-    ``w``) that each of ``boxes`` greedy views holds (candidates: the particles ``pick``)."""
-    ang, ok = local_angles_and_mask(rig, at[:, None, :])  # (m, particles, 1, 2)
+def views_holding(rig, at, pick, box, backend="rust"):
+    """(particles, m · candidates) bool: which particles (positions ``at`` (particles, 3)) each
+    camera's view box of ``box`` of the half view holds when centred on the direction of each
+    particle in ``pick`` (camera by camera)."""
+    ang, ok = local_angles_and_mask(rig, at[:, None, :], backend=backend)  # (m, particles, 1, 2)
     ang, ok = ang[:, :, 0], ok[:, :, 0]
     inside = []
     for i in range(rig.m):
-        half = BOX * 0.5 * rig.fov[i]
+        half = box * 0.5 * rig.fov[i]
         d0 = np.abs(ang[i, :, None, 0] - ang[i, pick, 0][None, :]) <= half[0]
         d1 = np.abs(wrap_angle(ang[i, :, None, 1] - ang[i, pick, 1][None, :])) <= half[1]
         inside.append(d0 & d1 & ok[i, :, None])
-    inside = np.concatenate(inside, axis=1).astype(np.float64)  # (particles, m · candidates)
+    return np.concatenate(inside, axis=1)
+
+
+def greedy_views(rig, at, w, pick, boxes):
+    """(boxes, particles) the weight of each particle (positions ``at`` (particles, 3), weights
+    ``w``) that each of ``boxes`` greedy views holds (candidates: the particles ``pick``)."""
+    inside = views_holding(rig, at, pick, BOX).astype(np.float64)
     left = w.copy()
     members = np.zeros((boxes, w.size))
     for b in range(boxes):
@@ -52,8 +59,8 @@ def greedy_views(rig, at, w, pick, boxes):
 
 
 def cover_boxes(rig, beliefs, j, p, ref, boxes):
-    """(boxes, p, 3) targets and the weight each holds, (boxes,) or with ``CS_STEPWISE`` (boxes, p),
-    for object ``j``'s cloud."""
+    """(boxes, p, 3) targets and (boxes, p) the weight each holds at each step, for object ``j``'s
+    cloud (the same at every step unless ``CS_STEPWISE``)."""
     x, w = beliefs.states[j], beliefs.weights[j]
     powers = beliefs._position_powers(p)  # (p, 3, 9)
     pick = np.argsort(-w, kind="stable")[:CANDIDATES]
@@ -71,7 +78,7 @@ def cover_boxes(rig, beliefs, j, p, ref, boxes):
     states = np.zeros((boxes, 9))
     for b in range(boxes):  # a view that holds nothing (the cloud is spent) repeats the one before, paying nothing
         states[b] = members[b] @ x / held[b] if held[b] > 0 else (states[b - 1] if b else x[pick[0]])
-    return np.einsum("kab,cb->cka", powers, states), held
+    return np.einsum("kab,cb->cka", powers, states), np.broadcast_to(held[:, None], (boxes, p))
 
 
 def _cycle_inputs(mode, rig, positions, pos_cov, lam, execute, policy=None, backend="rust", unobserved=None,
@@ -94,9 +101,9 @@ def _cycle_inputs(mode, rig, positions, pos_cov, lam, execute, policy=None, back
         share = targets.share[rows]
         object_weight = weights[rows] / np.maximum(share, 1e-300)[:, None]
         pos[rows] = boxes
-        weights[rows] = np.maximum(object_weight * (held if held.ndim == 2 else held[:, None]), 1e-12)
+        weights[rows] = np.maximum(object_weight * held, 1e-12)
         margin[:, rows] = FRAC * 0.5 * rig.fov[:, None, None, :]
-        shares[rows] = held if held.ndim == 1 else held[:, ref]
+        shares[rows] = held[:, ref]
     out["objects"] = pos
     out["weights"] = weights
     out["look_margin"] = margin
@@ -104,4 +111,5 @@ def _cycle_inputs(mode, rig, positions, pos_cov, lam, execute, policy=None, back
     return out
 
 
-H.cycle_inputs = _cycle_inputs
+if __name__ == "patch":  # run by paired.py --patch; search_cover.py imports views_holding only
+    H.cycle_inputs = _cycle_inputs

@@ -33,22 +33,13 @@ CANDIDATES = 200
 RECORDS = []
 
 
-def best_box_weight(rig, positions, weights, camera_positions=None):
+def best_box_weight(rig, positions, weights):
     """The largest weight of particles (``positions`` (P, 3), ``weights`` (P,)) one camera's view
     box holds when centred on one of :data:`CANDIDATES` particles' directions (the heaviest first)."""
-    from camcoord_rs.geometry import local_angles_and_mask, wrap_angle
+    from cover_search import views_holding
 
-    ang, ok = local_angles_and_mask(rig, positions[:, None, :], backend="numpy")  # (m, P, 1, 2)
-    ang, ok = ang[:, :, 0], ok[:, :, 0]
     pick = np.argsort(-weights, kind="stable")[:CANDIDATES]
-    best = 0.0
-    for i in range(rig.m):
-        half = 0.5 * rig.fov[i]
-        d0 = np.abs(ang[i, :, None, 0] - ang[i, pick, 0][None, :]) <= half[0]
-        d1 = np.abs(wrap_angle(ang[i, :, None, 1] - ang[i, pick, 1][None, :])) <= half[1]
-        inside = d0 & d1 & ok[i, :, None]
-        best = max(best, float((weights[:, None] * inside).sum(axis=0).max()))
-    return best
+    return float((weights @ views_holding(rig, positions, pick, 1.0, backend="numpy")).max())
 
 
 def install_recorder():
@@ -61,7 +52,6 @@ def install_recorder():
     def update(self, mask, z):
         b = self.beliefs
         if b is not None and self.steps_done >= FIRST and self.current_plan is not None and b.active.any():
-            n = self.bank.n
             targets = self.last_targets
             looks = self.current_plan.looks[:, :, self._k].any(axis=0)  # (targets,)
             for j in np.flatnonzero(b.active):
@@ -77,7 +67,7 @@ def install_recorder():
                 pts, w = b.states[j][:, POSITION], b.weights[j]
                 cams = np.broadcast_to(self.state.angles[:, None, :], (self.rig.m, 1, 2))
                 covered = float(w[in_view(self.rig, cams, pts[:, None, :])[:, :, 0].any(axis=0)].sum())
-                RECORDS.append(dict(kind=kind, searched=bool(j in targets.searched), seen=bool(mask[j]),
+                RECORDS.append(dict(kind=kind, seen=bool(mask[j]),
                                     planned_share=float(targets.share[own & looks].sum()), covered=covered,
                                     best=best_box_weight(self.rig, pts, w)))
         return plain_update(self, mask, z)
