@@ -17,11 +17,7 @@ import paired  # first: it loads the OpenBLAS kernels the stored rows were made 
 
 import numpy as np  # noqa: E402
 
-args = sys.argv[1:]
-if "--patch" in args:
-    at = args.index("--patch")
-    paired.apply_patch(args[at + 1])
-    del args[at:at + 2]
+args = sys.argv[1:3] + paired.apply_leading_patch(sys.argv[3:])
 
 import camcoord_rs.horizon as H  # noqa: E402
 from camcoord_rs.experiment import simulate  # noqa: E402

@@ -116,6 +116,17 @@ def apply_patch(patch):
     exec(compile(Path(patch).read_text(), patch, "exec"), {"__name__": "patch"})
 
 
+def apply_leading_patch(args):
+    """``args`` (a script's arguments after its positional ones) without a leading ``--patch FILE``,
+    whose patch is applied first (:func:`apply_patch`): for the scripts that take one."""
+    if args[:1] != ["--patch"]:
+        return list(args)
+    if len(args) < 2:
+        raise SystemExit("--patch: expected a file")
+    apply_patch(args[1])
+    return list(args[2:])
+
+
 def row_of(trajectory):
     """The row stored per seed: the tracking metric (95th percentile over steps FIRST… of max
     λ_max), the shares of steps with every object tracked and of object-steps tracked, and the

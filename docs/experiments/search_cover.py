@@ -24,7 +24,7 @@ the environment, as in ``paired.py``), e.g. ``cover_search.py``.
 
 import sys
 
-from paired import FIRST, apply_patch, improved_scenario, seeds_of  # first: it picks NumPy's BLAS kernels
+from paired import FIRST, apply_leading_patch, improved_scenario, seeds_of  # first: it picks NumPy's BLAS kernels
 
 import numpy as np  # noqa: E402
 
@@ -77,9 +77,7 @@ def install_recorder():
 
 def main(argv):
     seeds, rest = seeds_of(argv[0]), argv[1:]
-    if rest[:1] == ["--patch"]:
-        apply_patch(rest[1])
-        rest = rest[2:]
+    rest = apply_leading_patch(rest)
     install_recorder()
     from camcoord_rs.experiment import simulate
 

@@ -12,7 +12,7 @@ environment, as in ``paired.py``).
 
 import sys
 
-from paired import FIRST, apply_patch, improved_scenario, row_of  # first: it picks NumPy's BLAS kernels
+from paired import FIRST, apply_leading_patch, improved_scenario, row_of  # first: it picks NumPy's BLAS kernels
 
 import numpy as np  # noqa: E402
 
@@ -21,9 +21,7 @@ N = 20
 
 def main(argv):
     seed, rest = int(argv[0]), argv[1:]
-    if rest[:1] == ["--patch"]:
-        apply_patch(rest[1])
-        rest = rest[2:]
+    rest = apply_leading_patch(rest)
     from camcoord_rs.experiment import simulate
     from camcoord_rs.geometry import in_view
     from camcoord_rs.sim.world import PaperWorld
