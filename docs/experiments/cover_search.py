@@ -27,7 +27,30 @@ FRAC = float(os.environ.get("CS_FRAC", "0.5"))
 BOX = float(os.environ.get("CS_BOX", "1.0"))
 STEPWISE = os.environ.get("CS_STEPWISE", "0") == "1"
 CANDIDATES = int(os.environ.get("CS_CANDIDATES", "200"))
-_plain_cycle_inputs = H.cycle_inputs
+
+
+def searched_rows(n, slot, j):
+    """The rows of a cycle's targets (n objects, then :data:`~camcoord_rs.policy.SEARCH_POINTS` per
+    searched object) that search object ``j``, the ``slot``-th searched one: its mean's row and
+    its cluster targets'."""
+    return np.concatenate([[j], n + P.SEARCH_POINTS * slot + np.arange(P.SEARCH_POINTS)])
+
+
+def searched_inputs_patch(rewrite):
+    """A stand-in for ``horizon.cycle_inputs`` that hands the improved mode's inputs, when a cycle
+    searches some object and there are particle beliefs, to ``rewrite(out, rig, beliefs,
+    execute)`` (``out``: what the plain one returned), and returns what that returns; every other
+    cycle's inputs are the plain ones. For the patches that search lost objects on other targets."""
+    plain = H.cycle_inputs
+
+    def cycle_inputs(mode, rig, positions, pos_cov, lam, execute, policy=None, backend="rust", unobserved=None,
+                     beliefs=None):
+        out = plain(mode, rig, positions, pos_cov, lam, execute, policy, backend, unobserved, beliefs)
+        if mode != "improved" or beliefs is None or out["targets"].searched.size == 0:
+            return out
+        return rewrite(out, rig, beliefs, execute)
+
+    return cycle_inputs
 
 
 def views_holding(rig, at, pick, box, backend="rust"):
@@ -81,12 +104,9 @@ def cover_boxes(rig, beliefs, j, p, ref, boxes):
     return np.einsum("kab,cb->cka", powers, states), np.broadcast_to(held[:, None], (boxes, p))
 
 
-def _cycle_inputs(mode, rig, positions, pos_cov, lam, execute, policy=None, backend="rust", unobserved=None,
-                  beliefs=None):
-    out = _plain_cycle_inputs(mode, rig, positions, pos_cov, lam, execute, policy, backend, unobserved, beliefs)
+def search_on_views(out, rig, beliefs, execute):
+    """``out`` (a cycle's inputs) with each searched object's targets on greedy views of its cloud."""
     targets = out["targets"]
-    if mode != "improved" or beliefs is None or targets.searched.size == 0:
-        return out
     n, p = beliefs.n, targets.positions.shape[1]
     ref = P._middle_executed_step(execute, p)
     pos, margin, shares = targets.positions.copy(), np.array(out["look_margin"], dtype=np.float64), targets.share.copy()
@@ -94,7 +114,7 @@ def _cycle_inputs(mode, rig, positions, pos_cov, lam, execute, policy=None, back
     for slot, j in enumerate(targets.searched):
         if not beliefs.active[j]:
             continue
-        rows = np.concatenate([[j], n + P.SEARCH_POINTS * slot + np.arange(P.SEARCH_POINTS)])
+        rows = searched_rows(n, slot, j)
         boxes, held = cover_boxes(rig, beliefs, int(j), p, ref, rows.size)
         # the weights cycle_inputs gave these rows are the object's weight times each cluster's
         # share (boost included): the same object's weight times the weight each box holds
@@ -112,4 +132,4 @@ def _cycle_inputs(mode, rig, positions, pos_cov, lam, execute, policy=None, back
 
 
 if __name__ == "patch":  # run by paired.py --patch; search_cover.py imports views_holding only
-    H.cycle_inputs = _cycle_inputs
+    H.cycle_inputs = searched_inputs_patch(search_on_views)

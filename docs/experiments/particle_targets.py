@@ -20,10 +20,10 @@ import numpy as np
 
 import camcoord_rs.horizon as H
 import camcoord_rs.policy as P
+from cover_search import searched_inputs_patch, searched_rows
 
 K = int(os.environ.get("PT_K", "24"))
 OFFSET = float(os.environ.get("PT_OFFSET", "0.5"))
-_plain_cycle_inputs = H.cycle_inputs
 
 
 def resampled(weights, k, offset=OFFSET):
@@ -41,12 +41,9 @@ def particle_paths(beliefs, j, p, k):
     return np.einsum("kab,cb->cka", beliefs._position_powers(p), x)
 
 
-def _cycle_inputs(mode, rig, positions, pos_cov, lam, execute, policy=None, backend="rust", unobserved=None,
-                  beliefs=None):
-    out = _plain_cycle_inputs(mode, rig, positions, pos_cov, lam, execute, policy, backend, unobserved, beliefs)
+def search_on_particles(out, rig, beliefs, execute):
+    """``out`` (a cycle's inputs) with each searched object's targets on K of its particles."""
     targets = out["targets"]
-    if mode != "improved" or beliefs is None or targets.searched.size == 0:
-        return out
     n, p = beliefs.n, targets.positions.shape[1]
     pos, weights = targets.positions.copy(), np.array(out["weights"], dtype=np.float64)
     margin, shares, owners = np.array(out["look_margin"], dtype=np.float64), targets.share.copy(), targets.objects.copy()
@@ -54,7 +51,7 @@ def _cycle_inputs(mode, rig, positions, pos_cov, lam, execute, policy=None, back
     for slot, j in enumerate(targets.searched):
         if not beliefs.active[j]:
             continue
-        rows = np.concatenate([[j], n + P.SEARCH_POINTS * slot + np.arange(P.SEARCH_POINTS)])
+        rows = searched_rows(n, slot, j)
         # the weights cycle_inputs gave these rows are the object's weight (boost included) times
         # each cluster's share: the object's weight is any row's weight over its share
         best = rows[np.argmax(shares[rows])]
@@ -86,4 +83,4 @@ def _cycle_inputs(mode, rig, positions, pos_cov, lam, execute, policy=None, back
 
 
 if __name__ == "patch":  # run by paired.py --patch
-    H.cycle_inputs = _cycle_inputs
+    H.cycle_inputs = searched_inputs_patch(search_on_particles)
