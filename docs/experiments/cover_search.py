@@ -131,5 +131,5 @@ def search_on_views(out, rig, beliefs, execute):
     return out
 
 
-if __name__ == "patch":  # run by paired.py --patch; search_cover.py imports views_holding only
+if __name__ == "patch":  # run by paired.py --patch; search_cover.py and particle_targets.py import helpers only
     H.cycle_inputs = searched_inputs_patch(search_on_views)

@@ -1,4 +1,5 @@
-"""Session 29: which lost objects the plans search (docs/tracking.md, "Objects lost but not searched").
+"""Session 29: which lost objects the plans search (docs/tracking.md, "Where the threshold lies",
+"Which lost objects are searched").
 
     python lost_kinds.py N SEEDS [--patch FILE]
 

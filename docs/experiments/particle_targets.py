@@ -56,17 +56,18 @@ def search_on_particles(out, rig, beliefs, execute):
         # each cluster's share: the object's weight is any row's weight over its share
         best = rows[np.argmax(shares[rows])]
         object_weight = weights[best] / max(shares[best], 1e-300)
+        per_particle = np.maximum(object_weight / K, 1e-12)
         paths = particle_paths(beliefs, int(j), p, K)
         first = min(K, rows.size)
         pos[rows[:first]] = paths[:first]
         weights[rows] = 1e-12  # rows beyond K (K < 7) pay nothing
-        weights[rows[:first]] = np.maximum(object_weight / K, 1e-12)
+        weights[rows[:first]] = per_particle
         shares[rows] = 0.0
         shares[rows[:first]] = 1.0 / K
         margin[:, rows] = 0.0
         if K > rows.size:
             extra_pos.append(paths[first:])
-            extra_w.append(np.broadcast_to(np.maximum(object_weight / K, 1e-12), (K - first, p)))
+            extra_w.append(np.broadcast_to(per_particle, (K - first, p)))
             extra_owner.append(np.full(K - first, j))
     if extra_pos:
         extra = sum(e.shape[0] for e in extra_pos)
