@@ -22,12 +22,14 @@ def test_shipped_paper_scenario_is_spec_8():
 
 def test_resolved_scenario_round_trips(tmp_path):
     s = apply_overrides(Scenario(), ["solver.time_limit=2.5", "run.objects=[3, 4]", "solver.name=glpk",
-                                     "planner.hit_power=0.5", "planner.max_looks=2"])
+                                     "planner.hit_power=0.5", "planner.max_looks=2",
+                                     "cameras.positions=[[-12, 0.5], [12, 3]]"])
     path = tmp_path / "s.toml"
     path.write_text(s.to_toml())
     assert load_scenario(path) == s
     assert s.objects == (3, 4) and s.solver == "glpk" and s.time_limit == 2.5
     assert (s.policy.hit_power, s.policy.max_looks) == (0.5, 2)
+    assert s.camera_positions == ((-12.0, 0.5), (12.0, 3.0))
 
 
 def test_the_shipped_file_lists_every_key_the_improved_mode_has():
@@ -49,6 +51,11 @@ def test_the_shipped_file_lists_every_key_the_improved_mode_has():
         ("[camera]\ncount = 2\n", "camera.count: unknown key"),
         ("[cameras]\nrate_limit = -1.0\n", "cameras.rate_limit: must be > 0"),
         ("[cameras]\nfov = [0.2, 0.0]\n", "cameras.fov"),
+        ("[cameras]\npositions = [[1.0, 2.0]]\n", r"cameras.positions: must give one \[x, z\] per camera \(cameras.count = 2\), got 1"),
+        ("[cameras]\npositions = [[1.0, 2.0, 3.0], [0, 0]]\n", r"cameras.positions: every entry must be \[x, z\].*\[1.0, 2.0, 3.0\]"),
+        ("[cameras]\npositions = [[1.0, nan], [0, 0]]\n", "cameras.positions: every entry must be"),
+        ("[cameras]\npositions = [1.0, 2.0]\n", "cameras.positions: every entry must be"),
+        ("[cameras]\npositions = \"origin\"\n", "cameras.positions: expected list"),
         ("[run]\nsteps = 2.5\n", "run.steps: expected int"),
         ("[run]\nobjects = []\n", "run.objects"),
         ("[run]\nhorizon = 10\nexecute = 10\n", "run.execute: must be < run.horizon"),
@@ -92,3 +99,19 @@ def test_cli_reports_scenario_errors_with_the_key(tmp_path, capsys):
         main(["experiment", "--scenario", str(bad), "--out", str(tmp_path), "--quiet"])
     assert exc.value.code == 2
     assert "cameras.angle_limit" in capsys.readouterr().err
+
+
+def test_fixed_camera_positions_place_the_cameras_and_keep_the_seeds_objects():
+    import numpy as np
+
+    from camcoord_rs.sim.world import PaperWorld
+
+    drawn = PaperWorld(Scenario(), 6, seed=3)
+    fixed = PaperWorld(apply_overrides(Scenario(), ["cameras.positions=[[-20, 1], [20, -1.5]]"]), 6, seed=3)
+    np.testing.assert_array_equal(fixed.rig.positions, [[-20.0, 100.0, 1.0], [20.0, 100.0, -1.5]])
+    assert not np.allclose(drawn.rig.positions, fixed.rig.positions)
+    # the placement's draw still happens, so the objects and their random stream are the seed's
+    np.testing.assert_array_equal(fixed.states, drawn.states)
+    for _ in range(3):
+        np.testing.assert_array_equal(fixed.step(), drawn.step())
+    np.testing.assert_array_equal(fixed.states, drawn.states)

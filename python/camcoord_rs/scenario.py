@@ -33,6 +33,11 @@ def _non_negative(v):
     return v >= 0
 
 
+def _is_xz(v) -> bool:
+    return (isinstance(v, (list, tuple)) and len(v) == 2
+            and all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in v))
+
+
 # key in the file -> (field, type, check, what the check means)
 _SCHEMA: dict[str, tuple[str, type, Any, str]] = {
     "run.objects": ("objects", list, lambda v: len(v) > 0 and all(isinstance(x, int) and x > 0 for x in v),
@@ -46,6 +51,8 @@ _SCHEMA: dict[str, tuple[str, type, Any, str]] = {
     "cameras.count": ("cameras", int, _positive, "> 0"),
     "cameras.height": ("camera_height", float, lambda v: math.isfinite(v), "finite"),
     "cameras.xz_variance": ("camera_xz_variance", float, _non_negative, ">= 0"),
+    "cameras.positions": ("camera_positions", list, lambda v: all(_is_xz(x) for x in v),
+                          "[] (drawn from cameras.xz_variance) or one [x, z] of finite numbers per camera"),
     "cameras.mount": ("mount", list, lambda v: len(v) == 2 and all(math.isfinite(x) for x in v),
                       "[c_phi, c_theta] in rad"),
     "cameras.fov": ("fov", list, lambda v: len(v) == 2 and all(0 < x <= 2 * math.pi for x in v),
@@ -96,6 +103,7 @@ class Scenario:
     cameras: int = 2
     camera_height: float = 100.0
     camera_xz_variance: float = 30.0
+    camera_positions: tuple[tuple[float, float], ...] = ()  # (m, 2) fixed (x, z); () = drawn
     mount: tuple[float, float] = (-math.pi / 2, 0.0)
     fov: tuple[float, float] = (math.pi / 12, math.pi / 12)
     angle_limit: float = 5 * math.pi
@@ -135,6 +143,9 @@ class Scenario:
                 value = list(value)
             if not check(value):
                 raise ScenarioError(f"{key}: must be {meaning}, got {value!r}")
+        if self.camera_positions and len(self.camera_positions) != self.cameras:
+            raise ScenarioError(f"cameras.positions: must give one [x, z] per camera (cameras.count = {self.cameras}), "
+                                f"got {len(self.camera_positions)}")
         if self.execute >= self.horizon:
             raise ScenarioError(f"run.execute: must be < run.horizon ({self.horizon}), got {self.execute}")
         if self.mode == "improved" and self.policy.execute >= self.horizon:  # the paper mode never uses it
@@ -151,7 +162,7 @@ class Scenario:
         for key, (name, _, _, _) in _SCHEMA.items():
             section, leaf = key.split(".")
             value = _field_value(self, name)
-            out.setdefault(section, {})[leaf] = list(value) if isinstance(value, tuple) else value
+            out.setdefault(section, {})[leaf] = _plain(value)
         return out
 
     def to_toml(self) -> str:
@@ -181,9 +192,20 @@ def _field_value(scenario: Scenario, name: str):
     return getattr(scenario.policy if owner == "policy" else scenario, leaf)
 
 
+def _plain(value):
+    """Tuples (nested too) as lists, as TOML writes them."""
+    return [_plain(x) for x in value] if isinstance(value, (tuple, list)) else value
+
+
 def _coerce(key: str, kind: type, value):
     if kind is float and isinstance(value, int) and not isinstance(value, bool):
         return float(value)
+    if key == "cameras.positions" and isinstance(value, list):
+        # checked here, not only in Scenario: tuple() of a malformed row must not hide what was wrong
+        for row in value:
+            if not _is_xz(row):
+                raise ScenarioError(f"cameras.positions: every entry must be [x, z] of finite numbers, got {row!r}")
+        return tuple((float(x), float(z)) for x, z in value)
     if kind is list and isinstance(value, list):
         return tuple(float(x) if isinstance(x, int) and key in ("cameras.mount", "cameras.fov") else x for x in value)
     if not isinstance(value, kind) or (isinstance(value, bool) and kind is not bool):

@@ -18,7 +18,8 @@ class PaperWorld:
 
     The random generator is drawn in a fixed order: camera placement first, then the initial
     objects, then per step the motion noise, measurement noise and respawns. So with one seed
-    the camera placement is the same for every object count.
+    the camera placement is the same for every object count, and a placement fixed by
+    ``cameras.positions`` leaves the objects as they were.
     """
 
     def __init__(self, scenario: Scenario, objects: int, seed: int):
@@ -26,7 +27,11 @@ class PaperWorld:
         self.n = positive_int("objects", objects)
         self.seed = seed
         self.rng = np.random.default_rng(seed)
+        # drawn even when cameras.positions fixes them, so that the objects stay the seed's: one
+        # seed then compares camera placements on the same flights
         xz = self.rng.normal(0.0, np.sqrt(s.camera_xz_variance), size=(s.cameras, 2))
+        if s.camera_positions:
+            xz = np.array(s.camera_positions, dtype=np.float64)
         positions = np.column_stack([xz[:, 0], np.full(s.cameras, s.camera_height), xz[:, 1]])
         mount = np.tile(s.mount, (s.cameras, 1))
         self.rig = CameraRig(positions, mount, s.fov, s.angle_limit, s.rate_limit, s.accel_limit)
