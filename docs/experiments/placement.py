@@ -10,10 +10,17 @@ For each stored ``paired.py`` run (``runs/TAG.json``; ``a+b`` pools runs on disj
   metric: the correlation, the share of the steps' variance a line in the separation explains,
   and the seeds binned by separation (mean steps, median metric, seeds tracked). The placement is
   the world's first draw (``PaperWorld``), so it is the same for every object count and planner;
-- if ``cameras.positions`` fixed them, the run's separation and the same summary over its seeds.
+- if ``cameras.positions`` fixed them, the run's separation, how far their midpoint lies from the
+  spawn centre (the origin) and the same summary over its seeds.
 
 ``--plot FILE`` draws the steps all tracked against the separation: a dot per seed of the random
-placements, the mean and its standard error of every fixed placement.
+placements, the mean and its standard error of every fixed placement (a line through those centred
+on the spawn, a red square for each other one). ``--geometry`` adds, for the
+random placements, two measures of what the cameras see from where they stand (from the world
+alone, no planner: the true positions every 5th step of 200–1000), and their correlation with the
+steps: the share of object-steps within 0.5 rad of *both* cameras' verticals (where SPEC §4's
+azimuth box is narrowest), and the pairs of objects one view could hold (less than a view apart in
+both local angles) per camera and for either camera.
 """
 
 import json
@@ -33,21 +40,49 @@ def drawn_separation(seed, scenario):
     return float(np.linalg.norm(xz[0] - xz[1]))
 
 
-def fixed_separation(stored):
-    """The separation a ``cameras.positions`` override sets (the same in every run pooled), or None."""
+def seen_from(seed, scenario, n=20, first=200, steps=1000, every=5):
+    """(share of object-steps near both cameras' verticals, pairs one view holds per camera, pairs
+    one view of either camera holds), means over the steps sampled."""
+    from camcoord_rs.sim.world import PaperWorld
+
+    world = PaperWorld(scenario, n, seed)
+    cams, (nu_el, nu_az) = np.asarray(world.rig.positions), np.asarray(world.rig.fov)[0]
+    upper = np.triu_indices(n, 1)
+    both, per_camera, either, samples = 0.0, 0.0, 0.0, 0
+    for t in range(1, steps + 1):
+        world.step()
+        if t < first or t % every:
+            continue
+        delta = world.positions[None] - cams[:, None]  # (m, n, 3)
+        horizontal = np.linalg.norm(delta[..., [0, 2]], axis=-1)
+        both += (np.arctan2(horizontal, np.abs(delta[..., 1])) < 0.5).all(axis=0).mean()
+        el = np.arcsin(delta[..., 1] / np.linalg.norm(delta, axis=-1))
+        az = np.arctan2(delta[..., 2], delta[..., 0])
+        d_el = np.abs(el[:, :, None] - el[:, None, :])
+        d_az = np.abs((az[:, :, None] - az[:, None, :] + np.pi) % (2 * np.pi) - np.pi)
+        pairs = ((d_el < nu_el) & (d_az < nu_az))[:, upper[0], upper[1]]  # (m, n(n-1)/2)
+        per_camera += pairs.sum(axis=1).mean()
+        either += pairs.any(axis=0).sum()
+        samples += 1
+    return both / samples, per_camera / samples, either / samples
+
+
+def fixed_placement(stored):
+    """(separation, distance of the cameras' midpoint from the spawn centre) that a
+    ``cameras.positions`` override sets (the same in every run pooled), or None."""
     from camcoord_rs.scenario import apply_overrides
 
-    seps = set()
+    placed = set()
     for data in stored.values():
         fixed = [o for o in data["overrides"] if o.startswith("cameras.positions")]
         if fixed:
             xz = np.asarray(apply_overrides(improved_scenario([]), fixed).camera_positions)
-            seps.add(round(float(np.linalg.norm(xz[0] - xz[1])), 9))
+            placed.add((round(float(np.linalg.norm(xz[0] - xz[1])), 9), round(float(np.linalg.norm(xz.mean(axis=0))), 9)))
         else:
-            seps.add(None)
-    if len(seps) > 1:
-        raise SystemExit(f"the runs pooled place their cameras differently: {sorted(map(str, seps))}")
-    return seps.pop()
+            placed.add(None)
+    if len(placed) > 1:
+        raise SystemExit(f"the runs pooled place their cameras differently: {sorted(map(str, placed))}")
+    return placed.pop()
 
 
 def summary(steps, metric):
@@ -57,7 +92,8 @@ def summary(steps, metric):
 
 
 def main(argv):
-    plot = None
+    plot, geometry = None, "--geometry" in argv
+    argv = [a for a in argv if a != "--geometry"]
     if "--plot" in argv:
         at = argv.index("--plot")
         plot, argv = argv[at + 1], argv[:at] + argv[at + 2:]
@@ -69,10 +105,11 @@ def main(argv):
         seeds = sorted(rows, key=int)
         steps = np.array([rows[k]["steps"] for k in seeds])
         metric = np.array([rows[k]["metric"] for k in seeds])
-        sep = fixed_separation(stored)
-        if sep is not None:
-            fixed[tag] = (sep, steps)
-            print(f"{tag} ({len(seeds)} seeds, cameras {sep:g} m apart): {summary(steps, metric)}")
+        placed = fixed_placement(stored)
+        if placed is not None:
+            fixed[tag] = (*placed, steps)
+            print(f"{tag} ({len(seeds)} seeds, cameras {placed[0]:g} m apart, their midpoint {placed[1]:g} m from the "
+                  f"spawn centre): {summary(steps, metric)}")
             continue
         sep = np.array([drawn_separation(int(k), scenario) for k in seeds])
         drawn[tag] = (sep, steps)
@@ -84,6 +121,12 @@ def main(argv):
             m = (sep >= lo) & (sep < hi)
             if m.any():
                 print(f"   {lo:g}-{hi:g} m: {summary(steps[m], metric[m])}")
+        if geometry:
+            seen = np.array([seen_from(int(k), scenario, stored[tag.split("+")[0]]["n"]) for k in seeds])
+            for name, col in zip(("near both verticals", "pairs one view holds, per camera",
+                                  "pairs one view of either camera holds"), seen.T):
+                print(f"   {name}: mean {col.mean():.3g}, r with steps {np.corrcoef(col, steps)[0, 1]:+.2f}, "
+                      f"with separation {np.corrcoef(col, sep)[0, 1]:+.2f}")
     if plot:
         import matplotlib
 
@@ -93,13 +136,20 @@ def main(argv):
         fig, ax = plt.subplots(figsize=(7, 4.2))
         for tag, (sep, steps) in drawn.items():
             ax.scatter(sep, 100 * steps, s=14, alpha=0.6, label=f"{tag}: SPEC §8 placements, one dot per seed")
-        if fixed:
-            pts = sorted(fixed.values(), key=lambda v: v[0])
-            x = [p[0] for p in pts]
-            y = [100 * p[1].mean() for p in pts]
-            e = [100 * p[1].std(ddof=1) / np.sqrt(p[1].size) for p in pts]
-            ax.errorbar(x, y, yerr=e, fmt="o-", color="black", capsize=3,
+        def mean_se(steps):
+            return 100 * steps.mean(), 100 * steps.std(ddof=1) / np.sqrt(steps.size)
+
+        centred = sorted((v for v in fixed.values() if v[1] < 1e-6), key=lambda v: v[0])
+        if centred:
+            y, e = zip(*(mean_se(v[2]) for v in centred))
+            ax.errorbar([v[0] for v in centred], y, yerr=e, fmt="o-", color="black", capsize=3,
                         label="cameras fixed at ±sep/2 about the spawn centre (mean ± se over seeds)")
+        for tag, (sep, mid, steps) in fixed.items():
+            if mid >= 1e-6:
+                y, e = mean_se(steps)
+                ax.errorbar([sep], [y], yerr=[e], fmt="s", color="tab:red", capsize=3)
+                ax.annotate(f"{tag}: midpoint {mid:g} m off", (sep, y), textcoords="offset points", xytext=(6, -4),
+                            fontsize=8, color="tab:red")
         ax.set_xlabel("horizontal distance between the two cameras (m)")
         ax.set_ylabel("steps 200–1000 with every object tracked (%)")
         ax.set_ylim(0, 102)
