@@ -8,14 +8,15 @@ For each stored ``paired.py`` run (``runs/TAG.json``; ``a+b`` pools runs on disj
 - if SPEC §8 placed its cameras at random, the seeds' camera separation (horizontal distance
   between the two cameras) beside their share of steps with every object tracked and their
   metric: the correlation, the share of the steps' variance a line in the separation explains,
-  and the seeds binned by separation (mean steps, median metric, seeds tracked). The placement is
+  the same with the cameras' mean distance from the spawn centre (the origin, where the objects
+  rise) beside it, and the seeds binned by each (mean steps, median metric, seeds tracked). The placement is
   the world's first draw (``PaperWorld``), so it is the same for every object count and planner;
 - if ``cameras.positions`` fixed them, the run's separation, how far their midpoint lies from the
   spawn centre (the origin) and the same summary over its seeds.
 
-``--plot FILE`` draws the steps all tracked against the separation: a dot per seed of the random
-placements, the mean and its standard error of every fixed placement (a line through those centred
-on the spawn, a red square for each other one). ``--geometry`` adds, for the
+``--plot FILE`` draws the steps all tracked against the cameras' mean distance from the spawn
+centre: a dot per seed of the random placements, the mean and its standard error of every fixed
+placement (a line through those on either side of the centre, a red square for each other one). ``--geometry`` adds, for the
 random placements, two measures of what the cameras see from where they stand (from the world
 alone, no planner: the true positions every 5th step of 200–1000), and their correlation with the
 steps: the share of object-steps within 0.5 rad of *both* cameras' verticals (where SPEC §4's
@@ -31,13 +32,15 @@ from paired import OUT, _side_runs, improved_scenario  # first: it picks NumPy's
 import numpy as np  # noqa: E402
 
 BINS = (0, 7, 11, 14, np.inf)  # metres of separation; about a third of the seeds in each of the first three
+OFF_BINS = (0, 5, 7, 9, np.inf)  # metres of the cameras' mean distance from the spawn centre
 
 
-def drawn_separation(seed, scenario):
+def drawn_placement(seed, scenario):
+    """(separation, the cameras' mean distance from the spawn centre) of the seed's drawn rig."""
     from camcoord_rs.sim.world import PaperWorld
 
     xz = np.asarray(PaperWorld(scenario, 1, seed).rig.positions)[:, [0, 2]]
-    return float(np.linalg.norm(xz[0] - xz[1]))
+    return float(np.linalg.norm(xz[0] - xz[1])), float(np.linalg.norm(xz, axis=1).mean())
 
 
 def seen_from(seed, scenario, n=20, first=200, steps=1000, every=5):
@@ -68,8 +71,8 @@ def seen_from(seed, scenario, n=20, first=200, steps=1000, every=5):
 
 
 def fixed_placement(stored):
-    """(separation, distance of the cameras' midpoint from the spawn centre) that a
-    ``cameras.positions`` override sets (the same in every run pooled), or None."""
+    """(separation, the cameras' mean distance from the spawn centre, their midpoint's distance from
+    it) that a ``cameras.positions`` override sets (the same in every run pooled), or None."""
     from camcoord_rs.scenario import apply_overrides
 
     placed = set()
@@ -77,7 +80,9 @@ def fixed_placement(stored):
         fixed = [o for o in data["overrides"] if o.startswith("cameras.positions")]
         if fixed:
             xz = np.asarray(apply_overrides(improved_scenario([]), fixed).camera_positions)
-            placed.add((round(float(np.linalg.norm(xz[0] - xz[1])), 9), round(float(np.linalg.norm(xz.mean(axis=0))), 9)))
+            placed.add(tuple(round(x, 9) for x in (float(np.linalg.norm(xz[0] - xz[1])),
+                                                    float(np.linalg.norm(xz, axis=1).mean()),
+                                                    float(np.linalg.norm(xz.mean(axis=0))))))
         else:
             placed.add(None)
     if len(placed) > 1:
@@ -108,19 +113,25 @@ def main(argv):
         placed = fixed_placement(stored)
         if placed is not None:
             fixed[tag] = (*placed, steps)
-            print(f"{tag} ({len(seeds)} seeds, cameras {placed[0]:g} m apart, their midpoint {placed[1]:g} m from the "
-                  f"spawn centre): {summary(steps, metric)}")
+            print(f"{tag} ({len(seeds)} seeds, cameras {placed[0]:g} m apart, {placed[1]:g} m from the spawn centre "
+                  f"on average, their midpoint {placed[2]:g} m): {summary(steps, metric)}")
             continue
-        sep = np.array([drawn_separation(int(k), scenario) for k in seeds])
-        drawn[tag] = (sep, steps)
+        sep, off = np.array([drawn_placement(int(k), scenario) for k in seeds]).T
+        drawn[tag] = (off, steps)
         r = np.corrcoef(sep, steps)[0, 1]
         print(f"{tag} ({len(seeds)} seeds, cameras placed by SPEC §8): separation against steps all tracked "
               f"r = {r:.2f} (R² {r * r:.2f}), against log10 metric r = {np.corrcoef(sep, np.log10(metric))[0, 1]:.2f}; "
               f"steps per metre {np.polyfit(sep, steps, 1)[0] * 100:+.2f} points")
-        for lo, hi in zip(BINS[:-1], BINS[1:]):
-            m = (sep >= lo) & (sep < hi)
-            if m.any():
-                print(f"   {lo:g}-{hi:g} m: {summary(steps[m], metric[m])}")
+        both = np.column_stack([np.ones_like(sep), sep, off])
+        fit = np.linalg.lstsq(both, steps, rcond=None)[0]
+        r2 = 1 - ((steps - both @ fit) ** 2).sum() / ((steps - steps.mean()) ** 2).sum()
+        print(f"   the cameras' mean distance from the spawn centre: r with steps {np.corrcoef(off, steps)[0, 1]:+.2f}; "
+              f"with the separation, R² {r2:.2f} ({100 * fit[1]:+.2f} and {100 * fit[2]:+.2f} points a metre)")
+        for name, x, bins in (("apart", sep, BINS), ("from the spawn centre", off, OFF_BINS)):
+            for lo, hi in zip(bins[:-1], bins[1:]):
+                m = (x >= lo) & (x < hi)
+                if m.any():
+                    print(f"   {lo:g}-{hi:g} m {name}: {summary(steps[m], metric[m])}")
         if geometry:
             seen = np.array([seen_from(int(k), scenario, stored[tag.split("+")[0]]["n"]) for k in seeds])
             for name, col in zip(("near both verticals", "pairs one view holds, per camera",
@@ -139,18 +150,18 @@ def main(argv):
         def mean_se(steps):
             return 100 * steps.mean(), 100 * steps.std(ddof=1) / np.sqrt(steps.size)
 
-        centred = sorted((v for v in fixed.values() if v[1] < 1e-6), key=lambda v: v[0])
+        centred = sorted((v for v in fixed.values() if v[2] < 1e-6), key=lambda v: v[1])
         if centred:
-            y, e = zip(*(mean_se(v[2]) for v in centred))
-            ax.errorbar([v[0] for v in centred], y, yerr=e, fmt="o-", color="black", capsize=3,
-                        label="cameras fixed at ±sep/2 about the spawn centre (mean ± se over seeds)")
-        for tag, (sep, mid, steps) in fixed.items():
+            y, e = zip(*(mean_se(v[3]) for v in centred))
+            ax.errorbar([v[1] for v in centred], y, yerr=e, fmt="o-", color="black", capsize=3,
+                        label="fixed, on either side of the spawn centre (mean ± se over seeds)")
+        for tag, (sep, off, mid, steps) in fixed.items():
             if mid >= 1e-6:
                 y, e = mean_se(steps)
-                ax.errorbar([sep], [y], yerr=[e], fmt="s", color="tab:red", capsize=3)
-                ax.annotate(f"{tag}: midpoint {mid:g} m off", (sep, y), textcoords="offset points", xytext=(6, -4),
-                            fontsize=8, color="tab:red")
-        ax.set_xlabel("horizontal distance between the two cameras (m)")
+                ax.errorbar([off], [y], yerr=[e], fmt="s", color="tab:red", capsize=3)
+                ax.annotate(f"{tag}: both on one side, {sep:g} m apart", (off, y), textcoords="offset points",
+                            xytext=(0, -22), ha="center", fontsize=8, color="tab:red")
+        ax.set_xlabel("the cameras' mean horizontal distance from where the objects rise (m)")
         ax.set_ylabel("steps 200–1000 with every object tracked (%)")
         ax.set_ylim(0, 102)
         ax.grid(alpha=0.3)
