@@ -1,27 +1,28 @@
 """Session 31: how much of a run's result the cameras' placement decides (docs/tracking.md,
 "Where the cameras stand").
 
-    python placement.py ga3 clair pl5 pl15 pl30 pl60 --plot ../placement.png
+    python placement.py ga3 clair pl5 pl15 pl30 pl60 pl5at15 pl5at30 --geometry --plot ../figures/placement.png
 
 For each stored ``paired.py`` run (``runs/TAG.json``; ``a+b`` pools runs on disjoint seeds):
 
 - if SPEC §8 placed its cameras at random, the seeds' camera separation (horizontal distance
   between the two cameras) beside their share of steps with every object tracked and their
-  metric: the correlation, the share of the steps' variance a line in the separation explains,
-  the same with the cameras' mean distance from the spawn centre (the origin, where the objects
-  rise) beside it, and the seeds binned by each (mean steps, median metric, seeds tracked). The placement is
-  the world's first draw (``PaperWorld``), so it is the same for every object count and planner;
-- if ``cameras.positions`` fixed them, the run's separation, how far their midpoint lies from the
-  spawn centre (the origin) and the same summary over its seeds.
+  metric: the correlation and the share of the steps' variance a line in the separation
+  explains; the cameras' mean distance from the spawn centre (the origin, where the objects rise)
+  beside it; and the seeds binned by each (mean steps, median metric, seeds tracked). The
+  placement is the world's first draw (``PaperWorld``), so it is the same for every object count
+  and planner;
+- if ``cameras.positions`` fixed them, the run's separation, the cameras' mean distance from the
+  spawn centre and their midpoint's, and the same summary over its seeds.
 
 ``--plot FILE`` draws the steps all tracked against the cameras' mean distance from the spawn
 centre: a dot per seed of the random placements, the mean and its standard error of every fixed
-placement (a line through those on either side of the centre, a red square for each other one). ``--geometry`` adds, for the
-random placements, two measures of what the cameras see from where they stand (from the world
-alone, no planner: the true positions every 5th step of 200–1000), and their correlation with the
-steps: the share of object-steps within 0.5 rad of *both* cameras' verticals (where SPEC §4's
-azimuth box is narrowest), and the pairs of objects one view could hold (less than a view apart in
-both local angles) per camera and for either camera.
+placement (a line through those on either side of the centre, a red square for each other one).
+``--geometry`` adds, for the random placements, two measures of what the cameras see from where
+they stand (from the world alone, no planner: the true positions every 5th step of 200–1000) and
+their correlation with the steps: the share of object-steps within 0.5 rad of *both* cameras'
+verticals (where SPEC §4's azimuth box is narrowest), and the pairs of objects one view could
+hold (less than a view apart in both local angles) per camera and for either camera.
 """
 
 import json
