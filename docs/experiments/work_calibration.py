@@ -1,9 +1,10 @@
 """Session 20: how much work a real-time cycle does, to choose ``solver.work_limit``
 (docs/tracking.md, "A loop bounded by work").
 
-    python work_calibration.py N SEED [STEPS]
+    python work_calibration.py N SEED [STEPS] [section.key=value ...]
 
-e.g. ``python work_calibration.py 20 0 400`` (alone on the machine: it measures the clock). One
+e.g. ``python work_calibration.py 20 0 400`` (alone on the machine: it measures the clock); the
+overrides change the scenario (session 31: ``cameras.positions=[[-30,0],[30,0]]``). One
 real-time run of the improved mode (no work limit): where each cycle's plan came from (look
 search, shifted previous plan, greedy, solver), the cycles' statuses, and the look-search rounds a
 cycle ran over all its searches (median, 5th and 95th percentile). Then the wall time of 50 and
@@ -20,10 +21,12 @@ import numpy as np
 from camcoord_rs import bench, solve
 from camcoord_rs.experiment import simulate
 from camcoord_rs.milp import DEFAULT_FOV_MARGIN
-from camcoord_rs.scenario import load_scenario, paper_scenario_path
+from camcoord_rs.scenario import apply_overrides, load_scenario, paper_scenario_path
 
 n, seed = int(sys.argv[1]), int(sys.argv[2])
-steps = int(sys.argv[3]) if len(sys.argv) > 3 else 400
+rest = sys.argv[3:]
+steps = int(rest.pop(0)) if rest and "=" not in rest[0] else 400
+scenario = apply_overrides(load_scenario(paper_scenario_path()), rest)
 rounds = []
 _plain_core = solve._core
 
@@ -42,7 +45,7 @@ class _CountingCore:
 
 
 solve._core = _CountingCore()
-run = simulate(replace(load_scenario(paper_scenario_path()), realtime=True, mode="improved", steps=steps), n, seed)
+run = simulate(replace(scenario, realtime=True, mode="improved", steps=steps), n, seed)
 solve._core = _plain_core
 print(f"{n} objects, seed {seed}, {steps} steps, {len(run.cycles)} cycles")
 print("  plans from:", dict(collections.Counter(c.source for c in run.cycles)))
