@@ -36,35 +36,43 @@ BINS = (0, 7, 11, 14, np.inf)  # metres of separation; about a third of the seed
 OFF_BINS = (0, 5, 7, 9, np.inf)  # metres of the cameras' mean distance from the spawn centre
 
 
+def placement_of(xz):
+    """(separation, the cameras' mean distance from the spawn centre, their midpoint's distance
+    from it) of two cameras at horizontal positions ``xz`` (2, 2)."""
+    xz = np.asarray(xz, dtype=np.float64)
+    return (float(np.linalg.norm(xz[0] - xz[1])), float(np.linalg.norm(xz, axis=1).mean()),
+            float(np.linalg.norm(xz.mean(axis=0))))
+
+
 def drawn_placement(seed, scenario):
-    """(separation, the cameras' mean distance from the spawn centre) of the seed's drawn rig."""
+    """:func:`placement_of` the seed's drawn rig."""
     from camcoord_rs.sim.world import PaperWorld
 
-    xz = np.asarray(PaperWorld(scenario, 1, seed).rig.positions)[:, [0, 2]]
-    return float(np.linalg.norm(xz[0] - xz[1])), float(np.linalg.norm(xz, axis=1).mean())
+    return placement_of(np.asarray(PaperWorld(scenario, 1, seed).rig.positions)[:, [0, 2]])
 
 
 def seen_from(seed, scenario, n=20, first=200, steps=1000, every=5):
     """(share of object-steps near both cameras' verticals, pairs one view holds per camera, pairs
     one view of either camera holds), means over the steps sampled."""
+    from camcoord_rs.geometry import local_angles
     from camcoord_rs.sim.world import PaperWorld
 
     world = PaperWorld(scenario, n, seed)
-    cams, (nu_el, nu_az) = np.asarray(world.rig.positions), np.asarray(world.rig.fov)[0]
+    rig = world.rig
+    elevation_mount = np.asarray(rig.mount)[:, 0][:, None]
     upper = np.triu_indices(n, 1)
     both, per_camera, either, samples = 0.0, 0.0, 0.0, 0
     for t in range(1, steps + 1):
         world.step()
         if t < first or t % every:
             continue
-        delta = world.positions[None] - cams[:, None]  # (m, n, 3)
-        horizontal = np.linalg.norm(delta[..., [0, 2]], axis=-1)
-        both += (np.arctan2(horizontal, np.abs(delta[..., 1])) < 0.5).all(axis=0).mean()
-        el = np.arcsin(delta[..., 1] / np.linalg.norm(delta, axis=-1))
-        az = np.arctan2(delta[..., 2], delta[..., 0])
-        d_el = np.abs(el[:, :, None] - el[:, None, :])
-        d_az = np.abs((az[:, :, None] - az[:, None, :] + np.pi) % (2 * np.pi) - np.pi)
-        pairs = ((d_el < nu_el) & (d_az < nu_az))[:, upper[0], upper[1]]  # (m, n(n-1)/2)
+        angles = local_angles(rig, world.positions[:, None, :])[:, :, 0]  # (m, n, 2): offsets from the mount
+        # angle from the nearer vertical (nadir or zenith) = π/2 − |elevation|
+        both += (np.pi / 2 - np.abs(angles[..., 0] + elevation_mount) < 0.5).all(axis=0).mean()
+        d_el = np.abs(angles[:, :, None, 0] - angles[:, None, :, 0])
+        d_az = np.abs((angles[:, :, None, 1] - angles[:, None, :, 1] + np.pi) % (2 * np.pi) - np.pi)
+        fov = np.asarray(rig.fov)[:, None, None, :]
+        pairs = ((d_el < fov[..., 0]) & (d_az < fov[..., 1]))[:, upper[0], upper[1]]  # (m, n(n-1)/2)
         per_camera += pairs.sum(axis=1).mean()
         either += pairs.any(axis=0).sum()
         samples += 1
@@ -72,23 +80,26 @@ def seen_from(seed, scenario, n=20, first=200, steps=1000, every=5):
 
 
 def fixed_placement(stored):
-    """(separation, the cameras' mean distance from the spawn centre, their midpoint's distance from
-    it) that a ``cameras.positions`` override sets (the same in every run pooled), or None."""
+    """:func:`placement_of` the cameras that a ``cameras.positions`` override places (the same in
+    every run pooled), or None."""
     from camcoord_rs.scenario import apply_overrides
 
     placed = set()
     for data in stored.values():
         fixed = [o for o in data["overrides"] if o.startswith("cameras.positions")]
         if fixed:
-            xz = np.asarray(apply_overrides(improved_scenario([]), fixed).camera_positions)
-            placed.add(tuple(round(x, 9) for x in (float(np.linalg.norm(xz[0] - xz[1])),
-                                                    float(np.linalg.norm(xz, axis=1).mean()),
-                                                    float(np.linalg.norm(xz.mean(axis=0))))))
+            xz = apply_overrides(improved_scenario([]), fixed).camera_positions
+            placed.add(tuple(round(x, 9) for x in placement_of(xz)))
         else:
             placed.add(None)
     if len(placed) > 1:
         raise SystemExit(f"the runs pooled place their cameras differently: {sorted(map(str, placed))}")
     return placed.pop()
+
+
+def mean_se(steps):
+    """Mean and standard error of per-seed shares, in percent."""
+    return 100 * steps.mean(), 100 * steps.std(ddof=1) / np.sqrt(steps.size)
 
 
 def summary(steps, metric):
@@ -117,7 +128,7 @@ def main(argv):
             print(f"{tag} ({len(seeds)} seeds, cameras {placed[0]:g} m apart, {placed[1]:g} m from the spawn centre "
                   f"on average, their midpoint {placed[2]:g} m): {summary(steps, metric)}")
             continue
-        sep, off = np.array([drawn_placement(int(k), scenario) for k in seeds]).T
+        sep, off, _ = np.array([drawn_placement(int(k), scenario) for k in seeds]).T
         drawn[tag] = (off, steps)
         r = np.corrcoef(sep, steps)[0, 1]
         print(f"{tag} ({len(seeds)} seeds, cameras placed by SPEC §8): separation against steps all tracked "
@@ -146,11 +157,8 @@ def main(argv):
         import matplotlib.pyplot as plt
 
         fig, ax = plt.subplots(figsize=(7, 4.2))
-        for tag, (sep, steps) in drawn.items():
-            ax.scatter(sep, 100 * steps, s=14, alpha=0.6, label=f"{tag}: SPEC §8 placements, one dot per seed")
-        def mean_se(steps):
-            return 100 * steps.mean(), 100 * steps.std(ddof=1) / np.sqrt(steps.size)
-
+        for tag, (off, steps) in drawn.items():
+            ax.scatter(off, 100 * steps, s=14, alpha=0.6, label=f"{tag}: SPEC §8 placements, one dot per seed")
         centred = sorted((v for v in fixed.values() if v[2] < 1e-6), key=lambda v: v[1])
         if centred:
             y, e = zip(*(mean_se(v[3]) for v in centred))
