@@ -114,6 +114,45 @@ def test_the_look_search_runs_unless_told_not_to(monkeypatch):
         Scenario(reach="on")
 
 
+def test_warm_started_look_searches_go_on_from_the_previous_plans_looks(monkeypatch):
+    """planner.look_start: every warm-started cycle after the first hands the look search the
+    previous plan's looks at the objects (not at search or sweep points), shifted by the executed
+    steps; off, or without warm starts, the search starts afresh."""
+    from camcoord_rs import horizon, solve
+
+    starts, plans = [], []
+    real_reach, real_plan = solve.reach_accels, horizon.plan
+
+    def recording_reach(*args, **kwargs):
+        starts.append(kwargs.get("start"))
+        return real_reach(*args, **kwargs)
+
+    def recording_plan(*args, **kwargs):
+        plans.append(real_plan(*args, **kwargs))
+        return plans[-1]
+
+    monkeypatch.setattr(solve, "reach_accels", recording_reach)
+    monkeypatch.setattr(horizon, "plan", recording_plan)
+    n = 4
+    for key, realtime, handed in ((True, True, True), (False, True, False), (True, False, False)):
+        starts.clear()
+        plans.clear()
+        sc = Scenario(steps=21, mode="improved", realtime=realtime, work_limit=5, look_start=key, time_limit=0.3)
+        run = simulate(sc, n, seed=2)
+        assert len(starts) == len(run.cycles) == 5 and starts[0] is None
+        if not handed:
+            assert all(s is None for s in starts), (key, realtime)
+            continue
+        e = sc.cycle_execute
+        for before, start in zip(plans, starts[1:]):
+            assert start.dtype == np.bool_ and start.shape[0] == 2
+            assert (start[:, :n, :-e] == before.looks[:, :n, e:]).all()
+            assert not start[:, n:].any() and not start[:, :, -e:].any()
+        assert any(s[:, :n].any() for s in starts[1:]), "the test needs some looks to hand on"
+    with pytest.raises(Exception, match="planner.look_start"):
+        Scenario(look_start="yes")
+
+
 def test_a_work_limit_makes_real_time_runs_reproducible_without_the_solver(monkeypatch):
     """solver.work_limit: every cycle's look search runs that many rounds in each of
     WORK_SEARCHES searches, no deadline, and no solver runs; so two runs are the same step for

@@ -200,6 +200,49 @@ def test_search_agrees_with_its_numpy_twin(m, n, p, looks, limit):
         close(plans[0], plans[1])
 
 
+@pytest.mark.parametrize("m,n,p", SHAPES)
+def test_search_from_a_start_agrees_with_its_numpy_twin(m, n, p):
+    """A start of random looks (most beyond reach or worthless together) is made in the same
+    order, the same ones skipped, by both backends: the same plan, bit for bit."""
+    rig, state, obj, w, model = _search_inputs(m, n, p, 2 * m + n + p)
+    start = np.random.default_rng(m * n * p).random((m, n, p)) < 0.3
+    plans = [reach_accels(model, rig, state, w, DT, 1e-6, seed=5, max_seconds=math.inf, max_stale=10**9,
+                          max_rounds=3, restart_after=2, threads=2, backend=b, start=start)
+             for b in ("rust", "numpy")]
+    assert plans[0] is not None
+    close(plans[0], plans[1])
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_a_search_started_from_a_better_plan_keeps_it(seed):
+    """Started from the looks of a long search's plan, a search without a single round earns at
+    least what that plan earns, where the same search started afresh earns less (so the start
+    is made, not ignored); looks no camera can make are skipped, not fatal."""
+    rig, state, obj, w, model = _search_inputs(2, 12, 24, seed)
+    lay = model.layout
+    run = dict(seed=1, max_seconds=math.inf, max_stale=10**9, restart_after=20)
+    long = reach_accels(model, rig, state, w, DT, 1e-6, max_rounds=300, threads=2, **run)
+    _, long_value = _looks_value(model, rig, w, long, state, 1e-6)
+    cand = _candidate(rig, state, long, DT, model, _plan_valuer(w, model), "reach")
+    x = model.solution_from_trajectory(cand.angles, cand.rates, cand.accels, w, rig.fov, 1e-6)
+    looks = x[lay.b_all].reshape(lay.m, lay.n, lay.p) > 0.5
+    # plus looks out of reach: every object at every step by camera 0
+    start = looks.copy()
+    start[0] = True
+    for backend in ("rust", "numpy"):
+        fresh = reach_accels(model, rig, state, w, DT, 1e-6, max_rounds=0, threads=1, backend=backend, **run)
+        kept = reach_accels(model, rig, state, w, DT, 1e-6, max_rounds=0, threads=1, backend=backend, start=looks,
+                            **run)
+        _, fresh_value = _looks_value(model, rig, w, fresh, state, 1e-6)
+        _, kept_value = _looks_value(model, rig, w, kept, state, 1e-6)
+        assert fresh_value < long_value - 1e-6, "the instance must leave the greedy insertion something to gain"
+        assert kept_value >= long_value - 1e-9
+        noisy = reach_accels(model, rig, state, w, DT, 1e-6, max_rounds=0, threads=1, backend=backend, start=start,
+                             **run)
+        cand = _candidate(rig, state, noisy, DT, model, _plan_valuer(w, model), "reach")
+        assert cand is not None, "a start with impossible looks still gives a valid plan"
+
+
 def test_search_rejects_bad_arguments():
     rig, state, obj, w, model = _search_inputs(2, 3, 6, 0)
     lay = model.layout
@@ -221,6 +264,12 @@ def test_search_rejects_bad_arguments():
         _core.reach_plan(*wrong)
     with pytest.raises(ValueError, match="backend"):
         reach_accels(model, rig, state, w, DT, 1e-6, backend="gpu")
+    for backend in ("rust", "numpy"):
+        for bad in (np.zeros((lay.m, lay.n, lay.p + 1), dtype=bool), np.zeros((lay.m, lay.n, lay.p))):
+            with pytest.raises(ValueError, match="start"):
+                reach_accels(model, rig, state, w, DT, 1e-6, backend=backend, start=bad)
+    with pytest.raises(ValueError, match="start"):
+        _core.reach_plan(*args, np.zeros((lay.m + 1, lay.n, lay.p), dtype=bool))
     nan = w.copy()
     nan[0, 0] = np.nan
     wrong = list(args)

@@ -96,10 +96,13 @@ def reach_plan(
     restart_after: int,
     threads: int,
     threshold: float,
+    start: npt.NDArray[np.bool_] | None = None,
 ) -> tuple[F64, float, int] | None:
     """(m, n, p, 2), (m, n, p), (m, n, p, 2), (n, p), costs (n, r), (m, 3, 2, 2), (m, 3, 2), dt, seed,
     max_seconds, max_stale (rounds without a better look set before stopping), max_rounds (rounds
     per search in all; 2**64 - 1 for none), restart_after,
-    threads (0: one per core), threshold (share of the best a kept round may lose) ->
+    threads (0: one per core), threshold (share of the best a kept round may lose), start ((m, n, p)
+    bool: looks the first search makes first, camera by camera and step by step, where they add
+    something and fit; the other searches start afresh) ->
     (accelerations (m, p, 2), value of the looks, rounds), or None when no trajectory stays inside
     the bounds. The look-set search on reachable sets (``reach.rs``)."""

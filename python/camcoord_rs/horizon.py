@@ -40,6 +40,19 @@ class CycleRecord:
     wall_time: float
 
 
+def shifted_looks(previous: Plan, executed: int, objects: int, shape) -> np.ndarray:
+    """The previous plan's looks at the first ``objects`` targets (the objects' predicted means,
+    not search or sweep points, which each cycle draws afresh) from step ``executed`` on, as an
+    (m, n, p) ``shape`` array: where the next cycle's look search starts (``plan``'s
+    ``reach_start``)."""
+    start = np.zeros(shape, dtype=bool)
+    kept = min(shape[2], previous.looks.shape[2] - executed)
+    cols = min(objects, shape[1], previous.looks.shape[1])
+    if kept > 0 and cols > 0:
+        start[:, :cols, :kept] = previous.looks[:, :cols, executed:executed + kept]
+    return start
+
+
 def shifted_accels(rig: CameraRig, previous: Plan, executed: int, dt: float):
     """The previous plan's accelerations from step ``executed`` on, extended by braking to
     the full horizon: the natural first guess for the next cycle (m, p, 2)."""
@@ -76,6 +89,11 @@ class RecedingHorizon:
         solve with the previous plan shifted by the executed steps.
     warm_start : bool, optional
         Warm-start with the shifted previous plan (default: on when ``realtime``).
+    look_start : bool
+        When warm-starting, also start the look search from the previous plan's looks at the
+        objects, shifted by the executed steps (``plan(..., reach_start=...)``), so that each
+        cycle's search goes on from the last one's instead of from scratch (docs/tracking.md,
+        session 32). Changes no optimum.
     tighten, greedy : bool
         Solve the stronger model with the paper's optimum (see :func:`build_milp`); start every
         solve from the greedy plan (see :func:`plan`).
@@ -125,7 +143,7 @@ class RecedingHorizon:
                  warm_start: bool | None = None, tighten: bool = True, mode: str = "paper",
                  policy: ImprovedPolicy | None = None, greedy: bool = True, neighbourhood: bool | None = False,
                  pair_gap: int | None = None, truth=None, reach: bool = True, seed: int = 0,
-                 work_limit: int | None = None):
+                 work_limit: int | None = None, look_start: bool = True):
         self.rig, self.bank = rig, bank
         seed = positive_int("seed", seed, minimum=0)
         if truth is not None and not callable(truth):
@@ -145,6 +163,7 @@ class RecedingHorizon:
         rig.check_state(self.state)
         self.realtime = bool(realtime)
         self.warm_start = self.realtime if warm_start is None else bool(warm_start)
+        self.look_start = bool(look_start)
         budget = self.execute * self.dt if self.realtime else time_limit
         if pair_gap is not None:  # checked here, not at the first cycle
             pair_gap = positive_int("pair_gap", pair_gap, minimum=0)
@@ -194,9 +213,12 @@ class RecedingHorizon:
         model_options = dict(inputs, **{k: self.plan_options[k] for k in ("tighten", "backend", "pair_gap")})
         self.last_problem = (self.state, pos, weights, model_options)
         starts = None
+        options = dict(self.plan_options)
         if self.warm_start and self.current_plan is not None:
             starts = {"previous": shifted_accels(self.rig, self.current_plan, self._k, self.dt)}
-        options = dict(self.plan_options)
+            if self.look_start and options["reach"]:
+                options["reach_start"] = shifted_looks(self.current_plan, self._k, self.bank.n,
+                                                       (self.rig.m,) + np.shape(weights))
         budget = options["time_limit"]
         timed = self.realtime and options["work_limit"] is None  # a work limit replaces the clock
         if timed:  # the forecast and weights above come out of the same budget

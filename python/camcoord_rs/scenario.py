@@ -74,6 +74,7 @@ _SCHEMA: dict[str, tuple[str, type, Any, str]] = {
     "planner.greedy": ("greedy", bool, lambda v: isinstance(v, bool), "true or false"),
     "planner.neighbourhood": ("neighbourhood", str, lambda v: v in ("auto", "on", "off"), '"auto", "on" or "off"'),
     "planner.reach": ("reach", bool, lambda v: isinstance(v, bool), "true or false"),
+    "planner.look_start": ("look_start", bool, lambda v: isinstance(v, bool), "true or false"),
     "planner.clairvoyant": ("clairvoyant", bool, lambda v: isinstance(v, bool), "true or false"),
     "planner.pair_gap": ("pair_gap", int, lambda v: v >= -1, ">= -1 (-1 = no pair rows; d: pairs of looks up to d steps apart)"),
     "solver.name": ("solver", str, lambda v: v in SOLVERS, f"one of {SOLVERS}"),
@@ -123,6 +124,7 @@ class Scenario:
     greedy: bool = True
     neighbourhood: str = "off"
     reach: bool = True
+    look_start: bool = True
     pair_gap: int = -1
     clairvoyant: bool = False
     policy: ImprovedPolicy = ImprovedPolicy()  # the improved mode's [planner] keys

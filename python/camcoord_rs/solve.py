@@ -588,7 +588,7 @@ REACH_THRESHOLD = 0.0
 def reach_accels(model: MilpModel, rig: CameraRig, state: CameraState, weights, dt: float, fov_margin: float,
                  look_margin=None, seed: int = 0, max_seconds: float = 0.1, max_stale: int = REACH_MAX_STALE,
                  restart_after: int = REACH_RESTART_AFTER, threads: int = 0, threshold: float = REACH_THRESHOLD,
-                 backend: str = "rust", max_rounds: int | None = None) -> np.ndarray | None:
+                 backend: str = "rust", max_rounds: int | None = None, start=None) -> np.ndarray | None:
     """Accelerations (m, p, 2) of the best set of looks found by a local search that decides
     exactly, on reachable sets, which looks each camera can still add (``reach.rs``): a greedy
     insertion, then rounds of ruin and recreate (remove some looks, insert greedily again, keep
@@ -598,21 +598,27 @@ def reach_accels(model: MilpModel, rig: CameraRig, state: CameraState, weights, 
     ``max_rounds`` rounds. The looks keep objects within the same shrunk views as the model's
     and earn what its objective pays for them. None when no trajectory stays inside the bounds.
     With round limits only (``max_seconds`` inf) the result is reproducible, and the NumPy
-    backend returns the same plan."""
+    backend returns the same plan. ``start`` ((m, n, p) bool, optional): looks the first search
+    makes before its greedy insertion, where they still add something and fit (e.g. the previous
+    plan's, shifted by the executed steps); the other searches start afresh."""
     allowed, half = _look_views(model, rig, fov_margin, look_margin, backend)
+    if start is not None:
+        start = np.asarray(start)
+        if start.shape != allowed.shape or start.dtype != np.bool_:
+            raise ValueError(f"start: expected a bool array of shape {allowed.shape}, got {start.dtype} {start.shape}")
     if int(threads) == 0 and backend != "rust":
         threads = os.cpu_count() or 1
     rounds = _np_reach.NO_ROUND_LIMIT if max_rounds is None else positive_int("max_rounds", max_rounds, minimum=0)
     args = (model.angles, allowed, half, np.asarray(weights, dtype=np.float64), model.look_costs, rig.bounds,
             state.stacked(), float(dt), int(seed), float(max_seconds), int(max_stale), rounds, int(restart_after),
-            int(threads), float(threshold))
+            int(threads), float(threshold), start)
     out = _core.reach_plan(*args) if backend == "rust" else _np_reach.reach_best(*args)
     return None if out is None else out[0]
 
 
 def _prepare(rig, state, objects, weights, dt, time_limit, mip_rel_gap, solver, backend, camera_positions,
              fov_margin, tighten=True, warm_starts=None, look_margin=None, max_looks=1, greedy=True,
-             pair_gap=None, look_decay=1.0, reach=True, work_limit=None) -> _Prepared:
+             pair_gap=None, look_decay=1.0, reach=True, work_limit=None, reach_start=None) -> _Prepared:
     backend_name(backend)
     positive_scalar("time_limit", time_limit)
     if solver not in SOLVERS:
@@ -646,7 +652,7 @@ def _prepare(rig, state, objects, weights, dt, time_limit, mip_rel_gap, solver, 
         else:
             reach_work = dict(max_seconds=np.inf, max_rounds=work_limit, threads=WORK_SEARCHES)
         accels = reach_accels(model, rig, state, weights, dt, fov_margin, look_margin, backend=backend,
-                              **reach_work)
+                              start=reach_start, **reach_work)
         if accels is not None:
             starts.append(("warm_start:reach", accels))
     for name, accels in starts:
@@ -800,6 +806,7 @@ def plan(
     look_decay: float = 1.0,
     reach: bool = True,
     work_limit: int | None = None,
+    reach_start=None,
 ) -> Plan:
     """Plan every camera's pan/tilt trajectory for one cycle (SPEC §5).
 
@@ -840,6 +847,11 @@ def plan(
         Also start from the best look set the reachable-set search (:func:`reach_accels`) finds
         in :data:`REACH_TIME_SHARE` of the budget (it stops earlier once it stops improving);
         changes no optimum.
+    reach_start : (m, n, p) bool array, optional
+        Looks the look search's first search makes before its greedy insertion, where they
+        still add something and fit (e.g. the previous plan's ``looks``, shifted by the executed
+        steps: the search goes on from the last cycle's work); the other searches start afresh.
+        Changes no optimum.
     neighbourhood : bool, optional
         Search neighbourhoods of the best start (:func:`_solve_neighbourhoods`: HiGHS solves
         restrictions of the model to the looks near the start's camera path, re-centred on every
@@ -884,7 +896,7 @@ def plan(
                              "pass work_limit=None or neighbourhood=None")
     prep = _prepare(rig, state, objects, weights, dt, time_limit, mip_rel_gap, solver, backend, camera_positions,
                     fov_margin, tighten, warm_starts, look_margin, max_looks, greedy, pair_gap, look_decay, reach,
-                    work_limit)
+                    work_limit, reach_start)
     left = time_limit - (time.perf_counter() - t0) - FINISH_RESERVE
     if work_limit is not None:
         result = SolverResult("skipped: work limit", None, np.nan, np.nan, np.inf, 0.0)

@@ -788,6 +788,27 @@ impl<'a> LookSet<'a> {
         }
     }
 
+    /// Adds the looks of `start`, in order, that add something and that the camera can still
+    /// make; skips the others (out of range, not allowed, worthless or beyond reach).
+    fn add_looks(&mut self, start: &[Look]) {
+        let Dims { m, n, p } = self.g.dims;
+        for &(i, j, k) in start {
+            let makes_sense = i < m && j < n && k < p && self.g.allowed[(i * n + j) * p + k];
+            if !makes_sense || self.gain(j, k) <= 1e-12 || !self.can_add(i, j, k) {
+                continue;
+            }
+            self.looks[i].push((j, k));
+            if self.recompute(i) {
+                self.mark(j, k, true);
+            } else {
+                // within tolerance of the window but not of the sets (rounding), as in recreate
+                self.looks[i].pop();
+                let ok = self.recompute(i);
+                debug_assert!(ok);
+            }
+        }
+    }
+
     /// Removes the looks `drop` selects; recomputes the cameras that lost one.
     fn ruin(&mut self, mut drop: impl FnMut(usize, usize, usize) -> bool) {
         for i in 0..self.looks.len() {
@@ -1011,13 +1032,21 @@ pub struct ReachResult {
     pub rounds: usize,
 }
 
+/// A look (camera i, target j, step k) for a search to start from ([`reach_best`]'s `start`).
+pub type Look = (usize, usize, usize);
+
 /// The best look set found (a deterministic greedy insertion, then ruin and recreate in
 /// `opt.threads` independent searches); None when no trajectory stays inside the bounds at all.
-pub fn reach_best(g: &ReachInput, opt: &ReachOptions) -> Option<ReachResult> {
+///
+/// `start`: looks the first search makes before its greedy insertion, in this order, each only
+/// where it still adds something and fits (e.g. the previous cycle's looks, shifted by the
+/// executed steps: the search then goes on from the last cycle's work instead of from scratch).
+/// The other searches start afresh, so a stale start cannot hold every search back.
+pub fn reach_best(g: &ReachInput, opt: &ReachOptions, start: &[Look]) -> Option<ReachResult> {
     let started = std::time::Instant::now();
     let threads = opt.threads.max(1);
     let runs: Vec<Option<(f64, Looks, usize)>> = if threads == 1 {
-        vec![search(g, opt, opt.seed, started)]
+        vec![search(g, opt, opt.seed, start, started)]
     } else {
         std::thread::scope(|scope| {
             let handles: Vec<_> = (0..threads)
@@ -1025,7 +1054,8 @@ pub fn reach_best(g: &ReachInput, opt: &ReachOptions) -> Option<ReachResult> {
                     let seed = opt
                         .seed
                         .wrapping_add(0x5851_F42D_4C95_7F2D_u64.wrapping_mul(t as u64));
-                    scope.spawn(move || search(g, opt, seed, started))
+                    let start = if t == 0 { start } else { &[] };
+                    scope.spawn(move || search(g, opt, seed, start, started))
                 })
                 .collect();
             handles
@@ -1052,19 +1082,21 @@ pub fn reach_best(g: &ReachInput, opt: &ReachOptions) -> Option<ReachResult> {
     })
 }
 
-/// One search: the deterministic greedy insertion, then ruin and recreate from `seed` until
-/// the deadline, `opt.max_stale` rounds without improvement or `opt.max_rounds` rounds. The
-/// best value, its looks, rounds.
+/// One search: the `start` looks that still fit, the deterministic greedy insertion, then ruin
+/// and recreate from `seed` until the deadline, `opt.max_stale` rounds without improvement or
+/// `opt.max_rounds` rounds. The best value, its looks, rounds.
 fn search(
     g: &ReachInput,
     opt: &ReachOptions,
     seed: u64,
+    start: &[Look],
     started: std::time::Instant,
 ) -> Option<(f64, Looks, usize)> {
     let Dims { m, n, p } = g.dims;
     let mut ls = LookSet::new(g)?;
     let mut cands = Vec::new();
     let mut rng = seed;
+    ls.add_looks(start);
     ls.recreate(&mut rng, 0.0, &mut cands);
     // What must still fit after the last round: rebuilding the best sets and the trajectory
     // through them, whose centring costs about two full insertions (measured; the first
@@ -1169,6 +1201,31 @@ mod tests {
     }
 
     #[test]
+    fn a_start_is_made_where_it_fits_and_skipped_where_it_does_not() {
+        let p = 20;
+        spread_objects!(input, p);
+        let mut rng = 7u64;
+        let mut cands = Vec::new();
+        let mut built = LookSet::new(&input).expect("feasible");
+        built.recreate(&mut rng, 0.3, &mut cands);
+        assert!(built.value > 0.0);
+        let mut start: Vec<Look> = built
+            .looks
+            .iter()
+            .enumerate()
+            .flat_map(|(i, l)| l.iter().map(move |&(j, k)| (i, j, k)))
+            .collect();
+        // out of range and repeated looks: skipped
+        start.insert(0, (9, 0, 0));
+        start.push((0, 99, 3));
+        start.push(start[1]);
+        let mut again = LookSet::new(&input).expect("feasible");
+        again.add_looks(&start);
+        assert!((again.value - built.value).abs() < 1e-9);
+        assert_eq!(again.looks, built.looks);
+    }
+
+    #[test]
     fn a_round_limit_bounds_the_work_and_makes_the_result_reproducible() {
         // many objects spread over the view: every search has more to try than 9 rounds
         let p = 20;
@@ -1182,8 +1239,8 @@ mod tests {
             restart_after: 4,
             threshold: 0.1,
         };
-        let first = reach_best(&input, &opt).expect("feasible");
-        let again = reach_best(&input, &opt).expect("feasible");
+        let first = reach_best(&input, &opt, &[]).expect("feasible");
+        let again = reach_best(&input, &opt, &[]).expect("feasible");
         assert_eq!(first.rounds, 18, "9 rounds in each of 2 searches");
         assert_eq!(first.accels, again.accels);
         assert_eq!(first.value, again.value);
@@ -1193,6 +1250,7 @@ mod tests {
                 max_rounds: 40,
                 ..opt
             },
+            &[],
         )
         .expect("feasible");
         assert_eq!(longer.rounds, 80);

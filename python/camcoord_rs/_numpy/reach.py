@@ -341,6 +341,21 @@ class LookSet:
                 self.recompute(i)
                 banned[i, j, k] = True
 
+    def add_looks(self, start):
+        """The looks of ``start`` ((i, j, k) in order) that add something and still fit
+        (``reach.rs``'s ``add_looks``)."""
+        for i, j, k in start:
+            if not (i < self.m and j < self.n and k < self.p and self.allowed[i, j, k]):
+                continue
+            if self.gains()[j, k] <= 1e-12 or not self.fits()[i, j, k]:
+                continue
+            self.looks[i].append((j, k))
+            if self.recompute(i):
+                self.mark(j, k, True)
+            else:
+                self.looks[i].pop()
+                self.recompute(i)
+
     def ruin(self, drop):
         for i in range(self.m):
             kept, removed = [], []
@@ -419,12 +434,13 @@ class LookSet:
         return out
 
 
-def _search(args, seed, max_seconds, max_stale, max_rounds, restart_after, threshold, started):
+def _search(args, seed, max_seconds, max_stale, max_rounds, restart_after, threshold, started, start=()):
     ls = LookSet(*args)
     if not ls.ok:
         return None
     m, n, p = ls.m, ls.n, ls.p
     rng = SplitMix64(seed)
+    ls.add_looks(start)
     ls.recreate(rng, 0.0)
     # as reach.rs: leave time for the trajectory through the best sets (about two insertions)
     # and start a round only if the longest so far still ends in time
@@ -480,17 +496,30 @@ def _search(args, seed, max_seconds, max_stale, max_rounds, restart_after, thres
     return best[0], best[1], rounds
 
 
+def start_looks(start):
+    """(i, j, k) of the looks of ``start`` ((m, n, p) bool, or None), camera by camera, step by
+    step: the order ``_core.reach_plan`` makes them in."""
+    if start is None:
+        return []
+    i, k, j = np.nonzero(np.transpose(np.asarray(start, dtype=bool), (0, 2, 1)))
+    return [(int(a), int(b), int(c)) for a, b, c in zip(i, j, k)]
+
+
 def reach_best(angles, allowed, half, weights, costs, bounds, initial, dt, seed, max_seconds, max_stale, max_rounds,
-               restart_after, threads, threshold):
+               restart_after, threads, threshold, start=None):
     """(accelerations (m, p, 2), value of the looks, rounds) as ``_core.reach_plan``, or None.
-    The ``threads`` searches run one after the other (on a shared deadline)."""
+    The ``threads`` searches run one after the other (on a shared deadline); the first begins
+    with the looks of ``start`` ((m, n, p) bool) that fit."""
     started = time.perf_counter()
     args = (np.asarray(angles, dtype=np.float64), np.asarray(allowed, dtype=bool), np.asarray(half, dtype=np.float64),
             np.asarray(weights, dtype=np.float64), np.asarray(costs, dtype=np.float64),
             np.asarray(bounds, dtype=np.float64), np.asarray(initial, dtype=np.float64), float(dt))
     threads = max(int(threads), 1)
+    if start is not None and np.shape(start) != np.shape(allowed):
+        raise ValueError(f"start: expected shape {np.shape(allowed)}, got {np.shape(start)}")
+    first = start_looks(start)
     runs = [_search(args, (int(seed) + 0x5851F42D4C957F2D * t) & MASK64, max_seconds, max_stale, max_rounds,
-                    restart_after, threshold, started) for t in range(threads)]
+                    restart_after, threshold, started, first if t == 0 else ()) for t in range(threads)]
     runs = [r for r in runs if r is not None]
     if not runs:
         return None

@@ -574,8 +574,11 @@ fn greedy_plan<'py>(
 type ReachResult<'py> = (PyArr<'py, f64, numpy::Ix3>, f64, usize);
 
 /// (accelerations (m, p, 2), value of its looks, rounds) of the best look set the reachable-set
-/// search finds (see `reach.rs`), or None when no trajectory stays inside the bounds.
+/// search finds (see `reach.rs`), or None when no trajectory stays inside the bounds. `start`
+/// (m, n, p) bool: looks the first search begins from (camera by camera, step by step).
 #[pyfunction]
+#[pyo3(signature = (angles, allowed, half, weights, costs, bounds, initial, dt, seed, max_seconds, max_stale,
+    max_rounds, restart_after, threads, threshold, start=None))]
 #[allow(clippy::too_many_arguments)]
 fn reach_plan<'py>(
     py: Python<'py>,
@@ -594,10 +597,21 @@ fn reach_plan<'py>(
     restart_after: usize,
     threads: usize,
     threshold: f64,
+    start: Option<PyReadonlyArray3<'py, bool>>,
 ) -> PyResult<Option<ReachResult<'py>>> {
     let arrays = LookArrays::check(&angles, &allowed, &half, &weights, &bounds, &initial, dt)?;
     let Dims { m, n, p } = arrays.dims;
     check_shape("costs", costs.shape(), &[Some(n), None])?;
+    let mut start_looks: Vec<reach::Look> = Vec::new();
+    if let Some(start) = &start {
+        check_shape("start", start.shape(), &[Some(m), Some(n), Some(p)])?;
+        let s = start.as_array();
+        for i in 0..m {
+            for k in 0..p {
+                start_looks.extend((0..n).filter(|&j| s[[i, j, k]]).map(|j| (i, j, k)));
+            }
+        }
+    }
     let looks_paid = costs.shape()[1];
     if looks_paid == 0 {
         return Err(PyValueError::new_err(
@@ -647,7 +661,7 @@ fn reach_plan<'py>(
             threads,
             threshold,
         };
-        reach::reach_best(&g, &opt)
+        reach::reach_best(&g, &opt, &start_looks)
     });
     match out {
         None => Ok(None),
