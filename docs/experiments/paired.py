@@ -4,9 +4,9 @@ bounded by work").
     python paired.py run TAG N SEEDS [--set section.key=value ...] [--patch FILE]
     python paired.py compare BASE[,BASE2...] VARIANT[,VARIANT2...]
 
-``run`` simulates the improved mode (1000 steps, real-time settings, every cycle bounded by
-``solver.work_limit`` = 80 look-search rounds unless ``--set solver.work_limit=...`` says otherwise,
-0 for the wall clock) for N objects on each seed of SEEDS (``0-15`` or ``0,3,7``) and writes
+``run`` simulates the improved mode (``--set planner.mode=paper`` for the paper mode; 1000 steps,
+real-time settings, every cycle bounded by ``solver.work_limit`` = 80 look-search rounds unless
+``--set solver.work_limit=...`` says otherwise, 0 for the wall clock) for N objects on each seed of SEEDS (``0-15`` or ``0,3,7``) and writes
 ``runs/TAG.json``: per seed the tracking metric (95th percentile over steps 200–1000 of max λ_max),
 the share of steps with every object tracked, the share of object-steps tracked and the object-steps
 seen (``visits``: every step an object is in some view), with the commit and the library versions
@@ -148,12 +148,14 @@ def with_work_limit(overrides):
 
 
 def improved_scenario(overrides):
-    """The paper scenario with ``overrides`` (:func:`with_work_limit`), improved mode, real-time
-    settings, 1000 steps: what every session-20 run simulates."""
+    """The paper scenario with ``overrides`` (:func:`with_work_limit`), improved mode unless they
+    set ``planner.mode`` (session 32 ran the paper mode so), real-time settings, 1000 steps: what
+    every session-20 run simulates."""
     from camcoord_rs.scenario import apply_overrides, load_scenario, paper_scenario_path
 
-    return replace(apply_overrides(load_scenario(paper_scenario_path()), with_work_limit(overrides)), realtime=True,
-                   mode="improved", steps=1000)
+    s = apply_overrides(load_scenario(paper_scenario_path()), with_work_limit(overrides))
+    mode = s.mode if any(o.startswith("planner.mode=") for o in overrides) else "improved"
+    return replace(s, realtime=True, mode=mode, steps=1000)
 
 
 def run(tag, n, seeds, overrides, patch=None):
