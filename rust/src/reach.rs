@@ -775,17 +775,24 @@ impl<'a> LookSet<'a> {
                 (next_u64(rng) % cands.len() as u64) as usize
             };
             let (_, i, j, k) = cands[pick];
-            self.looks[i].push((j, k));
-            if self.recompute(i) {
-                self.mark(j, k, true);
-            } else {
-                // the window test passed within tolerance but the sets do not (rounding)
-                self.looks[i].pop();
-                let ok = self.recompute(i);
-                debug_assert!(ok);
+            if !self.try_add(i, j, k) {
                 banned.push((i * n + j) * p + k);
             }
         }
+    }
+
+    /// Adds camera i's look at (j, k) and marks it; false, and nothing changed, when the sets
+    /// refuse it although the window test passed (it passes within tolerance: rounding).
+    fn try_add(&mut self, i: usize, j: usize, k: usize) -> bool {
+        self.looks[i].push((j, k));
+        if self.recompute(i) {
+            self.mark(j, k, true);
+            return true;
+        }
+        self.looks[i].pop();
+        let ok = self.recompute(i);
+        debug_assert!(ok);
+        false
     }
 
     /// Adds the looks of `start`, in order, that add something and that the camera can still
@@ -794,17 +801,8 @@ impl<'a> LookSet<'a> {
         let Dims { m, n, p } = self.g.dims;
         for &(i, j, k) in start {
             let makes_sense = i < m && j < n && k < p && self.g.allowed[(i * n + j) * p + k];
-            if !makes_sense || self.gain(j, k) <= 1e-12 || !self.can_add(i, j, k) {
-                continue;
-            }
-            self.looks[i].push((j, k));
-            if self.recompute(i) {
-                self.mark(j, k, true);
-            } else {
-                // within tolerance of the window but not of the sets (rounding), as in recreate
-                self.looks[i].pop();
-                let ok = self.recompute(i);
-                debug_assert!(ok);
+            if makes_sense && self.gain(j, k) > 1e-12 && self.can_add(i, j, k) {
+                self.try_add(i, j, k);
             }
         }
     }

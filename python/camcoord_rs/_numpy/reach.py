@@ -333,13 +333,19 @@ class LookSet:
             else:
                 pick = rng.next_u64() % len(j)
             i, j, k = int(i[pick]), int(j[pick]), int(k[pick])
-            self.looks[i].append((j, k))
-            if self.recompute(i):
-                self.mark(j, k, True)
-            else:
-                self.looks[i].pop()
-                self.recompute(i)
+            if not self.try_add(i, j, k):
                 banned[i, j, k] = True
+
+    def try_add(self, i, j, k):
+        """Adds and marks camera i's look at (j, k); False, nothing changed, when the sets refuse
+        it although the window test passed (``reach.rs``'s ``try_add``)."""
+        self.looks[i].append((j, k))
+        if self.recompute(i):
+            self.mark(j, k, True)
+            return True
+        self.looks[i].pop()
+        self.recompute(i)
+        return False
 
     def add_looks(self, start):
         """The looks of ``start`` ((i, j, k) in order) that add something and still fit
@@ -347,14 +353,8 @@ class LookSet:
         for i, j, k in start:
             if not (i < self.m and j < self.n and k < self.p and self.allowed[i, j, k]):
                 continue
-            if self.gains()[j, k] <= 1e-12 or not self.fits()[i, j, k]:
-                continue
-            self.looks[i].append((j, k))
-            if self.recompute(i):
-                self.mark(j, k, True)
-            else:
-                self.looks[i].pop()
-                self.recompute(i)
+            if self.gains()[j, k] > 1e-12 and self.fits()[i, j, k]:
+                self.try_add(i, j, k)
 
     def ruin(self, drop):
         for i in range(self.m):
