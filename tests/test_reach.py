@@ -270,6 +270,8 @@ def test_search_rejects_bad_arguments():
                 reach_accels(model, rig, state, w, DT, 1e-6, backend=backend, start=bad)
     with pytest.raises(ValueError, match="start"):
         _core.reach_plan(*args, np.zeros((lay.m + 1, lay.n, lay.p), dtype=bool))
+    with pytest.raises(ValueError, match="reach_start"):
+        cc.plan(rig, state, obj, w, DT, time_limit=0.3, reach=False, reach_start=np.zeros((lay.m, lay.n, lay.p), bool))
     nan = w.copy()
     nan[0, 0] = np.nan
     wrong = list(args)

@@ -889,6 +889,9 @@ def plan(
     t0 = time.perf_counter()
     if neighbourhood and solver != "highs":
         raise ValueError(f"neighbourhood: the neighbourhood search needs solver='highs', got solver={solver!r}")
+    if reach_start is not None and not reach:
+        raise ValueError("reach_start: it starts the look search, which reach=False turns off; pass reach=True or "
+                         "no reach_start")
     if work_limit is not None:
         work_limit = positive_int("work_limit", work_limit, minimum=0)
         if neighbourhood:
