@@ -206,8 +206,19 @@ def test_capacity_study_writes_figure_table_and_json(tmp_path, capsys):
     width = int.from_bytes(capacity_figure(old_rows, tmp_path / "old.png").read_bytes()[16:20], "big")
     assert width == int(7.5 * 120)  # rows from before the visit statistics: the metric panel only
     text = (tmp_path / "capacity.md").read_text()
+    # a study unlike the issue's says so, in the table, the JSON and under the figure's title
+    assert doc["departures"] == ["run.steps=32", "metric from step 10"]
+    assert text.startswith("Not the issue's study: run.steps=32, metric from step 10.")
     assert "| 3 |" in text and "once every 67 steps" in text and "| 3 | 0.67 |" in text
     assert "planned looks that hit" in text and " %" in text.split("| 3 | 0.67 |")[1].splitlines()[0]
+
+
+def test_capacity_study_names_what_it_changes_from_the_issues_study():
+    from camcoord_rs.capacity import study_departures
+
+    assert study_departures(None, 1000, 200) == []
+    assert study_departures("/x/my.toml", 1000, 200, ["planner.look_start=false"]) == [
+        "scenario my.toml", "planner.look_start=false"]
 
 
 def test_capacity_study_runs_the_clairvoyant_bound(tmp_path):

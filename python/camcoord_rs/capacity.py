@@ -34,6 +34,22 @@ _ROW_SETTINGS = {**{mode: {"mode": mode, "clairvoyant": False} for mode in MODES
                  "clairvoyant": {"mode": "improved", "clairvoyant": True}}
 CAPACITY_MODES = tuple(_ROW_SETTINGS)
 
+#: The issue's study: 1000 steps, the metric over steps 200–1000 (``camcoord capacity``'s defaults).
+STUDY_STEPS = 1000
+STUDY_FIRST = 200
+
+
+def study_departures(scenario_file: str | None, steps: int, first: int, overrides=()) -> list[str]:
+    """What a study's settings change from the issue's study (the shipped paper scenario, 1000
+    steps, the metric from step 200, no overrides), one short phrase each; empty for that study.
+    Shown on the figure and in the table so that a figure made otherwise is not read as it."""
+    out = [] if scenario_file is None else [f"scenario {Path(scenario_file).name}"]
+    if steps != STUDY_STEPS:
+        out.append(f"run.steps={steps}")
+    if first != STUDY_FIRST:
+        out.append(f"metric from step {first}")
+    return out + list(overrides)
+
 
 def _one(args) -> dict:
     from .experiment import run_visits, simulate
@@ -52,7 +68,7 @@ def _one(args) -> dict:
             "fallback_cycles": sum(c.source == "fallback" for c in run.cycles), "cycles": len(run.cycles)}
 
 
-def run_capacity(scenario: Scenario, counts, seeds, modes=("paper", "improved"), first: int = 200, jobs: int = 1,
+def run_capacity(scenario: Scenario, counts, seeds, modes=("paper", "improved"), first: int = STUDY_FIRST, jobs: int = 1,
                  progress=None) -> list[dict]:
     """One realtime closed-loop simulation per (mode, count, seed); returns a row for each."""
     bad = [m for m in modes if m not in CAPACITY_MODES]
@@ -143,9 +159,10 @@ def _visits_panel(ax, rows: list[dict], summ: dict) -> None:
     ax.legend(fontsize=8)
 
 
-def capacity_figure(rows: list[dict], path: Path) -> Path:
+def capacity_figure(rows: list[dict], path: Path, departures=()) -> Path:
     """The tracking metric against the object count per mode; beside it, when the rows have them,
-    the distinct objects seen per cycle against the number needed (:func:`~camcoord_rs.experiment.run_visits`)."""
+    the distinct objects seen per cycle against the number needed (:func:`~camcoord_rs.experiment.run_visits`).
+    ``departures`` (:func:`study_departures`), when any, are named under the title."""
     from .plots import _pyplot, finish
 
     plt = _pyplot()
@@ -170,7 +187,10 @@ def capacity_figure(rows: list[dict], path: Path) -> Path:
     ax.set_yscale("log")
     ax.set_xlabel("objects")
     ax.set_ylabel("95th percentile of max λ_max(P)")
-    ax.set_title("Tracking capacity of two cameras, real-time planning (each cycle within e·Δt)")
+    title = "Tracking capacity of two cameras, real-time planning (each cycle within e·Δt)"
+    if departures:
+        title += "\nnot the issue's study: " + ", ".join(departures)
+    ax.set_title(title, fontsize=10 if departures else None)
     return finish(fig, ax, path)
 
 
@@ -225,11 +245,16 @@ def visits_table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
-def write_capacity(rows: list[dict], out_dir: Path) -> dict:
+def write_capacity(rows: list[dict], out_dir: Path, departures=()) -> dict:
+    """``capacity.json`` (the rows, their summary and ``departures``), ``capacity.png`` and
+    ``capacity.md`` in ``out_dir``; ``departures`` (:func:`study_departures`) head the table and the
+    figure when any."""
     out_dir.mkdir(parents=True, exist_ok=True)
+    departures = list(departures)
     doc = {"rows": rows, "summary": {m: {str(n): v for n, v in s.items()} for m, s in summary(rows).items()},
-           "tracked_threshold": TRACKED}
+           "tracked_threshold": TRACKED, "departures": departures}
     (out_dir / "capacity.json").write_text(json.dumps(doc, indent=1))
-    capacity_figure(rows, out_dir / "capacity.png")
-    (out_dir / "capacity.md").write_text(capacity_table(rows) + "\n\n" + visits_table(rows) + "\n")
+    capacity_figure(rows, out_dir / "capacity.png", departures)
+    head = f"Not the issue's study: {', '.join(departures)}.\n\n" if departures else ""
+    (out_dir / "capacity.md").write_text(head + capacity_table(rows) + "\n\n" + visits_table(rows) + "\n")
     return doc

@@ -7,7 +7,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from .capacity import CAPACITY_MODES
+from .capacity import CAPACITY_MODES, STUDY_FIRST, STUDY_STEPS
 from .scenario import MODES, SOLVERS, ScenarioError, apply_overrides, load_scenario, paper_scenario_path
 
 
@@ -93,7 +93,8 @@ def _bench(args) -> int:
 
 
 def _capacity(args) -> int:
-    from .capacity import capacity_table, format_optional, format_percent, run_capacity, visits_table, write_capacity
+    from .capacity import (capacity_table, format_optional, format_percent, run_capacity, study_departures,
+                           visits_table, write_capacity)
 
     scenario = load_scenario(args.scenario or paper_scenario_path())
     scenario = apply_overrides(scenario, [f"run.steps={args.steps}", *(args.set or [])])
@@ -110,7 +111,10 @@ def _capacity(args) -> int:
 
     rows = run_capacity(scenario, args.objects, args.seeds, args.modes, first=args.first, jobs=args.jobs,
                         progress=progress)
-    write_capacity(rows, Path(args.out))
+    departures = study_departures(args.scenario, args.steps, args.first, args.set or [])
+    write_capacity(rows, Path(args.out), departures)
+    if departures:
+        print(f"not the issue's study: {', '.join(departures)}")
     print(capacity_table(rows))
     print()
     print(visits_table(rows))
@@ -183,8 +187,8 @@ def build_parser() -> argparse.ArgumentParser:
     ca.add_argument("--modes", nargs="+", choices=CAPACITY_MODES, default=list(MODES),
                     help="planner modes; clairvoyant: the improved mode planning on the true future positions "
                          "(a diagnostic bound)")
-    ca.add_argument("--steps", type=int, default=1000, help="simulated steps per run")
-    ca.add_argument("--first", type=int, default=200, help="first step of the metric window")
+    ca.add_argument("--steps", type=int, default=STUDY_STEPS, help="simulated steps per run")
+    ca.add_argument("--first", type=int, default=STUDY_FIRST, help="first step of the metric window")
     ca.add_argument("--jobs", type=int, default=1, help="simulations run in parallel (processes)")
     ca.add_argument("--scenario", help="scenario TOML file (default: the shipped paper.toml)")
     ca.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE", help="override a scenario key (repeatable)")
