@@ -122,3 +122,17 @@ def test_solver_threads_are_reused_and_work_in_forked_children():
     # a forked child inherits the pool but not its threads: it must start its own
     with multiprocessing.get_context("fork").Pool(1) as pool:
         assert pool.map(_plan_status, [5]) == ["optimal"]
+
+
+def test_default_workers_are_the_cores_the_process_may_run_on(monkeypatch):
+    import os
+
+    from camcoord_rs.solve import usable_cores
+
+    # under `taskset -c 0` a machine of many cores gives this process one: the NumPy searches and
+    # plan_batch count it as the Rust searches do, not os.cpu_count's machine-wide number
+    monkeypatch.setattr(os, "cpu_count", lambda: 64)
+    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0}, raising=False)
+    assert usable_cores() == 1
+    monkeypatch.delattr(os, "sched_getaffinity")
+    assert usable_cores() == 64  # no affinity on the platform: the machine's count

@@ -87,6 +87,15 @@ class Plan:
         return CameraState(self.angles[:, k], self.rates[:, k], self.accels[:, k])
 
 
+def usable_cores() -> int:
+    """The cores this process may run on (its CPU affinity, as the Rust searches count them with
+    ``available_parallelism``; ``os.cpu_count`` counts the machine's, also under ``taskset``)."""
+    try:
+        return len(os.sched_getaffinity(0)) or 1
+    except AttributeError:  # no affinity on this platform (macOS, Windows)
+        return os.cpu_count() or 1
+
+
 def integrate(state: CameraState, accels: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
     """Angles and rates (m, p, 2) from the current state and accelerations (m, p, 2), SPEC §2."""
     # The recursion x_{k+1} = (x_k + Δt·v_k) + ½Δt²·a_k, v_{k+1} = v_k + Δt·a_k as running sums:
@@ -607,7 +616,7 @@ def reach_accels(model: MilpModel, rig: CameraRig, state: CameraState, weights, 
         if start.shape != allowed.shape or start.dtype != np.bool_:
             raise ValueError(f"start: expected a bool array of shape {allowed.shape}, got {start.dtype} {start.shape}")
     if int(threads) == 0 and backend != "rust":
-        threads = os.cpu_count() or 1
+        threads = usable_cores()
     rounds = _np_reach.NO_ROUND_LIMIT if max_rounds is None else positive_int("max_rounds", max_rounds, minimum=0)
     args = (model.angles, allowed, half, np.asarray(weights, dtype=np.float64), model.look_costs, rig.bounds,
             state.stacked(), float(dt), int(seed), float(max_seconds), int(max_stale), rounds, int(restart_after),
@@ -938,7 +947,7 @@ def plan_batch(problems, time_limit: float = 10.0, workers: int | None = None, m
     """Plan B independent problems (B rigs, or B Monte-Carlo replicas) at once.
 
     The models are assembled first (Rust, the GIL released), then solved concurrently by
-    ``workers`` threads (default: the machine's cores), each HiGHS instance on one thread —
+    ``workers`` threads (default: the cores this process may run on), each HiGHS instance on one thread —
     HiGHS's ``run()`` releases the GIL. Returns the plans in the order of ``problems``.
 
     HiGHS keeps one global thread scheduler, sized by the first solve; a batch resets it to one
@@ -946,7 +955,6 @@ def plan_batch(problems, time_limit: float = 10.0, workers: int | None = None, m
     The problems start from the greedy plan only, not from the look search of :func:`plan`
     (``reach``), which would spend most of each budget before the solves begin.
     """
-    import os
     from concurrent.futures import ThreadPoolExecutor
 
     problems = list(problems)
@@ -954,7 +962,7 @@ def plan_batch(problems, time_limit: float = 10.0, workers: int | None = None, m
         if not isinstance(prob, Problem):
             raise ValueError(f"problems: item {b} is a {type(prob).__name__}, expected a Problem")
     if workers is None:
-        workers = os.cpu_count() or 1
+        workers = usable_cores()
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ValueError(f"workers: must be an integer >= 1, got {workers!r}")
     # without the look search: it would take most of each problem's budget, one problem after
