@@ -12,6 +12,7 @@ from camcoord_rs.policy import ImprovedPolicy
 from camcoord_rs.scenario import Scenario
 from camcoord_rs.sim import METRIC_NAMES, PaperWorld, step_metrics
 from checks import assert_plan_valid
+from scenarios import objects_near, paper_rig, weights_for
 
 
 @pytest.mark.parametrize("mode,realtime", [("paper", False), ("paper", True), ("improved", True), ("improved", False)])
@@ -151,6 +152,36 @@ def test_warm_started_look_searches_go_on_from_the_previous_plans_looks(monkeypa
         assert any(s[:, :n].any() for s in starts[1:]), "the test needs some looks to hand on"
     with pytest.raises(Exception, match="planner.look_start"):
         Scenario(look_start="yes")
+
+
+def test_look_searches_sets_how_many_searches_each_cycles_look_search_runs(monkeypatch):
+    """solver.look_searches: 0 leaves the default (REALTIME_LOOK_SEARCHES in real time; WORK_SEARCHES
+    with a work limit; one per core, reach_accels's threads=0, in the paper's 10 s cycles); n > 0 runs
+    n searches either way."""
+    from camcoord_rs.horizon import REALTIME_LOOK_SEARCHES
+
+    from camcoord_rs import solve
+
+    threads = []
+    real_reach = solve.reach_accels
+
+    def recording_reach(*args, **kwargs):
+        threads.append(kwargs.get("threads"))
+        return real_reach(*args, **kwargs)
+
+    monkeypatch.setattr(solve, "reach_accels", recording_reach)
+    assert REALTIME_LOOK_SEARCHES == 1
+    for key, realtime, work, expected in ((0, True, 0, 1), (2, True, 0, 2), (0, True, 3, solve.WORK_SEARCHES),
+                                          (3, True, 3, 3), (0, False, 0, 0), (1, False, 0, 1)):
+        threads.clear()
+        sc = Scenario(steps=11, mode="improved", realtime=realtime, work_limit=work, look_searches=key, time_limit=0.1)
+        run = simulate(sc, 3, seed=1)
+        assert threads == [expected] * len(run.cycles), (key, realtime, work)
+    with pytest.raises(Exception, match="solver.look_searches"):
+        Scenario(look_searches=-1)
+    with pytest.raises(ValueError, match="reach_searches"):
+        solve.plan(paper_rig(), cc.CameraState.zeros(2), objects_near(paper_rig(), 2, 30), weights_for(2, 30), 0.02,
+                   reach_searches=0)
 
 
 def test_a_work_limit_makes_real_time_runs_reproducible_without_the_solver(monkeypatch):

@@ -80,7 +80,8 @@ def simulate(scenario: Scenario, objects: int, seed: int, backend: str = "rust",
                            greedy=s.greedy, neighbourhood=s.neighbourhood_search,
                            pair_gap=None if s.pair_gap < 0 else s.pair_gap, reach=s.reach,
                            truth=world.future_positions if s.clairvoyant else None, seed=seed,
-                           work_limit=s.work_limit or None, look_start=s.look_start)
+                           work_limit=s.work_limit or None, look_start=s.look_start,
+                           look_searches=s.look_searches or None)
     series: dict[str, list] = {"step": [], "time": [], **{k: [] for k in METRIC_NAMES}, **{k: [] for k in EXTRA_SERIES}}
     m = world.rig.m
     traj = {

@@ -24,6 +24,11 @@ from .solve import Plan, braking_plan_accels, plan
 from .belief import LostBeliefs
 from .tracking import KalmanBank, lambda_max
 
+#: Searches of a real-time cycle's look search. One, not one per core: on 2 cores it tracks as
+#: well in the closed loop and its cycles overran their 0.1 s budget 3.5 times less often
+#: (14 against 50 of 3200 cycles at 20 objects; docs/tracking.md, session 33).
+REALTIME_LOOK_SEARCHES = 1
+
 
 @dataclass(frozen=True)
 class CycleRecord:
@@ -125,6 +130,10 @@ class RecedingHorizon:
         machine and under any load (a real-time run does not: how far the search gets within
         the budget depends on both). With ``realtime`` the cycles still warm-start from the
         previous plan; ``time_limit`` and the real-time budget are not used.
+    look_searches : int, optional
+        Independent searches of each cycle's look search (:func:`plan`'s ``reach_searches``).
+        Default: :data:`REALTIME_LOOK_SEARCHES` in real time, else :func:`plan`'s (one per
+        core; two with ``work_limit``).
     seed : int
         Seed of the planner's own random draws: the particle beliefs of lost objects (improved
         mode with ``policy.search_belief = "particles"``, :mod:`camcoord_rs.belief`).
@@ -143,7 +152,7 @@ class RecedingHorizon:
                  warm_start: bool | None = None, tighten: bool = True, mode: str = "paper",
                  policy: ImprovedPolicy | None = None, greedy: bool = True, neighbourhood: bool | None = False,
                  pair_gap: int | None = None, truth=None, reach: bool = True, seed: int = 0,
-                 work_limit: int | None = None, look_start: bool = True):
+                 work_limit: int | None = None, look_start: bool = True, look_searches: int | None = None):
         self.rig, self.bank = rig, bank
         seed = positive_int("seed", seed, minimum=0)
         if truth is not None and not callable(truth):
@@ -169,9 +178,14 @@ class RecedingHorizon:
             pair_gap = positive_int("pair_gap", pair_gap, minimum=0)
         if work_limit is not None:
             work_limit = positive_int("work_limit", work_limit, minimum=0)
+        if look_searches is not None:
+            look_searches = positive_int("look_searches", look_searches)
+        elif self.realtime and work_limit is None:
+            look_searches = REALTIME_LOOK_SEARCHES
         self.plan_options = dict(time_limit=budget, mip_rel_gap=mip_rel_gap, threads=threads, backend=backend,
                                  solver=solver, tighten=tighten, greedy=greedy, neighbourhood=neighbourhood,
-                                 pair_gap=pair_gap, reach=bool(reach), work_limit=work_limit)
+                                 pair_gap=pair_gap, reach=bool(reach), work_limit=work_limit,
+                                 reach_searches=look_searches)
         self.current_plan: Plan | None = None
         #: (state, positions, weights, model options) the latest plan was made from, e.g. to
         #: export its model with build_milp(rig, state, positions, weights, dt, **options)

@@ -82,6 +82,8 @@ _SCHEMA: dict[str, tuple[str, type, Any, str]] = {
     "solver.mip_rel_gap": ("mip_rel_gap", float, lambda v: 0 <= v < 1, "in [0, 1)"),
     "solver.threads": ("threads", int, _non_negative, ">= 0 (0 = the solver's choice)"),
     "solver.work_limit": ("work_limit", int, _non_negative, ">= 0 (0 = bound cycles by wall time)"),
+    "solver.look_searches": ("look_searches", int, _non_negative,
+                             ">= 0 (0 = one in real time, else one per core; two with solver.work_limit)"),
 }
 # The improved mode's keys are ImprovedPolicy's fields, under [planner]: it declares them, holds
 # their defaults and checks their values (its errors are re-keyed to planner.KEY).
@@ -133,6 +135,7 @@ class Scenario:
     mip_rel_gap: float = 1e-4
     threads: int = 0
     work_limit: int = 0
+    look_searches: int = 0
 
     def __post_init__(self):
         if not isinstance(self.policy, ImprovedPolicy):

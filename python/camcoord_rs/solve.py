@@ -627,7 +627,8 @@ def reach_accels(model: MilpModel, rig: CameraRig, state: CameraState, weights, 
 
 def _prepare(rig, state, objects, weights, dt, time_limit, mip_rel_gap, solver, backend, camera_positions,
              fov_margin, tighten=True, warm_starts=None, look_margin=None, max_looks=1, greedy=True,
-             pair_gap=None, look_decay=1.0, reach=True, work_limit=None, reach_start=None) -> _Prepared:
+             pair_gap=None, look_decay=1.0, reach=True, work_limit=None, reach_start=None,
+             reach_searches=None) -> _Prepared:
     backend_name(backend)
     positive_scalar("time_limit", time_limit)
     if solver not in SOLVERS:
@@ -657,9 +658,10 @@ def _prepare(rig, state, objects, weights, dt, time_limit, mip_rel_gap, solver, 
     if reach and lay.n:
         if work_limit is None:
             # its share counts from the start of the call, so a slow model build eats into it
-            reach_work = dict(max_seconds=max(REACH_TIME_SHARE * time_limit - (time.perf_counter() - started), 0.0))
+            reach_work = dict(max_seconds=max(REACH_TIME_SHARE * time_limit - (time.perf_counter() - started), 0.0),
+                              threads=reach_searches or 0)
         else:
-            reach_work = dict(max_seconds=np.inf, max_rounds=work_limit, threads=WORK_SEARCHES)
+            reach_work = dict(max_seconds=np.inf, max_rounds=work_limit, threads=reach_searches or WORK_SEARCHES)
         accels = reach_accels(model, rig, state, weights, dt, fov_margin, look_margin, backend=backend,
                               start=reach_start, **reach_work)
         if accels is not None:
@@ -816,6 +818,7 @@ def plan(
     reach: bool = True,
     work_limit: int | None = None,
     reach_start=None,
+    reach_searches: int | None = None,
 ) -> Plan:
     """Plan every camera's pan/tilt trajectory for one cycle (SPEC §5).
 
@@ -861,6 +864,12 @@ def plan(
         still add something and fit (e.g. the previous plan's ``looks``, shifted by the executed
         steps: the search goes on from the last cycle's work); the other searches start afresh.
         Changes no optimum.
+    reach_searches : int, optional
+        Independent searches the look search runs side by side, each on a thread, the best
+        kept. Default: one per core the process may run on (:func:`usable_cores`), or
+        :data:`WORK_SEARCHES` with a ``work_limit``. One search on a 2-core machine tracks as
+        well in the closed loop and its cycles keep their deadline more often (docs/tracking.md,
+        session 33).
     neighbourhood : bool, optional
         Search neighbourhoods of the best start (:func:`_solve_neighbourhoods`: HiGHS solves
         restrictions of the model to the looks near the start's camera path, re-centred on every
@@ -874,7 +883,7 @@ def plan(
         looks at most this many steps apart (see :func:`build_milp`); changes no optimum.
     work_limit : int, optional
         Bound the call by work instead of wall time: the look search (``reach``) runs this many
-        rounds in each of :data:`WORK_SEARCHES` searches, the greedy
+        rounds in each of ``reach_searches`` (:data:`WORK_SEARCHES`) searches, the greedy
         :data:`WORK_GREEDY_RESTARTS` randomised passes, and no solver runs (``time_limit`` is
         not used; status ``"fallback:skipped: work limit"``). The same inputs then give the
         same plan under any load (and on another machine with the same NumPy and HiGHS), which
@@ -901,6 +910,8 @@ def plan(
     if reach_start is not None and not reach:
         raise ValueError("reach_start: it starts the look search, which reach=False turns off; pass reach=True or "
                          "no reach_start")
+    if reach_searches is not None:
+        reach_searches = positive_int("reach_searches", reach_searches)
     if work_limit is not None:
         work_limit = positive_int("work_limit", work_limit, minimum=0)
         if neighbourhood:
@@ -908,7 +919,7 @@ def plan(
                              "pass work_limit=None or neighbourhood=None")
     prep = _prepare(rig, state, objects, weights, dt, time_limit, mip_rel_gap, solver, backend, camera_positions,
                     fov_margin, tighten, warm_starts, look_margin, max_looks, greedy, pair_gap, look_decay, reach,
-                    work_limit, reach_start)
+                    work_limit, reach_start, reach_searches)
     left = time_limit - (time.perf_counter() - t0) - FINISH_RESERVE
     if work_limit is not None:
         result = SolverResult("skipped: work limit", None, np.nan, np.nan, np.inf, 0.0)
