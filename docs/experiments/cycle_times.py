@@ -1,22 +1,25 @@
 """Session 18: the improved mode's cycle wall times in one real-time run (docs/tracking.md, the full
 study's cycles).
 
-    python cycle_times.py N SEED
+    python cycle_times.py N SEED [--patch FILE]
 
 e.g. ``python cycle_times.py 60 1``: median, 99th percentile and worst wall time of the planning
-cycles (budget 0.1 s), how many exceed it, and the five slowest with their status and source.
+cycles (budget 0.1 s), how many exceed it, and the five slowest with their status and source. ``--patch FILE`` applies a ``paired.py`` patch
+first (session 33: ``one_search.py``).
 """
 
 import sys
 from dataclasses import replace
 
 import numpy as np
+from paired import apply_leading_patch
 
 from camcoord_rs.experiment import simulate
 from camcoord_rs.horizon import RecedingHorizon
 from camcoord_rs.scenario import load_scenario, paper_scenario_path
 
 n, seed = int(sys.argv[1]), int(sys.argv[2])
+apply_leading_patch(sys.argv[3:])
 cycles = []
 plain = RecedingHorizon.replan
 

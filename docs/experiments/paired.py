@@ -20,7 +20,8 @@ others).
 of one side, ``a,b``, are averaged per seed first; ``a+b`` pools runs made on disjoint seeds) and
 the paired difference with its standard error and the seeds up, for the object-steps and the
 steps all tracked; the median metric of each side (seeds tracked) with the mean paired log₁₀
-ratio; and the sightings a run.
+ratio; and the sightings a run; for real-time rows (since session 33) the cycles' median wall time
+and how many took longer than their budget.
 """
 
 import json
@@ -127,17 +128,23 @@ def apply_leading_patch(args):
     return list(args[2:])
 
 
-def row_of(trajectory):
+def row_of(trajectory, cycles=None, budget=None):
     """The row stored per seed: the tracking metric (95th percentile over steps FIRST… of max
     λ_max), the shares of steps with every object tracked and of object-steps tracked, and the
-    object-steps seen (``visits``), from a simulation's ``trajectory``."""
+    object-steps seen (``visits``), from a simulation's ``trajectory``; for a real-time run
+    (``budget``, seconds a cycle, given; since session 33) also its planning ``cycles``' median
+    and worst wall time and how many took longer than the budget (``late``)."""
     from camcoord_rs.sim.metrics import TRACKED
 
     lam = np.asarray(trajectory["lambda_max"])[FIRST - 1:]
     worst = lam.max(axis=1)
-    return dict(metric=float(np.percentile(worst, 95)), steps=float((worst <= TRACKED).mean()),
-                objsteps=float((lam <= TRACKED).mean()),
-                visits=int(np.asarray(trajectory["observed"])[FIRST - 1:].sum()))
+    row = dict(metric=float(np.percentile(worst, 95)), steps=float((worst <= TRACKED).mean()),
+               objsteps=float((lam <= TRACKED).mean()),
+               visits=int(np.asarray(trajectory["observed"])[FIRST - 1:].sum()))
+    if budget is not None:
+        wall = np.array([c.wall_time for c in cycles])
+        row.update(cycle_median=float(np.median(wall)), cycle_worst=float(wall.max()), late=int((wall > budget).sum()))
+    return row
 
 
 def with_work_limit(overrides):
@@ -190,7 +197,8 @@ def run(tag, n, seeds, overrides, patch=None):
         if seed in rows:
             continue
         t0 = time.perf_counter()
-        rows[seed] = row_of(simulate(s, n, seed).trajectory)
+        sim = simulate(s, n, seed)
+        rows[seed] = row_of(sim.trajectory, sim.cycles, s.cycle_execute * s.dt if s.work_limit == 0 else None)
         print(seed, {k: round(v, 4) for k, v in rows[seed].items()}, f"{time.perf_counter() - t0:.0f} s", flush=True)
         partial = path.with_suffix(".part")  # written whole, then renamed: a cut-off write loses nothing
         partial.write_text(json.dumps(dict(head, runs=dict(sorted(rows.items()))), indent=0))
@@ -256,6 +264,14 @@ def compare(base, variant):
         d = v - b
         print(f"sightings a run: {base} {b.mean():.0f}  {variant} {v.mean():.0f}  paired {d.mean():+.0f} "
               f"(se {d.std(ddof=1) / np.sqrt(d.size):.0f})")
+    if all("late" in r[s] for side in sides for r in side for s in seeds):  # real-time rows since session 33
+        cells = []
+        for tags, side in zip((base, variant), sides):
+            late = sum(r[s]["late"] for r in side for s in seeds) / len(side)
+            worst = max(r[s]["cycle_worst"] for r in side for s in seeds)
+            median = np.median([r[s]["cycle_median"] for r in side for s in seeds])
+            cells.append(f"{tags} median {median:.4f} s, {late:.0f} late in all, worst {worst:.4f} s")
+        print("cycles over the budget: " + ";  ".join(cells))
 
 
 if __name__ == "__main__":
