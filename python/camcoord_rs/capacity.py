@@ -43,7 +43,10 @@ def study_departures(scenario_file: str | None, steps: int, first: int, override
     """What a study's settings change from the issue's study (the shipped paper scenario, 1000
     steps, the metric from step 200, no overrides), one short phrase each; empty for that study.
     Shown on the figure and in the table so that a figure made otherwise is not read as it."""
-    out = [] if scenario_file is None else [f"scenario {Path(scenario_file).name}"]
+    from .scenario import paper_scenario_path
+
+    shipped = scenario_file is None or Path(scenario_file).resolve() == paper_scenario_path().resolve()
+    out = [] if shipped else [f"scenario {Path(scenario_file).name}"]
     if steps != STUDY_STEPS:
         out.append(f"run.steps={steps}")
     if first != STUDY_FIRST:
