@@ -215,7 +215,6 @@ def test_capacity_study_writes_figure_table_and_json(tmp_path, capsys):
 
 def test_capacity_study_names_what_it_changes_from_the_issues_study():
     from camcoord_rs.capacity import study_departures
-
     from camcoord_rs.scenario import paper_scenario_path
 
     assert study_departures(None, 1000, 200) == []

@@ -158,9 +158,8 @@ def test_look_searches_sets_how_many_searches_each_cycles_look_search_runs(monke
     """solver.look_searches: 0 leaves the default (REALTIME_LOOK_SEARCHES in real time; WORK_SEARCHES
     with a work limit; one per core, reach_accels's threads=0, in the paper's 10 s cycles); n > 0 runs
     n searches either way."""
-    from camcoord_rs.horizon import REALTIME_LOOK_SEARCHES
-
     from camcoord_rs import solve
+    from camcoord_rs.horizon import REALTIME_LOOK_SEARCHES
 
     threads = []
     real_reach = solve.reach_accels

@@ -25,7 +25,7 @@ import numpy as np
 
 from .sim.metrics import TRACKED
 from .policy import MODES
-from .scenario import Scenario
+from .scenario import Scenario, paper_scenario_path
 
 #: Rows of the study and the scenario settings each stands for: the planner modes (planning on
 #: the filters, even when the scenario says ``planner.clairvoyant``: a row is what its label
@@ -43,8 +43,6 @@ def study_departures(scenario_file: str | None, steps: int, first: int, override
     """What a study's settings change from the issue's study (the shipped paper scenario, 1000
     steps, the metric from step 200, no overrides), one short phrase each; empty for that study.
     Shown on the figure and in the table so that a figure made otherwise is not read as it."""
-    from .scenario import paper_scenario_path
-
     shipped = scenario_file is None or Path(scenario_file).resolve() == paper_scenario_path().resolve()
     out = [] if shipped else [f"scenario {Path(scenario_file).name}"]
     if steps != STUDY_STEPS:

@@ -178,9 +178,11 @@ class RecedingHorizon:
             pair_gap = positive_int("pair_gap", pair_gap, minimum=0)
         if work_limit is not None:
             work_limit = positive_int("work_limit", work_limit, minimum=0)
+        # a real-time cycle bounded by the clock (a work limit replaces the clock)
+        self._timed = self.realtime and work_limit is None
         if look_searches is not None:
             look_searches = positive_int("look_searches", look_searches)
-        elif self.realtime and work_limit is None:
+        elif self._timed:
             look_searches = REALTIME_LOOK_SEARCHES
         self.plan_options = dict(time_limit=budget, mip_rel_gap=mip_rel_gap, threads=threads, backend=backend,
                                  solver=solver, tighten=tighten, greedy=greedy, neighbourhood=neighbourhood,
@@ -234,7 +236,7 @@ class RecedingHorizon:
                 options["reach_start"] = shifted_looks(self.current_plan, self._k, self.bank.n,
                                                        (self.rig.m,) + np.shape(weights))
         budget = options["time_limit"]
-        timed = self.realtime and options["work_limit"] is None  # a work limit replaces the clock
+        timed = self._timed
         if timed:  # the forecast and weights above come out of the same budget
             options["time_limit"] = max(budget - (time.perf_counter() - t0) - self._overrun, 1e-3)
         new = plan(self.rig, self.state, pos, weights, self.dt, warm_starts=starts, **inputs, **options)
