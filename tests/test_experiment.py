@@ -153,6 +153,24 @@ def test_report_states_measured_numbers_for_every_run(run_dir, tmp_path):
     assert "](figures/paper-reproduction/highs_fig6_max_lambda_max.png)" in text
 
 
+def test_report_says_how_many_look_searches_each_cycle_ran():
+    """The settings line names the look searches a cycle ran: the scenario's count, else the
+    default that applied to its kind of cycle (a run's scenario.toml keeps 0 for "the default")."""
+    from camcoord_rs.horizon import REALTIME_LOOK_SEARCHES
+    from camcoord_rs.report import look_searches_text
+    from camcoord_rs.solve import WORK_SEARCHES
+
+    def sc(reach=True, realtime=True, **solver):
+        return {"planner": {"reach": reach, "realtime": realtime}, "solver": solver}
+
+    assert look_searches_text(sc(look_searches=3)) == "3 look searches a cycle (`solver.look_searches`)"
+    assert look_searches_text(sc(look_searches=0, work_limit=80)).startswith(f"{WORK_SEARCHES} look searches")
+    assert look_searches_text(sc(look_searches=0, work_limit=0)).startswith(f"{REALTIME_LOOK_SEARCHES} look search ")
+    assert "per core" in look_searches_text(sc(realtime=False, look_searches=0))
+    assert "not recorded" in look_searches_text(sc())  # a run made before the key existed
+    assert look_searches_text(sc(reach=False, look_searches=2)) == "no look search"
+
+
 def test_report_puts_every_cycle_in_exactly_one_bucket(run_dir, tmp_path):
     """A cycle stopped at its limit whose plan is a start (the solver did not beat it) counts as
     "limit", like one whose plan is the solver's incumbent; only the braking fallback is "no solution"."""

@@ -145,6 +145,28 @@ def _provenance() -> str:
     return f"{datetime.date.today().isoformat()}, commit {commit}"
 
 
+def look_searches_text(sc: dict) -> str:
+    """How many look searches each cycle of a run ran, from its ``scenario.toml`` (``sc``): the
+    count ``solver.look_searches`` names, else the default that applied (:class:`RecedingHorizon`)."""
+    from .horizon import REALTIME_LOOK_SEARCHES
+    from .solve import WORK_SEARCHES
+
+    if not sc["planner"].get("reach", False):
+        return "no look search"
+    if "look_searches" not in sc["solver"]:  # runs made before session 33: one search per core
+        return "look searches a cycle not recorded (one per core)"
+    count = sc["solver"]["look_searches"]
+    if count:
+        how = "`solver.look_searches`"
+    elif sc["solver"].get("work_limit", 0):
+        count, how = WORK_SEARCHES, "the default of a work-bounded cycle"
+    elif sc["planner"].get("realtime", False):
+        count, how = REALTIME_LOOK_SEARCHES, "the default of a real-time cycle"
+    else:
+        return "one look search per core a cycle (the default of a cycle with a time limit)"
+    return f"{count} look search{'es' if count > 1 else ''} a cycle ({how})"
+
+
 def write_report(runs: dict[str, Path], out: Path, figure_dir: Path | None = None, command: str = "") -> Path:
     out = Path(out)
     figure_dir = Path(figure_dir or out.parent / "figures" / "paper-reproduction")
@@ -194,6 +216,7 @@ def write_report(runs: dict[str, Path], out: Path, figure_dir: Path | None = Non
                   else f"solver `{sc['solver']['name']}`, time limit {sc['solver']['time_limit']} s")
         parts += [f"- **{label}**: {budget}, "
                   f"threads {sc['solver']['threads'] or 'solver default'}, mode `{pl['mode']}`, {model}, {start}, "
+                  f"{look_searches_text(sc)}, "
                   f"{sc['run']['steps']} steps, seeds {sc['run']['seeds']}, objects {sc['run']['objects']}."]
     parts += [
         "",
