@@ -416,7 +416,10 @@ def test_ctrl_c_during_a_long_solve_stops_it_at_once(monkeypatch, to_thread):
     import signal
     import threading
 
+    sent = []
+
     def send():
+        sent.append(time.perf_counter())
         if to_thread:  # to this timer thread itself
             signal.pthread_kill(threading.get_ident(), signal.SIGINT)
         else:
@@ -445,7 +448,11 @@ def test_ctrl_c_during_a_long_solve_stops_it_at_once(monkeypatch, to_thread):
     finally:
         ctrl_c.cancel()
         signal.signal(signal.SIGINT, before)
-    assert raised - t0 < 3.0
+    # Timed from the signal, not from the call: building the model takes longer on a loaded machine.
+    # Once asked to stop, HiGHS answers where it next polls its callbacks, which under load (two
+    # busy processes on this 2-core machine) took up to 2.5 s; a solve left to run would take 30 s.
+    assert len(sent) == 1 and raised - sent[0] < 5.0
+    assert raised - t0 < 15.0
     assert len(made) == 1 and made[0].returned and made[0].returned[0] <= raised
 
 
