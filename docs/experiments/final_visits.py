@@ -1,7 +1,8 @@
 """Session 34: how many of a run's visits (runs of consecutive steps an object is seen) were not
 needed to keep the object's λ_max at most 10 until it landed (docs/tracking.md, "Objects about to
 land (session 34)"): the last visit of a flight, and, in flights that stayed tracked, any one
-other visit left out on its own. The covariances are recomputed from the run's sightings with the
+other visit left out on its own; and, for the loss onsets (λ_max crossing 10), the gap since the
+last sighting and the looks the executed plans had at the object in it. The covariances are recomputed from the run's sightings with the
 filters' model (they do not depend on the measurements). Flights cut by the run's end are left out.
 
     camcoord experiment --mode improved --realtime --objects 20 --steps 1000 --seed 1 --work-limit 80 --out DIR
@@ -58,3 +59,12 @@ for j in range(n):
 print(f"visits in finished flights {visits}; last visits of a flight {final}, not needed {unneeded} "
       f"({unneeded / visits:.1%} of the visits); other visits not needed each on its own, in flights that "
       f"stayed tracked: {redundant}")
+
+# The loss onsets (λ_max crossing 10): the steps since the object was last seen and the looks the
+# executed plans had at it in that gap (0 or 1: the plans did not choose it, not a miss).
+planned = d["planned"]
+onsets = [(j, t, t - (np.flatnonzero(obs[:t, j])[-1] if obs[:t, j].any() else -1))
+          for j in range(n) for t in range(1, T) if lam[t, j] > 10 >= lam[t - 1, j]]
+looks = [int(planned[t - gap + 1:t + 1, j].sum()) for j, t, gap in onsets]
+print(f"loss onsets {len(onsets)}: gaps {sorted(int(g) for _, _, g in onsets)}; planned looks in the gap "
+      f"{looks}, 0 or 1 in {sum(x <= 1 for x in looks)}")
