@@ -20,7 +20,7 @@ from ._validate import finite_array, positive_int, positive_scalar
 from .rig import CameraRig, CameraState
 from .policy import (MODES, SEARCH_POINTS, ImprovedPolicy, clairvoyant_policy, cycle_inputs, executed_steps,
                      forecast_steps)
-from .solve import Plan, braking_plan_accels, plan
+from .solve import WORK_SEARCHES, Plan, braking_plan_accels, plan
 from .belief import LostBeliefs
 from .tracking import KalmanBank, lambda_max
 
@@ -28,6 +28,18 @@ from .tracking import KalmanBank, lambda_max
 #: well in the closed loop and its cycles overran their 0.1 s budget 3.5 times less often
 #: (14 against 50 of 3200 cycles at 20 objects; docs/tracking.md, session 33).
 REALTIME_LOOK_SEARCHES = 1
+
+
+def look_searches_of(look_searches: int | None, realtime: bool, work_limit: int | None) -> int | None:
+    """The searches each cycle's look search runs (:func:`plan`'s ``reach_searches``):
+    ``look_searches`` when given, else :data:`WORK_SEARCHES` with a ``work_limit`` (it replaces
+    the clock), :data:`REALTIME_LOOK_SEARCHES` in a real-time cycle bounded by the clock; None,
+    one per core, in a cycle with a time limit."""
+    if look_searches is not None:
+        return positive_int("look_searches", look_searches)
+    if work_limit is not None:
+        return WORK_SEARCHES
+    return REALTIME_LOOK_SEARCHES if realtime else None
 
 
 @dataclass(frozen=True)
@@ -132,8 +144,8 @@ class RecedingHorizon:
         previous plan; ``time_limit`` and the real-time budget are not used.
     look_searches : int, optional
         Independent searches of each cycle's look search (:func:`plan`'s ``reach_searches``).
-        Default: :data:`REALTIME_LOOK_SEARCHES` in real time, else :func:`plan`'s (one per
-        core; two with ``work_limit``).
+        Default: :data:`REALTIME_LOOK_SEARCHES` in real time, :data:`WORK_SEARCHES` with
+        ``work_limit``, else one per core (:func:`look_searches_of`).
     seed : int
         Seed of the planner's own random draws: the particle beliefs of lost objects (improved
         mode with ``policy.search_belief = "particles"``, :mod:`camcoord_rs.belief`).
@@ -180,14 +192,10 @@ class RecedingHorizon:
             work_limit = positive_int("work_limit", work_limit, minimum=0)
         # a real-time cycle bounded by the clock (a work limit replaces the clock)
         self._timed = self.realtime and work_limit is None
-        if look_searches is not None:
-            look_searches = positive_int("look_searches", look_searches)
-        elif self._timed:
-            look_searches = REALTIME_LOOK_SEARCHES
         self.plan_options = dict(time_limit=budget, mip_rel_gap=mip_rel_gap, threads=threads, backend=backend,
                                  solver=solver, tighten=tighten, greedy=greedy, neighbourhood=neighbourhood,
                                  pair_gap=pair_gap, reach=bool(reach), work_limit=work_limit,
-                                 reach_searches=look_searches)
+                                 reach_searches=look_searches_of(look_searches, self.realtime, work_limit))
         self.current_plan: Plan | None = None
         #: (state, positions, weights, model options) the latest plan was made from, e.g. to
         #: export its model with build_milp(rig, state, positions, weights, dt, **options)

@@ -147,23 +147,20 @@ def _provenance() -> str:
 
 def look_searches_text(sc: dict) -> str:
     """How many look searches each cycle of a run ran, from its ``scenario.toml`` (``sc``): the
-    count ``solver.look_searches`` names, else the default that applied (:class:`RecedingHorizon`)."""
-    from .horizon import REALTIME_LOOK_SEARCHES
-    from .solve import WORK_SEARCHES
+    count ``solver.look_searches`` names, else the default that applied
+    (:func:`~camcoord_rs.horizon.look_searches_of`)."""
+    from .horizon import look_searches_of
 
     if not sc["planner"].get("reach", False):
         return "no look search"
     if "look_searches" not in sc["solver"]:  # runs made before session 33: one search per core
         return "look searches a cycle not recorded (one per core)"
-    count = sc["solver"]["look_searches"]
-    if count:
-        how = "`solver.look_searches`"
-    elif sc["solver"].get("work_limit", 0):
-        count, how = WORK_SEARCHES, "the default of a work-bounded cycle"
-    elif sc["planner"].get("realtime", False):
-        count, how = REALTIME_LOOK_SEARCHES, "the default of a real-time cycle"
-    else:
+    given, work = sc["solver"]["look_searches"] or None, sc["solver"].get("work_limit", 0) or None
+    count = look_searches_of(given, sc["planner"].get("realtime", False), work)
+    if count is None:
         return "one look search per core a cycle (the default of a cycle with a time limit)"
+    how = ("`solver.look_searches`" if given else
+           "the default of a work-bounded cycle" if work else "the default of a real-time cycle")
     return f"{count} look search{'es' if count > 1 else ''} a cycle ({how})"
 
 
