@@ -35,18 +35,7 @@ if __name__ == "patch":  # run by paired.py --patch
         if _log:
             with open(_log, "a") as f:
                 f.writelines(f"{x:.4f}\n" for x in (self.weights[idx] * below).sum(axis=1))
-        if not below.any():
-            return
-        factor = float(_weight) if _weight else self.miss_weight
-        w = np.where(below, self.weights[idx] * factor, self.weights[idx])
-        total = w.sum(axis=1)
-        empty = ~(total > 1e-300)
-        w = w / np.where(empty, 1.0, total)[:, None]
-        self.weights[idx] = w
-        self.active[idx[empty]] = False  # drawn again from the filter at the next step
-        ess = 1.0 / np.sum(w * w, axis=1)
-        resample = idx[~empty & (ess < 0.5 * self.particles)]
-        if resample.size:
-            self._resample(resample)
+        if below.any():
+            self._down_weight(idx, below, float(_weight) if _weight else self.miss_weight)
 
     belief.LostBeliefs.update = update

@@ -141,21 +141,27 @@ class LostBeliefs:
             cam = finite_array("camera_angles", camera_angles, (rig.m, 2))
             pts = self.states[idx][:, :, POSITION].reshape(-1, 1, 3)
             looked = in_view(rig, np.broadcast_to(cam[:, None, :], (rig.m, 1, 2)), pts)[:, :, 0].any(axis=0)
-            w = np.where(looked.reshape(idx.size, self.particles), self.weights[idx] * self.miss_weight,
-                         self.weights[idx])
-            total = w.sum(axis=1)
-            empty = ~(total > 1e-300)  # every particle looked at: the belief is spent, start over below
-            w = w / np.where(empty, 1.0, total)[:, None]
-            self.weights[idx] = w
-            self.active[idx[empty]] = False
-            ess = 1.0 / np.sum(w * w, axis=1)
-            resample = idx[~empty & (ess < 0.5 * self.particles)]
-            if resample.size:
-                self._resample(resample)
+            self._down_weight(idx, looked.reshape(idx.size, self.particles), self.miss_weight)
         new = np.flatnonzero(~self.active & ~seen & (lam > self.start))
         if new.size:
             self._draw(new, finite_array("means", means, (n, 9))[new], finite_array("covs", covs, (n, 9, 9))[new])
             self._restarts[new] = restarts[new]
+
+    def _down_weight(self, idx, impossible, factor: float) -> None:
+        """Multiply the weights of the particles ``impossible`` ((len(idx), particles) bool) of
+        the clouds ``idx`` by ``factor`` and renormalise; a cloud left with no weight is dropped (the
+        belief is spent: :meth:`update` starts it over from the filter), and one whose effective
+        size falls below half its particles is resampled."""
+        w = np.where(impossible, self.weights[idx] * factor, self.weights[idx])
+        total = w.sum(axis=1)
+        empty = ~(total > 1e-300)
+        w = w / np.where(empty, 1.0, total)[:, None]
+        self.weights[idx] = w
+        self.active[idx[empty]] = False
+        ess = 1.0 / np.sum(w * w, axis=1)
+        resample = idx[~empty & (ess < 0.5 * self.particles)]
+        if resample.size:
+            self._resample(resample)
 
     def _resample(self, idx) -> None:
         """Systematic resampling of the clouds ``idx`` (all at once)."""
