@@ -9,53 +9,52 @@ filters' model (they do not depend on the measurements). Flights cut by the run'
     python final_visits.py DIR/runs/n20_seed1.npz
 """
 import sys
+
 import numpy as np
-from camcoord_rs.tracking import KalmanBank, POSITION
+
+from camcoord_rs.tracking import KalmanBank, lambda_max
 
 d = np.load(sys.argv[1])
 obs, resp, lam = d["observed"], d["respawned"], d["lambda_max"]
 T, n = obs.shape
-kb = KalmanBank(np.zeros((1, 9)), np.eye(9)[None], 0.02)
-F, Q = kb.transition, kb.process_noise
-R = 1e-3 * np.eye(3)
-H = np.zeros((3, 9)); H[:, POSITION] = np.eye(3)
 
-def peak(mask, P):
-    """max lambda_max of the a-priori position cov over the mask's steps."""
+
+def peak(mask):
+    """The largest a-priori λ_max of a flight's filter (the paper scenario's, from the detected
+    spawn, P₀ = I) when it is measured at the steps of ``mask``; the covariances do not depend on
+    the measurements, so these are zero."""
+    bank = KalmanBank(np.zeros((1, 9)), np.eye(9)[None], 0.02)
     best = 0.0
-    for t in range(len(mask)):
-        P = F @ P @ F.T + Q
-        best = max(best, np.linalg.eigvalsh(P[np.ix_(POSITION, POSITION)])[-1])
-        if mask[t]:
-            S = H @ P @ H.T + R
-            K = P @ H.T @ np.linalg.inv(S)
-            P = (np.eye(9) - K @ H) @ P
+    for seen in mask:
+        bank.predict()
+        best = max(best, float(lambda_max(bank.position_covs)[0]))
+        if seen:
+            bank.update(np.ones(1, dtype=bool), np.zeros((1, 3)))
     return best
+
+
+def without(mask, run):
+    """``mask`` with the visit ``run`` (its first and end step) left out."""
+    out = mask.copy()
+    out[run[0]:run[1]] = False
+    return out
+
 
 visits = final = unneeded = redundant = 0
 for j in range(n):
-    starts = [0] + list(np.flatnonzero(resp[:, j]) + 1)
-    ends = list(np.flatnonzero(resp[:, j]) + 1) + [T]
-    for a, b in zip(starts, ends):
-        if b == T:
-            continue  # flights cut by the run's start or end
-        m = obs[a:b, j].copy()
+    ends = np.flatnonzero(resp[:, j]) + 1
+    for a, b in zip([0, *ends[:-1]], ends):  # the flights that ended by landing, not by the run's end
+        m = obs[a:b, j]
         # visits = runs of consecutive observed steps
         edges = np.flatnonzero(np.diff(np.concatenate([[0], m.astype(int), [0]])))
         runs = list(zip(edges[::2], edges[1::2]))
         visits += len(runs)
         if not runs:
             continue
-        base = peak(m, np.eye(9))
-        if base <= 10:
-            for s, e in runs[:-1]:
-                m3 = m.copy(); m3[s:e] = False
-                redundant += peak(m3, np.eye(9)) <= 10
         final += 1
-        s, e = runs[-1]
-        m2 = m.copy(); m2[s:e] = False
-        if peak(m2, np.eye(9)) <= 10 and peak(m, np.eye(9)) <= 10:
-            unneeded += 1
+        if peak(m) <= 10:
+            redundant += sum(peak(without(m, r)) <= 10 for r in runs[:-1])
+            unneeded += peak(without(m, runs[-1])) <= 10
 print(f"visits in finished flights {visits}; last visits of a flight {final}, not needed {unneeded} "
       f"({unneeded / visits:.1%} of the visits); other visits not needed each on its own, in flights that "
       f"stayed tracked: {redundant}")
