@@ -408,10 +408,11 @@ def test_a_dropped_solve_is_stopped_not_left_running(monkeypatch):
 @pytest.mark.parametrize("to_thread", [False, True], ids=["to_the_process", "to_another_thread"])
 def test_ctrl_c_during_a_long_solve_stops_it_at_once(monkeypatch, to_thread):
     """Ctrl-C while HiGHS runs a 30 s solve: the KeyboardInterrupt reaches the caller within a
-    fraction of a second when the machine is idle (seconds under load), and the solve is stopped (not left to run its 30 s on a solver thread,
-    which the interpreter would then wait for at exit). The kernel may hand the signal to any
-    thread; handed to one other than the main thread, Python raises it only when the main thread
-    runs again, so the plan must not sleep through the whole solve."""
+    fraction of a second when the machine is idle (seconds under load), and the solve is stopped
+    (not left to run its 30 s on a solver thread, which the interpreter would then wait for at
+    exit). The kernel may hand the signal to any thread; handed to one other than the main
+    thread, Python raises it only when the main thread runs again, so the plan must not sleep
+    through the whole solve."""
     import os
     import signal
     import threading
