@@ -5,7 +5,7 @@ looks past the threshold (session 35)").
 The weights grow with the forecast λ_max at the look's step, so of two looks at an object about to be
 lost the later one weighs about as much as the earlier (weight_decay takes a little off), while the
 metric counts every step the object spends past 10 before the look. Loss episodes cut at one step
-would leave some object lost at 2 % of the steps instead of 25–38 % (`loss_episodes.py`, seeds 0–7):
+would leave some object lost at 1.5–2 % of the steps instead of 25–38 % (`loss_episodes.py`, seeds 0–7):
 most of them are short. Here, for an object still tracked now (forecast λ_max at the first step at
 most ``CROSS_TAU``, 10) whose forecast passes ``CROSS_TAU`` within the horizon, a look at a step past
 that weighs ``CROSS_FACTOR`` of what it would (below 1 less: looks before the crossing preferred; above
