@@ -205,7 +205,10 @@ def run(tag, n, seeds, overrides, patch=None):
         partial.replace(path)
     rows = {seed: rows[seed] for seed in seeds}
     metrics = [v["metric"] for v in rows.values()]
-    print(f"{tag}: median metric {np.median(metrics):.3g}, tracked {sum(m <= TRACKED for m in metrics)}/{len(metrics)}, "
+    # the median as `compare` takes it (of the logs: for an even count the geometric mean of the
+    # middle two), so that a run's summary and its comparison quote the same number
+    median = 10 ** np.median(np.log10(metrics))
+    print(f"{tag}: median metric {median:.3g}, tracked {sum(m <= TRACKED for m in metrics)}/{len(metrics)}, "
           f"steps {100 * np.mean([v['steps'] for v in rows.values()]):.2f} %, "
           f"object-steps {100 * np.mean([v['objsteps'] for v in rows.values()]):.2f} %")
 
