@@ -12,6 +12,7 @@ import sys
 
 import numpy as np
 
+from camcoord_rs.sim.metrics import TRACKED
 from camcoord_rs.tracking import KalmanBank, lambda_max
 
 d = np.load(sys.argv[1])
@@ -52,9 +53,9 @@ for j in range(n):
         if not runs:
             continue
         final += 1
-        if peak(m) <= 10:
-            redundant += sum(peak(without(m, r)) <= 10 for r in runs[:-1])
-            unneeded += peak(without(m, runs[-1])) <= 10
+        if peak(m) <= TRACKED:
+            redundant += sum(peak(without(m, r)) <= TRACKED for r in runs[:-1])
+            unneeded += peak(without(m, runs[-1])) <= TRACKED
 print(f"visits in finished flights {visits}; last visits of a flight {final}, not needed {unneeded} "
       f"({unneeded / visits:.1%} of the visits); other visits not needed each on its own, in flights that "
       f"stayed tracked: {redundant}")
@@ -62,8 +63,9 @@ print(f"visits in finished flights {visits}; last visits of a flight {final}, no
 # The loss onsets (λ_max crossing 10): the steps since the object was last seen and the looks the
 # executed plans had at it in that gap (0 or 1: the plans did not choose it, not a miss).
 planned = d["planned"]
+lost = lam > TRACKED
 onsets = [(j, t, t - (np.flatnonzero(obs[:t, j])[-1] if obs[:t, j].any() else -1))
-          for j in range(n) for t in range(1, T) if lam[t, j] > 10 >= lam[t - 1, j]]
+          for j, t in np.argwhere((lost[1:] & ~lost[:-1]).T) + [0, 1]]  # object by object
 looks = [int(planned[t - gap + 1:t + 1, j].sum()) for j, t, gap in onsets]
 print(f"loss onsets {len(onsets)}: gaps {sorted(int(g) for _, _, g in onsets)}; planned looks in the gap "
       f"{looks}, 0 or 1 in {sum(x <= 1 for x in looks)}")
