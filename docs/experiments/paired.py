@@ -147,6 +147,12 @@ def row_of(trajectory, cycles=None, budget=None):
     return row
 
 
+def median_metric(log10s):
+    """The median tracking metric from the log10s of its values (one per seed), as every row and
+    comparison quotes it: for an even count the geometric mean of the middle two."""
+    return 10 ** np.median(log10s)
+
+
 def with_work_limit(overrides):
     """``overrides`` with ``solver.work_limit`` = :data:`WORK_LIMIT` first unless they set it."""
     if any(o.startswith("solver.work_limit=") for o in overrides):
@@ -205,10 +211,7 @@ def run(tag, n, seeds, overrides, patch=None):
         partial.replace(path)
     rows = {seed: rows[seed] for seed in seeds}
     metrics = [v["metric"] for v in rows.values()]
-    # the median as `compare` takes it (of the logs: for an even count the geometric mean of the
-    # middle two), so that a run's summary and its comparison quote the same number
-    median = 10 ** np.median(np.log10(metrics))
-    print(f"{tag}: median metric {median:.3g}, tracked {sum(m <= TRACKED for m in metrics)}/{len(metrics)}, "
+    print(f"{tag}: median metric {median_metric(np.log10(metrics)):.3g}, tracked {sum(m <= TRACKED for m in metrics)}/{len(metrics)}, "
           f"steps {100 * np.mean([v['steps'] for v in rows.values()]):.2f} %, "
           f"object-steps {100 * np.mean([v['objsteps'] for v in rows.values()]):.2f} %")
 
@@ -258,7 +261,7 @@ def compare(base, variant):
     medians = []
     for tags, log, side in zip((base, variant), logs, sides):
         tracked = sum(r[s]["metric"] <= TRACKED for r in side for s in seeds)
-        medians.append(f"{tags} {10 ** np.median(log):.3g} (tracked {tracked}/{len(side) * len(seeds)})")
+        medians.append(f"{tags} {median_metric(log):.3g} (tracked {tracked}/{len(side) * len(seeds)})")
     d = logs[1] - logs[0]
     print(f"metric: median {'  '.join(medians)}; mean log10 ratio {d.mean():+.2f} "
           f"(se {d.std(ddof=1) / np.sqrt(d.size):.2f}), lower on {int((d < 0).sum())}/{d.size}")
