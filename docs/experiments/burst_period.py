@@ -1,4 +1,4 @@
-"""Session 20: does looking twice pay? (docs/tracking.md, "Looks put off, cycle after cycle")
+"""Session 20: does looking twice pay? (docs/tracking-history.md, "Looks put off, cycle after cycle")
 
     python burst_period.py [B ...]
 

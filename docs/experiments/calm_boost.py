@@ -1,7 +1,7 @@
 """Session 26 (exploratory): the guarded search boost only while no other object is near loss. A
 patch for ``paired.py`` on top of the defaults (``search_boost`` 3, ``search_boost_guard =
 "alone"``): in a cycle where some object that is not searched has λ_max now above ``CB_LAM`` (3),
-the cycle's inputs are those of ``search_boost = 1`` (docs/tracking.md, "A guarded search boost";
+the cycle's inputs are those of ``search_boost = 1`` (docs/tracking-history.md, "A guarded search boost";
 the chase of one lost object still costs a tracked one on a few seeds):
 
     CB_LAM=3 python paired.py run cb3a 20 0-11 --patch calm_boost.py

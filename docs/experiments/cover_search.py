@@ -9,7 +9,7 @@ particles in it, moved by the motion model; it pays the weight its box holds and
 of the half view inside the view's edge, so that a look at it points near the box's middle (with
 ``CS_BOX`` ≤ ``CS_FRAC`` the view then holds the whole box, at the step it was chosen for and from
 its camera). With ``CS_STEPWISE=1`` the views are chosen afresh at every step of the horizon (the
-b-th target at step k is step k's b-th view, paying what it holds then). (docs/tracking.md, "How much of the belief a search look holds".)
+b-th target at step k is step k's b-th view, paying what it holds then). (docs/tracking-history.md, "How much of the belief a search look holds".)
 
     CS_BOX=1 CS_FRAC=0.5 python paired.py run cs1 20 0-47 --patch cover_search.py
 """

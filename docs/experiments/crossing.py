@@ -1,5 +1,5 @@
 """Session 35: a ``paired.py`` patch that pays less (or more) for a look made after its object's
-forecast λ_max has passed the tracking threshold (docs/tracking.md, "Which camera looks at which object;
+forecast λ_max has passed the tracking threshold (docs/tracking-history.md, "Which camera looks at which object;
 looks past the threshold (session 35)").
 
 The weights grow with the forecast λ_max at the look's step, so of two looks at an object about to be

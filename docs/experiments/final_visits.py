@@ -1,5 +1,5 @@
 """Session 34: how many of a run's visits (runs of consecutive steps an object is seen) were not
-needed to keep the object's λ_max at most 10 until it landed (docs/tracking.md, "Objects about to
+needed to keep the object's λ_max at most 10 until it landed (docs/tracking-history.md, "Objects about to
 land (session 34)"): the last visit of a flight, and, in flights that stayed tracked, any one
 other visit left out on its own; and, for the loss onsets (λ_max crossing 10), the gap since the
 last sighting and the looks the executed plans had at the object in it. The covariances are recomputed from the run's sightings with the

@@ -1,5 +1,5 @@
 """Session 34: a ``paired.py`` patch that stops paying looks at objects about to land
-(docs/tracking.md, "Objects about to land (session 34)").
+(docs/tracking-history.md, "Objects about to land (session 34)").
 
 An object back at height 0 is replaced by a new one whose filter starts at its detected spawn
 state (SPEC §8), so a tracked object whose λ_max would stay at most ``LAND_TAU`` until it lands,

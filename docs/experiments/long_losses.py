@@ -1,4 +1,4 @@
-"""Session 18: where the long loss episodes of one run begin (docs/tracking.md, "Where a track dies").
+"""Session 18: where the long loss episodes of one run begin (docs/tracking-history.md, "Where a track dies").
 
     python long_losses.py N SEED [--set planner.KEY=VALUE ...]
 

@@ -1,5 +1,5 @@
 """Session 11: where the cameras sit relative to the objects their executed looks were planned
-for, and whether those looks hit (docs/tracking.md, "Looks on the edge").
+for, and whether those looks hit (docs/tracking-history.md, "Looks on the edge").
 
     python look_offsets.py N SEED STEPS [--set planner.KEY=VALUE ...]
 

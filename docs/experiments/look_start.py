@@ -1,5 +1,5 @@
 """Session 32: what starting the look search from the previous plan's looks changes in single
-cycles (docs/tracking.md, "The look search started from the last plan").
+cycles (docs/tracking-history.md, "The look search started from the last plan").
 
     python look_start.py value N SEED [STEPS]
     python look_start.py kept N SEED [STEPS]

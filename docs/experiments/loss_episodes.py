@@ -1,4 +1,4 @@
-"""Session 16: how the steps with a lost object add up (docs/tracking.md, "Searching where the
+"""Session 16: how the steps with a lost object add up (docs/tracking-history.md, "Searching where the
 cameras have not looked").
 
     python loss_episodes.py N SEEDS [--set planner.KEY=VALUE ...]

@@ -1,4 +1,4 @@
-"""Session 11: how objects get lost (docs/tracking.md, "Looks on the edge").
+"""Session 11: how objects get lost (docs/tracking-history.md, "Looks on the edge").
 
     python loss_onsets.py N SEED [--set planner.KEY=VALUE ...]
 

@@ -1,4 +1,4 @@
-"""Session 29: which lost objects the plans search (docs/tracking.md, "Where the threshold lies",
+"""Session 29: which lost objects the plans search (docs/tracking-history.md, "Where the threshold lies",
 "Which lost objects are searched").
 
     python lost_kinds.py N SEEDS [--patch FILE]

@@ -1,5 +1,5 @@
 """Session 25: how much of the gap to the clairvoyant planner is the search for lost objects? A
-patch for ``paired.py`` (docs/tracking.md, "Where the gap is (session 25)"):
+patch for ``paired.py`` (docs/tracking-history.md, "Where the gap is (session 25)"):
 
     LT_FROM=10 python paired.py run lt10 20 0-47 --patch lost_truth.py
     LT_FROM=3 python paired.py run lt3 20 0-47 --patch lost_truth.py

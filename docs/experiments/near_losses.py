@@ -1,5 +1,5 @@
 """Session 12: where objects get lost, by their distance from the nearest camera
-(docs/tracking.md, "Near objects").
+(docs/tracking-history.md, "Near objects").
 
     python near_losses.py N SEEDS [--set planner.KEY=VALUE ...]      # e.g. 20 0,1,2,3
 

@@ -1,4 +1,4 @@
-"""Session 19: an earlier second look at near objects still well known (docs/tracking.md, "An early
+"""Session 19: an earlier second look at near objects still well known (docs/tracking-history.md, "An early
 second look at near objects loses").
 
     python near_urgency.py N SEEDS [--lag L] [--set planner.KEY=VALUE ...]

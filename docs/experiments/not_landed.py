@@ -1,5 +1,5 @@
 """Session 34: a ``paired.py`` patch that tells a lost object's particle cloud that the object has
-not landed (docs/tracking.md, "Objects about to land (session 34)").
+not landed (docs/tracking-history.md, "Objects about to land (session 34)").
 
 An object back at height 0 is replaced by a new one, and the planner learns of it (its filter is
 restarted at the detected spawn, SPEC §8). So while an object's filter has not been restarted, the

@@ -1,5 +1,5 @@
 """Session 27: a ``paired.py`` patch that plans with another build's extension module, to compare
-two builds of the look search side by side in real time (docs/tracking.md, "A faster look
+two builds of the look search side by side in real time (docs/tracking-history.md, "A faster look
 search").
 
     OLD_CORE=/path/to/_core.cpython-311-x86_64-linux-gnu.so python paired.py run TAG N SEEDS \

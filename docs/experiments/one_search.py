@@ -1,5 +1,5 @@
 """Session 33: a ``paired.py`` patch that runs the real-time look search as one search instead of
-one per core (docs/tracking.md, "Plan stability, three ways (session 33)"): on two cores the two
+one per core (docs/tracking-history.md, "Plan stability, three ways (session 33)"): on two cores the two
 searches' cycles were late more often than one search's on one core, and a late search thread
 holds the cycle up.
 

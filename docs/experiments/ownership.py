@@ -1,5 +1,5 @@
 """Session 35: a ``paired.py`` patch that gives each tracked object to one camera
-(docs/tracking.md, "Which camera looks at which object; looks past the threshold (session 35)").
+(docs/tracking-history.md, "Which camera looks at which object; looks past the threshold (session 35)").
 
 SPEC §4's view is a box in (off-nadir angle φ, azimuth θ): near a camera's nadir or zenith the box
 holds a thin wedge, and a small position error turns the azimuth by a lot (session 13's misses at the

@@ -1,4 +1,4 @@
-"""Session 20: a planner variant against the defaults, paired by seed (docs/tracking.md, "A loop
+"""Session 20: a planner variant against the defaults, paired by seed (docs/tracking-history.md, "A loop
 bounded by work").
 
     python paired.py run TAG N SEEDS [--set section.key=value ...] [--patch FILE]

@@ -7,7 +7,7 @@ defaults'), each moved by the motion model and paying 1/``PT_K`` of the object's
 margin. Every target is rewarded at most once per cycle, so a plan earns the object's weight times
 the share of its particles some look of the plan holds: the look search and HiGHS then choose the
 views, and their drift over the horizon, that hold the most of the belief, which is what session 28
-found the cluster targets do not (docs/tracking.md, "How much of the belief a search look holds").
+found the cluster targets do not (docs/tracking-history.md, "How much of the belief a search look holds").
 The seven rows of the clusters hold the first seven particles; the other ``PT_K`` − 7 are appended
 after the sweep points.
 

@@ -1,6 +1,6 @@
 """Session 13: where losses start by the object's angle from a camera's vertical, which axis the
 missed looks miss on, how retries after a miss fare, and planner variants that were tried and
-not shipped (docs/tracking.md, "Misses at the poles").
+not shipped (docs/tracking-history.md, "Misses at the poles").
 
     python pole_losses.py N SEEDS [--variant due[:F[:L]]|missed[:F]|truth|least[:X]|leastsig[:X]|steep[:A]] [--budget X] [--set planner.KEY=VALUE ...]
 

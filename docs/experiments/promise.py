@@ -1,4 +1,4 @@
-"""Session 20: keep the looks the previous plan promised (docs/tracking.md, "Looks put off, cycle
+"""Session 20: keep the looks the previous plan promised (docs/tracking-history.md, "Looks put off, cycle
 after cycle"). A patch for ``paired.py``:
 
     python paired.py run promise 20 0-15 --patch promise.py

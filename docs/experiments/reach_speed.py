@@ -1,5 +1,5 @@
 """Session 27: the look search of this checkout against another build's, on the inputs of real
-planning cycles, side by side in one process (docs/tracking.md, "A faster look search").
+planning cycles, side by side in one process (docs/tracking-history.md, "A faster look search").
 
     python reach_speed.py OTHER_CORE [N SEED STEPS]
 

@@ -1,5 +1,5 @@
 """Session 25: lost objects weigh more while they are searched. A patch for ``paired.py``
-(docs/tracking.md, "Where the gap is (session 25)"):
+(docs/tracking-history.md, "Where the gap is (session 25)"):
 
     SB_BOOST=3 python paired.py run sb3 20 0-47 --patch search_boost.py
     SB_NORM=1 python paired.py run sbn 20 0-47 --patch search_boost.py

@@ -1,5 +1,5 @@
 """Session 33: where a real-time cycle's time goes with one look search or several
-(docs/tracking.md, "Plan stability, three ways; one look search per cycle").
+(docs/tracking-history.md, "Plan stability, three ways; one look search per cycle").
 
     python search_phase.py SEARCHES N SEED STEPS
 

@@ -1,7 +1,7 @@
 """Session 26: how often a cycle searches none, one or two objects, the count that
 ``planner.search_boost_guard = "alone"`` acts on. A patch for ``paired.py`` that changes nothing
 in the run; at exit it prints, on stderr, the share of planning cycles by the number of objects
-they search (docs/tracking.md, "A guarded search boost"):
+they search (docs/tracking-history.md, "A guarded search boost"):
 
     python paired.py run cnt20 20 0 --patch searched_count.py
     python paired.py run cnt40 40 0 --patch searched_count.py

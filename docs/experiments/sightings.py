@@ -1,4 +1,4 @@
-"""Session 24: where the sightings go (docs/tracking.md, "A tour across cycles").
+"""Session 24: where the sightings go (docs/tracking-history.md, "A tour across cycles").
 
     python sightings.py SEED [--patch FILE] [section.key=value ...]
 

@@ -1,5 +1,5 @@
 """Session 33: a ``paired.py`` patch for three variants of how the look search uses the last
-plan's looks (docs/tracking.md, "Plan stability, three ways (session 33)"), none of them an
+plan's looks (docs/tracking-history.md, "Plan stability, three ways (session 33)"), none of them an
 option: they live in ``start_variants.diff``, applied to a checkout of commit 9b27b17, whose build
 this patch plans with (as ``old_core.py`` does).
 

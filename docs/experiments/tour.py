@@ -1,4 +1,4 @@
-"""Session 24: a tour across cycles (docs/tracking.md, "A tour across cycles"). A patch for
+"""Session 24: a tour across cycles (docs/tracking-history.md, "A tour across cycles"). A patch for
 ``paired.py``:
 
     TOUR_BOOST=2 python paired.py run tourA 20 0-47 --patch tour.py

@@ -1,5 +1,5 @@
 """Session 20: how much work a real-time cycle does, to choose ``solver.work_limit``
-(docs/tracking.md, "A loop bounded by work").
+(docs/tracking-history.md, "A loop bounded by work").
 
     python work_calibration.py N SEED [STEPS] [section.key=value ...]
 

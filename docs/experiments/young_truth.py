@@ -1,4 +1,4 @@
-"""Session 11 diagnostic: how much would finding young objects give? (docs/tracking.md, "Looks on
+"""Session 11 diagnostic: how much would finding young objects give? (docs/tracking-history.md, "Looks on
 the edge").
 
     python young_truth.py N SEED [--boost B] [--set planner.KEY=VALUE ...]

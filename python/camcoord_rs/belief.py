@@ -18,7 +18,7 @@ of a lost object on its cloud: the object's predicted mean and six search points
 the means of seven weighted clusters of the cloud (k-means), moved over the horizon by the motion
 model, each paying its cluster's share of the object's weight. The filters, and so every
 tracking metric, are unchanged; only where the cameras look for lost objects is. Measured at 20
-objects, 16 seeds: docs/tracking.md, "Searching where the cameras have not looked".
+objects, 16 seeds: docs/tracking-history.md, "Searching where the cameras have not looked".
 
 Everything here is vectorised over objects and particles (NumPy; a few clouds of 1000 particles
 cost well under a millisecond per step).

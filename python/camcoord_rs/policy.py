@@ -50,7 +50,7 @@ allowed up to the edge of the view. ``improved`` changes only what the planner a
   the tracking metric at 20 objects about sixfold but started cascades on a few seeds, where the
   cameras chased two lost objects and lost a third; with the guard the metric falls nearly as far
   (median 347–417 → 37 over 48 seeds) and the object-steps stay where they were, at 20 and at 40
-  objects (docs/tracking.md, "A guarded search boost"). With ``search_share = "top"`` the
+  objects (docs/tracking-history.md, "A guarded search boost"). With ``search_share = "top"`` the
   likeliest target pays the whole weight (the others in proportion); ``search_boost_max_lambda``
   limits both to objects whose λ_max is at most that (both off);
 * **young objects** — an object no measurement has corrected since it was detected (a spawn, known
@@ -70,7 +70,7 @@ allowed up to the edge of the view. ``improved`` changes only what the planner a
   objects were lost 6–9 times per 1000 object-steps without it, 1.9–2.5 with it). With the
   horizontal distance and 50 m, at 20 objects (four 8-seed runs against six): 95.7 % of
   object-steps tracked against 94.0 % with the distance and 100 m, and loss onsets within 0.5 rad
-  of a camera's vertical 1.0–1.1 per 1000 against 1.8–2.1 (docs/tracking.md, "Misses at the
+  of a camera's vertical 1.0–1.1 per 1000 against 1.8–2.1 (docs/tracking-history.md, "Misses at the
   poles");
 * **earlier looks pay more** — step k of p also weighs 1 − ``weight_decay`` · k / (p − 1) (0.9 by
   default, like the paper's (p + 1 − k) factor): the look search otherwise puts looks anywhere in
@@ -92,7 +92,7 @@ allowed up to the edge of the view. ``improved`` changes only what the planner a
   steps, not 15; a look planned from a stale forecast is redone from a fresh one). At 20 objects (16 seeds,
   four runs against five) 96.4 % of the object-steps tracked against 95.5 % and all 20 at 54 % of
   the steps against 49 % (12 of the 16 seeds up); at 40 objects (8 seeds) 82.7 % against 80.4 %;
-  e = 3 and e = 10 gave nothing measurable (one run each; docs/tracking.md, "Replanning every 5
+  e = 3 and e = 10 gave nothing measurable (one run each; docs/tracking-history.md, "Replanning every 5
   steps").
 
 Modes change only the planner; the simulated world is the same in every mode.
@@ -509,7 +509,7 @@ def searched_weights(weights: np.ndarray, targets: SearchTargets, lam_now, share
 
     Why: a searched object's weight is split among its seven targets, so each weighs less than a
     look at a tracked object and the plans put the search off while the object's cloud spreads;
-    a lost object found at once is what the planner needs most (docs/tracking.md, "Where the gap
+    a lost object found at once is what the planner needs most (docs/tracking-history.md, "Where the gap
     is": planning lost objects on the truth closes 24 of the 31 points of steps all tracked
     between the real and the clairvoyant planner at 20 objects).
     """
