@@ -1,4 +1,4 @@
-"""Session 18: the improved mode's cycle wall times in one real-time run (docs/tracking.md, the full
+"""Session 18: the improved mode's cycle wall times in one real-time run (docs/tracking-history.md, the full
 study's cycles).
 
     python cycle_times.py N SEED [--patch FILE]

@@ -1,4 +1,4 @@
-"""Session 18: weigh a look by what it removes later, not by the uncertainty it finds (docs/tracking.md,
+"""Session 18: weigh a look by what it removes later, not by the uncertainty it finds (docs/tracking-history.md,
 "The full study with the particle search; weights for what a look removes").
 
     python look_gain.py N SEEDS [--variant gain|max|tracked] [--lag L] [--set planner.KEY=VALUE ...]

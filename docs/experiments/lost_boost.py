@@ -9,7 +9,7 @@ the search threshold, so it is planned on its predicted mean, whose looks hit 97
 ``LB_BOOST`` times more, all its targets (the mean and any sweep points). With ``LB_GUARD`` ``alone``
 only when it is the one object past ``LB_FROM`` (searched or not), as the search boost is guarded;
 ``none``: always. Why: at 20 objects about a third of the lost object-steps are of such objects
-(``lost_kinds`` in docs/tracking.md, session 29), whose weight log(1 + λ/0.1) is barely above that of
+(``lost_kinds`` in docs/tracking-history.md, session 29), whose weight log(1 + λ/0.1) is barely above that of
 an object seen a few dozen steps ago, so the plans keep putting them off; unlike the urgency
 weights tried before (sessions 4, 13, 16, 17), this acts only on objects the metric already
 counts as lost.

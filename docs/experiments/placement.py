@@ -1,4 +1,4 @@
-"""Session 31: how much of a run's result the cameras' placement decides (docs/tracking.md,
+"""Session 31: how much of a run's result the cameras' placement decides (docs/tracking-history.md,
 "Where the cameras stand").
 
     python placement.py ga3 clair pl5 pl15 pl30 pl60 pl5at15 pl5at30 --geometry --plot ../figures/placement.png

@@ -1,4 +1,4 @@
-"""Single planning cycles of docs/tracking.md's session-10 section: the twelve instances
+"""Single planning cycles of docs/tracking-history.md's session-10 section: the twelve instances
 ``bench.make_inputs(2, 20, 30, seed)``, seeds 0-11, against the best plans known
 (``benches/data/best_plans_2x20x30.npz``, re-valued here).
 

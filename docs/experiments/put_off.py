@@ -1,4 +1,4 @@
-"""Session 20: were the objects that got lost looked at in the plans before? (docs/tracking.md,
+"""Session 20: were the objects that got lost looked at in the plans before? (docs/tracking-history.md,
 "Looks put off, cycle after cycle")
 
     python put_off.py N SEEDS [--set section.key=value ...]

@@ -1,4 +1,4 @@
-"""Rollout experiment (session 9, docs/tracking.md): choose each cycle's plan among candidates by
+"""Rollout experiment (session 9, docs/tracking-history.md): choose each cycle's plan among candidates by
 simulating the next D cycles with the greedy as base policy (covariances are deterministic given
 the looks). An instrumented research loop on private API, not part of the package or its tests.
 

@@ -1,4 +1,4 @@
-"""Session 28: how much of a lost object's belief the looks hold (docs/tracking.md, "How
+"""Session 28: how much of a lost object's belief the looks hold (docs/tracking-history.md, "How
 much of the belief a search look holds").
 
     python search_cover.py SEEDS [--patch FILE] [section.key=value ...]

@@ -1,4 +1,4 @@
-"""Session 19: could cameras that just spin in azimuth keep the objects tracked? (docs/tracking.md,
+"""Session 19: could cameras that just spin in azimuth keep the objects tracked? (docs/tracking-history.md,
 "Spinning cameras are no shortcut").
 
     python spin_cameras.py N

@@ -1,4 +1,4 @@
-"""Session 17: how the real planner's schedule differs from the clairvoyant one's (docs/tracking.md,
+"""Session 17: how the real planner's schedule differs from the clairvoyant one's (docs/tracking-history.md,
 "Where the truth stands").
 
     python visit_gaps.py N SEEDS [--budget X] [--set planner.KEY=VALUE ...]

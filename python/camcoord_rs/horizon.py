@@ -26,7 +26,7 @@ from .tracking import KalmanBank, lambda_max
 
 #: Searches of a real-time cycle's look search. One, not one per core: on 2 cores it tracks as
 #: well in the closed loop and its cycles overran their 0.1 s budget 3.5 times less often
-#: (14 against 50 of 3200 cycles at 20 objects; docs/tracking.md, session 33).
+#: (14 against 50 of 3200 cycles at 20 objects; docs/tracking-history.md, session 33).
 REALTIME_LOOK_SEARCHES = 1
 
 
@@ -109,7 +109,7 @@ class RecedingHorizon:
     look_start : bool
         When warm-starting, also start the look search from the previous plan's looks at the
         objects, shifted by the executed steps (``plan(..., reach_start=...)``), so that each
-        cycle's search goes on from the last one's instead of from scratch (docs/tracking.md,
+        cycle's search goes on from the last one's instead of from scratch (docs/tracking-history.md,
         session 32). Changes no optimum.
     tighten, greedy : bool
         Solve the stronger model with the paper's optimum (see :func:`build_milp`); start every

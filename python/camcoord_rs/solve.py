@@ -868,7 +868,7 @@ def plan(
         Independent searches the look search runs side by side, each on a thread, the best
         kept. Default: one per core the process may run on (:func:`usable_cores`), or
         :data:`WORK_SEARCHES` with a ``work_limit``. One search on a 2-core machine tracks as
-        well in the closed loop and its cycles keep their deadline more often (docs/tracking.md,
+        well in the closed loop and its cycles keep their deadline more often (docs/tracking-history.md,
         session 33).
     neighbourhood : bool, optional
         Search neighbourhoods of the best start (:func:`_solve_neighbourhoods`: HiGHS solves
