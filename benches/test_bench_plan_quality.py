@@ -7,9 +7,10 @@ Both objectives are the paper objective recomputed from the plan's geometry (``P
 The best plan known stands in for the optimum, which HiGHS cannot prove at this size (gaps
 above 30 % after 90 s): the best of the reference, 10 s of ``plan`` with neighbourhood search,
 and the plans stored in ``data/best_plans_2x20x30.npz`` (found offline by long look searches and
-neighbourhood searches, docs/tracking.md), each re-checked and re-valued here.
+neighbourhood searches, docs/tracking-history.md, "The look search on reachable sets (session
+10)"), each re-checked and re-valued here.
 The ratios land in the benchmark's ``extra_info`` (``camcoord bench --from-json`` does not read
-them; see docs/tracking.md). Target: median ratio ≥ 1. GLPK's 10 s result is recorded beside it
+them; see docs/tracking.md, "Single planning cycles"). Target: median ratio ≥ 1. GLPK's 10 s result is recorded beside it
 when swiglpk is installed. ``test_plan_quality_against_the_budget`` gives the same search 1 s
 and 3 s (neighbourhood search on, as it is by default up to 1 s): what more time would buy.
 """

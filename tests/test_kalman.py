@@ -116,7 +116,7 @@ def _filterpy_peak(period: int, steps: int = 4000) -> float:
 
 def test_revisit_period_is_the_longest_period_filterpy_keeps_tracked():
     period = cc.revisit_period(DT, Q_VAR, R_VAR, threshold=10.0)
-    assert period == 67  # the paper scenario's filter (docs/tracking.md)
+    assert period == 67  # the paper scenario's filter (docs/tracking.md, "How it is measured")
     assert _filterpy_peak(period) <= 10.0 < _filterpy_peak(period + 1)
     # the default threshold is the tracking threshold of the capacity study
     assert cc.revisit_period(DT, Q_VAR, R_VAR) == period

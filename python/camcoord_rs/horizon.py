@@ -117,14 +117,15 @@ class RecedingHorizon:
     neighbourhood : bool or None
         Large-neighbourhood search instead of the whole model (see :func:`plan`; None: on for
         short budgets). Off by default: its plans earn more per cycle but put looks at the edge
-        of the view, which miss more often in closed loop (docs/tracking.md: 83 % vs 94 % of
-        planned looks hit at 5 objects), and tracking suffers.
+        of the view, which miss more often in closed loop (83 % vs 94 % of planned looks hit at
+        5 objects; docs/tracking-history.md, "How the defaults were chosen"), and tracking suffers.
     pair_gap : int, optional
         Valid inequalities for pairs of looks one camera cannot both make (see :func:`build_milp`).
     reach : bool
         Also start every solve from the reachable-set look search (see :func:`plan`). In real time
         at 20 objects it raises the share of object-steps tracked from 53 % to 77 % in the paper
-        mode and, with the improved mode's defaults, from 81 % to 89 % (docs/tracking.md).
+        mode and, with the improved mode's defaults, from 81 % to 89 % (docs/tracking-history.md,
+        "The look search on reachable sets (session 10)").
     mode : {"paper", "improved"}
         Observation policy (:mod:`camcoord_rs.policy`); ``policy`` tunes the improved one.
     truth : callable, optional

@@ -246,7 +246,7 @@ def build_milp(
         farther apart on some axis than the two views' half widths plus what the camera can
         turn in between (Δt·max|rate| per step). They come after the :attr:`MilpModel.layout`
         rows. The optimum is unchanged and the LP relaxation tighter, but only slightly on the
-        paper scenario (docs/tracking.md), so ``None`` (no such rows) is the default. Their
+        paper scenario (docs/tracking.md, "What is in place"), so ``None`` (no such rows) is the default. Their
         number grows as m·p·n²·(pair_gap + ½) — with ``pair_gap=1`` about 15 000 at 2×20×30
         and 850 000 at 4×100×30, where they dwarf the model's own 52 000 rows.
 

@@ -13,7 +13,7 @@ allowed up to the edge of the view. ``improved`` changes only what the planner a
   thousandths of a radian do not turn it into a miss. Two since session 11: the look search's
   plans make their looks as close to the views' edges as the margins let them (its look sets are
   taut), so the margin is what decides whether a look hits (at 10 objects, 8 seeds: 6 tracked
-  with two, 3 with one; docs/tracking.md);
+  with two, 3 with one; docs/tracking-history.md, "Looks on the edge (session 11)");
 * **several looks per cycle** — each object may pay off at up to ``max_looks`` steps, its r-th
   look earning ``look_decay``^(r−1) of its best weight (a diminishing reward: a second look
   mostly refines the velocity; 1 pays every look in full);
@@ -38,7 +38,8 @@ allowed up to the edge of the view. ``improved`` changes only what the planner a
   the plan sweeps the cameras across the region. At most ``max_searched`` objects (the most
   uncertain) are searched per cycle — two by default since session 10: with the look search on
   reachable sets (``plan``'s ``reach``) the planner reaches these points far more often than the
-  greedy did, and searching for four objects a cycle loses more of the others (docs/tracking.md).
+  greedy did, and searching for four objects a cycle loses more of the others (docs/tracking-history.md,
+  "The look search on reachable sets (session 10)").
   With ``search_belief = "particles"`` (the default since session 16) the mean and the six points
   of a searched object are instead the seven cluster means of a particle belief of where it can
   be (:mod:`camcoord_rs.belief`, kept by the controller), which drops the places the cameras
@@ -57,7 +58,8 @@ allowed up to the edge of the view. ``improved`` changes only what the planner a
   only from where it appeared) weighs ``unobserved_boost`` times more: it is cheap to find while
   young and expensive once lost, which one cycle's weights do not see (at 20 objects most such
   objects were never looked at until lost). Off by default: 3 changed nothing measurable (20
-  objects, 8 seeds: 92.2 % of object-steps tracked against 93.3 %; docs/tracking.md);
+  objects, 8 seeds: 92.2 % of object-steps tracked against 93.3 %; docs/tracking-history.md, "Looks on
+  the edge (session 11)");
 * **near objects** — an object whose distance d from the cameras is below ``near_distance``
   weighs as if its λ_max were (``near_distance`` / d)² times larger: its position variance seen as
   an angle, the quantity that decides whether a look at it hits. Tracking counts λ_max alone, but
@@ -123,7 +125,8 @@ SEARCH_POINTS = 6
 @dataclass(frozen=True)
 class ImprovedPolicy:
     """Parameters of the ``improved`` mode (the module docstring says what each does; the
-    defaults were chosen by closed-loop measurements, docs/tracking.md).
+    defaults were chosen by closed-loop measurements: docs/tracking.md, "Where the planner stands at
+    20 objects", and the sessions in docs/tracking-history.md).
 
     Attributes
     ----------

@@ -14,7 +14,8 @@ from pathlib import Path
 
 # imported with the package, not on first use: the import takes ~0.15 s, which the first
 # plan() call of a process would otherwise spend inside its real-time budget (measured: 310-323 ms
-# for a 0.3 s call, 291-295 ms for the next ones; docs/tracking.md)
+# for a 0.3 s call, 291-295 ms for the next ones; docs/tracking-history.md,
+# "Near objects (session 12)")
 import highspy
 import numpy as np
 
@@ -538,10 +539,11 @@ GREEDY_RESTARTS = 5000
 #: ... cut short after this fraction of the cycle's time limit. Within a real-time budget HiGHS
 #: rarely improves on the start (its root cut loop outlasts 0.3 s), so restarts are the better use
 #: of the first part of the budget (2×20×30, 0.3 s: 100 restarts earn 0.80 of the 10 s paper-model
-#: result, 5000 restarts 0.86; docs/tracking.md).
+#: result, 5000 restarts 0.86; docs/tracking.md, "Single planning cycles").
 GREEDY_TIME_SHARE = 0.25
 #: ... or this one when the reachable-set look search (:func:`reach_accels`) runs too, which
-#: makes better use of the budget (docs/tracking.md).
+#: makes better use of the budget (docs/tracking-history.md, "The look search on reachable sets
+#: (session 10)").
 GREEDY_TIME_SHARE_WITH_REACH = 0.02
 
 
@@ -702,7 +704,8 @@ def _finish(prep: _Prepared, result: SolverResult) -> Plan:
     continuous values, a vertex of the LP that puts the cameras on the edges of the shrunk views,
     while the greedy and the look search steer onto their looks' centres as far as the looks
     allow. In closed loop that decides whether prediction errors turn looks into misses (20
-    objects, 8 seeds: object-steps tracked 87.4 % → 91.6 % on average, docs/tracking.md)."""
+    objects, 8 seeds: object-steps tracked 87.4 % → 91.6 % on average; docs/tracking-history.md,
+    "Looks on the edge (session 11)")."""
     rig, state, dt, lay = prep.rig, prep.state, prep.dt, prep.model.layout
     m, n, p = lay.m, lay.n, lay.p
     inc = prep.incumbent
@@ -888,7 +891,8 @@ def plan(
         not used; status ``"fallback:skipped: work limit"``). The same inputs then give the
         same plan under any load (and on another machine with the same NumPy and HiGHS), which
         is what studies comparing planners need. Within a 0.1 s real-time cycle the solver
-        hardly ever gets time after the search anyway (docs/tracking.md); 45–85 rounds take
+        hardly ever gets time after the search anyway (docs/tracking-history.md, "A loop bounded by
+        work ... (session 20)"); 45–85 rounds take
         that long at 20 objects on 2 cores.
 
     Returns
