@@ -7,7 +7,8 @@ finds it if the forecast is off. Looks after the first ``planner.execute`` (5) s
 made (the next plan replaces them), yet their margins shrink the views the plan may group objects
 in, and with the truth the margins cost the clairvoyant planner 5 points of the steps
 (``clair_keep.py``). Here the margins at the steps from ``LATE_FROM`` (default 5) on are
-multiplied by ``LATE_MARGIN`` (default 0), but kept at least ``min_margin_fraction`` of the half view.
+multiplied by ``LATE_MARGIN`` (default 0), within ``min_margin_fraction`` and
+``max_margin_fraction`` of the half view, as the margins of the executed steps are.
 With ``CLAIR_KEEP`` set, ``clair_keep.py`` is applied as well (for the clairvoyant planner).
 
     LATE_MARGIN=0 python paired.py run lm38a 20 0-99 --patch late_margin.py
@@ -32,8 +33,8 @@ if __name__ == "patch":  # run by paired.py --patch
     def angular_margin(rig, positions, lam, sigmas, max_fraction, camera_positions=None, min_fraction=0.0):
         out = _margin(rig, positions, lam, sigmas, max_fraction, camera_positions, min_fraction=min_fraction)
         if out.shape[2] > _from:
-            floor = min_fraction * 0.5 * rig.fov[:, None, None, :]
-            out[:, :, _from:] = np.maximum(out[:, :, _from:] * _scale, floor)
+            half = 0.5 * rig.fov[:, None, None, :]
+            out[:, :, _from:] = np.clip(out[:, :, _from:] * _scale, min_fraction * half, max_fraction * half)
         return out
 
     P.angular_margin = angular_margin
