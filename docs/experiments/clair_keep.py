@@ -1,6 +1,6 @@
 """Session 38: a ``paired.py`` patch for the clairvoyant planner that keeps some of what the real
-planner spends on uncertainty (docs/tracking-history.md, "What the uncertainty costs the schedule
-(session 38)").
+planner spends on uncertainty (docs/tracking-history.md,
+"How many seeds a row needs; what caution costs the schedule; who is lost (session 38)").
 
 The clairvoyant planner (``planner.clairvoyant = true``) plans on the objects' true future
 positions with :func:`camcoord_rs.policy.clairvoyant_policy`: no σ-margins (only 0.05 of the half

@@ -1,5 +1,6 @@
 """Session 38: who is lost, by height against the cameras and horizontal distance from them
-(docs/tracking-history.md, "Who is lost now, and why the rig decides (session 38)").
+(docs/tracking-history.md,
+"How many seeds a row needs; what caution costs the schedule; who is lost (session 38)").
 
     python height_losses.py SEEDS [--patch FILE] [section.key=value ...]     # e.g. 0-7
 

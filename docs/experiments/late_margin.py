@@ -1,17 +1,18 @@
-"""Session 38: a ``paired.py`` patch that narrows the σ-margins of the looks after the executed
-steps (docs/tracking-history.md, session 38).
+"""Session 38: a ``paired.py`` patch that scales the σ-margins of the looks after the executed
+steps (docs/tracking-history.md,
+"How many seeds a row needs; what caution costs the schedule; who is lost (session 38)").
 
 A planned look keeps its object ``margin_sigmas`` (2) angular standard deviations inside the view
 at every step of the plan (:func:`camcoord_rs.policy.angular_margin`), so that the look still
 finds it if the forecast is off. Looks after the first ``planner.execute`` (5) steps are never
 made (the next plan replaces them), yet their margins shrink the views the plan may group objects
-in, and with the truth the margins cost the clairvoyant planner 5 points of the steps
+in, and with the truth the margins cost the clairvoyant planner 4.6 points of the steps
 (``clair_keep.py``). Here the margins at the steps from ``LATE_FROM`` (default 5) on are
 multiplied by ``LATE_MARGIN`` (default 0), within ``min_margin_fraction`` and
 ``max_margin_fraction`` of the half view, as the margins of the executed steps are.
 With ``CLAIR_KEEP`` set, ``clair_keep.py`` is applied as well (for the clairvoyant planner).
 
-    LATE_MARGIN=0 python paired.py run lm38a 20 0-99 --patch late_margin.py
+    LATE_MARGIN=0 python paired.py run lm38a 20 0-49 --patch late_margin.py
     CLAIR_KEEP=margin LATE_MARGIN=0 python paired.py run cklm38 20 0-47 --set planner.clairvoyant=true --patch late_margin.py
 """
 

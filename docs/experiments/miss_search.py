@@ -1,6 +1,6 @@
 """Session 38: a ``paired.py`` patch that searches an object on its particle cloud as soon as the
-cameras have looked where it should be and not found it (docs/tracking-history.md, "A search
-after an empty look (session 38)").
+cameras have looked where it should be and not found it (docs/tracking-history.md,
+"How many seeds a row needs; what caution costs the schedule; who is lost (session 38)").
 
 An unseen object gets a particle cloud once its λ_max passes 1 (``belief.DEFAULT_START``), but it
 is searched on the cloud's clusters only once its angular σ passes ``search_threshold`` (0.5) of
