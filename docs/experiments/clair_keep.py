@@ -16,7 +16,7 @@ positions, the improved policy's own
 Every look then still hits where the truth says, so each row measures what that part of the real
 planner's caution costs the schedule alone, without its misses.
 
-    CLAIR_KEEP=margin python paired.py run ck38m 20 0-23 --set planner.clairvoyant=true --patch clair_keep.py
+    CLAIR_KEEP=margin python paired.py run ck38ma 20 0-47 --set planner.clairvoyant=true --patch clair_keep.py
 """
 
 import os

@@ -59,13 +59,15 @@ def main(argv):
     print("| height against the cameras | " + " | ".join(f"{RADII[k]:g}–{RADII[k + 1]:g} m" for k in range(len(RADII) - 1))
           + " | all | angular σ at onset (median, of the half view) |")
     print("|---|" + "---|" * (len(RADII) + 1))
+
+    def cell(where):  # share of the object-steps / onsets per 1000 tracked object-steps / share of the onsets
+        return (f"{steps[where].sum() / steps.sum():.0%} / {1000 * onsets[where].sum() / max(tracked[where].sum(), 1):.1f}"
+                f" / {onsets[where].sum() / max(onsets.sum(), 1):.0%}")
+
     for b, name in enumerate(NAMES):
-        cells = [f"{steps[b, k] / steps.sum():.0%} / {1000 * onsets[b, k] / max(tracked[b, k], 1):.1f} / "
-                 f"{onsets[b, k] / max(onsets.sum(), 1):.0%}" for k in range(len(RADII) - 1)]
-        row = (f"{steps[b].sum() / steps.sum():.0%} / {1000 * onsets[b].sum() / max(tracked[b].sum(), 1):.1f} / "
-               f"{onsets[b].sum() / max(onsets.sum(), 1):.0%}")
+        cells = [cell((b, k)) for k in range(len(RADII) - 1)] + [cell(b)]
         sig = np.median(sigma_at_onset[b]) / half_view if sigma_at_onset[b] else float("nan")
-        print(f"| {name} | " + " | ".join(cells) + f" | {row} | {sig:.2f} |")
+        print(f"| {name} | " + " | ".join(cells) + f" | {sig:.2f} |")
 
 
 if __name__ == "__main__":

@@ -17,7 +17,6 @@ With ``CLAIR_KEEP`` set, ``clair_keep.py`` is applied as well (for the clairvoya
 """
 
 import os
-from pathlib import Path
 
 if __name__ == "patch":  # run by paired.py --patch
     import numpy as np
@@ -27,8 +26,9 @@ if __name__ == "patch":  # run by paired.py --patch
     _scale = float(os.environ.get("LATE_MARGIN", "0"))
     _from = int(os.environ.get("LATE_FROM", "5"))
     if os.environ.get("CLAIR_KEEP", ""):
-        _keep = Path(__file__).with_name("clair_keep.py") if "__file__" in globals() else Path("clair_keep.py")
-        exec(compile(_keep.read_text(), str(_keep), "exec"), {"__name__": "patch"})
+        from paired import apply_patch  # run from this folder, as paired.py is
+
+        apply_patch("clair_keep.py")
     _margin = P.angular_margin
 
     def angular_margin(rig, positions, lam, sigmas, max_fraction, camera_positions=None, min_fraction=0.0):

@@ -22,30 +22,26 @@ if __name__ == "patch":  # run by paired.py --patch
     from camcoord_rs import belief, policy
 
     _mass = float(os.environ.get("MISS_MASS", "0.3"))
-    _update, _draw, _sigma = belief.LostBeliefs.update, belief.LostBeliefs._draw, policy._lost_sigma
+    _draw, _down_weight, _sigma = belief.LostBeliefs._draw, belief.LostBeliefs._down_weight, policy._lost_sigma
     _current = []  # the simulation's LostBeliefs (one simulation a process)
 
-    def _draw_patched(self, idx, means, covs):
-        _draw(self, idx, means, covs)
-        if not hasattr(self, "kept"):
-            self.kept = np.ones(self.n)
-        self.kept[idx] = 1.0
-
-    def update(self, rig, camera_angles, seen, means, covs, lam, restarts):
+    def _kept(self):
+        """Per object, the share of its cloud's probability not yet looked at in vain."""
         if not hasattr(self, "kept"):
             self.kept = np.ones(self.n)
             _current[:] = [self]
-        # the share of each cloud's weight the cameras have in view now, before the down-weighting
-        # (the same test as the package's update, on the clouds that go on)
-        go_on = self.active & ~np.asarray(seen, dtype=bool) & (np.asarray(lam) > self.start)
-        idx = np.flatnonzero(go_on)
-        if idx.size:
-            cam = np.asarray(camera_angles, dtype=float)
-            pts = self.states[idx][:, :, belief.POSITION].reshape(-1, 1, 3)
-            looked = belief.in_view(rig, np.broadcast_to(cam[:, None, :], (rig.m, 1, 2)), pts)[:, :, 0].any(axis=0)
-            share = (self.weights[idx] * looked.reshape(idx.size, self.particles)).sum(axis=1)
-            self.kept[idx] *= 1.0 - share * (1.0 - self.miss_weight)
-        _update(self, rig, camera_angles, seen, means, covs, lam, restarts)
+        return self.kept
+
+    def _draw_patched(self, idx, means, covs):
+        _draw(self, idx, means, covs)
+        _kept(self)[idx] = 1.0
+
+    def _down_weight_patched(self, idx, impossible, factor):
+        # the package's update calls this with the particles some camera had in view while the
+        # object was not seen: their weight, before it is cut to ``factor``, was looked at in vain
+        share = (self.weights[idx] * impossible).sum(axis=1)
+        _kept(self)[idx] *= 1.0 - share * (1.0 - factor)
+        _down_weight(self, idx, impossible, factor)
 
     def lost_sigma(rig, positions, lam, execute, camera_positions=None):
         sigma = _sigma(rig, positions, lam, execute, camera_positions)
@@ -54,6 +50,6 @@ if __name__ == "patch":  # run by paired.py --patch
             sigma = np.where(b.active & (1.0 - b.kept >= _mass), np.inf, sigma)
         return sigma
 
-    belief.LostBeliefs.update = update
     belief.LostBeliefs._draw = _draw_patched
+    belief.LostBeliefs._down_weight = _down_weight_patched
     policy._lost_sigma = lost_sigma

@@ -19,8 +19,8 @@ others).
 ``compare`` prints, for the seeds all the named runs share, the mean of each side (several runs
 of one side, ``a,b``, are averaged per seed first; ``a+b`` pools runs made on disjoint seeds) and
 the paired difference with its standard error and the seeds up, for the object-steps and the
-steps all tracked, and how many seeds would resolve 3 points of the steps at two standard errors; the median metric of each side (seeds tracked) with the mean paired log₁₀
-ratio; and the sightings a run; for real-time rows (since session 33) the cycles' median wall time
+steps all tracked, and how many seeds would resolve 3 points of the steps at two standard errors;
+the median metric of each side (seeds tracked) with the mean paired log₁₀ ratio; and the sightings a run; for real-time rows (since session 33) the cycles' median wall time
 and how many took longer than their budget.
 """
 
@@ -255,10 +255,11 @@ def compare(base, variant):
         spread = d.std(ddof=1)
         print(f"{q}: {base} {100 * b.mean():.2f}  {variant} {100 * v.mean():.2f}  paired {d.mean():+.2f} "
               f"(se {spread / np.sqrt(d.size):.2f}), up {int((d > 0).sum())}/{d.size}")
-    # what the rows can resolve (session 38): with the filters one seed's steps move by ~20 points
-    # with any change, so two standard errors of RESOLVE points take (2 · spread / RESOLVE)² seeds
-    print(f"steps: per-seed spread {spread:.1f} points; two standard errors within ±{RESOLVE:g} points "
-          f"take {int(np.ceil((2 * spread / RESOLVE) ** 2))} seeds")
+        if q == "steps":
+            # what the rows can resolve (session 38): with the filters one seed's steps move by ~20
+            # points with any change, so two standard errors of RESOLVE points take (2 · spread / RESOLVE)² seeds
+            print(f"steps: per-seed spread {spread:.1f} points; two standard errors within ±{RESOLVE:g} points "
+                  f"take {int(np.ceil((2 * spread / RESOLVE) ** 2))} seeds")
     # the tracking metric is chaotic and spans orders of magnitude: medians, and log ratios paired
     # (several runs of a side: the geometric mean per seed)
     from camcoord_rs.sim.metrics import TRACKED
