@@ -11,8 +11,9 @@ from camcoord_rs.cli import main
 def test_every_case_runs_at_the_small_size():
     groups = bench.cases(2, 20, 30)
     assert set(groups) == {"local_angles", "milp_assembly", "milp_pair_rows", "kalman_forecast", "kalman_step",
-                           "cycle_preprocessing", "reach_search"}
+                           "cycle_preprocessing", "reach_search", "tour"}
     assert "reach_search" not in bench.cases(1, bench.REACH_MAX_OBJECTS + 1, 2, with_filterpy=False)
+    assert "tour" not in bench.cases(1, bench.TOUR_MAX_OBJECTS + 1, 2, with_filterpy=False)
     assert "milp_pair_rows" not in bench.cases(1, bench.PAIR_ROWS_MAX_OBJECTS + 1, 2, with_filterpy=False)
     for impls in groups.values():
         for fn in impls.values():
@@ -24,6 +25,9 @@ def test_every_case_runs_at_the_small_size():
                                rtol=1e-12)
     # a fixed amount of search, not a deadline: the same plan from both
     np.testing.assert_array_equal(groups["reach_search"]["rust"](), groups["reach_search"]["numpy"]())
+    tour = groups["tour"]["rust"]()
+    np.testing.assert_array_equal(tour, groups["tour"]["numpy"]())
+    assert (tour >= 0).sum() >= 10  # the tour visits most objects, not none
 
 
 def test_table_marks_targets_at_the_large_size(tmp_path, capsys):

@@ -106,3 +106,21 @@ def reach_plan(
     something and fit; the other searches start afresh) ->
     (accelerations (m, p, 2), value of the looks, rounds), or None when no trajectory stays inside
     the bounds. The look-set search on reachable sets (``reach.rs``)."""
+
+
+def tour_arrivals(
+    angles: F64,
+    due: npt.NDArray[np.int64],
+    todo: npt.NDArray[np.bool_],
+    start_angles: F64,
+    start_rates: F64,
+    rate: F64,
+    acc: F64,
+    tol: F64,
+    dt: float,
+    sweeps: int,
+) -> npt.NDArray[np.int64]:
+    """(m, n, T, 2), due (n,) int64, todo (n,) bool, camera angles and rates now (m, 2), the largest
+    rate and acceleration usable either way and the slews' tolerance (m, 2) each (> 0, > 0, >= 0),
+    dt, sweeps (or-opt passes) -> (n,) the step at which a tour of the cameras reaches each object,
+    −1 where it does not (``tour.rs``; :func:`camcoord_rs.policy.tour_arrivals`)."""

@@ -16,6 +16,7 @@ import numpy as np
 
 from .geometry import local_angles
 from .milp import DEFAULT_FOV_MARGIN, build_milp
+from .policy import tour_arrivals
 from .rig import CameraRig, CameraState
 from .solve import reach_accels
 from .tracking import KalmanBank, paper_weights
@@ -31,6 +32,11 @@ REACH_MAX_OBJECTS = 20
 #: ... for a fixed amount of search: the greedy insertion, then rounds until this many in a row
 #: found nothing better (no deadline, one thread: both backends make the same decisions).
 REACH_STALE_ROUNDS = 5
+#: Largest object count at which the tour across cycles is benchmarked (its Python twin's or-opt
+#: search grows as n³ slew timings, ~0.1 s at the paper's size) ...
+TOUR_MAX_OBJECTS = 20
+#: ... over this many steps (the improved mode's ``tour_steps``).
+TOUR_STEPS = 100
 
 
 @dataclass
@@ -132,6 +138,16 @@ def _copy_of_outputs(model):
     return lambda: [np.copy(a) for a in arrays]
 
 
+def _tour_inputs(inp: Inputs, steps: int = TOUR_STEPS):
+    """The tour's arguments: the objects' forecast angles over ``steps`` and deadlines spread
+    over the tour and past it, every object to visit."""
+    n = inp.means.shape[0]
+    positions = KalmanBank(inp.means, inp.covs, DT).forecast(steps)[0]
+    angles = local_angles(inp.rig, positions, theta0=inp.state.angles[:, 1])
+    due = np.random.default_rng(1).permutation(np.linspace(0, 1.2 * steps, n).astype(np.int64))
+    return inp.rig, inp.state, angles, due, np.ones(n, dtype=bool), DT
+
+
 def cases(m: int, n: int, p: int, with_filterpy: bool = True) -> dict[str, dict[str, Callable[[], object]]]:
     """kernel group -> implementation -> zero-argument callable, for one size."""
     inp = make_inputs(m, n, p)
@@ -164,6 +180,9 @@ def cases(m: int, n: int, p: int, with_filterpy: bool = True) -> dict[str, dict[
                                          threads=1, backend=b))
             for b in ("rust", "numpy")
         }
+    if n <= TOUR_MAX_OBJECTS:
+        tour_in = _tour_inputs(inp)
+        out["tour"] = {b: (lambda b=b: tour_arrivals(*tour_in, backend=b)) for b in ("rust", "numpy")}
     if with_filterpy:
         out["kalman_forecast"]["filterpy"] = lambda: _filterpy_forecast(inp, p)
         filters = _filterpy_filters(inp)
@@ -195,6 +214,7 @@ RATIOS = (
     ("kalman_step", "filterpy", "rust", None),
     ("cycle_preprocessing", "numpy", "rust", 10.0),
     ("reach_search", "numpy", "rust", None),
+    ("tour", "numpy", "rust", None),
 )
 
 

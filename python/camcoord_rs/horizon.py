@@ -19,7 +19,7 @@ import numpy as np
 from ._validate import finite_array, positive_int, positive_scalar
 from .rig import CameraRig, CameraState
 from .policy import (MODES, SEARCH_POINTS, ImprovedPolicy, clairvoyant_policy, cycle_inputs, executed_steps,
-                     forecast_steps)
+                     forecast_steps, tour_boosted)
 from .solve import WORK_SEARCHES, Plan, braking_plan_accels, plan
 from .belief import LostBeliefs
 from .tracking import KalmanBank, lambda_max
@@ -235,6 +235,9 @@ class RecedingHorizon:
                               unobserved=self.bank.unobserved, beliefs=self.beliefs)
         self.last_targets = inputs.pop("targets")
         weights, pos = inputs.pop("weights"), inputs.pop("objects")
+        pol = policy or ImprovedPolicy()
+        if self.mode == "improved" and pol.tour_boost != 1.0:
+            weights = self._tour_weights(weights, pol)
         model_options = dict(inputs, **{k: self.plan_options[k] for k in ("tighten", "backend", "pair_gap")})
         self.last_problem = (self.state, pos, weights, model_options)
         starts = None
@@ -256,6 +259,18 @@ class RecedingHorizon:
         self.cycles.append(CycleRecord(self.steps_done, new.status, new.source, new.objective, new.solver_objective,
                                        new.bound, new.gap, new.solve_time, time.perf_counter() - t0))
         return new
+
+    def _tour_weights(self, weights, pol: ImprovedPolicy) -> np.ndarray:
+        """``weights`` (targets, p) with the targets of the objects :func:`tour_boosted` picks
+        multiplied by ``pol.tour_boost``; the tour is planned on a forecast over ``pol.tour_steps``
+        steps (on the truth for the clairvoyant planner)."""
+        steps = pol.tour_steps
+        pos, _, lam = self.bank.forecast(steps, return_lambda_max=True)
+        if self.truth is not None:
+            pos = finite_array("truth(steps)", self.truth(steps), pos.shape)
+        boost = tour_boosted(self.rig, self.state, pos, lam, self.last_targets.searched, pol, self.horizon, self.dt,
+                             backend=self.bank.backend)
+        return np.where(boost[self.last_targets.objects][:, None], weights * pol.tour_boost, weights)
 
     @property
     def replan_due(self) -> bool:

@@ -95,7 +95,20 @@ allowed up to the edge of the view. ``improved`` changes only what the planner a
   four runs against five) 96.4 % of the object-steps tracked against 95.5 % and all 20 at 54 % of
   the steps against 49 % (12 of the 16 seeds up); at 40 objects (8 seeds) 82.7 % against 80.4 %;
   e = 3 and e = 10 gave nothing measurable (one run each; docs/tracking-history.md, "Replanning every 5
-  steps").
+  steps");
+* **a tour across cycles** — one cycle sees 30 steps, so an object that falls due after them
+  (its forecast λ_max passes ``tour_due``) but that only a camera leaving now reaches in time is
+  invisible to it. With ``tour_boost`` > 1, before every cycle the cameras' next ``tour_steps``
+  steps are scheduled as one tour (:func:`tour_arrivals`: the objects not searched, in the order
+  they fall due, each by the camera there first, with fly-by slews timed on the rate and
+  acceleration limits, then improved by moving one object at a time to where it lowers the
+  summed lateness most), and the objects it reaches within the plan's horizon with at most
+  ``tour_slack`` steps to spare before they fall due weigh ``tour_boost`` times more in this
+  cycle's plan; the one-cycle search still places every look. Off by default: at 20 objects
+  (work-bounded) it gains 3.0 points of the steps with every object tracked for the clairvoyant
+  planner (se 0.7, 48 seeds) but 1.5 (se 1.5, 200 seeds) with the filters (docs/tracking-history.md,
+  "Longer horizons and session 24's tour, with the truth and without (session 37)" and "How many
+  seeds a row needs; what caution costs the schedule; who is lost (session 38)").
 
 Modes change only the planner; the simulated world is the same in every mode.
 """
@@ -106,9 +119,12 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ._validate import finite_array, nonnegative_scalar, positive_int, positive_scalar
+from . import _core
+from ._numpy import tour as _np_tour
+from ._validate import backend_name, finite_array, nonnegative_scalar, positive_int, positive_scalar
 from .belief import DEFAULT_START as DEFAULT_BELIEF_START
-from .rig import CameraRig
+from .geometry import local_angles
+from .rig import CameraRig, CameraState
 from .tracking import paper_weights
 
 MODES = ("paper", "improved")
@@ -192,6 +208,15 @@ class ImprovedPolicy:
     execute : int >= 1
         Steps executed per planning cycle in the improved mode (SPEC §7's e, the paper's 15 stays
         the paper mode's ``run.execute``); in real time each cycle's budget is execute · Δt.
+    tour_boost : float > 0
+        Weight factor of the objects a tour of the cameras across cycles reaches within the plan's
+        horizon (:func:`tour_boosted`); 1 = off (no tour is planned) ...
+    tour_slack : float >= 0 (steps)
+        ... with at most this many steps to spare before they fall due (inf: every one) ...
+    tour_steps : int >= 1
+        ... the tour covering this many steps ...
+    tour_due : float > 0 (length²)
+        ... an object falling due when its forecast λ_max passes this.
     """
 
     late_weight: float = 0.6
@@ -224,6 +249,10 @@ class ImprovedPolicy:
     near_distance: float = 50.0
     near_measure: str = "horizontal"
     execute: int = 5
+    tour_boost: float = 1.0
+    tour_slack: float = 10.0
+    tour_steps: int = 100
+    tour_due: float = 10.0
 
     def __post_init__(self):
         if not 0 < self.late_weight <= 1:
@@ -281,6 +310,12 @@ class ImprovedPolicy:
         if self.near_measure not in NEAR_MEASURES:
             raise ValueError(f"near_measure: must be one of {NEAR_MEASURES}, got {self.near_measure!r}")
         positive_int("execute", self.execute)
+        if not (np.isfinite(self.tour_boost) and self.tour_boost > 0):
+            raise ValueError(f"tour_boost: must be finite and > 0 (1 for off), got {self.tour_boost}")
+        if not self.tour_slack >= 0:
+            raise ValueError(f"tour_slack: must be >= 0 (inf: every object the tour reaches), got {self.tour_slack}")
+        positive_int("tour_steps", self.tour_steps)
+        positive_scalar("tour_due", self.tour_due)
 
 
 def executed_weights(lam: np.ndarray, execute: int, late_weight: float, cap: float = np.inf,
@@ -700,3 +735,120 @@ def cycle_inputs(mode: str, rig: CameraRig, positions, pos_cov, lam, execute: in
         "look_decay": pol.look_decay,
         "targets": targets,
     }
+
+
+#: A tour's slew ends within this fraction of its object's half view (per axis): the object is in
+#: view there, with room left for the look search to place it.
+TOUR_TOLERANCE = 0.5
+#: Or-opt passes of the tour's search over the objects (session 24's; a third rarely moves one).
+TOUR_SWEEPS = 2
+
+
+def tour_arrivals(rig: CameraRig, state: CameraState, angles, due, todo, dt: float, sweeps: int = TOUR_SWEEPS,
+                  backend: str = "rust") -> np.ndarray:
+    """A tour of the cameras over the next T steps: when it reaches each object.
+
+    The objects in ``todo`` are taken in the order they fall due, each by the camera that reaches
+    it first, its angles taken where the camera will meet it; a slew is timed per axis from the
+    camera's current rates at full speed through the object (a camera need not stop to see an
+    object for one step), to within :data:`TOUR_TOLERANCE` of the half view, the slower axis
+    deciding. ``sweeps`` passes of an or-opt search then move one object at a time to the place,
+    in any camera's sequence, that lowers the summed lateness (steps past due) most.
+    Docs/tracking-history.md, "A tour across cycles (session 24)".
+
+    Parameters
+    ----------
+    rig : CameraRig
+    state : CameraState
+        Where the cameras are now (the tour starts at step 0 from its angles and rates).
+    angles : (m, n, T, 2) array
+        Every object's local angles from every camera over the tour's steps (rad; azimuth
+        unwrapped against ``state``, as :func:`~camcoord_rs.local_angles` with ``theta0`` gives).
+    due : (n,) int array
+        The step each object falls due (T or more: not within the tour).
+    todo : (n,) bool array
+        The objects the tour visits.
+    dt : float
+        Step length (s).
+    sweeps : int >= 0
+        Or-opt passes (0: the deadline order only).
+    backend : {"rust", "numpy"}
+        ``rust/src/tour.rs`` or its Python twin; both return the same tour.
+
+    Returns
+    -------
+    (n,) int64 array
+        The step at which the tour reaches each object, −1 where it does not (not in ``todo``,
+        or left over once every camera's sequence runs past the tour).
+    """
+    backend_name(backend)
+    m = rig.m
+    a = finite_array("angles", angles, (m, None, None, 2)).astype(np.float64)
+    n, steps = a.shape[1], a.shape[2]
+    if steps < 1:
+        raise ValueError("angles: the tour needs at least one step")
+    due = np.asarray(due)
+    if due.shape != (n,) or not np.issubdtype(due.dtype, np.integer):
+        raise ValueError(f"due: expected an int array of shape ({n},), got {due.dtype} {due.shape}")
+    todo = np.asarray(todo)
+    if todo.shape != (n,) or todo.dtype != bool:
+        raise ValueError(f"todo: expected a bool array of shape ({n},), got {todo.dtype} {todo.shape}")
+    rig.check_state(state)
+    dt = positive_scalar("dt", dt)
+    sweeps = positive_int("sweeps", sweeps, minimum=0)
+    # the largest rate and acceleration usable in either direction, per camera and axis
+    rate = np.minimum(-rig.rate_limits[..., 0], rig.rate_limits[..., 1])
+    acc = np.minimum(-rig.accel_limits[..., 0], rig.accel_limits[..., 1])
+    for name, lim in (("rate_limits", rate), ("accel_limits", acc)):
+        if not np.all(np.isfinite(lim) & (lim > 0)):
+            raise ValueError(f"rig.{name}: the tour needs finite limits on both sides of 0 on every axis, "
+                             f"got {getattr(rig, name).tolist()}")
+    tol = TOUR_TOLERANCE * 0.5 * np.asarray(rig.fov, dtype=np.float64)
+    args = (a, due.astype(np.int64), todo, np.asarray(state.angles, dtype=np.float64),
+            np.asarray(state.rates, dtype=np.float64), rate, acc, tol, dt, sweeps)
+    if backend == "rust":
+        return _core.tour_arrivals(*args)
+    return _np_tour.tour_arrivals(*args)
+
+
+def tour_boosted(rig: CameraRig, state: CameraState, positions, lam, searched, policy: ImprovedPolicy, window: int,
+                 dt: float, backend: str = "rust") -> np.ndarray:
+    """(n,) bool: the objects whose weights ``policy.tour_boost`` multiplies this cycle.
+
+    An object falls due at the first step its forecast λ_max passes ``policy.tour_due``; the
+    objects searched this cycle (``searched``, their looks go to the search) and those already past
+    due (the search and the sweeps look for them) are left out of the tour
+    (:func:`tour_arrivals`); boosted are those it reaches within ``window`` steps (the plan's
+    horizon) with at most ``policy.tour_slack`` steps to spare before they fall due: what the
+    one-cycle objective cannot see, an object due after the horizon that only a camera leaving
+    now reaches in time.
+
+    Parameters
+    ----------
+    rig : CameraRig
+    state : CameraState
+    positions : (n, T, 3) array
+        The objects' forecast (or true) positions over the tour's T = ``policy.tour_steps`` steps,
+        step 0 now (world units).
+    lam : (n, T) array
+        λ_max of their forecast position covariances (length²).
+    searched : (L,) int array
+        Objects searched this cycle (:attr:`SearchTargets.searched`).
+    policy : ImprovedPolicy
+    window : int >= 1
+        Steps of the plan (its horizon).
+    dt : float
+    backend : {"rust", "numpy"}
+    """
+    backend_name(backend)
+    pos = finite_array("positions", positions, (None, None, 3))
+    n, steps = pos.shape[:2]
+    lam = finite_array("lam", lam, (n, steps))
+    window = positive_int("window", window)
+    over = lam > policy.tour_due
+    due = np.where(over.any(axis=1), np.argmax(over, axis=1), steps)
+    todo = ~over[:, 0]
+    todo[np.asarray(searched, dtype=np.int64)] = False
+    angles = local_angles(rig, pos, backend=backend, theta0=state.angles[:, 1])
+    reach = tour_arrivals(rig, state, angles, due, todo, dt, backend=backend)
+    return (reach >= 0) & (reach < window) & (due - reach <= policy.tour_slack)

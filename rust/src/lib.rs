@@ -15,6 +15,7 @@ pub mod greedy;
 pub mod kalman;
 pub mod milp;
 pub mod reach;
+pub mod tour;
 
 #[cfg(feature = "python")]
 mod py;

@@ -18,7 +18,7 @@ use pyo3::types::PyDict;
 
 use crate::alloc::zeroed;
 use crate::geometry::{self, Dims};
-use crate::{greedy, kalman, milp, reach};
+use crate::{greedy, kalman, milp, reach, tour};
 
 /// A NumPy array handed back to Python.
 type PyArr<'py, T, D> = Bound<'py, PyArray<T, D>>;
@@ -673,6 +673,85 @@ fn reach_plan<'py>(
     }
 }
 
+/// (n,) the step at which a tour of the cameras over the next T steps reaches each object, −1
+/// where it does not (see `tour.rs`). `angles` (m, n, T, 2); `due`, `todo` (n,); camera angles,
+/// rates, rate and acceleration limits and tolerances (m, 2) each.
+#[pyfunction]
+#[allow(clippy::too_many_arguments)]
+fn tour_arrivals<'py>(
+    py: Python<'py>,
+    angles: PyReadonlyArray4<'py, f64>,
+    due: PyReadonlyArray1<'py, i64>,
+    todo: PyReadonlyArray1<'py, bool>,
+    start_angles: PyReadonlyArray2<'py, f64>,
+    start_rates: PyReadonlyArray2<'py, f64>,
+    rate: PyReadonlyArray2<'py, f64>,
+    acc: PyReadonlyArray2<'py, f64>,
+    tol: PyReadonlyArray2<'py, f64>,
+    dt: f64,
+    sweeps: usize,
+) -> PyResult<PyArr<'py, i64, numpy::Ix1>> {
+    let s = angles.shape().to_vec();
+    check_shape("angles", &s, &[None, None, None, Some(2)])?;
+    let (m, n, steps) = (s[0], s[1], s[2]);
+    if steps == 0 {
+        return Err(PyValueError::new_err("angles: need at least one step"));
+    }
+    check_shape("due", due.shape(), &[Some(n)])?;
+    check_shape("todo", todo.shape(), &[Some(n)])?;
+    for (name, a) in [
+        ("start_angles", &start_angles),
+        ("start_rates", &start_rates),
+        ("rate", &rate),
+        ("acc", &acc),
+        ("tol", &tol),
+    ] {
+        check_shape(name, a.shape(), &[Some(m), Some(2)])?;
+    }
+    check_positive("dt", dt)?;
+    let limit = |name: &str, a: &[f64], positive: bool| -> PyResult<()> {
+        match a
+            .iter()
+            .find(|v| !(v.is_finite() && (**v > 0.0 || (!positive && **v == 0.0))))
+        {
+            None => Ok(()),
+            Some(v) => Err(PyValueError::new_err(format!(
+                "{name}: every entry must be finite and {}, got {v}",
+                if positive { "> 0" } else { ">= 0" }
+            ))),
+        }
+    };
+    let (rate, acc, tol) = (contiguous(&rate), contiguous(&acc), contiguous(&tol));
+    limit("rate", &rate, true)?;
+    limit("acc", &acc, true)?;
+    limit("tol", &tol, false)?;
+    let cameras: Vec<tour::TourCamera> = (0..m)
+        .map(|i| tour::TourCamera {
+            rate: [rate[2 * i], rate[2 * i + 1]],
+            acc: [acc[2 * i], acc[2 * i + 1]],
+            tol: [tol[2 * i], tol[2 * i + 1]],
+        })
+        .collect();
+    let (angles, due, todo) = (contiguous(&angles), contiguous(&due), contiguous(&todo));
+    let (start_angles, start_rates) = (contiguous(&start_angles), contiguous(&start_rates));
+    let out = py.detach(|| {
+        tour::tour_arrivals(&tour::TourInput {
+            m,
+            n,
+            steps,
+            angles: &angles,
+            due: &due,
+            todo: &todo,
+            start_angles: &start_angles,
+            start_rates: &start_rates,
+            cameras: &cameras,
+            dt,
+            sweeps,
+        })
+    });
+    to_numpy(py, n, out)
+}
+
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(local_angles, m)?)?;
@@ -685,5 +764,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(reachable_angles, m)?)?;
     m.add_function(wrap_pyfunction!(greedy_plan, m)?)?;
     m.add_function(wrap_pyfunction!(reach_plan, m)?)?;
+    m.add_function(wrap_pyfunction!(tour_arrivals, m)?)?;
     Ok(())
 }
