@@ -98,6 +98,9 @@ def test_the_policy_checks_the_tour_options():
         with pytest.raises(ValueError, match=name):
             ImprovedPolicy(**kwargs)
     ImprovedPolicy(tour_slack=np.inf)  # every object the tour reaches
+    # the defaults since session 39 (docs/tracking-history.md, "The tour in the package")
+    assert (ImprovedPolicy().tour_boost, ImprovedPolicy().tour_slack, ImprovedPolicy().tour_steps,
+            ImprovedPolicy().tour_due) == (2.0, 10.0, 100, 10.0)
 
 
 def test_the_tour_boosts_the_objects_due_soon_that_it_reaches_within_the_horizon():
@@ -151,7 +154,7 @@ def test_every_plan_with_the_tour_is_valid_and_only_the_tour_changes_the_weights
         picked.append(tour_boosted(*args, **kwargs))
         return picked[-1]
 
-    plain = run(ImprovedPolicy())
+    plain = run(ImprovedPolicy(tour_boost=1.0))
     monkeypatch.setattr(horizon, "tour_boosted", spy)
     toured = run(ImprovedPolicy(tour_boost=3.0, tour_slack=np.inf))
     assert len(picked) == len(toured) and any(b.any() for b in picked)  # every cycle, and it boosted some
@@ -166,4 +169,4 @@ def test_every_plan_with_the_tour_is_valid_and_only_the_tour_changes_the_weights
         raise AssertionError("tour planned with tour_boost 1")
 
     monkeypatch.setattr(horizon, "tour_boosted", no_tour)
-    run(ImprovedPolicy(), steps=10, check=False)
+    run(ImprovedPolicy(tour_boost=1.0), steps=10, check=False)

@@ -23,8 +23,10 @@ this patch times it with the package's kernel (``camcoord_rs.policy.tour_arrival
 made with ``TOUR_FLY=1`` reruns to the digit (``tourSB37a``'s and ``clairS37a``'s seed 0 checked), and
 ``TOUR_SEARCH=1 TOUR_FLY=1 TOUR_BOOST=2`` with the other variables unset is the package's
 ``--set planner.tour_boost=2 --set planner.tour_slack=inf`` (with ``TOUR_SLACK=10``: ``tour_slack`` 10).
-Session 24's slews from rest to rest (``TOUR_FLY`` 0, rows ``tourA`` and ``tourB``) are not in the
-package: rerun them with this file as it was at commit 05e3846.
+The package's tour is on by default since session 39, so a row of this patch reruns with the
+package's own tour off, ``--set planner.tour_boost=1`` (without it both would boost). Session 24's
+slews from rest to rest (``TOUR_FLY`` 0, rows ``tourA`` and ``tourB``) are not in the package:
+rerun them with this file as it was at commit 05e3846.
 """
 
 import os

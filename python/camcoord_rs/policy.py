@@ -104,11 +104,12 @@ allowed up to the edge of the view. ``improved`` changes only what the planner a
   acceleration limits, then improved by moving one object at a time to where it lowers the
   summed lateness most), and the objects it reaches within the plan's horizon with at most
   ``tour_slack`` steps to spare before they fall due weigh ``tour_boost`` times more in this
-  cycle's plan; the one-cycle search still places every look. Off by default: at 20 objects
-  (work-bounded) it gains 3.0 points of the steps with every object tracked for the clairvoyant
-  planner (se 0.7, 48 seeds) but 1.5 (se 1.5, 200 seeds) with the filters (docs/tracking-history.md,
-  "Longer horizons and session 24's tour, with the truth and without (session 37)" and "How many
-  seeds a row needs; what caution costs the schedule; who is lost (session 38)").
+  cycle's plan; the one-cycle search still places every look. On by default since session 39
+  (``tour_boost`` 2, ``tour_slack`` 10): at 20 objects, work-bounded, all 20 stay tracked at 2.4
+  more points of the steps over 400 seeds (se 1.05; on the 200 seeds 200–399, new in session 39,
+  +3.2, se 1.5), 74 of the 400 seeds tracked against 49, with 9 fewer sightings a run; with the
+  truth it gains 3.0 points (se 0.7, 48 seeds). Docs/tracking-history.md, "The tour in the
+  package (session 39)".
 
 Modes change only the planner; the simulated world is the same in every mode.
 """
@@ -210,7 +211,7 @@ class ImprovedPolicy:
         the paper mode's ``run.execute``); in real time each cycle's budget is execute · Δt.
     tour_boost : float > 0
         Weight factor of the objects a tour of the cameras across cycles reaches within the plan's
-        horizon (:func:`tour_boosted`); 1 = off (no tour is planned) ...
+        horizon (:func:`tour_boosted`); 1 = off (no tour is planned; the planner of sessions 32–38) ...
     tour_slack : float >= 0 (steps)
         ... with at most this many steps to spare before they fall due (inf: every one) ...
     tour_steps : int >= 1
@@ -249,7 +250,7 @@ class ImprovedPolicy:
     near_distance: float = 50.0
     near_measure: str = "horizontal"
     execute: int = 5
-    tour_boost: float = 1.0
+    tour_boost: float = 2.0
     tour_slack: float = 10.0
     tour_steps: int = 100
     tour_due: float = 10.0
