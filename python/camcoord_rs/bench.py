@@ -16,7 +16,7 @@ import numpy as np
 
 from .geometry import local_angles
 from .milp import DEFAULT_FOV_MARGIN, build_milp
-from .policy import tour_arrivals
+from .policy import ImprovedPolicy, tour_arrivals
 from .rig import CameraRig, CameraState
 from .solve import reach_accels
 from .tracking import KalmanBank, paper_weights
@@ -33,10 +33,10 @@ REACH_MAX_OBJECTS = 20
 #: found nothing better (no deadline, one thread: both backends make the same decisions).
 REACH_STALE_ROUNDS = 5
 #: Largest object count at which the tour across cycles is benchmarked (its Python twin's or-opt
-#: search grows as n³ slew timings, ~0.1 s at the paper's size) ...
+#: search grows as n³ slew timings, ~30 ms at the paper's size) ...
 TOUR_MAX_OBJECTS = 20
-#: ... over this many steps (the improved mode's ``tour_steps``).
-TOUR_STEPS = 100
+#: ... over as many steps as the improved mode's tour.
+TOUR_STEPS = ImprovedPolicy().tour_steps
 
 
 @dataclass
