@@ -20,6 +20,8 @@
 
 use std::f64::consts::PI;
 
+use crate::geometry::{Dims, TWO_PI};
+
 /// Camera `i`'s limits for the tour: per axis (elevation, azimuth) the largest rate and
 /// acceleration it can use in either direction, and how close to an object's angle a slew must
 /// come.
@@ -32,10 +34,8 @@ pub struct TourCamera {
 
 /// Inputs of [`tour_arrivals`]; flat C-ordered slices.
 pub struct TourInput<'a> {
-    pub m: usize,
-    pub n: usize,
-    /// Steps of the tour (T).
-    pub steps: usize,
+    /// m cameras, n objects, and the tour's steps T as `p`.
+    pub dims: Dims,
     /// (m, n, T, 2) every object's local angles from every camera at every step (azimuth
     /// unwrapped, as the planner's models take them).
     pub angles: &'a [f64],
@@ -85,7 +85,7 @@ struct Tour<'a> {
 
 impl Tour<'_> {
     fn track(&self, i: usize, j: usize, k: usize) -> [f64; 2] {
-        let at = ((i * self.input.n + j) * self.input.steps + k) * 2;
+        let at = ((i * self.input.dims.n + j) * self.input.dims.p + k) * 2;
         [self.input.angles[at], self.input.angles[at + 1]]
     }
 
@@ -97,7 +97,7 @@ impl Tour<'_> {
         for a in 0..2 {
             let mut d = to[a] - state.0[a];
             if a == 1 {
-                d = (d + PI).rem_euclid(2.0 * PI) - PI;
+                d = (d + PI).rem_euclid(TWO_PI) - PI;
             }
             let (t, v) = axis_time(d, state.1[a], cam.rate[a], cam.acc[a], cam.tol[a]);
             worst = worst.max(t);
@@ -109,7 +109,7 @@ impl Tour<'_> {
     /// Step at which camera `i`, free at step `t` in `state`, meets object `j` (its angles
     /// taken where the camera will meet it: two passes), and its state then.
     fn arrive(&self, i: usize, t: i64, state: &AxisState, j: usize) -> (i64, AxisState) {
-        let last = self.input.steps as i64 - 1;
+        let last = self.input.dims.p as i64 - 1;
         let at = |k: i64| self.track(i, j, k.min(last) as usize);
         let mut k = t.min(last);
         for _ in 0..2 {
@@ -142,9 +142,11 @@ impl Tour<'_> {
 
     /// The objects to visit, earliest due first, each by the camera there first.
     fn deadline_order(&self) -> Vec<Vec<usize>> {
-        let m = self.input.m;
-        let steps = self.input.steps as i64;
-        let mut order: Vec<usize> = (0..self.input.n).filter(|&j| self.input.todo[j]).collect();
+        let m = self.input.dims.m;
+        let steps = self.input.dims.p as i64;
+        let mut order: Vec<usize> = (0..self.input.dims.n)
+            .filter(|&j| self.input.todo[j])
+            .collect();
         order.sort_by_key(|&j| self.input.due[j]); // stable: ties by index
         let mut free = vec![0i64; m];
         let mut state: Vec<AxisState> = (0..m).map(|i| self.start(i)).collect();
@@ -172,7 +174,7 @@ impl Tour<'_> {
     /// Or-opt on the cameras' sequences: move one object at a time to the place (in any camera's
     /// sequence) that lowers the summed lateness most, `sweeps` passes over the objects.
     fn improve(&self, seqs: &mut [Vec<usize>]) {
-        let m = self.input.m;
+        let m = self.input.dims.m;
         let mut cost: Vec<f64> = (0..m).map(|i| self.timed(i, &seqs[i]).1).collect();
         for _ in 0..self.input.sweeps {
             let mut moved = false;
@@ -225,7 +227,7 @@ pub fn tour_arrivals(input: &TourInput) -> Vec<i64> {
     if input.sweeps > 0 {
         tour.improve(&mut seqs);
     }
-    let mut reach = vec![-1i64; input.n];
+    let mut reach = vec![-1i64; input.dims.n];
     for (i, seq) in seqs.iter().enumerate() {
         for (&j, t) in seq.iter().zip(tour.timed(i, seq).0) {
             reach[j] = t;
@@ -299,9 +301,11 @@ mod tests {
         sweeps: usize,
     ) -> TourInput<'a> {
         TourInput {
-            m,
-            n: due.len(),
-            steps,
+            dims: Dims {
+                m,
+                n: due.len(),
+                p: steps,
+            },
             angles,
             due,
             todo,

@@ -736,9 +736,7 @@ fn tour_arrivals<'py>(
     let (start_angles, start_rates) = (contiguous(&start_angles), contiguous(&start_rates));
     let out = py.detach(|| {
         tour::tour_arrivals(&tour::TourInput {
-            m,
-            n,
-            steps,
+            dims: Dims { m, n, p: steps },
             angles: &angles,
             due: &due,
             todo: &todo,
