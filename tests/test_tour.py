@@ -122,6 +122,9 @@ def test_the_tour_boosts_the_objects_due_soon_that_it_reaches_within_the_horizon
     # a window shorter than the way to object 1 leaves it out
     short = tour_boosted(rig, state, pos, lam, searched, ImprovedPolicy(tour_boost=2.0, tour_slack=np.inf), 1, DT)
     assert short.tolist() == [True, False, False, False]
+    for bad in (np.array([4]), np.array([-1]), np.array([0.5]), np.array([[0]])):
+        with pytest.raises(ValueError, match="searched"):
+            tour_boosted(rig, state, pos, lam, bad, ImprovedPolicy(), 30, DT)
 
 
 def run(policy, steps=30, n=6, seed=4, check=True):

@@ -846,10 +846,14 @@ def tour_boosted(rig: CameraRig, state: CameraState, positions, lam, searched, p
     n, steps = pos.shape[:2]
     lam = finite_array("lam", lam, (n, steps))
     window = positive_int("window", window)
+    searched = np.asarray(searched)
+    if searched.ndim != 1 or (searched.size and (not np.issubdtype(searched.dtype, np.integer)
+                                                 or searched.min() < 0 or searched.max() >= n)):
+        raise ValueError(f"searched: expected a 1-d int array of object indices in [0, {n}), got {searched!r}")
     over = lam > policy.tour_due
     due = np.where(over.any(axis=1), np.argmax(over, axis=1), steps)
     todo = ~over[:, 0]
-    todo[np.asarray(searched, dtype=np.int64)] = False
+    todo[searched.astype(np.int64)] = False
     angles = local_angles(rig, pos, backend=backend, theta0=state.angles[:, 1])
     reach = tour_arrivals(rig, state, angles, due, todo, dt, backend=backend)
     return (reach >= 0) & (reach < window) & (due - reach <= policy.tour_slack)
