@@ -1,6 +1,6 @@
 """Session 40: a ``paired.py`` patch that boosts the tour's objects only at the steps that keep
 their deadline (docs/tracking-history.md, "The capacity study with the tour; the tour's length,
-deadline and boost with the filters (session 40)").
+deadline and boost with the filters; more search a cycle (session 40)").
 
 The package's tour (``planner.tour_boost``, :func:`camcoord_rs.policy.tour_boosted`) multiplies
 every target of an object it picks by ``tour_boost`` at every step of the plan. A look after the

@@ -892,8 +892,9 @@ def plan(
         same plan under any load (and on another machine with the same NumPy and HiGHS), which
         is what studies comparing planners need. Within a 0.1 s real-time cycle the solver
         hardly ever gets time after the search anyway (docs/tracking-history.md, "A loop bounded by
-        work ... (session 20)"); 45–85 rounds take
-        that long at 20 objects on 2 cores.
+        work ... (session 20)"); how many rounds take that long at 20 objects on 2 cores depends on
+        the machine and its load: 45–85 a search in sessions 20–27, a median 330 in one search in
+        session 40 (docs/tracking-history.md, "The capacity study with the tour ... (session 40)").
 
     Returns
     -------
