@@ -95,15 +95,29 @@ fn near(a: Pt, b: Pt) -> bool {
     (a[0] - b[0]).abs() < MERGE_TOL && (a[1] - b[1]).abs() < MERGE_TOL
 }
 
+/// The order `hull` sorts its points in: by angle, then rate.
+#[inline]
+fn lex(a: &Pt, b: &Pt) -> Ordering {
+    // plain comparisons: the points are never NaN (`partial_cmp`'s Option cost a tenth of the
+    // search's time in the sort)
+    if a[0] < b[0] {
+        Ordering::Less
+    } else if a[0] > b[0] {
+        Ordering::Greater
+    } else if a[1] < b[1] {
+        Ordering::Less
+    } else if a[1] > b[1] {
+        Ordering::Greater
+    } else {
+        Ordering::Equal
+    }
+}
+
 /// Convex hull of `pts` (reordered) into `out`: counter-clockwise, without collinear points;
 /// one or two points when the input is degenerate (a point, a segment).
 fn hull(pts: &mut [Pt], out: &mut Vec<Pt>) {
     out.clear();
-    pts.sort_by(|a, b| {
-        a[0].partial_cmp(&b[0])
-            .unwrap_or(Ordering::Equal)
-            .then(a[1].partial_cmp(&b[1]).unwrap_or(Ordering::Equal))
-    });
+    pts.sort_by(lex);
     for &q in pts.iter() {
         while out.len() >= 2 && cross(out[out.len() - 2], out[out.len() - 1], q) <= 0.0 {
             out.pop();
@@ -147,9 +161,11 @@ fn clip(poly: &[Pt], n: Pt, c: f64, out: &mut Vec<Pt>) {
         }
         return;
     }
+    // each vertex's distance once, carried from one edge to the next
+    let (mut a, mut da) = (poly[0], dot(n, poly[0]) - c);
     for i in 0..len {
-        let (a, b) = (poly[i], poly[(i + 1) % len]);
-        let (da, db) = (dot(n, a) - c, dot(n, b) - c);
+        let b = if i + 1 < len { poly[i + 1] } else { poly[0] };
+        let db = dot(n, b) - c;
         let (ina, inb) = (da <= CLIP_TOL, db <= CLIP_TOL);
         if ina {
             out.push(a);
@@ -158,6 +174,7 @@ fn clip(poly: &[Pt], n: Pt, c: f64, out: &mut Vec<Pt>) {
             let t = (da / (da - db)).clamp(0.0, 1.0);
             out.push([a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]);
         }
+        (a, da) = (b, db);
     }
     merge_close(out);
 }
@@ -183,12 +200,17 @@ fn clip_box(poly: &mut Vec<Pt>, x: [f64; 2], rate: Option<[f64; 2]>, tmp: &mut V
         if poly.is_empty() {
             return;
         }
-        if poly.len() > 1 && poly.iter().all(|&q| dot(n, q) - c <= CLIP_TOL) {
-            // what `clip` returns when nothing is cut off, without copying (most steps: the
-            // limits and looks bind at a few)
-            merge_close(poly);
-            continue;
-        }
+        clip_in_place(poly, n, c, tmp);
+    }
+}
+
+/// `poly` ∩ {q : n·q ≤ c} in place ([`clip`]); `tmp` is scratch. What `clip` returns when
+/// nothing is cut off, without the copy, where nothing is (most steps: the limits and looks
+/// bind at a few; most of the planes of B_k in a window).
+fn clip_in_place(poly: &mut Vec<Pt>, n: Pt, c: f64, tmp: &mut Vec<Pt>) {
+    if poly.iter().all(|&q| dot(n, q) - c <= CLIP_TOL) {
+        merge_close(poly);
+    } else {
         clip(poly, n, c, tmp);
         std::mem::swap(poly, tmp);
     }
@@ -282,7 +304,19 @@ pub struct AxisSets {
 struct Scratch {
     pts: Vec<Pt>,
     tmp: Vec<Pt>,
+    /// a set just computed, before [`replace_set`] keeps it
+    new: Vec<Pt>,
     planes: Vec<(Pt, f64)>,
+}
+
+/// Puts the set just computed (`new`) in place of `set` unless the two are the same to the
+/// bit; whether `set` changed (`new` then holds the old set, to reuse as scratch).
+fn replace_set(set: &mut Vec<Pt>, new: &mut Vec<Pt>) -> bool {
+    let same = set.len() == new.len() && set.iter().zip(new.iter()).all(|(a, b)| same_bits(*a, *b));
+    if !same {
+        std::mem::swap(set, new);
+    }
+    !same
 }
 
 /// Fills `sets` for the angle constraints `cx` (per step; step 0 has no bounds, only looks).
@@ -293,7 +327,7 @@ fn compute_axis(ax: &AxisModel, cx: &[[f64; 2]], sets: &mut AxisSets, s: &mut Sc
     sets.bwd.resize(p, Vec::new());
     sets.window.resize(p, [0.0, 0.0]);
     sets.window_known.resize(p, false);
-    if !update_axis(ax, cx, sets, s, 0, p - 1) {
+    if !update_axis(ax, cx, None, sets, s) {
         return false;
     }
     for k in 0..p {
@@ -302,49 +336,66 @@ fn compute_axis(ax: &AxisModel, cx: &[[f64; 2]], sets: &mut AxisSets, s: &mut Sc
     true
 }
 
-/// The propagation of [`compute_axis`], without the windows (all marked unknown), for sets
-/// already computed for constraints that differ from `cx` only at steps `first..=last`: F_k
-/// depends on the constraints up to k and B_k on those from k on, so only F_first.. and
-/// ..=B_last are propagated again (the same arithmetic, so the same sets to the bit).
+/// The propagation of [`compute_axis`], without the windows, for sets already computed for the
+/// constraints `old` (None: for none, all computed afresh). F_k depends on the constraints up
+/// to k and B_k on those from k on, so only the sets from the first step whose constraint
+/// changed are propagated forward, and backward from the last; and where a set comes out as
+/// before, to the bit, so does every set up to the next (forward) or previous (backward) step
+/// whose constraint changed, which is where the pass goes on (half of the forward sets a
+/// search computed came out as before, a third of the backward ones, on the recorded cycles
+/// of session 41). The same arithmetic, so the same sets to the bit. The windows of the steps
+/// whose sets changed are marked unknown (a window kept belongs to sets the same to the bit).
 fn update_axis(
     ax: &AxisModel,
     cx: &[[f64; 2]],
+    old: Option<&[[f64; 2]]>,
     sets: &mut AxisSets,
     s: &mut Scratch,
-    first: usize,
-    last: usize,
 ) -> bool {
     let p = cx.len();
-    sets.window_known.fill(false);
-    if forward_pass(ax, cx, &mut sets.fwd, s, first).is_err() {
+    let changed = |k: usize| old.is_none_or(|o| !same_bits(o[k], cx[k]));
+    let known = &mut sets.window_known;
+    if forward_pass(ax, cx, &mut sets.fwd, s, changed, |k| known[k] = false).is_err() {
         return false;
     }
-    // backward
-    if last == p - 1 {
-        let end = &mut sets.bwd[p - 1];
-        end.clear();
-        if p == 1 {
-            end.extend_from_slice(&sets.fwd[0]);
-        } else {
-            let [lo, hi] = cx[p - 1];
-            let [vlo, vhi] = ax.v;
-            end.extend_from_slice(&[[lo, vlo], [hi, vlo], [hi, vhi], [lo, vhi]]);
-        }
-    }
-    for k in (0..(p - 1).min(last + 1)).rev() {
-        let ar = ax.accel_range(k);
-        s.pts.clear();
-        for &q in &sets.bwd[k + 1] {
-            s.pts.push(ax.backward(q, ar[0]));
-            if ar[1] > ar[0] {
-                s.pts.push(ax.backward(q, ar[1]));
+    let Some(mut k) = (0..p).rev().find(|&k| changed(k)) else {
+        return true;
+    };
+    loop {
+        s.new.clear();
+        if k + 1 == p {
+            if p == 1 {
+                s.new.extend_from_slice(&sets.fwd[0]);
+            } else {
+                let [lo, hi] = cx[p - 1];
+                let [vlo, vhi] = ax.v;
+                s.new
+                    .extend_from_slice(&[[lo, vlo], [hi, vlo], [hi, vhi], [lo, vhi]]);
             }
+        } else {
+            let ar = ax.accel_range(k);
+            s.pts.clear();
+            for &q in &sets.bwd[k + 1] {
+                s.pts.push(ax.backward(q, ar[0]));
+                if ar[1] > ar[0] {
+                    s.pts.push(ax.backward(q, ar[1]));
+                }
+            }
+            hull(&mut s.pts, &mut s.new);
+            clip_box(&mut s.new, cx[k], (k > 0).then_some(ax.v), &mut s.tmp);
         }
-        let cur = &mut sets.bwd[k];
-        hull(&mut s.pts, cur);
-        clip_box(cur, cx[k], (k > 0).then_some(ax.v), &mut s.tmp);
+        let next = if replace_set(&mut sets.bwd[k], &mut s.new) {
+            sets.window_known[k] = false;
+            k.checked_sub(1)
+        } else {
+            // B_k as before: so is every set down to the previous step whose constraint changed
+            (0..k).rev().find(|&c| changed(c))
+        };
+        match next {
+            Some(c) => k = c,
+            None => return true,
+        }
     }
-    true
 }
 
 impl AxisSets {
@@ -361,8 +412,7 @@ impl AxisSets {
             if s.pts.is_empty() {
                 break;
             }
-            clip(&s.pts, n, c, &mut s.tmp);
-            std::mem::swap(&mut s.pts, &mut s.tmp);
+            clip_in_place(&mut s.pts, n, c, &mut s.tmp);
         }
         self.window[k] = if s.pts.is_empty() {
             // rounding only (F_k feasible means some state of it continues): keep F_k's range
@@ -375,43 +425,56 @@ impl AxisSets {
     }
 }
 
-/// The forward sets F_first.. of one axis for the constraints `cx`, each from the one before
-/// (F_0 anew when `first` is 0); Err(k) when F_k comes out empty (no trajectory meets the
-/// constraints up to step k; the later sets are then stale).
+/// The forward sets of one axis for the constraints `cx`, each from the one before, for sets
+/// that held for constraints differing from `cx` at the steps `changed` says: from the first
+/// such step, and where a set comes out as before, to the bit, on from the next such step
+/// ([`update_axis`]). `replaced(k)` for each set replaced. Err(k) when F_k comes out empty (no
+/// trajectory meets the constraints up to step k; the sets from k on are then those of the old
+/// constraints).
 fn forward_pass(
     ax: &AxisModel,
     cx: &[[f64; 2]],
     fwd: &mut [Vec<Pt>],
     s: &mut Scratch,
-    first: usize,
+    changed: impl Fn(usize) -> bool,
+    mut replaced: impl FnMut(usize),
 ) -> Result<(), usize> {
     let p = cx.len();
-    if first == 0 {
-        let f0 = &mut fwd[0];
-        f0.clear();
-        f0.push([ax.x0, ax.v0]);
-        clip_box(f0, cx[0], None, &mut s.tmp);
-        if f0.is_empty() {
-            return Err(0);
-        }
-    }
-    for k in first.saturating_sub(1)..p - 1 {
-        let ar = ax.accel_range(k);
-        s.pts.clear();
-        for &q in &fwd[k] {
-            s.pts.push(ax.forward(q, ar[0]));
-            if ar[1] > ar[0] {
-                s.pts.push(ax.forward(q, ar[1]));
+    let Some(mut k) = (0..p).find(|&k| changed(k)) else {
+        return Ok(());
+    };
+    loop {
+        s.new.clear();
+        if k == 0 {
+            s.new.push([ax.x0, ax.v0]);
+            clip_box(&mut s.new, cx[0], None, &mut s.tmp);
+        } else {
+            let ar = ax.accel_range(k - 1);
+            s.pts.clear();
+            for &q in &fwd[k - 1] {
+                s.pts.push(ax.forward(q, ar[0]));
+                if ar[1] > ar[0] {
+                    s.pts.push(ax.forward(q, ar[1]));
+                }
             }
+            hull(&mut s.pts, &mut s.new);
+            clip_box(&mut s.new, cx[k], Some(ax.v), &mut s.tmp);
         }
-        let next = &mut fwd[k + 1];
-        hull(&mut s.pts, next);
-        clip_box(next, cx[k + 1], Some(ax.v), &mut s.tmp);
-        if next.is_empty() {
-            return Err(k + 1);
+        if s.new.is_empty() {
+            return Err(k);
+        }
+        let next = if replace_set(&mut fwd[k], &mut s.new) {
+            replaced(k);
+            Some(k + 1).filter(|&c| c < p)
+        } else {
+            // F_k as before: so is every set up to the next step whose constraint changed
+            (k + 1..p).find(|&c| changed(c))
+        };
+        match next {
+            Some(c) => k = c,
+            None => return Ok(()),
         }
     }
-    Ok(())
 }
 
 /// Whether two constraints are the same to the bit: sets computed for one are then exactly the
@@ -441,17 +504,18 @@ fn forward_feasible(ax: &AxisModel, cx: &[[f64; 2]], f: &mut ForwardSets, s: &mu
         f.cx.resize(p, [0.0; 2]);
         f.valid = 0;
     }
-    let first = (0..f.valid)
-        .find(|&k| !same_bits(f.cx[k], cx[k]))
-        .unwrap_or(f.valid);
+    // past `valid` the sets are stale: computed again whatever the constraints
+    let (old, valid) = (&f.cx, f.valid);
+    let changed = |k: usize| k >= valid || !same_bits(old[k], cx[k]);
+    let result = forward_pass(ax, cx, &mut f.fwd, s, changed, |_| {});
     f.cx.copy_from_slice(cx);
-    match forward_pass(ax, cx, &mut f.fwd, s, first) {
+    match result {
         Ok(()) => {
             f.valid = p;
             true
         }
         Err(k) => {
-            f.valid = k + 1;
+            f.valid = k; // F_k is still the old constraints' set (`forward_pass`)
             false
         }
     }
@@ -573,6 +637,9 @@ struct LookSet<'a> {
     /// gain changes only when its object's looks do
     gains: Vec<f64>,
     gains_valid: Vec<bool>,
+    /// (m, n, p, 2) [`ReachInput::interval`] of every look and axis, computed once: the
+    /// insertions ask for them hundreds of times each
+    intervals: Vec<[f64; 2]>,
 }
 
 /// A look set with its sets, to go back to without recomputing them ([`LookSet::restore`]).
@@ -609,6 +676,9 @@ impl<'a> LookSet<'a> {
             sets_cx: vec![[Vec::new(), Vec::new()]; m],
             gains: vec![0.0; n * p],
             gains_valid: vec![false; n],
+            intervals: (0..m * n * p * 2)
+                .map(|t| g.interval(t / (2 * n * p), t / (2 * p) % n, t / 2 % p, t % 2))
+                .collect(),
         };
         for i in 0..m {
             if !this.recompute(i) {
@@ -616,6 +686,13 @@ impl<'a> LookSet<'a> {
             }
         }
         Some(this)
+    }
+
+    /// [`ReachInput::interval`], from the table.
+    #[inline]
+    fn interval(&self, i: usize, j: usize, k: usize, axis: usize) -> [f64; 2] {
+        let Dims { n, p, .. } = self.g.dims;
+        self.intervals[((i * n + j) * p + k) * 2 + axis]
     }
 
     /// Recomputes camera i's sets from its looks; false if they cannot all be made.
@@ -630,7 +707,7 @@ impl<'a> LookSet<'a> {
                 };
             }
             for &(j, k) in &self.looks[i] {
-                let [lo, hi] = self.g.interval(i, j, k, axis);
+                let [lo, hi] = self.interval(i, j, k, axis);
                 let c = &mut self.cx[k];
                 *c = [c[0].max(lo), c[1].min(hi)];
             }
@@ -642,15 +719,7 @@ impl<'a> LookSet<'a> {
             let ok = if done.is_empty() {
                 compute_axis(&ax, &self.cx, sets, &mut self.s)
             } else {
-                let same = |k: &usize| same_bits(done[*k], self.cx[*k]);
-                let p = self.cx.len();
-                match (0..p).find(|k| !same(k)) {
-                    None => true,
-                    Some(first) => {
-                        let last = (0..p).rev().find(|k| !same(k)).unwrap_or(first);
-                        update_axis(&ax, &self.cx, sets, &mut self.s, first, last)
-                    }
-                }
+                update_axis(&ax, &self.cx, Some(done), sets, &mut self.s)
             };
             if !ok {
                 done.clear();
@@ -723,7 +792,7 @@ impl<'a> LookSet<'a> {
     /// Whether camera i can add the look at (j, k) to its looks.
     fn can_add(&mut self, i: usize, j: usize, k: usize) -> bool {
         (0..2).all(|axis| {
-            let [lo, hi] = self.g.interval(i, j, k, axis);
+            let [lo, hi] = self.interval(i, j, k, axis);
             let w = self.sets[i][axis].window_at(k, &mut self.s);
             lo <= w[1] + CLIP_TOL && hi >= w[0] - CLIP_TOL
         })
@@ -864,7 +933,7 @@ impl<'a> LookSet<'a> {
     fn look_intervals(&self, i: usize, axis: usize) -> Vec<Option<[f64; 2]>> {
         let mut iv: Vec<Option<[f64; 2]>> = vec![None; self.g.dims.p];
         for &(j, k) in &self.looks[i] {
-            let [lo, hi] = self.g.interval(i, j, k, axis);
+            let [lo, hi] = self.interval(i, j, k, axis);
             iv[k] = Some(match iv[k] {
                 Some(c) => [c[0].max(lo), c[1].min(hi)],
                 None => [lo, hi],
@@ -1499,6 +1568,60 @@ mod tests {
                 let mut beyond = cx.clone();
                 beyond[probe] = [beyond[probe][0].max(outside[0]), beyond[probe][1].min(outside[1])];
                 prop_assert!(!compute_axis(&ax, &beyond, &mut AxisSets::default(), &mut s), "past {end}");
+            }
+        }
+    }
+
+    /// Whether two families of sets are the same to the bit.
+    fn same_sets(a: &[Vec<Pt>], b: &[Vec<Pt>]) -> bool {
+        a.len() == b.len()
+            && a.iter().zip(b).all(|(x, y)| {
+                x.len() == y.len() && x.iter().zip(y).all(|(q, r)| same_bits(*q, *r))
+            })
+    }
+
+    proptest! {
+        /// Sets updated from those of other constraints (a few steps changed at a time, the
+        /// changes binding or not, tightening or loosening, feasible or not) are the sets
+        /// computed afresh, to the bit, every window with them, as `recompute` uses them: after
+        /// a failure the next computation starts afresh. The forward sets that the centring's
+        /// feasibility tests keep across the same sequence give the same answers as well.
+        #[test]
+        fn sets_updated_from_other_constraints_are_the_sets_computed_afresh(
+            v0 in -2.0f64..2.0,
+            steps in proptest::collection::vec(
+                proptest::collection::vec((1usize..16, -1.5f64..1.5, 1e-3f64..0.3, any::<bool>()), 1..4),
+                2..8,
+            ),
+        ) {
+            let (ax, p) = (axis_from(0.0, v0, 0.0), 16);
+            let mut s = Scratch::default();
+            let (mut cx, mut held): (Vec<[f64; 2]>, Option<Vec<[f64; 2]>>) = (free(p), None);
+            let mut sets = AxisSets::default();
+            let mut forward = ForwardSets::default();
+            for change in &steps {
+                for &(k, u, half, drop) in change {
+                    // about the drift, within (|u| < 2/3) or beyond the reach; or no look
+                    let centre = v0 * 0.02 * k as f64 + u * 0.003 * (k * k) as f64;
+                    cx[k] = if drop { [-3.0, 3.0] } else { [centre - half, centre + half] };
+                }
+                let ok = match &held {
+                    Some(old) => update_axis(&ax, &cx, Some(old), &mut sets, &mut s),
+                    None => compute_axis(&ax, &cx, &mut sets, &mut s),
+                };
+                let mut fresh = AxisSets::default();
+                let fresh_ok = compute_axis(&ax, &cx, &mut fresh, &mut s);
+                prop_assert_eq!(ok, fresh_ok);
+                prop_assert_eq!(forward_feasible(&ax, &cx, &mut forward, &mut s), fresh_ok);
+                if ok {
+                    prop_assert!(same_sets(&sets.fwd, &fresh.fwd));
+                    prop_assert!(same_sets(&sets.bwd, &fresh.bwd));
+                    let (got, want) = (all_windows(&mut sets), fresh.window);
+                    prop_assert!(got.iter().zip(&want).all(|(a, b)| same_bits(*a, *b)));
+                    held = Some(cx.clone());
+                } else {
+                    held = None;
+                }
             }
         }
     }
