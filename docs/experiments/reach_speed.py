@@ -1,15 +1,16 @@
 """Session 27: the look search of this checkout against another build's, on the inputs of real
 planning cycles, side by side in one process (docs/tracking-history.md, "A faster look search").
 
-    python reach_speed.py OTHER_CORE [N SEED STEPS]
+    python reach_speed.py OTHER_CORE [N SEED STEPS ROUNDS]
 
 ``OTHER_CORE`` is another build's ``camcoord_rs/_core*.so`` (e.g. unpacked from ``maturin build
 --release`` of commit 1b6dfb1). One work-bounded run of the improved mode (N objects, default 20,
 seed 0, 600 steps, ``solver.work_limit`` 80) records the look search's inputs of every sixth
-cycle; each is then searched by both builds (80 rounds, one thread, no deadline, so both make
-the same decisions if they are the same search), alternately, three times each. Prints whether
-every plan is the same to the bit, and the median over the cycles of each build's median time
-and of their ratio.
+cycle; each is then searched by both builds (ROUNDS rounds, default 80, one thread, no deadline,
+so both make the same decisions if they are the same search), alternately, three times each.
+Prints whether every plan is the same to the bit, and the median over the cycles of each build's
+median time and of their ratio. Session 41 added ROUNDS (320: about what a real-time cycle ran in
+session 40).
 """
 
 import os
@@ -27,7 +28,7 @@ from camcoord_rs.scenario import load_scenario, paper_scenario_path  # noqa: E40
 from old_core import load_core  # noqa: E402
 
 other_path = sys.argv[1]
-n, seed, steps = (int(x) for x in (sys.argv[2:5] + ["20", "0", "600"][len(sys.argv[2:5]):]))
+n, seed, steps, rounds = (int(x) for x in (sys.argv[2:6] + ["20", "0", "600", "80"][len(sys.argv[2:6]):]))
 other = load_core(other_path)
 
 calls = []
@@ -48,11 +49,11 @@ solve._core = _RecordingCore()
 simulate(replace(load_scenario(paper_scenario_path()), realtime=True, mode="improved", steps=steps, work_limit=80),
          n, seed)
 solve._core = _core
-THREADS = 13  # the position of reach_plan's `threads` argument
+ROUNDS, THREADS = 11, 13  # the positions of reach_plan's `max_rounds` and `threads` arguments
 same, here, there = True, [], []
 for args in calls[::6]:
     args = list(args)
-    args[THREADS] = 1
+    args[ROUNDS], args[THREADS] = rounds, 1
     times = {_core: [], other: []}
     outs = {}
     for _ in range(3):
@@ -67,5 +68,5 @@ for args in calls[::6]:
     there.append(np.median(times[other]))
 here, there = np.array(here), np.array(there)
 print(f"{n} objects, seed {seed}: {len(here)} cycles of {len(calls)}, plans the same to the bit: {same}")
-print(f"  median time a search (80 rounds, one thread): this checkout {1e3 * np.median(here):.1f} ms, "
+print(f"  median time a search ({rounds} rounds, one thread): this checkout {1e3 * np.median(here):.1f} ms, "
       f"the other build {1e3 * np.median(there):.1f} ms; median ratio other/this {np.median(there / here):.2f}")

@@ -9,9 +9,13 @@ real-time run of the improved mode (no work limit): where each cycle's plan came
 search, shifted previous plan, greedy, solver), the cycles' statuses, and the look-search rounds a
 cycle ran over all its searches (median, 5th and 95th percentile). Then the wall time of 50 and
 100 rounds a search (two searches, no deadline) on ``bench.make_inputs(2, N, 30)``.
+
+With ``OLD_CORE`` set to another build's ``camcoord_rs/_core*.so`` (as for ``old_core.py``), the
+planner's calls go to that build: both builds measured from one checkout (session 41).
 """
 
 import collections
+import os
 import sys
 import time
 from dataclasses import replace
@@ -28,6 +32,10 @@ rest = sys.argv[3:]
 steps = int(rest.pop(0)) if rest and "=" not in rest[0] else 400
 scenario = apply_overrides(load_scenario(paper_scenario_path()), rest)
 rounds = []
+if os.environ.get("OLD_CORE"):
+    from old_core import load_core
+
+    solve._core = load_core(os.environ["OLD_CORE"])
 _plain_core = solve._core
 
 

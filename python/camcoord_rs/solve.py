@@ -894,7 +894,9 @@ def plan(
         hardly ever gets time after the search anyway (docs/tracking-history.md, "A loop bounded by
         work ... (session 20)"); how many rounds take that long at 20 objects on 2 cores depends on
         the machine and its load: 45–85 a search in sessions 20–27, a median 330 in one search in
-        session 40 (docs/tracking-history.md, "The capacity study with the tour ... (session 40)").
+        session 40 (docs/tracking-history.md, "The capacity study with the tour ... (session 40)"),
+        530–614 with session 41's faster search ("A faster look search, and more search that does
+        not pay (session 41)").
 
     Returns
     -------

@@ -98,8 +98,7 @@ fn near(a: Pt, b: Pt) -> bool {
 /// The order `hull` sorts its points in: by angle, then rate.
 #[inline]
 fn lex(a: &Pt, b: &Pt) -> Ordering {
-    // plain comparisons: the points are never NaN (`partial_cmp`'s Option cost a tenth of the
-    // search's time in the sort)
+    // plain comparisons, cheaper in the sort than `partial_cmp`'s Option: the points are never NaN
     if a[0] < b[0] {
         Ordering::Less
     } else if a[0] > b[0] {
@@ -1575,9 +1574,9 @@ mod tests {
     /// Whether two families of sets are the same to the bit.
     fn same_sets(a: &[Vec<Pt>], b: &[Vec<Pt>]) -> bool {
         a.len() == b.len()
-            && a.iter().zip(b).all(|(x, y)| {
-                x.len() == y.len() && x.iter().zip(y).all(|(q, r)| same_bits(*q, *r))
-            })
+            && a.iter()
+                .zip(b)
+                .all(|(x, y)| x.len() == y.len() && x.iter().zip(y).all(|(q, r)| same_bits(*q, *r)))
     }
 
     proptest! {
