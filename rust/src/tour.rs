@@ -241,20 +241,36 @@ mod tests {
     use super::*;
     use proptest::prelude::*;
 
-    /// The fewest whole steps in which an axis with these limits, starting at rate `v0`, gets
-    /// within `tol` of `d` (Euler steps of length `h`, full acceleration toward the target,
-    /// rate clamped): a brute-force check of `axis_time`.
+    /// The time, in whole steps of length `h`, in which an axis with these limits, starting at
+    /// rate `v0`, gets within `tol` of `d` (full acceleration toward the target, rate clamped):
+    /// a brute-force check of `axis_time`. A step that carries the axis across `d` arrives
+    /// within it: with a band narrower than one step's travel (`tol` 0 among them) the steps
+    /// would jump over the band back and forth for ever (session 41: CI drew `tol` 0).
     fn simulated_time(d: f64, v0: f64, rate: f64, acc: f64, tol: f64, h: f64) -> f64 {
         let (mut x, mut v, mut t) = (0.0f64, v0.clamp(-rate, rate), 0.0);
         while (d - x).abs() > tol {
             let dir = if d > x { 1.0 } else { -1.0 };
             let v1 = (v + dir * acc * h).clamp(-rate, rate);
-            x += 0.5 * (v + v1) * h;
-            v = v1;
+            let x1 = x + 0.5 * (v + v1) * h;
             t += h;
+            if (d - x) * (d - x1) <= 0.0 {
+                break;
+            }
+            (x, v) = (x1, v1);
             assert!(t < 100.0, "no arrival");
         }
         t
+    }
+
+    #[test]
+    fn the_simulated_time_arrives_on_a_band_narrower_than_a_step() {
+        // the case CI drew in session 41 (proptest's shrunk input): without the crossing test
+        // the simulation never arrived
+        let (d, rate, acc) = (2.6756436691805807, 6.089022332076527, 5.0);
+        let v0 = -0.8508744874160681 * rate;
+        let (t, _) = axis_time(d, v0, rate, acc, 0.0);
+        let h = 1e-4;
+        assert!((t - simulated_time(d, v0, rate, acc, 0.0, h)).abs() <= 2.0 * h);
     }
 
     proptest! {
