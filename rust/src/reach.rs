@@ -71,13 +71,6 @@ impl ReachInput<'_> {
     fn costs_of(&self, j: usize) -> &[f64] {
         &self.costs[j * self.looks_paid..(j + 1) * self.looks_paid]
     }
-
-    /// The angle interval camera i's look at (j, k) keeps it in on `axis` ([`look_interval`]).
-    fn interval(&self, i: usize, j: usize, k: usize, axis: usize) -> [f64; 2] {
-        let Dims { n, p, .. } = self.dims;
-        let t = (i * n + j) * p + k;
-        look_interval(self.angles[2 * t + axis], self.half[2 * t + axis])
-    }
 }
 
 #[inline]
@@ -636,8 +629,8 @@ struct LookSet<'a> {
     /// gain changes only when its object's looks do
     gains: Vec<f64>,
     gains_valid: Vec<bool>,
-    /// (m, n, p, 2) [`ReachInput::interval`] of every look and axis, computed once: the
-    /// insertions ask for them hundreds of times each
+    /// (m, n, p, 2) [`look_interval`] of every look and axis (of `angles` and `half`, which are
+    /// laid out alike), computed once: the insertions ask for them hundreds of times each
     intervals: Vec<[f64; 2]>,
 }
 
@@ -675,8 +668,11 @@ impl<'a> LookSet<'a> {
             sets_cx: vec![[Vec::new(), Vec::new()]; m],
             gains: vec![0.0; n * p],
             gains_valid: vec![false; n],
-            intervals: (0..m * n * p * 2)
-                .map(|t| g.interval(t / (2 * n * p), t / (2 * p) % n, t / 2 % p, t % 2))
+            intervals: g
+                .angles
+                .iter()
+                .zip(g.half)
+                .map(|(&o, &h)| look_interval(o, h))
                 .collect(),
         };
         for i in 0..m {
@@ -687,7 +683,7 @@ impl<'a> LookSet<'a> {
         Some(this)
     }
 
-    /// [`ReachInput::interval`], from the table.
+    /// The angle interval camera i's look at (j, k) keeps it in on `axis`, from the table.
     #[inline]
     fn interval(&self, i: usize, j: usize, k: usize, axis: usize) -> [f64; 2] {
         let Dims { n, p, .. } = self.g.dims;
