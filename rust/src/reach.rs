@@ -311,6 +311,19 @@ fn replace_set(set: &mut Vec<Pt>, new: &mut Vec<Pt>) -> bool {
     !same
 }
 
+/// Into `pts`, the images `step(q, a)` of the vertices q of `poly` for the accelerations at both
+/// ends of `ar` (one when they coincide): the points whose hull is the set one step on (forward)
+/// or back.
+fn images(poly: &[Pt], step: impl Fn(Pt, f64) -> Pt, ar: [f64; 2], pts: &mut Vec<Pt>) {
+    pts.clear();
+    for &q in poly {
+        pts.push(step(q, ar[0]));
+        if ar[1] > ar[0] {
+            pts.push(step(q, ar[1]));
+        }
+    }
+}
+
 /// Fills `sets` for the angle constraints `cx` (per step; step 0 has no bounds, only looks).
 /// Returns false if no trajectory meets them all (the sets are then partial).
 fn compute_axis(ax: &AxisModel, cx: &[[f64; 2]], sets: &mut AxisSets, s: &mut Scratch) -> bool {
@@ -365,14 +378,8 @@ fn update_axis(
                     .extend_from_slice(&[[lo, vlo], [hi, vlo], [hi, vhi], [lo, vhi]]);
             }
         } else {
-            let ar = ax.accel_range(k);
-            s.pts.clear();
-            for &q in &sets.bwd[k + 1] {
-                s.pts.push(ax.backward(q, ar[0]));
-                if ar[1] > ar[0] {
-                    s.pts.push(ax.backward(q, ar[1]));
-                }
-            }
+            let back = |q, a| ax.backward(q, a);
+            images(&sets.bwd[k + 1], back, ax.accel_range(k), &mut s.pts);
             hull(&mut s.pts, &mut s.new);
             clip_box(&mut s.new, cx[k], (k > 0).then_some(ax.v), &mut s.tmp);
         }
@@ -441,14 +448,8 @@ fn forward_pass(
             s.new.push([ax.x0, ax.v0]);
             clip_box(&mut s.new, cx[0], None, &mut s.tmp);
         } else {
-            let ar = ax.accel_range(k - 1);
-            s.pts.clear();
-            for &q in &fwd[k - 1] {
-                s.pts.push(ax.forward(q, ar[0]));
-                if ar[1] > ar[0] {
-                    s.pts.push(ax.forward(q, ar[1]));
-                }
-            }
+            let ahead = |q, a| ax.forward(q, a);
+            images(&fwd[k - 1], ahead, ax.accel_range(k - 1), &mut s.pts);
             hull(&mut s.pts, &mut s.new);
             clip_box(&mut s.new, cx[k], Some(ax.v), &mut s.tmp);
         }
