@@ -8,6 +8,7 @@ is vectorised."""
 from __future__ import annotations
 
 import math
+import struct
 import time
 
 import numpy as np
@@ -148,13 +149,16 @@ def _x_range(poly):
     return (min(q[0] for q in poly), max(q[0] for q in poly))
 
 
-def compute_axis(ax: AxisModel, cx):
-    """(feasible, forward sets, backward sets, windows (p, 2)) for the angle constraints ``cx``."""
-    p = len(cx)
-    fwd = [clip_box([(ax.x0, ax.v0)], cx[0])]
-    if not fwd[0]:
-        return False, fwd, None, None
-    for k in range(p - 1):
+def _forward_sets(ax: AxisModel, cx, fwd, start):
+    """Extends ``fwd`` — the forward sets of ``cx``'s steps before ``start``, kept — to every step
+    of ``cx``; False, ``fwd`` holding the sets before the empty one, if some set is empty."""
+    del fwd[start:]
+    if not fwd:
+        first = clip_box([(ax.x0, ax.v0)], cx[0])
+        if not first:
+            return False
+        fwd.append(first)
+    for k in range(len(fwd) - 1, len(cx) - 1):
         ar = ax.accel_range(k)
         pts = []
         for q in fwd[k]:
@@ -163,8 +167,40 @@ def compute_axis(ax: AxisModel, cx):
                 pts.append(ax.forward(q, ar[1]))
         nxt = clip_box(hull(pts), cx[k + 1], ax.v)
         if not nxt:
-            return False, fwd, None, None
+            return False
         fwd.append(nxt)
+    return True
+
+
+class ForwardCache:
+    """Forward sets kept between feasibility tests that change few constraints (``reach.rs``'s
+    ``ForwardSets``): each test recomputes them from the first step whose constraint changed."""
+
+    def __init__(self):
+        self.cx, self.fwd = [], []
+
+    def feasible(self, ax: AxisModel, cx):
+        """Whether some trajectory meets every constraint ``cx`` on the axis (what
+        ``compute_axis`` returns: only its forward pass can fail)."""
+        start = min(len(self.fwd), len(cx))
+        for k in range(start):
+            if not _same_bits(self.cx[k], cx[k]):
+                start = k
+                break
+        self.cx = list(cx)
+        return _forward_sets(ax, cx, self.fwd, start)
+
+
+def _same_bits(a, b):
+    return struct.pack("<2d", *a) == struct.pack("<2d", *b)
+
+
+def compute_axis(ax: AxisModel, cx):
+    """(feasible, forward sets, backward sets, windows (p, 2)) for the angle constraints ``cx``."""
+    p = len(cx)
+    fwd = []
+    if not _forward_sets(ax, cx, fwd, 0):
+        return False, fwd, None, None
     bwd = [None] * p
     if p == 1:
         bwd[0] = list(fwd[0])
@@ -339,12 +375,13 @@ class LookSet:
     def try_add(self, i, j, k):
         """Adds and marks camera i's look at (j, k); False, nothing changed, when the sets refuse
         it although the window test passed (``reach.rs``'s ``try_add``)."""
+        kept = list(self.sets[i]), self.windows[i].copy()
         self.looks[i].append((j, k))
         if self.recompute(i):
             self.mark(j, k, True)
             return True
         self.looks[i].pop()
-        self.recompute(i)
+        self.sets[i], self.windows[i] = kept  # the sets of the looks before, as reach.rs restores them
         return False
 
     def add_looks(self, start):
@@ -395,35 +432,38 @@ class LookSet:
                 cx.append((max(base[0], mid - h), min(base[1], mid + h)))
         return cx
 
-    def _feasible(self, i, axis, cx):
-        if not all(c[0] <= c[1] + CLIP_TOL for c in cx):
-            return False, None
-        ok, _, bwd, _ = compute_axis(self.axes[i][axis], cx)
-        return ok, bwd
-
-    def _largest_share(self, i, axis, iv, lows, at, best):
-        """(share, sets) of ``reach.rs``'s ``largest_share``; ``best`` are the sets so far."""
+    def _largest_share(self, i, axis, iv, lows, at, work):
+        """(share, whether any share tried fit) of ``reach.rs``'s ``largest_share``, feasibility
+        tested on the forward sets in ``work`` (a ``ForwardCache``)."""
         lo, hi = (0.0 if at is None else lows[at]), CENTRING_MAX
+        fit = False
         for _ in range(CENTRING_ITERATIONS):
             mid = 0.5 * (lo + hi)
             share = [mid] * self.p if at is None else lows[:at] + [mid] + lows[at + 1:]
-            ok, bwd = self._feasible(i, axis, self._shrunk_constraints(i, axis, iv, share))
-            if ok:
-                lo, best = mid, bwd
+            cx = self._shrunk_constraints(i, axis, iv, share)
+            if all(c[0] <= c[1] + CLIP_TOL for c in cx) and work.feasible(self.axes[i][axis], cx):
+                lo, fit = mid, True
             else:
                 hi = mid
-        return lo, best
+        return lo, fit
 
     def centred_sets(self, i, axis):
-        """(backward sets, middles) with the looks shrunk toward their middles (``centred_sets``)."""
+        """(backward sets, middles) with the looks shrunk toward their middles (``centred_sets``):
+        the bisections on forward sets alone, the sets of the shares found computed once."""
         iv = self.look_intervals(i, axis)
         centres = [None if c is None else 0.5 * (c[0] + c[1]) for c in iv]
-        lo, best = self._largest_share(i, axis, iv, [0.0] * self.p, None, self.sets[i][axis])
+        work = ForwardCache()
+        lo, fit = self._largest_share(i, axis, iv, [0.0] * self.p, None, work)
         lows = [lo] * self.p
         for k in range(self.p):
             if iv[k] is not None:
-                lows[k], best = self._largest_share(i, axis, iv, lows, k, best)
-        return best, centres
+                lows[k], fits = self._largest_share(i, axis, iv, lows, k, work)
+                fit |= fits
+        if not fit:  # no share fits (rounding only): the search's own sets
+            return self.sets[i][axis], centres
+        ok, _, bwd, _ = compute_axis(self.axes[i][axis], self._shrunk_constraints(i, axis, iv, lows))
+        assert ok, "the shares found fit"
+        return bwd, centres
 
     def accels(self):
         out = np.zeros((self.m, self.p, 2))
