@@ -325,7 +325,9 @@ fn images(poly: &[Pt], step: impl Fn(Pt, f64) -> Pt, ar: [f64; 2], pts: &mut Vec
 }
 
 /// Fills `sets` for the angle constraints `cx` (per step; step 0 has no bounds, only looks).
-/// Returns false if no trajectory meets them all (the sets are then partial).
+/// Returns false if no trajectory meets them all; the sets are then of no use (those before the
+/// step that failed are the new constraints', the rest whatever `sets` held), and every caller
+/// computes them afresh or restores kept ones.
 fn compute_axis(ax: &AxisModel, cx: &[[f64; 2]], sets: &mut AxisSets, s: &mut Scratch) -> bool {
     let p = cx.len();
     sets.fwd.resize(p, Vec::new());
@@ -1498,8 +1500,13 @@ mod tests {
         // Many random look sets of the second test are infeasible by design (looks placed beyond
         // the reach as well as within it) and are rejected: proptest's default budget of 1024
         // rejects for 256 cases ran out once in session 24's CI (248 cases kept; 0 of 12 reruns
-        // failed). A larger budget keeps the cases and the test's power and ends that flake.
-        #![proptest_config(ProptestConfig { max_global_rejects: 16384, ..ProptestConfig::default() })]
+        // failed). A larger budget keeps the cases and the test's power and ends that flake; it
+        // grows with the cases (64 rejects each, 16 384 at the default 256), so runs with many
+        // more cases (PROPTEST_CASES) do not run out of it either.
+        #![proptest_config({
+            let base = ProptestConfig::default();
+            ProptestConfig { max_global_rejects: 64 * base.cases, ..base }
+        })]
 
         /// Intervals around an actual trajectory's angles never make the sets empty, and every
         /// window holds that trajectory's angle: the sets lose no trajectory.
