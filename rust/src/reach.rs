@@ -301,10 +301,15 @@ struct Scratch {
     planes: Vec<(Pt, f64)>,
 }
 
+/// Whether two sets are the same to the bit (the same vertices in the same order).
+fn same_set(a: &[Pt], b: &[Pt]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(q, r)| same_bits(*q, *r))
+}
+
 /// Puts the set just computed (`new`) in place of `set` unless the two are the same to the
 /// bit; whether `set` changed (`new` then holds the old set, to reuse as scratch).
 fn replace_set(set: &mut Vec<Pt>, new: &mut Vec<Pt>) -> bool {
-    let same = set.len() == new.len() && set.iter().zip(new.iter()).all(|(a, b)| same_bits(*a, *b));
+    let same = same_set(set, new);
     if !same {
         std::mem::swap(set, new);
     }
@@ -1577,10 +1582,7 @@ mod tests {
 
     /// Whether two families of sets are the same to the bit.
     fn same_sets(a: &[Vec<Pt>], b: &[Vec<Pt>]) -> bool {
-        a.len() == b.len()
-            && a.iter()
-                .zip(b)
-                .all(|(x, y)| x.len() == y.len() && x.iter().zip(y).all(|(q, r)| same_bits(*q, *r)))
+        a.len() == b.len() && a.iter().zip(b).all(|(x, y)| same_set(x, y))
     }
 
     proptest! {
