@@ -1,4 +1,4 @@
-"""Plan quality at the real-time budget (issue 5): single planning cycles of the paper-like
+"""Plan quality at the real-time budget: single planning cycles of the paper-like
 instance, 2 cameras × 20 objects × 30 steps (``bench.make_inputs``, seeds 0–5).
 
 Each instance is solved twice: the paper's formulation as written (``tighten=False``, no greedy
@@ -7,10 +7,9 @@ Both objectives are the paper objective recomputed from the plan's geometry (``P
 The best plan known stands in for the optimum, which HiGHS cannot prove at this size (gaps
 above 30 % after 90 s): the best of the reference, 10 s of ``plan`` with neighbourhood search,
 and the plans stored in ``data/best_plans_2x20x30.npz`` (found offline by long look searches and
-neighbourhood searches, docs/tracking-history.md, "The look search on reachable sets (session
-10)"), each re-checked and re-valued here.
+neighbourhood searches), each re-checked and re-valued here.
 The ratios land in the benchmark's ``extra_info`` (``camcoord bench --from-json`` does not read
-them; see docs/tracking.md, "Single planning cycles"). Target: median ratio ≥ 1. GLPK's 10 s result is recorded beside it
+them; docs/performance.md, "Plan quality"). Target: median ratio ≥ 1. GLPK's 10 s result is recorded beside it
 when swiglpk is installed. ``test_plan_quality_against_the_budget`` gives the same search 1 s
 and 3 s (neighbourhood search on, as it is by default up to 1 s): what more time would buy.
 """
@@ -42,14 +41,14 @@ def reference(seed: int, solver: str = "highs") -> cc.Plan:
 
 def stored_value(seed: int) -> float:
     """What the stored best plan of ``seed`` earns, after checking it is kinematically valid."""
-    from camcoord_rs.solve import _candidate, _plan_valuer
+    from camcoord_rs.candidates import candidate, plan_valuer
 
     key = f"seed{seed}"
     if key not in STORED:
         return 0.0
     i = INPUTS[seed]
     model = cc.build_milp(i.rig, i.state, i.positions, i.weights, bench.DT)
-    cand = _candidate(i.rig, i.state, STORED[key], bench.DT, model, _plan_valuer(i.weights, model), "stored")
+    cand = candidate(i.rig, i.state, STORED[key], bench.DT, model, plan_valuer(i.weights), "stored")
     assert cand is not None, f"the stored plan of seed {seed} breaks the kinematics"
     return cand.value
 

@@ -64,11 +64,9 @@ fn main() {
         fov: &fov,
         margin: 1e-6,
         look_margin: None,
-        max_looks: 1.0,
         bounds: &bounds,
         initial: &initial,
         reach: None,
-        pair_gap: None,
     };
     let t_milp = median_ms(|| {
         std::hint::black_box(milp::build(&input));

@@ -27,7 +27,7 @@ def angular_error(target, pointing):
 
 
 def assert_plan_valid(plan, rig, state, objects, dt, tol=1e-6, camera_positions=None):
-    """SPEC §2 dynamics, the fixed step 0, every bound, and every ``sees`` being real geometry."""
+    """docs/method.md §2 dynamics, the fixed step 0, every bound, and every ``sees`` being real geometry."""
     m, p, _ = plan.angles.shape
     n = objects.shape[0]
     assert plan.rates.shape == plan.accels.shape == (m, p, 2)
@@ -67,7 +67,7 @@ def paper_value(sees, weights):
 
 
 def _dynamics_constraints(p, dt):
-    """``linprog``'s equality constraints for SPEC §2 over one axis's x_k, v_k, a_k (in that
+    """``linprog``'s equality constraints for docs/method.md §2 over one axis's x_k, v_k, a_k (in that
     order), written from the equations; none for one step."""
     rows = np.zeros((2 * (p - 1), 3 * p))
     for k in range(p - 1):
@@ -77,7 +77,7 @@ def _dynamics_constraints(p, dt):
 
 
 def kinematically_feasible(rig, state, p, dt):
-    """Whether any trajectory of p steps from ``state`` meets SPEC §2 and the bounds: an LP
+    """Whether any trajectory of p steps from ``state`` meets docs/method.md §2 and the bounds: an LP
     over angles, rates and accelerations only, written here from the equations (scipy)."""
     from scipy.optimize import linprog
 
@@ -97,7 +97,7 @@ def kinematically_feasible(rig, state, p, dt):
 
 
 def axis_window_lp(dt, limits, initial, intervals, k):
-    """(lowest, highest) angle at step ``k`` of a 1-D double-integrator trajectory (SPEC §2)
+    """(lowest, highest) angle at step ``k`` of a 1-D double-integrator trajectory (docs/method.md §2)
     from ``initial`` (angle, rate, fixed first acceleration) inside ``limits`` ((3, 2): angle,
     rate, acceleration; not applied at step 0) with the angle at step q inside ``intervals[q]``;
     None when there is no such trajectory. Two LPs written from the equations (scipy)."""

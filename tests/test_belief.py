@@ -7,8 +7,9 @@ import pytest
 import camcoord_rs as cc
 from camcoord_rs.belief import LostBeliefs
 from camcoord_rs.geometry import in_view, local_angles
-from camcoord_rs.policy import (ImprovedPolicy, SearchTargets, belief_search_targets, cycle_inputs,
-                                search_targets)
+from camcoord_rs.options import ImprovedPolicy
+from camcoord_rs.policy import cycle_inputs
+from camcoord_rs.targets import SearchTargets, belief_search_targets, search_targets
 
 DT = 0.02
 POSITION = [0, 3, 6]
@@ -198,10 +199,6 @@ def test_beliefs_reject_bad_arguments():
         beliefs.update(rig, np.zeros((1, 2)), np.zeros(2, dtype=bool), bank.means, bank.covs, np.ones(1), bank.restarts)
     with pytest.raises(ValueError, match="no cloud"):
         beliefs.clusters_of(0)
-    for change, needle in [(dict(search_belief="kde"), "search_belief"), (dict(belief_particles=3), "belief_particles"),
-                           (dict(belief_start=-1.0), "belief_start"), (dict(belief_miss_weight=1.5), "belief_miss_weight")]:
-        with pytest.raises(ValueError, match=needle):
-            ImprovedPolicy(**change)
 
 
 def test_the_controller_keeps_beliefs_only_where_the_improved_search_uses_them():
@@ -211,8 +208,7 @@ def test_the_controller_keeps_beliefs_only_where_the_improved_search_uses_them()
     bank = bank_of([lost_state()], 1.0)
     assert cc.RecedingHorizon(rig, bank, DT, mode="improved").beliefs is not None
     assert cc.RecedingHorizon(rig, bank, DT, mode="paper").beliefs is None
-    for pol in (ImprovedPolicy(search_belief="gaussian"), ImprovedPolicy(max_searched=0), ImprovedPolicy(search_spread=0.0)):
-        assert cc.RecedingHorizon(rig, bank, DT, mode="improved", policy=pol).beliefs is None
+    assert cc.RecedingHorizon(rig, bank, DT, mode="improved", policy=ImprovedPolicy(max_searched=0)).beliefs is None
     truth = lambda q: np.zeros((1, q, 3))
     assert cc.RecedingHorizon(rig, bank, DT, mode="improved", truth=truth).beliefs is None
     with pytest.raises(ValueError, match="seed"):

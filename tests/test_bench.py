@@ -10,11 +10,10 @@ from camcoord_rs.cli import main
 
 def test_every_case_runs_at_the_small_size():
     groups = bench.cases(2, 20, 30)
-    assert set(groups) == {"local_angles", "milp_assembly", "milp_pair_rows", "kalman_forecast", "kalman_step",
+    assert set(groups) == {"local_angles", "milp_assembly", "kalman_forecast", "kalman_step",
                            "cycle_preprocessing", "reach_search", "tour"}
     assert "reach_search" not in bench.cases(1, bench.REACH_MAX_OBJECTS + 1, 2, with_filterpy=False)
     assert "tour" not in bench.cases(1, bench.TOUR_MAX_OBJECTS + 1, 2, with_filterpy=False)
-    assert "milp_pair_rows" not in bench.cases(1, bench.PAIR_ROWS_MAX_OBJECTS + 1, 2, with_filterpy=False)
     for impls in groups.values():
         for fn in impls.values():
             fn()

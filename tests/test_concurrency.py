@@ -127,7 +127,7 @@ def test_solver_threads_are_reused_and_work_in_forked_children():
 def test_default_workers_are_the_cores_the_process_may_run_on(monkeypatch):
     import os
 
-    from camcoord_rs.solve import usable_cores
+    from camcoord_rs.starts import usable_cores
 
     # under `taskset -c 0` a machine of many cores gives this process one: the NumPy searches and
     # plan_batch count it as the Rust searches do, not os.cpu_count's machine-wide number

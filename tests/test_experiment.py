@@ -4,7 +4,6 @@ import csv
 import json
 import math
 import tomllib
-from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -93,7 +92,7 @@ def test_csv_matches_json(run_dir):
 
 def test_resolved_scenario_is_what_ran(run_dir):
     s = load_scenario(run_dir / "scenario.toml")
-    assert s == Scenario(objects=(2, 4), steps=32, time_limit=1.0, mip_rel_gap=0.01)
+    assert s == Scenario(run={"objects": (2, 4), "steps": 32}, solver={"time_limit": 1.0, "mip_rel_gap": 0.01})
     assert tomllib.loads((run_dir / "scenario.toml").read_text())["solver"]["mip_rel_gap"] == 0.01
 
 
@@ -132,7 +131,7 @@ def test_glpk_solver_runs_the_same_loop(tmp_path):
                  "--out", str(tmp_path), "--quiet", "--no-figures"]) == 0
     doc = json.loads((tmp_path / "metrics.json").read_text())
     assert len(doc["max_lambda_max"]) == 16
-    assert load_scenario(tmp_path / "scenario.toml").solver == "glpk"
+    assert load_scenario(tmp_path / "scenario.toml").solver.name == "glpk"
 
 
 def test_report_states_measured_numbers_for_every_run(run_dir, tmp_path):
@@ -158,16 +157,15 @@ def test_report_says_how_many_look_searches_each_cycle_ran():
     default that applied to its kind of cycle (a run's scenario.toml keeps 0 for "the default")."""
     from camcoord_rs.horizon import REALTIME_LOOK_SEARCHES
     from camcoord_rs.report import look_searches_text
-    from camcoord_rs.solve import WORK_SEARCHES
+    from camcoord_rs.starts import WORK_SEARCHES
 
     def sc(reach=True, realtime=True, **solver):
-        return {"planner": {"reach": reach, "realtime": realtime}, "solver": solver}
+        return {"planner": {"realtime": realtime}, "solver": {"reach": reach, **solver}}
 
     assert look_searches_text(sc(look_searches=3)) == "3 look searches a cycle (`solver.look_searches`)"
     assert look_searches_text(sc(look_searches=0, work_limit=80)).startswith(f"{WORK_SEARCHES} look searches")
     assert look_searches_text(sc(look_searches=0, work_limit=0)).startswith(f"{REALTIME_LOOK_SEARCHES} look search ")
     assert "per core" in look_searches_text(sc(realtime=False, look_searches=0))
-    assert "not recorded" in look_searches_text(sc())  # a run made before the key existed
     assert look_searches_text(sc(reach=False, look_searches=2)) == "no look search"
 
 
@@ -224,21 +222,21 @@ def test_capacity_study_writes_figure_table_and_json(tmp_path, capsys):
     width = int.from_bytes(capacity_figure(old_rows, tmp_path / "old.png").read_bytes()[16:20], "big")
     assert width == int(7.5 * 120)  # rows from before the visit statistics: the metric panel only
     text = (tmp_path / "capacity.md").read_text()
-    # a study unlike the issue's says so, in the table, the JSON and under the figure's title
+    # a study unlike the standard one says so, in the table, the JSON and under the figure's title
     assert doc["departures"] == ["run.steps=32", "metric from step 10"]
-    assert text.startswith("Not the issue's study: run.steps=32, metric from step 10.")
+    assert text.startswith("Not the standard study: run.steps=32, metric from step 10.")
     assert "| 3 |" in text and "once every 67 steps" in text and "| 3 | 0.67 |" in text
     assert "planned looks that hit" in text and " %" in text.split("| 3 | 0.67 |")[1].splitlines()[0]
 
 
-def test_capacity_study_names_what_it_changes_from_the_issues_study():
+def test_capacity_study_names_what_it_changes_from_the_standard_study():
     from camcoord_rs.capacity import study_departures
     from camcoord_rs.scenario import paper_scenario_path
 
     assert study_departures(None, 1000, 200) == []
     assert study_departures(str(paper_scenario_path()), 1000, 200) == []  # the shipped file named is no departure
-    assert study_departures("/x/my.toml", 1000, 200, ["planner.look_start=false"]) == [
-        "scenario my.toml", "planner.look_start=false"]
+    assert study_departures("/x/my.toml", 1000, 200, ["solver.reach=false"]) == [
+        "scenario my.toml", "solver.reach=false"]
 
 
 def test_capacity_study_runs_the_clairvoyant_bound(tmp_path):
@@ -248,7 +246,7 @@ def test_capacity_study_runs_the_clairvoyant_bound(tmp_path):
     assert [r["mode"] for r in doc["rows"]] == ["improved", "clairvoyant"]
     assert "clairvoyant" in (tmp_path / "capacity.md").read_text()
     with pytest.raises(ValueError, match="modes"):
-        run_capacity(Scenario(steps=20), [2], [0], modes=("oracle",), first=10)
+        run_capacity(Scenario(run={"steps": 20}), [2], [0], modes=("oracle",), first=10)
 
 
 def test_capacity_help_shows_real_defaults_only(capsys):
@@ -271,7 +269,7 @@ def test_capacity_rows_plan_as_their_label_says(monkeypatch):
     got = []
 
     def fake_simulate(scenario, n, seed):
-        got.append((scenario.mode, scenario.clairvoyant, scenario.realtime))
+        got.append((scenario.planner.mode, scenario.planner.clairvoyant, scenario.planner.realtime))
         cycle = types.SimpleNamespace(wall_time=0.1, source="greedy")
         never = np.zeros((20, n), dtype=bool)
         return types.SimpleNamespace(series={"max_lambda_max": [1.0] * 20, "tracked_share": [1.0] * 20}, cycles=[cycle],
@@ -281,7 +279,7 @@ def test_capacity_rows_plan_as_their_label_says(monkeypatch):
                                      objects=n)
 
     monkeypatch.setattr(experiment, "simulate", fake_simulate)
-    rows = run_capacity(Scenario(steps=20, clairvoyant=True), [2], [0], modes=("paper", "improved", "clairvoyant"),
+    rows = run_capacity(Scenario(run={"steps": 20}, planner={"clairvoyant": True}), [2], [0], modes=("paper", "improved", "clairvoyant"),
                         first=10)
     assert [r["mode"] for r in rows] == ["paper", "improved", "clairvoyant"]
     assert got == [("paper", False, True), ("improved", False, True), ("improved", True, True)]
@@ -348,8 +346,8 @@ def test_planned_looks_are_the_looks_at_the_commanded_step():
     from camcoord_rs.experiment import run_visits, simulate
     from camcoord_rs.scenario import load_scenario, paper_scenario_path
 
-    scenario = replace(load_scenario(paper_scenario_path()), mode="improved", clairvoyant=True, steps=90,
-                       realtime=True)
+    scenario = load_scenario(paper_scenario_path()).with_changes(
+        {"planner": {"mode": "improved", "clairvoyant": True, "realtime": True}, "run": {"steps": 90}})
     run = simulate(scenario, 5, 1)
     looks = run_visits(run, scenario)
     assert looks["planned_looks"] >= 10 and looks["planned_hit_rate"] >= 0.95
@@ -364,7 +362,7 @@ def test_improved_realtime_run_exports_the_model_it_solved(tmp_path):
     # at cycle 0 both objects are swept (below): some planned looks are at sweep points, not means
     assert 0 < doc["visits"]["looks_at_mean"]["planned_looks"] < doc["visits"]["planned_looks"]
     s = load_scenario(tmp_path / "scenario.toml")
-    assert s.mode == "improved" and s.realtime
+    assert s.planner.mode == "improved" and s.planner.realtime
     import highspy
 
     h = highspy.Highs()

@@ -1,4 +1,4 @@
-"""The receding-horizon loop (SPEC §7) in closed loop with the paper's world."""
+"""The receding-horizon loop (docs/method.md §7) in closed loop with the paper's world."""
 
 import json
 
@@ -8,7 +8,7 @@ import pytest
 import camcoord_rs as cc
 from camcoord_rs.cli import main
 from camcoord_rs.experiment import simulate
-from camcoord_rs.policy import ImprovedPolicy
+from camcoord_rs.options import ImprovedPolicy
 from camcoord_rs.scenario import Scenario
 from camcoord_rs.sim import METRIC_NAMES, PaperWorld, step_metrics
 from checks import assert_plan_valid
@@ -17,21 +17,22 @@ from scenarios import objects_near, paper_rig, weights_for
 
 @pytest.mark.parametrize("mode,realtime", [("paper", False), ("paper", True), ("improved", True), ("improved", False)])
 def test_every_cycle_plan_is_valid_and_starts_where_the_last_one_left_off(mode, realtime):
-    sc = Scenario(steps=60, time_limit=0.5)
+    sc = Scenario(run={"steps": 60}, solver={"time_limit": 0.5})
+    run = sc.run
     world = PaperWorld(sc, 6, seed=3)
-    bank = cc.KalmanBank(world.states, np.tile(np.eye(9), (6, 1, 1)), sc.dt)
-    ctrl = cc.RecedingHorizon(world.rig, bank, sc.dt, sc.horizon, sc.execute, time_limit=0.5, mode=mode,
+    bank = cc.KalmanBank(world.states, np.tile(np.eye(9), (6, 1, 1)), run.dt)
+    ctrl = cc.RecedingHorizon(world.rig, bank, run.dt, run.horizon, run.execute, time_limit=0.5, mode=mode,
                               realtime=realtime)
     seen_any = 0
     previous = None
-    for t in range(sc.steps):
+    for t in range(run.steps):
         if ctrl.replan_due:
             start = ctrl.state
             plan = ctrl.replan()
-            assert_plan_valid(plan, world.rig, start, ctrl.last_problem[1], sc.dt)  # the cycle's targets
+            assert_plan_valid(plan, world.rig, start, ctrl.last_problem[1], run.dt)  # the cycle's targets
             if previous is not None:
-                np.testing.assert_array_equal(plan.angles[:, 0], previous.angles[:, sc.execute])
-                np.testing.assert_array_equal(plan.rates[:, 0], previous.rates[:, sc.execute])
+                np.testing.assert_array_equal(plan.angles[:, 0], previous.angles[:, run.execute])
+                np.testing.assert_array_equal(plan.rates[:, 0], previous.rates[:, run.execute])
             previous = plan
         command = ctrl.next_command()
         world.step()
@@ -45,28 +46,34 @@ def test_every_cycle_plan_is_valid_and_starts_where_the_last_one_left_off(mode, 
 
 def test_controller_rejects_bad_settings():
     sc = Scenario()
+    dt = sc.run.dt
     world = PaperWorld(sc, 2, seed=0)
-    bank = cc.KalmanBank(world.states, np.tile(np.eye(9), (2, 1, 1)), sc.dt)
+    bank = cc.KalmanBank(world.states, np.tile(np.eye(9), (2, 1, 1)), dt)
     with pytest.raises(ValueError, match="execute"):
-        cc.RecedingHorizon(world.rig, bank, sc.dt, horizon=10, execute=10)
+        cc.RecedingHorizon(world.rig, bank, dt, horizon=10, execute=10)
     with pytest.raises(ValueError, match="dt"):
         cc.RecedingHorizon(world.rig, bank, 0.05)
-    with pytest.raises(ValueError, match="pair_gap"):
-        cc.RecedingHorizon(world.rig, bank, sc.dt, pair_gap=-1)
+    with pytest.raises(ValueError, match="time_limit: must be > 0"):
+        cc.RecedingHorizon(world.rig, bank, dt, time_limit=-1)
+    with pytest.raises(ValueError, match="pair_gap: unknown key"):
+        cc.RecedingHorizon(world.rig, bank, dt, pair_gap=1)
+    with pytest.raises(ValueError, match="policy: expected an ImprovedPolicy"):
+        cc.RecedingHorizon(world.rig, bank, dt, policy={"late_weight": 0.5})
     with pytest.raises(ValueError, match="run.execute"):
-        Scenario(horizon=5, execute=7)
+        Scenario(run={"horizon": 5, "execute": 7})
 
 
 def test_each_mode_executes_its_own_steps_per_cycle_and_real_time_budget():
     """The paper mode executes the paper's e = 15 steps per plan, the improved mode its policy's
     ``execute`` (5 by default); an explicit ``execute`` wins; in real time a cycle's budget is
-    e·Δt. The scenario routes run.execute / planner.execute the same way."""
+    e·Δt. The scenario routes run.execute / improved.execute the same way."""
     sc = Scenario()
+    dt = sc.run.dt
     world = PaperWorld(sc, 3, seed=0)
 
     def controller(**kwargs):
-        bank = cc.KalmanBank(world.states, np.tile(np.eye(9), (3, 1, 1)), sc.dt)
-        return cc.RecedingHorizon(world.rig, bank, sc.dt, realtime=True, **kwargs)
+        bank = cc.KalmanBank(world.states, np.tile(np.eye(9), (3, 1, 1)), dt)
+        return cc.RecedingHorizon(world.rig, bank, dt, realtime=True, **kwargs)
 
     assert ImprovedPolicy().execute == 5
     for kwargs, e in [(dict(), 15), (dict(mode="paper", policy=ImprovedPolicy(execute=3)), 15),
@@ -74,55 +81,55 @@ def test_each_mode_executes_its_own_steps_per_cycle_and_real_time_budget():
                       (dict(mode="improved", execute=10), 10)]:
         ctrl = controller(**kwargs)
         assert ctrl.execute == e
-        assert ctrl.plan_options["time_limit"] == pytest.approx(e * sc.dt)
+        assert ctrl.options.time_limit == pytest.approx(e * dt)
         for _ in range(2 * e + 1):
             ctrl.next_command()
         assert len(ctrl.cycles) == 3  # at steps 0, e and 2e
-    assert Scenario(mode="paper").cycle_execute == 15
-    assert Scenario(mode="improved").cycle_execute == 5
-    assert Scenario(mode="improved", execute=10, policy=ImprovedPolicy(execute=4)).cycle_execute == 4
-    # a short horizon is fine in the paper mode, which never uses planner.execute
-    assert Scenario(mode="paper", horizon=4, execute=2).cycle_execute == 2
-    with pytest.raises(ValueError, match="planner.execute: must be < run.horizon"):
-        Scenario(mode="improved", horizon=4, execute=2)
+    assert Scenario(planner={"mode": "paper"}).cycle_execute == 15
+    assert Scenario(planner={"mode": "improved"}).cycle_execute == 5
+    assert Scenario(planner={"mode": "improved"}, run={"execute": 10}, improved={"execute": 4}).cycle_execute == 4
+    # a short horizon is fine in the paper mode, which never uses improved.execute
+    assert Scenario(planner={"mode": "paper"}, run={"horizon": 4, "execute": 2}).cycle_execute == 2
+    with pytest.raises(ValueError, match="improved.execute: must be < run.horizon"):
+        Scenario(planner={"mode": "improved"}, run={"horizon": 4, "execute": 2})
     with pytest.raises(ValueError, match="execute: must be >= 1"):
         ImprovedPolicy(execute=0)
-    run = simulate(Scenario(mode="improved", steps=12, realtime=True), 3, seed=0)
+    run = simulate(Scenario(planner={"mode": "improved", "realtime": True}, run={"steps": 12}), 3, seed=0)
     assert [c.step for c in run.cycles] == [0, 5, 10]
 
 
 def test_the_look_search_runs_unless_told_not_to(monkeypatch):
-    """planner.reach (RecedingHorizon's reach) decides whether the look search starts the
+    """solver.reach (RecedingHorizon's reach) decides whether the look search starts the
     solves, in either mode."""
-    from camcoord_rs import solve
+    from camcoord_rs import planner
 
     calls = []
-    real = solve.reach_accels
+    real = planner.reach_accels
 
     def counting(*args, **kwargs):
         calls.append(1)
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(solve, "reach_accels", counting)
+    monkeypatch.setattr(planner, "reach_accels", counting)
     for key, mode, runs in ((True, "paper", True), (True, "improved", True), (False, "improved", False),
                             (False, "paper", False)):
         calls.clear()
-        sc = Scenario(steps=16, time_limit=0.3, mode=mode, reach=key)
+        sc = Scenario(run={"steps": 16}, solver={"time_limit": 0.3, "reach": key}, planner={"mode": mode})
         run = simulate(sc, 3, seed=1)
         assert len(run.cycles) == -(-16 // sc.cycle_execute)  # 2 cycles of 15 steps, 4 of 5
         assert bool(calls) == runs, (key, mode)
-    with pytest.raises(Exception, match="planner.reach"):
-        Scenario(reach="on")
+    with pytest.raises(Exception, match="solver.reach: expected true or false"):
+        Scenario(solver={"reach": "on"})
 
 
 def test_warm_started_look_searches_go_on_from_the_previous_plans_looks(monkeypatch):
-    """planner.look_start: every warm-started cycle after the first hands the look search the
-    previous plan's looks at the objects (not at search or sweep points), shifted by the executed
-    steps; off, or without warm starts, the search starts afresh."""
-    from camcoord_rs import horizon, solve
+    """Every warm-started cycle after the first hands the look search the previous plan's looks at
+    the objects (not at search or sweep points), shifted by the executed steps; without warm
+    starts, or without the look search, the search starts afresh."""
+    from camcoord_rs import horizon, planner
 
     starts, plans = [], []
-    real_reach, real_plan = solve.reach_accels, horizon.plan
+    real_reach, real_plan = planner.reach_accels, horizon.plan
 
     def recording_reach(*args, **kwargs):
         starts.append(kwargs.get("start"))
@@ -132,17 +139,18 @@ def test_warm_started_look_searches_go_on_from_the_previous_plans_looks(monkeypa
         plans.append(real_plan(*args, **kwargs))
         return plans[-1]
 
-    monkeypatch.setattr(solve, "reach_accels", recording_reach)
+    monkeypatch.setattr(planner, "reach_accels", recording_reach)
     monkeypatch.setattr(horizon, "plan", recording_plan)
     n = 4
-    for key, realtime, handed in ((True, True, True), (False, True, False), (True, False, False)):
+    for realtime, handed in ((True, True), (False, False)):
         starts.clear()
         plans.clear()
-        sc = Scenario(steps=21, mode="improved", realtime=realtime, work_limit=5, look_start=key, time_limit=0.3)
+        sc = Scenario(run={"steps": 21}, planner={"mode": "improved", "realtime": realtime},
+                      solver={"work_limit": 5, "time_limit": 0.3})
         run = simulate(sc, n, seed=2)
         assert len(starts) == len(run.cycles) == 5 and starts[0] is None
         if not handed:
-            assert all(s is None for s in starts), (key, realtime)
+            assert all(s is None for s in starts), realtime
             continue
         e = sc.cycle_execute
         for before, start in zip(plans, starts[1:]):
@@ -150,47 +158,51 @@ def test_warm_started_look_searches_go_on_from_the_previous_plans_looks(monkeypa
             assert (start[:, :n, :-e] == before.looks[:, :n, e:]).all()
             assert not start[:, n:].any() and not start[:, :, -e:].any()
         assert any(s[:, :n].any() for s in starts[1:]), "the test needs some looks to hand on"
-    with pytest.raises(Exception, match="planner.look_start"):
-        Scenario(look_start="yes")
+    # without the look search nothing is handed on (and plan refuses a start it cannot use)
+    plans.clear()
+    sc = Scenario(run={"steps": 21}, planner={"mode": "improved", "realtime": True},
+                  solver={"work_limit": 5, "reach": False})
+    assert len(simulate(sc, n, seed=2).cycles) == 5
 
 
 def test_look_searches_sets_how_many_searches_each_cycles_look_search_runs(monkeypatch):
     """solver.look_searches: 0 leaves the default (REALTIME_LOOK_SEARCHES in real time; WORK_SEARCHES
     with a work limit; one per core, reach_accels's threads=0, in the paper's 10 s cycles); n > 0 runs
     n searches either way."""
-    from camcoord_rs import solve
+    from camcoord_rs import planner
     from camcoord_rs.horizon import REALTIME_LOOK_SEARCHES
 
     threads = []
-    real_reach = solve.reach_accels
+    real_reach = planner.reach_accels
 
     def recording_reach(*args, **kwargs):
         threads.append(kwargs.get("threads"))
         return real_reach(*args, **kwargs)
 
-    monkeypatch.setattr(solve, "reach_accels", recording_reach)
+    monkeypatch.setattr(planner, "reach_accels", recording_reach)
     assert REALTIME_LOOK_SEARCHES == 1
-    for key, realtime, work, expected in ((0, True, 0, 1), (2, True, 0, 2), (0, True, 3, solve.WORK_SEARCHES),
+    for key, realtime, work, expected in ((0, True, 0, 1), (2, True, 0, 2), (0, True, 3, planner.WORK_SEARCHES),
                                           (3, True, 3, 3), (0, False, 0, 0), (1, False, 0, 1)):
         threads.clear()
-        sc = Scenario(steps=11, mode="improved", realtime=realtime, work_limit=work, look_searches=key, time_limit=0.1)
+        sc = Scenario(run={"steps": 11}, planner={"mode": "improved", "realtime": realtime},
+                      solver={"work_limit": work, "look_searches": key, "time_limit": 0.1})
         run = simulate(sc, 3, seed=1)
         assert threads == [expected] * len(run.cycles), (key, realtime, work)
     with pytest.raises(Exception, match="solver.look_searches"):
-        Scenario(look_searches=-1)
-    with pytest.raises(ValueError, match="reach_searches"):
-        solve.plan(paper_rig(), cc.CameraState.zeros(2), objects_near(paper_rig(), 2, 30), weights_for(2, 30), 0.02,
-                   reach_searches=0)
+        Scenario(solver={"look_searches": -1})
+    with pytest.raises(ValueError, match="look_searches"):
+        cc.plan(paper_rig(), cc.CameraState.zeros(2), objects_near(paper_rig(), 2, 30), weights_for(2, 30), 0.02,
+                look_searches=-1)
 
 
 def test_a_work_limit_makes_real_time_runs_reproducible_without_the_solver(monkeypatch):
     """solver.work_limit: every cycle's look search runs that many rounds in each of
     WORK_SEARCHES searches, no deadline, and no solver runs; so two runs are the same step for
     step (a real-time run without it stops its search by the clock), and every plan is valid."""
-    from camcoord_rs import solve
+    from camcoord_rs import neighbourhood, planner
 
     searches = []
-    real = solve.reach_accels
+    real = planner.reach_accels
 
     def recording(*args, **kwargs):
         searches.append({k: kwargs[k] for k in ("max_seconds", "max_rounds", "threads")})
@@ -199,28 +211,30 @@ def test_a_work_limit_makes_real_time_runs_reproducible_without_the_solver(monke
     def no_solver(*args, **kwargs):
         raise AssertionError("a work-limited cycle ran the solver")
 
-    monkeypatch.setattr(solve, "reach_accels", recording)
-    monkeypatch.setattr(solve, "solve_model", no_solver)
-    sc = Scenario(mode="improved", realtime=True, steps=40, work_limit=12)
+    monkeypatch.setattr(planner, "reach_accels", recording)
+    monkeypatch.setattr(planner, "solve_model", no_solver)
+    monkeypatch.setattr(neighbourhood, "solve_model", no_solver)
+    sc = Scenario(planner={"mode": "improved", "realtime": True}, run={"steps": 40}, solver={"work_limit": 12})
     runs = [simulate(sc, 8, seed=2) for _ in range(2)]
     np.testing.assert_array_equal(runs[0].trajectory["camera_angles"], runs[1].trajectory["camera_angles"])
     assert runs[0].series["max_lambda_max"] == runs[1].series["max_lambda_max"]
     assert {c.status for c in runs[0].cycles} == {"fallback:skipped: work limit"}
-    assert searches and all(s == dict(max_seconds=np.inf, max_rounds=12, threads=solve.WORK_SEARCHES)
+    assert searches and all(s == dict(max_seconds=np.inf, max_rounds=12, threads=planner.WORK_SEARCHES)
                             for s in searches)
     with pytest.raises(ValueError, match="solver.work_limit: must be >= 0"):
-        Scenario(work_limit=-1)
+        Scenario(solver={"work_limit": -1})
 
 
 def test_every_work_limited_cycle_plan_is_valid():
-    sc = Scenario(steps=30)
+    sc = Scenario(run={"steps": 30})
+    dt = sc.run.dt
     world = PaperWorld(sc, 5, seed=4)
-    bank = cc.KalmanBank(world.states, np.tile(np.eye(9), (5, 1, 1)), sc.dt)
-    ctrl = cc.RecedingHorizon(world.rig, bank, sc.dt, mode="improved", realtime=True, work_limit=5)
-    for _ in range(sc.steps):
+    bank = cc.KalmanBank(world.states, np.tile(np.eye(9), (5, 1, 1)), dt)
+    ctrl = cc.RecedingHorizon(world.rig, bank, dt, mode="improved", realtime=True, work_limit=5)
+    for _ in range(sc.run.steps):
         if ctrl.replan_due:
             start = ctrl.state
-            assert_plan_valid(ctrl.replan(), world.rig, start, ctrl.last_problem[1], sc.dt)
+            assert_plan_valid(ctrl.replan(), world.rig, start, ctrl.last_problem[1], dt)
         command = ctrl.next_command()
         world.step()
         ctrl.predict()
@@ -228,7 +242,7 @@ def test_every_work_limited_cycle_plan_is_valid():
         ctrl.update(seen, z)
     assert len(ctrl.cycles) == 6
     with pytest.raises(ValueError, match="work_limit: must be >= 0"):
-        cc.RecedingHorizon(world.rig, bank, sc.dt, work_limit=-2)
+        cc.RecedingHorizon(world.rig, bank, dt, work_limit=-2)
 
 
 def test_metrics_match_hand_computed_values():
@@ -264,12 +278,12 @@ def test_world_follows_the_paper_spawn_model_and_respawns_at_the_ground():
         assert np.all(world.states[respawned, 3] == 0) and np.all(world.states[respawned, 4] >= 30)
         landings += respawned.sum()
     # ballistic flights last 2 v_y / g ≈ 6–12 time units (300–600 steps); the random
-    # acceleration walk of SPEC §6 (variance 0.1 per step) stretches some of them a lot
+    # acceleration walk of docs/method.md §6 (variance 0.1 per step) stretches some of them a lot
     assert landings > 200
 
 
 def test_run_is_reproducible_and_reports_every_step():
-    sc = Scenario(steps=31, time_limit=1.0)
+    sc = Scenario(run={"steps": 31}, solver={"time_limit": 1.0})
     a = simulate(sc, 3, seed=5).series
     b = simulate(sc, 3, seed=5).series
     assert a["max_lambda_max"] == b["max_lambda_max"]
@@ -308,24 +322,26 @@ def test_cli_reports_bad_options_as_errors(tmp_path):
 
 
 def test_model_options_reach_every_cycle_and_its_export():
-    """pair rows and the diminishing reward (improved mode) reach the cycle's model, and the
-    exported problem rebuilds the same model."""
-    sc = Scenario(steps=20, time_limit=0.5)
+    """The model options (the paper's model as written, the improved mode's margins) reach the
+    cycle's model, and the exported problem rebuilds the same model."""
+    sc = Scenario(run={"steps": 20}, solver={"time_limit": 0.5})
+    dt = sc.run.dt
     world = PaperWorld(sc, 4, seed=1)
-    bank = cc.KalmanBank(world.states, np.tile(np.eye(9), (4, 1, 1)), sc.dt)
-    ctrl = cc.RecedingHorizon(world.rig, bank, sc.dt, sc.horizon, sc.execute, time_limit=0.5, mode="improved",
-                              policy=ImprovedPolicy(max_looks=2, look_decay=0.5), pair_gap=1)
+    bank = cc.KalmanBank(world.states, np.tile(np.eye(9), (4, 1, 1)), dt)
+    ctrl = cc.RecedingHorizon(world.rig, bank, dt, sc.run.horizon, sc.run.execute, time_limit=0.5, mode="improved",
+                              tighten=False)
     plan = ctrl.replan()
     state, pos, weights, options = ctrl.last_problem
-    assert options["pair_gap"] == 1 and options["max_looks"] == 2 and options["look_decay"] == 0.5
-    model = cc.build_milp(world.rig, state, pos, weights, sc.dt, **options)
-    assert model.num_row > model.layout.num_row and model.num_col > model.layout.num_col
-    assert_plan_valid(plan, world.rig, state, pos, sc.dt)
+    assert options["tighten"] is False and options["look_margin"].shape == (2,) + weights.shape + (2,)
+    model = cc.build_milp(world.rig, state, pos, weights, dt, **options)
+    tight = cc.build_milp(world.rig, state, pos, weights, dt, **{**options, "tighten": True})
+    assert (model.col_upper[model.layout.b_all] > 0).sum() > (tight.col_upper[tight.layout.b_all] > 0).sum()
+    assert_plan_valid(plan, world.rig, state, pos, dt)
 
 
 def test_future_positions_are_what_the_closed_loop_then_produces_respawns_included():
     # slow launches under strong gravity: objects land (and respawn) inside the 40 steps
-    sc = Scenario(spawn_vy_min=1.0, spawn_vy_max=3.0, gravity=9.8)
+    sc = Scenario(objects={"spawn_vy_min": 1.0, "spawn_vy_max": 3.0, "gravity": 9.8})
     world = PaperWorld(sc, 7, seed=4)
     future = world.future_positions(40)
     np.testing.assert_array_equal(future[:, 0], world.positions)  # the world itself did not move
@@ -340,24 +356,29 @@ def test_future_positions_are_what_the_closed_loop_then_produces_respawns_includ
 
 
 def test_clairvoyant_controller_plans_on_the_truth_without_search_or_sigma_margins():
-    from camcoord_rs.policy import CLAIRVOYANT_MARGIN, clairvoyant_policy
+    from camcoord_rs.policy import CLAIRVOYANT_MARGIN
 
-    sc = Scenario(steps=30)
+    sc = Scenario(run={"steps": 30})
+    dt = sc.run.dt
     world = PaperWorld(sc, 5, seed=2)
     p0 = np.tile(100.0 * np.eye(9), (5, 1, 1))  # very uncertain filters: the normal planner would search
-    bank = cc.KalmanBank(world.states + 5.0, p0, sc.dt)
-    pol = ImprovedPolicy(margin_sigmas=3.0, max_searched=4)
-    ctrl = cc.RecedingHorizon(world.rig, bank, sc.dt, mode="improved", realtime=True, policy=pol,
+    bank = cc.KalmanBank(world.states + 5.0, p0, dt)
+    pol = ImprovedPolicy(margin_sigmas=3.0, max_searched=4, tour_boost=1.0)
+    ctrl = cc.RecedingHorizon(world.rig, bank, dt, mode="improved", realtime=True, policy=pol,
                               truth=world.future_positions)
     ctrl.replan()
-    _, planned_on, _, options = ctrl.last_problem
-    np.testing.assert_array_equal(planned_on, world.future_positions(sc.horizon))
+    _, planned_on, clairvoyant_weights, options = ctrl.last_problem
+    np.testing.assert_array_equal(planned_on, world.future_positions(sc.run.horizon))
     assert ctrl.last_targets.searched.size == 0 and ctrl.last_targets.swept.size == 0
     half = 0.5 * world.rig.fov[:, None, None, :]
     np.testing.assert_allclose(options["look_margin"], CLAIRVOYANT_MARGIN * np.broadcast_to(half, options["look_margin"].shape))
-    assert clairvoyant_policy(pol).late_weight == pol.late_weight  # the weighting is kept
+    # the weighting is kept: the filters' uncertainty at the true positions
+    pos, _, lam = bank.forecast(sc.run.horizon, return_lambda_max=True)
+    from camcoord_rs.policy import object_weights
+
+    np.testing.assert_array_equal(clairvoyant_weights, object_weights(world.rig, planned_on, lam, ctrl.execute, pol))
     # the same controller without the truth searches and widens its margins
-    plain = cc.RecedingHorizon(world.rig, cc.KalmanBank(world.states + 5.0, p0, sc.dt), sc.dt, mode="improved",
+    plain = cc.RecedingHorizon(world.rig, cc.KalmanBank(world.states + 5.0, p0, dt), dt, mode="improved",
                                realtime=True, policy=pol)
     plain.replan()
     assert plain.last_targets.searched.size > 0
@@ -365,11 +386,12 @@ def test_clairvoyant_controller_plans_on_the_truth_without_search_or_sigma_margi
 
 def test_clairvoyant_controller_rejects_a_bad_truth():
     sc = Scenario()
+    dt = sc.run.dt
     world = PaperWorld(sc, 3, seed=0)
-    bank = cc.KalmanBank(world.states, np.tile(np.eye(9), (3, 1, 1)), sc.dt)
+    bank = cc.KalmanBank(world.states, np.tile(np.eye(9), (3, 1, 1)), dt)
     with pytest.raises(ValueError, match="truth: must be callable"):
-        cc.RecedingHorizon(world.rig, bank, sc.dt, truth=np.zeros((3, 30, 3)))
-    ctrl = cc.RecedingHorizon(world.rig, bank, sc.dt, truth=lambda q: np.zeros((3, q - 1, 3)))
+        cc.RecedingHorizon(world.rig, bank, dt, truth=np.zeros((3, 30, 3)))
+    ctrl = cc.RecedingHorizon(world.rig, bank, dt, truth=lambda q: np.zeros((3, q - 1, 3)))
     with pytest.raises(ValueError, match=r"truth\(steps\)"):
         ctrl.replan()
 
@@ -377,9 +399,10 @@ def test_clairvoyant_controller_rejects_a_bad_truth():
 def test_clairvoyant_looks_all_hit():
     # On the true positions with a margin inside the view, every executed planned look sees its object.
     sc = Scenario()
+    dt = sc.run.dt
     world = PaperWorld(sc, 6, seed=5)
-    bank = cc.KalmanBank(world.states, np.tile(np.eye(9), (6, 1, 1)), sc.dt)
-    ctrl = cc.RecedingHorizon(world.rig, bank, sc.dt, mode="improved", time_limit=0.5, truth=world.future_positions)
+    bank = cc.KalmanBank(world.states, np.tile(np.eye(9), (6, 1, 1)), dt)
+    ctrl = cc.RecedingHorizon(world.rig, bank, dt, mode="improved", time_limit=0.5, truth=world.future_positions)
     planned = hits = 0
     assert ctrl.planned_looks().shape == (6,) and not ctrl.planned_looks().any()  # nothing commanded yet
     assert np.isnan(ctrl.forecast_lambda()).all()

@@ -76,21 +76,6 @@ def test_unmasked_filters_are_untouched_by_update():
     assert bank.covs[1, 0, 0] < 0.01
 
 
-@pytest.mark.parametrize("backend", ["rust", "numpy"])
-def test_unobserved_marks_filters_no_measurement_has_corrected_since_they_started(backend):
-    means = np.zeros((3, 9))
-    bank = cc.KalmanBank(means, np.tile(np.eye(9), (3, 1, 1)), 0.02, backend=backend)
-    assert bank.unobserved.tolist() == [True, True, True]
-    bank.predict()
-    bank.update(np.array([False, True, False]), np.zeros((3, 3)))
-    assert bank.unobserved.tolist() == [True, False, True]
-    bank.update(np.array([False, False, False]), np.zeros((3, 3)))
-    assert bank.unobserved.tolist() == [True, False, True]
-    bank.update(np.array([True, True, False]), np.zeros((3, 3)))
-    bank.reset([1], means[:1], np.eye(9)[None])
-    assert bank.unobserved.tolist() == [False, True, True]
-
-
 def test_paper_weights_follow_eq_41():
     pc = np.zeros((2, 4, 3, 3))
     pc[0, -1] = np.diag([1.0, 3.0, 2.0])

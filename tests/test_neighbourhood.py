@@ -1,10 +1,10 @@
-"""Large-neighbourhood search for real-time budgets (solve._solve_neighbourhoods)."""
+"""Large-neighbourhood search for real-time budgets (neighbourhood.solve_neighbourhoods)."""
 
 import numpy as np
 import pytest
 
 import camcoord_rs as cc
-from camcoord_rs import bench, solve
+from camcoord_rs import bench, planner
 from checks import assert_plan_valid
 from scenarios import objects_near, paper_rig, weights_for
 
@@ -38,9 +38,6 @@ def test_restricted_optimum_is_feasible_and_no_better_and_the_trivial_bound_hold
     full = cc.solve_model(model, 30.0, 0.0)
     assert full.status == "optimal"
     assert model.trivial_bound(w) >= full.objective - 1e-6
-    two = cc.build_milp(rig, state, obj, w, DT, max_looks=2)
-    assert two.trivial_bound(w) >= model.trivial_bound(w)
-    assert cc.solve_model(two, 30.0, 0.0).objective <= two.trivial_bound(w) + 1e-6
     sub = model.restricted(np.zeros((2, 30, 2)), 0.3)
     part = cc.solve_model(sub, 30.0, 0.0)
     assert part.status == "optimal"
@@ -58,7 +55,7 @@ def test_restricted_optimum_is_feasible_and_no_better_and_the_trivial_bound_hold
 def test_real_time_plan_searches_neighbourhoods_and_beats_its_start(monkeypatch):
     # Budgets up to SHORT_BUDGET count as real time; the largest one leaves the searches the most
     # room, so a loaded machine (CI) does not decide what the assertions see.
-    budget = solve.SHORT_BUDGET
+    budget = planner.SHORT_BUDGET
     i = bench.make_inputs(2, 20, 30, seed=5)
     # from the greedy start alone (the look search's plan is rarely beaten in real time)
     greedy_only = cc.plan(i.rig, i.state, i.positions, i.weights, DT, time_limit=budget, neighbourhood=False,
@@ -77,14 +74,14 @@ def test_real_time_plan_searches_neighbourhoods_and_beats_its_start(monkeypatch)
     # and the search took the whole budget, and the neighbourhood search was skipped before the spy
     # could extend it (with 0.3 s and with 1 s).
     starts = []
-    search = solve._solve_neighbourhoods
+    search = planner.solve_neighbourhoods
 
     def with_time(prep, deadline, *args):
         starts.append((prep.incumbent.source, prep.incumbent.value))
         return search(prep, deadline + 1.0, *args)
 
-    monkeypatch.setattr(solve, "_solve_neighbourhoods", with_time)
-    monkeypatch.setattr(solve, "REACH_TIME_SHARE", 0.3)
+    monkeypatch.setattr(planner, "solve_neighbourhoods", with_time)
+    monkeypatch.setattr(planner, "REACH_TIME_SHARE", 0.3)
     with_reach = cc.plan(i.rig, i.state, i.positions, i.weights, DT, time_limit=budget)
     assert [source for source, _ in starts] == ["warm_start:reach"]
     assert with_reach.status == "neighbourhood"
@@ -94,7 +91,7 @@ def test_real_time_plan_searches_neighbourhoods_and_beats_its_start(monkeypatch)
     monkeypatch.undo()
     # the whole model for a long budget is still the default
     assert cc.plan(i.rig, i.state, i.positions, i.weights, DT, time_limit=1.5,
-                   solver_options={"mip_max_nodes": 1}).status != "neighbourhood"
+                   highs={"mip_max_nodes": 1}).status != "neighbourhood"
 
 
 def test_neighbourhood_needs_a_start_and_falls_back_to_the_whole_model():

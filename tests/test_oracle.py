@@ -1,4 +1,4 @@
-"""The model's optimum against an independently written, plainly looped formulation of SPEC §5.
+"""The model's optimum against an independently written, plainly looped formulation of docs/method.md §5.
 
 The oracle builds the MILP (28) with its own variable numbering, one global big-M and its own
 azimuth unwrapping, straight from the equations, and solves it with scipy's ``milp``.

@@ -88,19 +88,17 @@ def test_unwrap_agrees(m, n, p):
     close(cc.unwrap_azimuth(ang, t0, backend="rust"), cc.unwrap_azimuth(ang, t0, backend="numpy"))
 
 
-@pytest.mark.parametrize("tighten,pair_gap", [(True, None), (False, None), (True, 2), (False, 0)])
+@pytest.mark.parametrize("tighten", [True, False])
 @pytest.mark.parametrize("m,n,p", SHAPES)
-def test_milp_agrees(m, n, p, tighten, pair_gap):
+def test_milp_agrees(m, n, p, tighten):
     rig = paper_rig(m, seed=m)
     obj = objects_near(rig, n, p, seed=n + p)
     w = weights_for(n, p, seed=p)
     state = random_state(rig, seed=m + n)
-    r = cc.build_milp(rig, state, obj, w, 0.02, backend="rust", tighten=tighten, pair_gap=pair_gap)
-    q = cc.build_milp(rig, state, obj, w, 0.02, backend="numpy", tighten=tighten, pair_gap=pair_gap)
-    assert (r.num_col, r.num_row) == (q.num_col, q.num_row)
+    r = cc.build_milp(rig, state, obj, w, 0.02, backend="rust", tighten=tighten)
+    q = cc.build_milp(rig, state, obj, w, 0.02, backend="numpy", tighten=tighten)
+    assert (r.num_col, r.num_row) == (q.num_col, q.num_row) == (r.layout.num_col, r.layout.num_row)
     assert r.layout == q.layout
-    if pair_gap is not None and (m, n, p) == (2, 5, 30):
-        assert r.num_row > r.layout.num_row  # pair rows were compared, not just an empty block
     # the structure is identical bit for bit
     for name in ("a_start", "a_index", "integrality"):
         assert getattr(r, name).dtype == np.int32
@@ -206,7 +204,7 @@ def test_reachable_angles_agree(m, p):
 
 
 @pytest.mark.parametrize("m,n,p", [(1, 1, 2), (2, 5, 30), (3, 4, 7)])
-def test_milp_with_look_margins_and_several_looks_agrees(m, n, p):
+def test_milp_with_look_margins_agrees(m, n, p):
     rig = paper_rig(m, seed=m)
     obj = objects_near(rig, n, p, seed=n + p)
     w = weights_for(n, p, seed=p)
@@ -214,12 +212,12 @@ def test_milp_with_look_margins_and_several_looks_agrees(m, n, p):
     rng = np.random.default_rng(1)
     # the same margin on both axes, and one per axis; some beyond the half view
     for lm in (rng.uniform(0, 0.2, (m, n, p)), rng.uniform(0, 0.2, (m, n, p, 2))):
-        r = cc.build_milp(rig, state, obj, w, 0.02, backend="rust", look_margin=lm, max_looks=3)
-        q = cc.build_milp(rig, state, obj, w, 0.02, backend="numpy", look_margin=lm, max_looks=3)
+        r = cc.build_milp(rig, state, obj, w, 0.02, backend="rust", look_margin=lm)
+        q = cc.build_milp(rig, state, obj, w, 0.02, backend="numpy", look_margin=lm)
         np.testing.assert_array_equal(r.a_index, q.a_index)
         for name in ("a_value", "col_lower", "col_upper", "row_lower", "row_upper", "col_cost"):
             close(getattr(r, name), getattr(q, name))
-        assert np.all(r.row_upper[r.layout.once_row(np.arange(n))] == 3)
+        assert np.all(r.row_upper[r.layout.once_row(np.arange(n))] == 1)  # (40): once per cycle
     # a (m, n, p) margin is the (m, n, p, 2) one with equal axes
     same = cc.build_milp(rig, state, obj, w, 0.02, look_margin=np.repeat(lm[..., :1], 2, axis=-1))
     once = cc.build_milp(rig, state, obj, w, 0.02, look_margin=lm[..., 0])
@@ -229,7 +227,7 @@ def test_milp_with_look_margins_and_several_looks_agrees(m, n, p):
 
 @pytest.mark.parametrize("m,n,p,restarts", [(1, 1, 2, 0), (2, 6, 30, 3), (3, 4, 9, 2), (2, 0, 5, 1)])
 def test_greedy_plan_agrees(m, n, p, restarts):
-    from camcoord_rs.solve import greedy_accels
+    from camcoord_rs.starts import greedy_accels
 
     rig = paper_rig(m, seed=m)
     obj = objects_near(rig, n, p, seed=n + p)
@@ -238,11 +236,11 @@ def test_greedy_plan_agrees(m, n, p, restarts):
     model = cc.build_milp(rig, state, obj, w, 0.02)
     lm = np.full((m, n, p), 0.01)
     for look_margin in (None, lm):
-        a = greedy_accels(model, rig, state, w, 0.02, 1e-6, look_margin, 2, "rust", restarts=restarts, seed=7)
-        b = greedy_accels(model, rig, state, w, 0.02, 1e-6, look_margin, 2, "numpy", restarts=restarts, seed=7)
+        a = greedy_accels(model, rig, state, w, 0.02, 1e-6, look_margin, "rust", restarts=restarts, seed=7)
+        b = greedy_accels(model, rig, state, w, 0.02, 1e-6, look_margin, "numpy", restarts=restarts, seed=7)
         close(a, b)
         # no time for restarts leaves the deterministic pass
         for backend in ("rust", "numpy"):
-            quick = greedy_accels(model, rig, state, w, 0.02, 1e-6, look_margin, 2, backend, restarts=restarts, seed=7,
+            quick = greedy_accels(model, rig, state, w, 0.02, 1e-6, look_margin, backend, restarts=restarts, seed=7,
                                   max_seconds=0.0)
-            close(quick, greedy_accels(model, rig, state, w, 0.02, 1e-6, look_margin, 2, backend, restarts=0))
+            close(quick, greedy_accels(model, rig, state, w, 0.02, 1e-6, look_margin, backend, restarts=0))

@@ -8,7 +8,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import camcoord_rs as cc
-import camcoord_rs.solve as solve_mod
+import camcoord_rs.neighbourhood as neighbourhood
+import camcoord_rs.planner as planner
 from checks import assert_plan_valid, kinematically_feasible, paper_value
 from scenarios import objects_near, paper_rig, weights_for
 
@@ -71,9 +72,9 @@ def test_fallback_when_solver_fails_is_the_braking_plan(monkeypatch):
     state = cc.CameraState(np.zeros((2, 2)), np.array([[9.0, -9.0], [5.0, 0.0]]), np.array([[50.0, 0.0], [0, -100]]))
 
     def broken(*args, **kwargs):
-        return solve_mod.SolverResult("error: simulated crash", None, np.nan, np.nan, np.inf, 0.0)
+        return planner.SolverResult("error: simulated crash", None, np.nan, np.nan, np.inf, 0.0)
 
-    monkeypatch.setattr(solve_mod, "solve_model", broken)
+    monkeypatch.setattr(planner, "solve_model", broken)
     greedy = cc.plan(rig, state, obj, w, DT)  # a start (greedy or look search) is the better fallback
     assert greedy.status.startswith("fallback:error")
     assert greedy.source in ("warm_start:greedy", "warm_start:reach", "fallback")
@@ -163,19 +164,20 @@ def test_the_solver_is_loaded_with_the_package_not_inside_the_first_budget():
 def test_time_limit_bounds_the_whole_call(monkeypatch):
     """The solver gets the budget minus what preprocessing used (and a reserve to finish)."""
     seen = {}
-    real = solve_mod.solve_model
+    real = planner.solve_model
 
     def spy(model, time_limit, *args, **kwargs):
         seen["limit"] = time_limit
         return real(model, time_limit, *args, **kwargs)
 
-    monkeypatch.setattr(solve_mod, "solve_model", spy)
+    monkeypatch.setattr(planner, "solve_model", spy)
+    monkeypatch.setattr(neighbourhood, "solve_model", spy)  # a 0.3 s budget searches neighbourhoods
     rig = paper_rig(2)
     # reach=False: the look search's 85 % of the budget, overrun on a loaded machine, once left the
     # solver no time at all (not called, nothing to check); the greedy's share is cut short by the clock
     cc.plan(rig, cc.CameraState.zeros(2), objects_near(rig, 10, 30), weights_for(10, 30), DT, time_limit=0.3,
             reach=False)
-    assert 0 < seen["limit"] <= 0.3 - solve_mod.FINISH_RESERVE
+    assert 0 < seen["limit"] <= 0.3 - planner.FINISH_RESERVE
 
 
 def test_a_start_the_solver_does_not_beat_is_returned_with_its_own_trajectory():
@@ -240,7 +242,7 @@ def test_planned_looks_keep_their_margin_inside_the_view():
     obj, w = objects_near(rig, 6, 30, seed=4), weights_for(6, 30, seed=4)
     state = cc.CameraState.zeros(2)
     lm = np.full((2, 6, 30), 0.05)
-    plan = cc.plan(rig, state, obj, w, DT, time_limit=10, look_margin=lm, max_looks=2)
+    plan = cc.plan(rig, state, obj, w, DT, time_limit=10, look_margin=lm)
     assert plan.looks.any()
     angles = cc.local_angles(rig, obj, theta0=state.angles[:, 1])
     for i, j, k in zip(*np.nonzero(plan.looks)):
@@ -252,7 +254,7 @@ def test_planned_looks_keep_their_margin_inside_the_view():
 @settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(instances())
 def test_greedy_plan_is_kinematically_valid(instance):
-    from camcoord_rs.solve import greedy_accels
+    from camcoord_rs.starts import greedy_accels
 
     rig, state, objects, weights = instance
     if objects.shape[0] == 0 or not kinematically_feasible(rig, state, objects.shape[1], DT):
@@ -284,7 +286,9 @@ def test_a_camera_wound_up_near_its_azimuth_bound_still_plans_looks():
     and the cameras froze for good."""
     from camcoord_rs import bench
     from camcoord_rs.geometry import in_view_of_angles
-    from camcoord_rs.solve import greedy_accels, integrate, plan_value
+    from camcoord_rs.candidates import plan_value
+    from camcoord_rs.kinematics import integrate
+    from camcoord_rs.starts import greedy_accels
 
     i = bench.make_inputs(2, 20, 30, seed=0)
     wound = cc.CameraState(np.array([[0.3, 11.2], [0.5, -11.7]]), np.zeros((2, 2)), np.zeros((2, 2)))
@@ -479,7 +483,7 @@ def test_a_dropped_solve_still_returns_the_solutions_it_found(monkeypatch):
 @settings(max_examples=60, deadline=None)
 @given(st.integers(1, 4), st.integers(1, 40), st.integers(0, 10_000))
 def test_integrate_is_the_step_by_step_recursion_to_the_bit(m, p, seed):
-    # integrate's running sums must add exactly what SPEC §2's recursion adds, in its order: the
+    # integrate's running sums must add exactly what docs/method.md §2's recursion adds, in its order: the
     # closed-loop rows reproduce to the digit only if every trajectory does
     rng = np.random.default_rng(seed)
     state = cc.CameraState(rng.uniform(-3, 3, (m, 2)), rng.uniform(-10, 10, (m, 2)), rng.uniform(-100, 100, (m, 2)))

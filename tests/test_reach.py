@@ -12,7 +12,8 @@ from camcoord_rs import _core
 from camcoord_rs._numpy import reach as np_reach
 from camcoord_rs._numpy.reach import NO_ROUND_LIMIT
 from camcoord_rs.milp import look_half_views
-from camcoord_rs.solve import _candidate, _plan_valuer, _value_of_seen, reach_accels
+from camcoord_rs.candidates import candidate, plan_valuer, value_of_seen
+from camcoord_rs.starts import reach_accels
 from checks import assert_plan_valid, axis_window_lp, kinematically_feasible
 from scenarios import objects_near, paper_rig, weights_for
 from test_parity import close, random_state
@@ -62,22 +63,22 @@ def test_windows_are_the_lp_range_of_each_step(seed):
         assert acc[0] == init[2]
 
 
-def _search_inputs(m, n, p, seed, max_looks=1, look_decay=1.0):
+def _search_inputs(m, n, p, seed):
     rig = paper_rig(m, seed=m)
     obj = objects_near(rig, n, p, seed=seed)
     w = weights_for(n, p, seed=seed)
     state = random_state(rig, seed) if seed % 2 else cc.CameraState.zeros(m)
-    model = cc.build_milp(rig, state, obj, w, DT, max_looks=max_looks, look_decay=look_decay)
+    model = cc.build_milp(rig, state, obj, w, DT)
     return rig, state, obj, w, model
 
 
 def _looks_value(model, rig, weights, accels, state, fov_margin):
     """What a trajectory's own looks inside the shrunk views earn (the model's objective)."""
-    cand = _candidate(rig, state, accels, DT, model, _plan_valuer(weights, model), "reach")
+    cand = candidate(rig, state, accels, DT, model, plan_valuer(weights), "reach")
     assert cand is not None, "the search's trajectory breaks the kinematics"
     x = model.solution_from_trajectory(cand.angles, cand.rates, cand.accels, weights, rig.fov, fov_margin)
     looks = x[model.layout.b_all].reshape(model.layout.m, model.layout.n, model.layout.p) > 0.5
-    return cand, _value_of_seen(looks.any(axis=0), weights, model.look_costs)
+    return cand, value_of_seen(looks.any(axis=0), weights)
 
 
 @pytest.mark.parametrize("seed", range(5))
@@ -91,7 +92,7 @@ def test_search_plans_are_valid_make_their_looks_and_reach_the_optimum(seed):
     lay = model.layout
     half = look_half_views(rig.fov, DEFAULT_FOV_MARGIN, None, lay.m, lay.n, lay.p)
     allowed = model.col_upper[lay.b_all] > 0
-    accels, value, rounds = _core.reach_plan(model.angles, allowed, half, w, model.look_costs, rig.bounds,
+    accels, value, rounds = _core.reach_plan(model.angles, allowed, half, w, rig.bounds,
                                              state.stacked(), DT, 3, math.inf, 300, NO_ROUND_LIMIT, 50, 1, 0.0)
     assert rounds >= 300
     cand, made = _looks_value(model, rig, w, accels, state, DEFAULT_FOV_MARGIN)
@@ -133,7 +134,7 @@ def test_the_returned_trajectory_centres_its_looks_as_far_as_they_allow():
         lay = model.layout
         half = look_half_views(rig.fov, DEFAULT_FOV_MARGIN, None, lay.m, lay.n, lay.p)
         allowed = model.col_upper[lay.b_all] > 0
-        ls = np_reach.LookSet(model.angles, allowed, half, w, model.look_costs, rig.bounds, state.stacked(), DT)
+        ls = np_reach.LookSet(model.angles, allowed, half, w, rig.bounds, state.stacked(), DT)
         ls.recreate(None, 0.0)  # the deterministic greedy insertion: a dense set
         for i in range(lay.m):
             for axis in range(2):
@@ -165,7 +166,7 @@ def test_a_camera_at_its_limits_still_gets_a_valid_plan():
     for backend in ("rust", "numpy"):
         accels = reach_accels(model, rig, state, w, DT, 1e-6, max_seconds=math.inf, max_stale=5, backend=backend)
         assert accels is not None
-        cand = _candidate(rig, state, accels, DT, model, _plan_valuer(w, model), "reach")
+        cand = candidate(rig, state, accels, DT, model, plan_valuer(w), "reach")
         assert cand is not None
         assert cand.angles[0, :, 0].max() <= lim[0, 0, 1] + 1e-9 and cand.angles[0, :, 1].min() >= lim[0, 1, 0] - 1e-9
 
@@ -185,13 +186,12 @@ SHAPES = [(1, 1, 2), (2, 5, 17), (3, 4, 7), (1, 0, 5), (4, 3, 2), (2, 1, 1), (2,
 
 
 @pytest.mark.parametrize("m,n,p", SHAPES)
-@pytest.mark.parametrize("looks", [(1, 1.0), (2, 0.5)])
 @pytest.mark.parametrize("limit", [dict(max_stale=12), dict(max_stale=10**9, max_rounds=7, threshold=0.2)])
-def test_search_agrees_with_its_numpy_twin(m, n, p, looks, limit):
+def test_search_agrees_with_its_numpy_twin(m, n, p, limit):
     """With a limit on rounds (in a row without improvement, or in all, where the accepting
     threshold falls over the rounds) instead of a deadline the two backends make the same
     decisions: the same plan, bit for bit (parity checked to 1e-12)."""
-    rig, state, obj, w, model = _search_inputs(m, n, p, m + n + p, *looks)
+    rig, state, obj, w, model = _search_inputs(m, n, p, m + n + p)
     lm = np.full((m, n, p), 0.005)
     for margin in (None, lm):
         plans = [reach_accels(model, rig, state, w, DT, 1e-6, margin, seed=5, max_seconds=math.inf, **limit,
@@ -223,7 +223,7 @@ def test_a_search_started_from_a_better_plan_keeps_it(seed):
     run = dict(seed=1, max_seconds=math.inf, max_stale=10**9, restart_after=20)
     long = reach_accels(model, rig, state, w, DT, 1e-6, max_rounds=300, threads=2, **run)
     _, long_value = _looks_value(model, rig, w, long, state, 1e-6)
-    cand = _candidate(rig, state, long, DT, model, _plan_valuer(w, model), "reach")
+    cand = candidate(rig, state, long, DT, model, plan_valuer(w), "reach")
     x = model.solution_from_trajectory(cand.angles, cand.rates, cand.accels, w, rig.fov, 1e-6)
     looks = x[lay.b_all].reshape(lay.m, lay.n, lay.p) > 0.5
     # plus looks out of reach: every object at every step by camera 0
@@ -239,7 +239,7 @@ def test_a_search_started_from_a_better_plan_keeps_it(seed):
         assert kept_value >= long_value - 1e-9
         noisy = reach_accels(model, rig, state, w, DT, 1e-6, max_rounds=0, threads=1, backend=backend, start=start,
                              **run)
-        cand = _candidate(rig, state, noisy, DT, model, _plan_valuer(w, model), "reach")
+        cand = candidate(rig, state, noisy, DT, model, plan_valuer(w), "reach")
         assert cand is not None, "a start with impossible looks still gives a valid plan"
 
 
@@ -248,10 +248,8 @@ def test_search_rejects_bad_arguments():
     lay = model.layout
     half = look_half_views(rig.fov, 1e-6, None, lay.m, lay.n, lay.p)
     allowed = model.col_upper[lay.b_all] > 0
-    args = [model.angles, allowed, half, w, model.look_costs, rig.bounds, state.stacked(), DT, 0, 1.0, 10, NO_ROUND_LIMIT, 5, 1,
-            0.0]
-    for at, bad, word in ((4, np.zeros((3, 0)), "costs"), (3, w[:, :2], "weights"), (9, -1.0, "max_seconds"),
-                          (14, 1.5, "threshold"), (7, 0.0, "dt")):
+    args = [model.angles, allowed, half, w, rig.bounds, state.stacked(), DT, 0, 1.0, 10, NO_ROUND_LIMIT, 5, 1, 0.0]
+    for at, bad, word in ((3, w[:, :2], "weights"), (8, -1.0, "max_seconds"), (13, 1.5, "threshold"), (6, 0.0, "dt")):
         wrong = list(args)
         wrong[at] = bad
         with pytest.raises(ValueError, match=word):
@@ -259,7 +257,7 @@ def test_search_rejects_bad_arguments():
     inverted = rig.bounds.copy()
     inverted[0, 2, 0] = inverted[0, 2, 0][::-1]
     wrong = list(args)
-    wrong[5] = inverted
+    wrong[4] = inverted
     with pytest.raises(ValueError, match="bounds"):
         _core.reach_plan(*wrong)
     with pytest.raises(ValueError, match="backend"):
@@ -282,14 +280,14 @@ def test_search_rejects_bad_arguments():
 
 def test_plan_with_a_work_limit_returns_the_same_valid_plan_every_time():
     """plan(work_limit=R): a fixed amount of search, no solver, so the same plan however long it
-    takes; more rounds never earn less than none (the search keeps its best)."""
+    takes; more rounds never earn less than fewer (the search keeps its best)."""
     rig, state, obj, w, _ = _search_inputs(2, 12, 30, 7)
     plans = [cc.plan(rig, state, obj, w, DT, time_limit=1e-3, work_limit=25) for _ in range(2)]
     np.testing.assert_array_equal(plans[0].accels, plans[1].accels)
     assert plans[0].status == "fallback:skipped: work limit" and plans[0].source.startswith("warm_start:")
     assert_plan_valid(plans[0], rig, state, obj, DT)
-    assert plans[0].objective >= cc.plan(rig, state, obj, w, DT, work_limit=0).objective - 1e-9
+    assert plans[0].objective >= cc.plan(rig, state, obj, w, DT, work_limit=1).objective - 1e-9
     with pytest.raises(ValueError, match="neighbourhood: a work limit runs no solver"):
         cc.plan(rig, state, obj, w, DT, work_limit=5, neighbourhood=True)
-    with pytest.raises(ValueError, match="work_limit: must be an integer"):
+    with pytest.raises(ValueError, match="work_limit: expected an integer, got 2.5"):
         cc.plan(rig, state, obj, w, DT, work_limit=2.5)

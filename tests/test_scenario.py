@@ -4,59 +4,83 @@ import math
 
 import pytest
 
+import camcoord_rs as cc
 from camcoord_rs.cli import main
 from camcoord_rs.scenario import (Scenario, ScenarioError, apply_overrides, from_dict, load_scenario,
                                   paper_scenario_path)
 
 
-def test_shipped_paper_scenario_is_spec_8():
+def test_shipped_paper_scenario_is_the_papers_experiment():
     s = load_scenario(paper_scenario_path())
     assert s == Scenario()
-    assert s.objects == (5, 10, 15, 20) and s.steps == 500 and s.dt == 0.02
-    assert (s.horizon, s.execute) == (30, 15)
-    assert s.fov == pytest.approx((math.pi / 12,) * 2)
-    assert s.angle_limit == pytest.approx(5 * math.pi) and s.rate_limit == 10 and s.accel_limit == 100
-    assert s.mount == pytest.approx((-math.pi / 2, 0.0))
-    assert (s.solver, s.time_limit) == ("highs", 10.0)
+    run, cams = s.run, s.cameras
+    assert run.objects == (5, 10, 15, 20) and run.steps == 500 and run.dt == 0.02
+    assert (run.horizon, run.execute) == (30, 15)
+    assert cams.fov == pytest.approx((math.pi / 12,) * 2)
+    assert cams.angle_limit == pytest.approx(5 * math.pi) and cams.rate_limit == 10 and cams.accel_limit == 100
+    assert cams.mount == pytest.approx((-math.pi / 2, 0.0))
+    assert (s.solver.name, s.solver.time_limit) == ("highs", 10.0)
 
 
 def test_resolved_scenario_round_trips(tmp_path):
     s = apply_overrides(Scenario(), ["solver.time_limit=2.5", "run.objects=[3, 4]", "solver.name=glpk",
-                                     "planner.hit_power=0.5", "planner.max_looks=2",
+                                     "improved.late_weight=0.5", "improved.max_searched=3",
                                      "cameras.positions=[[-12, 0.5], [12, 3]]"])
     path = tmp_path / "s.toml"
     path.write_text(s.to_toml())
     assert load_scenario(path) == s
-    assert s.objects == (3, 4) and s.solver == "glpk" and s.time_limit == 2.5
-    assert (s.policy.hit_power, s.policy.max_looks) == (0.5, 2)
-    assert s.camera_positions == ((-12.0, 0.5), (12.0, 3.0))
+    assert s.run.objects == (3, 4) and s.solver.name == "glpk" and s.solver.time_limit == 2.5
+    assert (s.improved.late_weight, s.improved.max_searched) == (0.5, 3)
+    assert s.cameras.positions == ((-12.0, 0.5), (12.0, 3.0))
+    highs = apply_overrides(Scenario(), ["solver.highs.presolve=off", "solver.highs.mip_max_nodes=5"])
+    assert highs.solver.highs == {"presolve": "off", "mip_max_nodes": 5}
+    path.write_text(highs.to_toml())
+    assert load_scenario(path) == highs
 
 
-def test_the_shipped_file_lists_every_key_the_improved_mode_has():
+def test_the_shipped_file_lists_every_key():
     import tomllib
-    from dataclasses import fields
-
-    from camcoord_rs.policy import ImprovedPolicy
 
     data = tomllib.loads(paper_scenario_path().read_text())
-    listed = {f"{section}.{key}" for section, table in data.items() for key in table}
-    assert listed == {f"{section}.{key}" for section, table in Scenario().to_dict().items() for key in table}
-    assert {f"planner.{f.name}" for f in fields(ImprovedPolicy)} <= listed
+
+    def keys(tables, prefix=""):
+        return {k for name, v in tables.items()
+                for k in (keys(v, f"{prefix}{name}.") if isinstance(v, dict) and v else {f"{prefix}{name}"})}
+
+    assert keys(data) == keys(Scenario().to_dict())
+    assert {f"improved.{name}" for name in cc.ImprovedPolicy.model_fields} <= keys(data)
+    assert len(cc.ImprovedPolicy.model_fields) <= 12
+
+
+def test_the_shipped_schema_is_the_scenarios_and_accepts_the_shipped_file():
+    import json
+    import tomllib
+
+    from camcoord_rs.scenario import scenario_schema
+
+    shipped = json.loads((paper_scenario_path().parent / "scenario.schema.json").read_text())
+    assert shipped == json.loads(json.dumps(scenario_schema()))  # regenerate with: camcoord schema
+    assert set(shipped["properties"]) == set(Scenario.model_fields)
+    data = tomllib.loads(paper_scenario_path().read_text())
+    improved = shipped["$defs"]["ImprovedPolicy"]["properties"]
+    assert set(improved) == set(data["improved"])
+    assert improved["late_weight"]["exclusiveMinimum"] == 0 and improved["late_weight"]["maximum"] == 1
+    assert "description" in improved["late_weight"]
 
 
 @pytest.mark.parametrize(
     "text,needle",
     [
         ("[run]\nsteps = 10\nbogus = 1\n", "run.bogus: unknown key"),
-        ("[camera]\ncount = 2\n", "camera.count: unknown key"),
+        ("[camera]\ncount = 2\n", "camera: unknown key"),
         ("[cameras]\nrate_limit = -1.0\n", "cameras.rate_limit: must be > 0"),
         ("[cameras]\nfov = [0.2, 0.0]\n", "cameras.fov"),
         ("[cameras]\npositions = [[1.0, 2.0]]\n", r"cameras.positions: must give one \[x, z\] per camera \(cameras.count = 2\), got 1"),
-        ("[cameras]\npositions = [[1.0, 2.0, 3.0], [0, 0]]\n", r"cameras.positions: every entry must be \[x, z\].*\[1.0, 2.0, 3.0\]"),
-        ("[cameras]\npositions = [[1.0, nan], [0, 0]]\n", "cameras.positions: every entry must be"),
-        ("[cameras]\npositions = [1.0, 2.0]\n", "cameras.positions: every entry must be"),
-        ("[cameras]\npositions = \"origin\"\n", "cameras.positions: expected list"),
-        ("[run]\nsteps = 2.5\n", "run.steps: expected int"),
+        ("[cameras]\npositions = [[1.0, 2.0, 3.0], [0, 0]]\n", r"cameras.positions.0: Tuple should have at most 2 items"),
+        ("[cameras]\npositions = [[1.0, nan], [0, 0]]\n", "cameras.positions: every value must be finite"),
+        ("[cameras]\npositions = [1.0, 2.0]\n", "cameras.positions.0"),
+        ("[cameras]\npositions = \"origin\"\n", "cameras.positions"),
+        ("[run]\nsteps = 2.5\n", "run.steps: expected an integer, got 2.5"),
         ("[run]\nobjects = []\n", "run.objects"),
         ("[run]\nhorizon = 10\nexecute = 10\n", "run.execute: must be < run.horizon"),
         ("[solver]\nname = \"cplex\"\n", "solver.name"),
@@ -64,14 +88,16 @@ def test_the_shipped_file_lists_every_key_the_improved_mode_has():
         ("[objects]\nspawn_vy_min = 50.0\nspawn_vy_max = 40.0\n", "objects.spawn_vy_max"),
         ("run = 3\n", "run: expected a table"),
         ("[run\nsteps = 3\n", "not valid TOML"),
-        ("[planner]\npair_gap = -2\n", "planner.pair_gap"),
-        ("[planner]\nlook_decay = 1.5\n", "planner.look_decay"),
-        ("[planner]\nhit_power = -1.0\n", "planner.hit_power: must be finite and >= 0"),
-        ("[planner]\nmax_looks = 2.0\n", "planner.max_looks: expected int"),
-        ("[planner]\nexecute = 0\n", "planner.execute: must be >= 1"),
-        ("[run]\nhorizon = 10\nexecute = 5\n[planner]\nmode = \"improved\"\nexecute = 10\n",
-         "planner.execute: must be < run.horizon"),
-        ("[planner]\nneighbourhood = \"on\"\n[solver]\nname = \"glpk\"\n", "planner.neighbourhood.*highs"),
+        ("[planner]\nlate_weight = 0.5\n", "planner.late_weight: unknown key \\(known: clairvoyant, mode, realtime\\)"),
+        ("[improved]\nlate_weight = 1.5\n", "improved.late_weight: must be <= 1"),
+        ("[improved]\nsweep_step = -1.0\n", "improved.sweep_step: must be >= 0"),
+        ("[improved]\nmax_searched = 2.0\n", "improved.max_searched: expected an integer"),
+        ("[improved]\nexecute = 0\n", "improved.execute: must be >= 1"),
+        ("[run]\nhorizon = 10\nexecute = 5\n[planner]\nmode = \"improved\"\n[improved]\nexecute = 10\n",
+         "improved.execute: must be < run.horizon"),
+        ("[solver]\nneighbourhood = \"on\"\nname = \"glpk\"\n", "solver.neighbourhood.*highs"),
+        ("[solver]\ntighten = 1\n", "solver.tighten: expected true or false"),
+        ("[planner]\nmode = \"fast\"\n", "planner.mode: must be one of"),
     ],
 )
 def test_malformed_scenarios_are_errors_naming_the_key(tmp_path, text, needle):
@@ -88,8 +114,10 @@ def test_missing_file_and_bad_override_are_errors(tmp_path):
         apply_overrides(Scenario(), ["time_limit"])
     with pytest.raises(ScenarioError, match="cameras.accel_limit"):
         apply_overrides(Scenario(), ["cameras.accel_limit=-5"])
-    with pytest.raises(ScenarioError, match="tracking.meas_var"):
+    with pytest.raises(ScenarioError, match="tracking.meas_var: expected a number"):
         from_dict({"tracking": {"meas_var": "small"}})
+    with pytest.raises(ScenarioError, match="run.steps: must be > 0"):
+        Scenario(run={"steps": 0})
 
 
 def test_cli_reports_scenario_errors_with_the_key(tmp_path, capsys):

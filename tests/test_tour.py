@@ -1,4 +1,4 @@
-"""The tour across cycles (``rust/src/tour.rs``, its Python twin, ``policy.tour_arrivals`` /
+"""The tour across cycles (``rust/src/tour.rs``, its Python twin, ``tour.tour_arrivals`` /
 ``tour_boosted`` and the improved mode's ``tour_boost``)."""
 
 import numpy as np
@@ -7,7 +7,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import camcoord_rs as cc
-from camcoord_rs.policy import ImprovedPolicy, tour_arrivals, tour_boosted
+from camcoord_rs.options import ImprovedPolicy
+from camcoord_rs.tour import TOUR_DUE, TOUR_SLACK, TOUR_STEPS, tour_arrivals, tour_boosted
 from camcoord_rs.scenario import Scenario
 from camcoord_rs.sim import PaperWorld
 from checks import assert_plan_valid
@@ -92,15 +93,16 @@ def test_tour_arrivals_names_its_bad_arguments():
 
 
 def test_the_policy_checks_the_tour_options():
-    for kwargs, name in [({"tour_boost": 0.0}, "tour_boost"), ({"tour_boost": np.inf}, "tour_boost"),
-                         ({"tour_slack": -1.0}, "tour_slack"), ({"tour_steps": 0}, "tour_steps"),
-                         ({"tour_due": 0.0}, "tour_due")]:
+    for kwargs, name in [({"tour_boost": 0.0}, "tour_boost"), ({"tour_boost": np.inf}, "tour_boost")]:
         with pytest.raises(ValueError, match=name):
             ImprovedPolicy(**kwargs)
-    ImprovedPolicy(tour_slack=np.inf)  # every object the tour reaches
-    # the defaults since session 39 (docs/tracking-history.md, "The tour in the package")
-    assert (ImprovedPolicy().tour_boost, ImprovedPolicy().tour_slack, ImprovedPolicy().tour_steps,
-            ImprovedPolicy().tour_due) == (2.0, 10.0, 100, 10.0)
+    # the defaults (docs/tracking.md, "Levers")
+    assert (ImprovedPolicy().tour_boost, TOUR_SLACK, TOUR_STEPS, TOUR_DUE) == (2.0, 10.0, 100, 10.0)
+    rig = cc.CameraRig([[0.0, 100.0, 0.0]], [[-np.pi / 2, 0.0]], (np.pi / 12, np.pi / 12), 5 * np.pi, 10.0, 100.0)
+    pos, lam = np.zeros((1, 10, 3)), np.ones((1, 10))
+    for kwargs, name in [({"slack": -1.0}, "slack"), ({"due_level": 0.0}, "due_level")]:
+        with pytest.raises(ValueError, match=name):
+            tour_boosted(rig, cc.CameraState.zeros(1), pos, lam, np.zeros(0, int), 5, DT, **kwargs)
 
 
 def test_the_tour_boosts_the_objects_due_soon_that_it_reaches_within_the_horizon():
@@ -113,32 +115,32 @@ def test_the_tour_boosts_the_objects_due_soon_that_it_reaches_within_the_horizon
     crossing = np.array([8, 40, 0, 20])  # object 2 is past due already
     lam = np.where(np.arange(steps)[None, :] >= crossing[:, None], 11.0, 5.0)
     searched = np.array([3])
-    boosted = tour_boosted(rig, state, pos, lam, searched, ImprovedPolicy(tour_boost=2.0, tour_slack=10.0), 30, DT)
+    boosted = tour_boosted(rig, state, pos, lam, searched, 30, DT, slack=10.0)
     # 0: due at 8, in view now (within half the half view), 8 steps to spare; 1: due at 40, more than
     # 10 to spare; 2: past due (the search's); 3: searched
     assert boosted.tolist() == [True, False, False, False]
-    every = tour_boosted(rig, state, pos, lam, searched, ImprovedPolicy(tour_boost=2.0, tour_slack=np.inf), 30, DT)
+    every = tour_boosted(rig, state, pos, lam, searched, 30, DT, slack=np.inf)
     assert every.tolist() == [True, True, False, False]
     # a window shorter than the way to object 1 leaves it out
-    short = tour_boosted(rig, state, pos, lam, searched, ImprovedPolicy(tour_boost=2.0, tour_slack=np.inf), 1, DT)
+    short = tour_boosted(rig, state, pos, lam, searched, 1, DT, slack=np.inf)
     assert short.tolist() == [True, False, False, False]
     for bad in (np.array([4]), np.array([-1]), np.array([0.5]), np.array([[0]])):
         with pytest.raises(ValueError, match="searched"):
-            tour_boosted(rig, state, pos, lam, bad, ImprovedPolicy(), 30, DT)
+            tour_boosted(rig, state, pos, lam, bad, 30, DT)
 
 
 def run(policy, steps=30, n=6, seed=4, check=True):
-    sc = Scenario(steps=steps)
+    sc = Scenario(run={"steps": steps})
     world = PaperWorld(sc, n, seed=seed)
-    bank = cc.KalmanBank(world.states, np.tile(np.eye(9), (n, 1, 1)), sc.dt)
-    ctrl = cc.RecedingHorizon(world.rig, bank, sc.dt, mode="improved", realtime=True, work_limit=5, policy=policy)
+    bank = cc.KalmanBank(world.states, np.tile(np.eye(9), (n, 1, 1)), sc.run.dt)
+    ctrl = cc.RecedingHorizon(world.rig, bank, sc.run.dt, mode="improved", realtime=True, work_limit=5, policy=policy)
     weights = []
-    for _ in range(sc.steps):
+    for _ in range(sc.run.steps):
         if ctrl.replan_due:
             start = ctrl.state
             plan = ctrl.replan()
             if check:
-                assert_plan_valid(plan, world.rig, start, ctrl.last_problem[1], sc.dt)
+                assert_plan_valid(plan, world.rig, start, ctrl.last_problem[1], sc.run.dt)
             weights.append((ctrl.last_problem[2], ctrl.last_targets.objects))
         command = ctrl.next_command()
         world.step()
@@ -153,13 +155,13 @@ def test_every_plan_with_the_tour_is_valid_and_only_the_tour_changes_the_weights
 
     picked = []
 
-    def spy(*args, **kwargs):
-        picked.append(tour_boosted(*args, **kwargs))
+    def spy(*args, **kwargs):  # every object the tour reaches within the horizon, whatever its slack
+        picked.append(tour_boosted(*args, **{**kwargs, "slack": np.inf}))
         return picked[-1]
 
     plain = run(ImprovedPolicy(tour_boost=1.0))
     monkeypatch.setattr(horizon, "tour_boosted", spy)
-    toured = run(ImprovedPolicy(tour_boost=3.0, tour_slack=np.inf))
+    toured = run(ImprovedPolicy(tour_boost=3.0))
     assert len(picked) == len(toured) and any(b.any() for b in picked)  # every cycle, and it boosted some
     # the first cycle plans from the same state as without the tour: its weights are the plain
     # ones, times 3 exactly on the targets (means, search and sweep points) of the objects picked

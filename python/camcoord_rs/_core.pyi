@@ -16,7 +16,7 @@ def local_angles(
     ``theta0`` the azimuths are unwrapped against it in the same pass."""
 
 def unwrap_azimuth(angles: F64, theta0: F64) -> F64:
-    """(m, n, p, 2), (m,) -> (m, n, p, 2) with the azimuth unwrapped (SPEC §3)."""
+    """(m, n, p, 2), (m,) -> (m, n, p, 2) with the azimuth unwrapped next to ``theta0``."""
 
 def build_milp(
     camera_positions: F64,
@@ -30,12 +30,9 @@ def build_milp(
     fov_margin: float,
     tighten: bool = False,
     look_margin: F64 | None = None,
-    max_looks: int = 1,
-    pair_gap: int | None = None,
 ) -> dict:
     """(m, p, 3), (m, 2), (m, 2), (m, 3, 2, 2), (m, 3, 2), (n, p, 3), (n, p); ``look_margin``
-    (m, n, p, 2); ``pair_gap``: append rows b + b' <= 1 for looks at most that many steps apart
-    that one camera cannot both make (after the layout's rows) -> dict with
+    (m, n, p, 2) -> dict with
     ``num_col``, ``num_row`` and the HiGHS arrays ``col_cost``, ``col_lower``, ``col_upper``,
     ``integrality`` (int32), ``row_lower``, ``row_upper``, ``a_start``/``a_index`` (int32),
     ``a_value``."""
@@ -64,7 +61,6 @@ def greedy_plan(
     allowed: npt.NDArray[np.bool_],
     half: F64,
     weights: F64,
-    max_looks: int,
     bounds: F64,
     initial: F64,
     dt: float,
@@ -75,17 +71,15 @@ def greedy_plan(
     seed: int,
     max_seconds: float,
 ) -> F64:
-    """(m, n, p, 2), (m, n, p), (m, n, p, 2), (n, p), int, (m, 3, 2, 2), (m, 3, 2), dt, penalty, reverse,
+    """(m, n, p, 2), (m, n, p), (m, n, p, 2), (n, p), (m, 3, 2, 2), (m, 3, 2), dt, penalty, reverse,
     restarts, alpha, seed, max_seconds (wall-time cap on the restarts) -> accelerations (m, p, 2)
     of the best greedy pass."""
-
 
 def reach_plan(
     angles: F64,
     allowed: npt.NDArray[np.bool_],
     half: F64,
     weights: F64,
-    costs: F64,
     bounds: F64,
     initial: F64,
     dt: float,
@@ -98,7 +92,7 @@ def reach_plan(
     threshold: float,
     start: npt.NDArray[np.bool_] | None = None,
 ) -> tuple[F64, float, int] | None:
-    """(m, n, p, 2), (m, n, p), (m, n, p, 2), (n, p), costs (n, r), (m, 3, 2, 2), (m, 3, 2), dt, seed,
+    """(m, n, p, 2), (m, n, p), (m, n, p, 2), (n, p), (m, 3, 2, 2), (m, 3, 2), dt, seed,
     max_seconds, max_stale (rounds without a better look set before stopping), max_rounds (rounds
     per search in all; 2**64 - 1 for none), restart_after,
     threads (0: one per core), threshold (share of the best a kept round may lose), start ((m, n, p)
@@ -106,7 +100,6 @@ def reach_plan(
     something and fit; the other searches start afresh) ->
     (accelerations (m, p, 2), value of the looks, rounds), or None when no trajectory stays inside
     the bounds. The look-set search on reachable sets (``reach.rs``)."""
-
 
 def tour_arrivals(
     angles: F64,
@@ -123,4 +116,4 @@ def tour_arrivals(
     """(m, n, T, 2), due (n,) int64, todo (n,) bool, camera angles and rates now (m, 2), the largest
     rate and acceleration usable either way and the slews' tolerance (m, 2) each (> 0, > 0, >= 0),
     dt, sweeps (or-opt passes) -> (n,) the step at which a tour of the cameras reaches each object,
-    −1 where it does not (``tour.rs``; :func:`camcoord_rs.policy.tour_arrivals`)."""
+    −1 where it does not (``tour.rs``; :func:`camcoord_rs.tour.tour_arrivals`)."""

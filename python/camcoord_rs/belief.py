@@ -2,7 +2,7 @@
 the looks that did not find it.
 
 A Kalman filter learns nothing from a look that misses its object, so the search points of a
-lost object (:func:`~camcoord_rs.policy.search_targets`, ± a few standard deviations along its
+lost object (:func:`~camcoord_rs.targets.search_targets`, ± a few standard deviations along its
 covariance's axes) stay where the cameras have already looked. :class:`LostBeliefs` keeps, for
 every object whose λ_max passes ``start`` while it goes unseen, a cloud of particles drawn from
 its filter's Gaussian and moved with the filter's own motion model (constant acceleration, the
@@ -13,12 +13,11 @@ every sighting and every empty look. The cloud is dropped once the object is see
 filter is then good), its λ_max falls back below ``start``, or its filter is restarted
 (:meth:`KalmanBank.reset <camcoord_rs.tracking.KalmanBank.reset>`, a new object).
 
-The improved mode (``ImprovedPolicy.search_belief = "particles"``, the default) plans the search
-of a lost object on its cloud: the object's predicted mean and six search points are replaced by
+The improved mode plans the search of a lost object on its cloud: the object's predicted mean and six search points are replaced by
 the means of seven weighted clusters of the cloud (k-means), moved over the horizon by the motion
 model, each paying its cluster's share of the object's weight. The filters, and so every
-tracking metric, are unchanged; only where the cameras look for lost objects is. Measured at 20
-objects, 16 seeds: docs/tracking-history.md, "Searching where the cameras have not looked".
+tracking metric, are unchanged; only where the cameras look for lost objects is
+(docs/tracking.md, "Levers").
 
 Everything here is vectorised over objects and particles (NumPy; a few clouds of 1000 particles
 cost well under a millisecond per step).
@@ -33,9 +32,9 @@ from .geometry import in_view
 from .rig import CameraRig
 from .tracking import POSITION
 
-# The λ_max (length²) above which an unseen object gets a cloud. 1, not 3 (session 21): with the
-# 67-step revisit period of 20 objects λ_max passes 1 about 14 steps before 3, so the cloud starts
-# recording the empty looks at the mean that often follow a loss that much sooner.
+# The λ_max (length²) above which an unseen object gets a cloud. With the 67-step revisit period
+# of 20 objects λ_max passes 1 about 14 steps before 3, so a cloud started at 1 records the empty
+# looks at the mean that often follow a loss that much sooner.
 DEFAULT_START = 1.0
 
 

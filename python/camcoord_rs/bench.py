@@ -16,16 +16,14 @@ import numpy as np
 
 from .geometry import local_angles
 from .milp import DEFAULT_FOV_MARGIN, build_milp
-from .policy import ImprovedPolicy, tour_arrivals
 from .rig import CameraRig, CameraState
-from .solve import reach_accels
+from .starts import reach_accels
+from .tour import TOUR_STEPS, tour_arrivals
 from .tracking import KalmanBank, paper_weights
 
-#: (m, n, p) of the issue: the paper's size, a mid size, and far beyond the paper.
+#: (m, n, p): the paper's size, a mid size, and far beyond the paper.
 SIZES = ((2, 20, 30), (4, 100, 30), (8, 500, 60))
 DT = 0.02
-#: Largest object count at which the assembly with pair rows (``pair_gap=1``) is benchmarked.
-PAIR_ROWS_MAX_OBJECTS = 100
 #: Largest object count at which the reachable-set look search is benchmarked (its NumPy twin,
 #: plain Python over polygon vertices, takes ~0.1 s a round at the paper's size) ...
 REACH_MAX_OBJECTS = 20
@@ -35,8 +33,6 @@ REACH_STALE_ROUNDS = 5
 #: Largest object count at which the tour across cycles is benchmarked (its Python twin's or-opt
 #: search grows as n³ slew timings, ~30 ms at the paper's size) ...
 TOUR_MAX_OBJECTS = 20
-#: ... over as many steps as the improved mode's tour.
-TOUR_STEPS = ImprovedPolicy().tour_steps
 
 
 @dataclass
@@ -168,11 +164,6 @@ def cases(m: int, n: int, p: int, with_filterpy: bool = True) -> dict[str, dict[
         "kalman_step": {b: _bank_step(inp, b) for b in ("rust", "numpy")},
         "cycle_preprocessing": {b: _cycle(inp, p, b) for b in ("rust", "numpy")},
     }
-    if n <= PAIR_ROWS_MAX_OBJECTS:  # pair rows grow as n²: the optional rows, at the sizes they suit
-        out["milp_pair_rows"] = {
-            b: (lambda b=b: build_milp(inp.rig, inp.state, inp.positions, inp.weights, DT, backend=b, pair_gap=1))
-            for b in ("rust", "numpy")
-        }
     if n <= REACH_MAX_OBJECTS:
         out["reach_search"] = {
             b: (lambda b=b: reach_accels(model, inp.rig, inp.state, inp.weights, DT, DEFAULT_FOV_MARGIN,
@@ -202,12 +193,11 @@ def median_seconds(fn: Callable[[], object], min_time: float = 0.3, max_rounds: 
     return float(np.median(times))
 
 
-#: (group, slower implementation, faster implementation) ratios reported, and the issue's targets
-#: at (8, 500, 60) where there is one.
+#: (group, slower implementation, faster implementation) ratios reported, and the speed-up each
+#: kernel is expected to reach at (8, 500, 60) where there is one.
 RATIOS = (
     ("local_angles", "numpy", "rust", 3.0),
     ("milp_assembly", "numpy", "rust", 10.0),
-    ("milp_pair_rows", "numpy", "rust", None),
     ("kalman_forecast", "numpy", "rust", 5.0),
     ("kalman_forecast", "filterpy", "rust", 100.0),
     ("kalman_step", "numpy", "rust", None),

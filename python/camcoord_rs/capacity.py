@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import json
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -34,13 +33,13 @@ _ROW_SETTINGS = {**{mode: {"mode": mode, "clairvoyant": False} for mode in MODES
                  "clairvoyant": {"mode": "improved", "clairvoyant": True}}
 CAPACITY_MODES = tuple(_ROW_SETTINGS)
 
-#: The issue's study: 1000 steps, the metric over steps 200–1000 (``camcoord capacity``'s defaults).
+#: The standard study: 1000 steps, the metric over steps 200–1000 (``camcoord capacity``'s defaults).
 STUDY_STEPS = 1000
 STUDY_FIRST = 200
 
 
 def study_departures(scenario_file: str | None, steps: int, first: int, overrides=()) -> list[str]:
-    """What a study's settings change from the issue's study (the shipped paper scenario, 1000
+    """What a study's settings change from the standard study (the shipped paper scenario, 1000
     steps, the metric from step 200, no overrides), one short phrase each; empty for that study.
     Shown on the figure and in the table so that a figure made otherwise is not read as it."""
     shipped = scenario_file is None or Path(scenario_file).resolve() == paper_scenario_path().resolve()
@@ -56,7 +55,7 @@ def _one(args) -> dict:
     from .experiment import run_visits, simulate
 
     scenario, mode, n, seed, first = args
-    sc = replace(scenario, realtime=True, **_ROW_SETTINGS[mode])
+    sc = scenario.with_changes({"planner": {"realtime": True, **_ROW_SETTINGS[mode]}})
     run = simulate(sc, n, seed)
     lam = np.asarray(run.series["max_lambda_max"][first - 1:])
     walls = [c.wall_time for c in run.cycles]
@@ -75,8 +74,8 @@ def run_capacity(scenario: Scenario, counts, seeds, modes=("paper", "improved"),
     bad = [m for m in modes if m not in CAPACITY_MODES]
     if bad:
         raise ValueError(f"modes: must be among {CAPACITY_MODES}, got {bad}")
-    if first > scenario.steps:
-        raise ValueError(f"first: the metric window starts at step {first}, after the last step {scenario.steps}")
+    if first > scenario.run.steps:
+        raise ValueError(f"first: the metric window starts at step {first}, after the last step {scenario.run.steps}")
     tasks = [(scenario, mode, int(n), int(seed), first) for mode in modes for n in counts for seed in seeds]
     rows = []
     if jobs > 1:
@@ -190,7 +189,7 @@ def capacity_figure(rows: list[dict], path: Path, departures=()) -> Path:
     ax.set_ylabel("95th percentile of max λ_max(P)")
     title = "Tracking capacity of two cameras, real-time planning (each cycle within e·Δt)"
     if departures:
-        title += "\nnot the issue's study: " + ", ".join(departures)
+        title += "\nnot the standard study: " + ", ".join(departures)
     ax.set_title(title, fontsize=10 if departures else None)
     return finish(fig, ax, path)
 
@@ -256,6 +255,6 @@ def write_capacity(rows: list[dict], out_dir: Path, departures=()) -> dict:
            "tracked_threshold": TRACKED, "departures": departures}
     (out_dir / "capacity.json").write_text(json.dumps(doc, indent=1))
     capacity_figure(rows, out_dir / "capacity.png", departures)
-    head = f"Not the issue's study: {', '.join(departures)}.\n\n" if departures else ""
+    head = f"Not the standard study: {', '.join(departures)}.\n\n" if departures else ""
     (out_dir / "capacity.md").write_text(head + capacity_table(rows) + "\n\n" + visits_table(rows) + "\n")
     return doc

@@ -8,7 +8,9 @@ import sys
 from pathlib import Path
 
 from .capacity import CAPACITY_MODES, STUDY_FIRST, STUDY_STEPS
-from .scenario import MODES, SOLVERS, ScenarioError, apply_overrides, load_scenario, paper_scenario_path
+from .policy import MODES
+from .scenario import ScenarioError, apply_overrides, load_scenario, paper_scenario_path
+from .solvers import SOLVERS
 
 
 class _DefaultsHelp(argparse.ArgumentDefaultsHelpFormatter):
@@ -48,9 +50,10 @@ def _experiment(args) -> int:
     scenario = _scenario_from_args(args)
     out = Path(args.out)
     if not args.quiet:
-        print(f"scenario: {args.scenario or paper_scenario_path()}  objects={list(scenario.objects)} "
-              f"seeds={list(scenario.seeds)} steps={scenario.steps} solver={scenario.solver} "
-              + (f"work_limit={scenario.work_limit} rounds" if scenario.work_limit else f"time_limit={scenario.time_limit}s")
+        run, solver = scenario.run, scenario.solver
+        print(f"scenario: {args.scenario or paper_scenario_path()}  objects={list(run.objects)} "
+              f"seeds={list(run.seeds)} steps={run.steps} solver={solver.name} "
+              + (f"work_limit={solver.work_limit} rounds" if solver.work_limit else f"time_limit={solver.time_limit}s")
               + f"  ->  {out}", file=sys.stderr)
     doc = run_experiment(scenario, out, backend=args.backend, show_progress=not args.quiet,
                          figures=not args.no_figures, snapshot_step=args.snapshot_step, animate=args.animate,
@@ -114,7 +117,7 @@ def _capacity(args) -> int:
     departures = study_departures(args.scenario, args.steps, args.first, args.set or [])
     write_capacity(rows, Path(args.out), departures)
     if departures:
-        print(f"not the issue's study: {', '.join(departures)}")
+        print(f"not the standard study: {', '.join(departures)}")
     print(capacity_table(rows))
     print()
     print(visits_table(rows))
@@ -135,12 +138,26 @@ def _report(args) -> int:
     return 0
 
 
+def _schema(args) -> int:
+    import json
+
+    from .scenario import scenario_schema
+
+    text = json.dumps(scenario_schema(), indent=2) + "\n"
+    if args.out:
+        Path(args.out).write_text(text)
+        print(f"wrote {args.out}")
+    else:
+        sys.stdout.write(text)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="camcoord", description="Coordinated pan/tilt camera planning.")
     sub = parser.add_subparsers(dest="command", required=True)
     ex = sub.add_parser(
         "experiment",
-        help="run a scenario (default: the paper's, SPEC §8) and write metrics, figures and the resolved scenario",
+        help="run a scenario (default: the paper's, docs/method.md §8) and write metrics, figures and the resolved scenario",
         description="Run a scenario file (default: the shipped scenarios/paper.toml). Every key of the file can be "
                     "overridden with --set section.key=value; the named options below are shorthands.",
     )
@@ -202,6 +219,13 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--out", default="docs/paper-reproduction.md", help="the markdown file to write")
     rp.add_argument("--command-text", help="the commands that made the folders, quoted in the report")
     rp.set_defaults(func=_report)
+
+    sc = sub.add_parser("schema", help="print the JSON Schema of scenario files (for editors that check TOML)",
+                        description="The JSON Schema of scenario files: every table and key, its type, range and "
+                                    "meaning. The shipped scenarios/paper.toml names it in its first line "
+                                    "(#:schema), which editors with TOML support (Taplo, Even Better TOML) follow.")
+    sc.add_argument("--out", help="write it to this file instead of printing it")
+    sc.set_defaults(func=_schema)
 
     pl = sub.add_parser("plot", help="redraw the figures of an experiment folder")
     pl.add_argument("folder", help="a folder written by camcoord experiment")

@@ -1,4 +1,4 @@
-"""The paper's experiment (SPEC §8) run closed-loop — world ↔ receding-horizon controller —
+"""The paper's experiment (docs/method.md §8) run closed-loop — world ↔ receding-horizon controller —
 and the output folder a reader checks: metrics as JSON and CSV, the resolved scenario,
 per-run trajectories and the figures."""
 
@@ -62,7 +62,7 @@ class RunResult:
 def simulate(scenario: Scenario, objects: int, seed: int, backend: str = "rust",
              progress: Callable[[int, dict], None] | None = None,
              export_mps: dict[int, Path] | None = None) -> RunResult:
-    """Simulate ``scenario.steps`` steps with ``objects`` objects.
+    """Simulate ``scenario.run.steps`` steps with ``objects`` objects.
 
     Step t = 1..steps: the world moves, the filters predict (metrics over these a-priori
     estimates), the objects inside some camera's view are measured and their filters updated.
@@ -70,32 +70,29 @@ def simulate(scenario: Scenario, objects: int, seed: int, backend: str = "rust",
     (0-based) to the MPS files their models are written to.
     """
     s = scenario
+    run = s.run
     world = PaperWorld(s, objects, seed)
-    p0 = s.initial_var * np.eye(9)
-    bank = KalmanBank(world.states, np.tile(p0, (objects, 1, 1)), s.dt, s.accel_noise_var, s.meas_var,
-                      backend=backend)
-    ctrl = RecedingHorizon(world.rig, bank, s.dt, s.horizon, s.cycle_execute, time_limit=s.time_limit,
-                           mip_rel_gap=s.mip_rel_gap, threads=s.threads or None, backend=backend, solver=s.solver,
-                           realtime=s.realtime, tighten=s.tighten, mode=s.mode, policy=s.policy,
-                           greedy=s.greedy, neighbourhood=s.neighbourhood_search,
-                           pair_gap=None if s.pair_gap < 0 else s.pair_gap, reach=s.reach,
-                           truth=world.future_positions if s.clairvoyant else None, seed=seed,
-                           work_limit=s.work_limit or None, look_start=s.look_start,
-                           look_searches=s.look_searches or None)
+    p0 = s.tracking.initial_var * np.eye(9)
+    bank = KalmanBank(world.states, np.tile(p0, (objects, 1, 1)), run.dt, s.objects.accel_noise_var,
+                      s.tracking.meas_var, backend=backend)
+    ctrl = RecedingHorizon(world.rig, bank, run.dt, run.horizon, s.cycle_execute, mode=s.planner.mode,
+                           policy=s.improved, options=s.solver, realtime=s.planner.realtime,
+                           truth=world.future_positions if s.planner.clairvoyant else None, seed=seed,
+                           backend=backend)
     series: dict[str, list] = {"step": [], "time": [], **{k: [] for k in METRIC_NAMES}, **{k: [] for k in EXTRA_SERIES}}
     m = world.rig.m
     traj = {
-        "true_pos": np.empty((s.steps, objects, 3)),
-        "est_pos": np.empty((s.steps, objects, 3)),
-        "observed": np.empty((s.steps, objects), dtype=bool),
-        "respawned": np.empty((s.steps, objects), dtype=bool),
-        "planned": np.empty((s.steps, objects), dtype=bool),
-        "planned_at_mean": np.empty((s.steps, objects), dtype=bool),
-        "lambda_max": np.empty((s.steps, objects)),
-        "forecast_lambda": np.empty((s.steps, objects)),
-        "camera_angles": np.empty((s.steps, m, 2)),
+        "true_pos": np.empty((run.steps, objects, 3)),
+        "est_pos": np.empty((run.steps, objects, 3)),
+        "observed": np.empty((run.steps, objects), dtype=bool),
+        "respawned": np.empty((run.steps, objects), dtype=bool),
+        "planned": np.empty((run.steps, objects), dtype=bool),
+        "planned_at_mean": np.empty((run.steps, objects), dtype=bool),
+        "lambda_max": np.empty((run.steps, objects)),
+        "forecast_lambda": np.empty((run.steps, objects)),
+        "camera_angles": np.empty((run.steps, m, 2)),
     }
-    for t in range(1, s.steps + 1):
+    for t in range(1, run.steps + 1):
         planning = ctrl.replan_due
         command = ctrl.next_command()
         traj["planned"][t - 1] = ctrl.planned_looks()
@@ -103,7 +100,7 @@ def simulate(scenario: Scenario, objects: int, seed: int, backend: str = "rust",
         traj["forecast_lambda"][t - 1] = ctrl.forecast_lambda()
         if planning and export_mps and len(ctrl.cycles) - 1 in export_mps:
             state, pos, weights, options = ctrl.last_problem
-            build_milp(world.rig, state, pos, weights, s.dt, **options).write_mps(export_mps[len(ctrl.cycles) - 1])
+            build_milp(world.rig, state, pos, weights, run.dt, **options).write_mps(export_mps[len(ctrl.cycles) - 1])
         respawned = world.step()
         traj["respawned"][t - 1] = respawned
         ctrl.predict()
@@ -121,7 +118,7 @@ def simulate(scenario: Scenario, objects: int, seed: int, backend: str = "rust",
         ctrl.update(seen, z)
         cycle = ctrl.cycles[-1]
         series["step"].append(t)
-        series["time"].append(t * s.dt)
+        series["time"].append(t * run.dt)
         for k, v in metrics.items():
             series[k].append(v)
         series["solve_time"].append(cycle.solve_time)
@@ -133,7 +130,7 @@ def simulate(scenario: Scenario, objects: int, seed: int, backend: str = "rust",
             progress(t, {"solve_time": cycle.solve_time, "gap": cycle.gap, "status": cycle.status,
                          "in_view": int(seen.sum()), **metrics})
     traj.update(camera_positions=world.rig.positions.copy(), mount=world.rig.mount.copy(), fov=world.rig.fov.copy(),
-                dt=np.float64(s.dt))
+                dt=np.float64(run.dt))
     return RunResult(objects, seed, series, list(ctrl.cycles), traj)
 
 
@@ -150,11 +147,12 @@ def run_visits(run: RunResult, scenario: Scenario, first: int = 1) -> dict:
     ``looks_at_mean`` over the looks at an object's predicted mean only (search and sweep points,
     which cover where the object might be instead, are meant to miss more often)."""
     s = scenario
-    period = revisit_period(s.dt, s.accel_noise_var, s.meas_var, TRACKED)
+    period = revisit_period(s.run.dt, s.objects.accel_noise_var, s.tracking.meas_var, TRACKED)
     traj = run.trajectory
-    return {**visit_statistics(traj["observed"], traj["respawned"], s.execute, first),
+    execute = s.run.execute
+    return {**visit_statistics(traj["observed"], traj["respawned"], execute, first),
             "revisit_period": period,
-            "visits_needed_per_cycle": s.execute * run.objects / period if period else None,
+            "visits_needed_per_cycle": execute * run.objects / period if period else None,
             # binned by what the plan believed when it chose the look, not by what the filter
             # knows once a sighting earlier in the cycle has updated it
             **look_statistics(traj["planned"], traj["observed"], traj["forecast_lambda"], first),
@@ -185,15 +183,15 @@ def metrics_document(runs: list[RunResult], scenario: Scenario) -> dict:
     there is one seed and several counts (``doc["max_lambda_max"]["20"]``).
     """
     doc: dict = {
-        "objects": list(scenario.objects),
-        "seeds": list(scenario.seeds),
+        "objects": list(scenario.run.objects),
+        "seeds": list(scenario.run.seeds),
         "runs": [{"objects": r.objects, "seed": r.seed, "visits": run_visits(r, scenario), **r.series} for r in runs],
     }
     if len(runs) == 1:
         doc.update(runs[0].series)
         doc["objects"] = runs[0].objects
         doc["visits"] = doc["runs"][0]["visits"]
-    elif len(scenario.seeds) == 1:
+    elif len(scenario.run.seeds) == 1:
         for key in runs[0].series:
             doc[key] = {str(r.objects): r.series[key] for r in runs}
     return doc
@@ -234,15 +232,15 @@ def run_experiment(scenario: Scenario, out_dir, backend: str = "rust", show_prog
     ``runs/<run>_cycle<K>.mps``."""
     out_dir = Path(out_dir)
     (out_dir / "runs").mkdir(parents=True, exist_ok=True)
-    cycles_total = -(-scenario.steps // scenario.cycle_execute)
+    cycles_total = -(-scenario.run.steps // scenario.cycle_execute)
     for k in export_mps or ():
         if not 0 <= k < cycles_total:
             raise ValueError(f"export_mps: cycle {k} does not exist (the run has cycles 0..{cycles_total - 1})")
     runs = []
-    for seed in scenario.seeds:
-        for n in scenario.objects:
-            desc = f"{n} objects" + (f", seed {seed}" if len(scenario.seeds) > 1 else "")
-            bar, update = _progress_bar(scenario.steps, desc, show_progress)
+    for seed in scenario.run.seeds:
+        for n in scenario.run.objects:
+            desc = f"{n} objects" + (f", seed {seed}" if len(scenario.run.seeds) > 1 else "")
+            bar, update = _progress_bar(scenario.run.steps, desc, show_progress)
             label = f"n{n}_seed{seed}"
             mps = {k: out_dir / "runs" / f"{label}_cycle{k}.mps" for k in export_mps or ()}
             runs.append(simulate(scenario, n, seed, backend=backend, progress=update, export_mps=mps))

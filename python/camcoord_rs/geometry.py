@@ -1,4 +1,4 @@
-"""Objects in each camera's local angles (SPEC §3): :func:`local_angles`, :func:`unwrap_azimuth`."""
+"""Objects in each camera's local angles (docs/method.md §3): :func:`local_angles`, :func:`unwrap_azimuth`."""
 
 from __future__ import annotations
 
@@ -67,7 +67,7 @@ def unwrap_azimuth(angles, theta0, backend: str = "rust") -> np.ndarray:
     Returns
     -------
     (m, n, p, 2) array
-        A copy with the azimuth unwrapped (SPEC §3 **decision**).
+        A copy with the azimuth unwrapped (docs/method.md §3 **decision**).
     """
     backend_name(backend)
     ang = finite_array("angles", angles, (None, None, None, 2))
@@ -83,7 +83,7 @@ def wrap_angle(x):
 
 
 def in_view(rig: CameraRig, camera_angles, objects, camera_positions=None) -> np.ndarray:
-    """The box test of SPEC §4 on actual geometry: is object j inside camera i's view at step k?
+    """The box test of docs/method.md §4 on actual geometry: is object j inside camera i's view at step k?
 
     Parameters
     ----------

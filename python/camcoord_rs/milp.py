@@ -1,4 +1,4 @@
-"""The MILP of SPEC §5 as HiGHS-ready CSC arrays: :class:`MilpModel`, :func:`build_milp`."""
+"""The MILP of one planning cycle as HiGHS-ready CSC arrays: :class:`MilpModel`, :func:`build_milp`."""
 
 from __future__ import annotations
 
@@ -27,32 +27,6 @@ def look_half_views(fov, fov_margin: float, look_margin, m: int, n: int, p: int)
     return np.ascontiguousarray(half if lm is None else half - lm)
 
 
-def look_costs(weights, max_looks: int = 1, look_decay: float = 1.0) -> np.ndarray:
-    """(n, max_looks) what each object's r-th paid look of a cycle costs: (1 − γ^(r−1)) times its
-    best weight (γ = ``look_decay``; the first look costs nothing). The r-th look at the best
-    weight then earns γ^(r−1) of it — a diminishing reward for several looks; γ = 1 pays every
-    look in full (what (40) with right-hand side ``max_looks`` does)."""
-    max_looks = positive_int("max_looks", max_looks)
-    look_decay = float(look_decay)
-    if not 0 <= look_decay <= 1:
-        raise ValueError(f"look_decay: must lie in [0, 1], got {look_decay}")
-    w = np.asarray(weights, dtype=np.float64)
-    decay = 1.0 - look_decay ** np.arange(max_looks)
-    return w.max(axis=1, initial=0.0)[:, None] * decay[None, :]
-
-
-def best_looks(paid: np.ndarray, costs: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
-    """The looks a plan is paid for, given what each (object, step) would pay (``paid`` (n, p),
-    −inf where nothing is seen) and :func:`look_costs` (n, R): each object's R best steps
-    ``order`` (n, R), which of them are paid (``keep`` (n, R): the marginal gain weight − cost
-    falls with r, so a prefix), and the objective they earn."""
-    r = costs.shape[1]
-    order = np.argsort(-paid, axis=1, kind="stable")[:, :r]
-    gain = np.take_along_axis(paid, order, axis=1) - costs[:, : order.shape[1]]
-    keep = gain > 0
-    return order, keep, float(gain[keep].sum())
-
-
 @dataclass(frozen=True)
 class MilpModel:
     """One planning cycle's MILP (maximisation) in HiGHS's column-wise layout.
@@ -77,11 +51,6 @@ class MilpModel:
         The local angles the field-of-view rows use (azimuth unwrapped near the current one).
     viewable : (m, n, p) bool
         False where an object sits exactly at a camera.
-    look_costs : (n, R) float64
-        What each object's r-th paid look costs (:func:`look_costs`; R = ``max_looks``). When a
-        later look costs something, the model has n·(R−1) more continuous columns after the
-        layout's, s(j, r) ∈ [0, 1] at cost −look_costs[j, r], and (40) reads
-        Σₖ b̃(j, k) ≤ 1 + Σᵣ s(j, r).
     """
 
     num_col: int
@@ -98,7 +67,6 @@ class MilpModel:
     layout: MilpLayout
     angles: np.ndarray
     viewable: np.ndarray
-    look_costs: np.ndarray
 
     @property
     def num_nz(self) -> int:
@@ -121,21 +89,12 @@ class MilpModel:
             raise RuntimeError("HiGHS rejected the model in passModel")
         return h
 
-    @property
-    def max_looks(self) -> int:
-        """Steps at which each object may pay off per cycle (the R of :attr:`look_costs`)."""
-        return self.look_costs.shape[1]
-
-    def look_slack(self, j, r):
-        """Column of s(j, r), r = 1 … R−1 (0-based: the slack that admits look r + 1)."""
-        return self.layout.num_col + j * (self.max_looks - 1) + (r - 1)
-
     def solution_from_trajectory(self, angles, rates, accels, weights, fov, fov_margin: float,
                                  look_margin=None) -> np.ndarray:
         """A full column vector for a camera trajectory (each (m, p, 2)): the continuous values,
         every b that the trajectory's geometry allows (|ε| ≤ ν/2 − margin on this model's
-        angles), and b̃ = 1 at the looks :func:`best_looks` pays (each object's best-weighted seen
-        steps, up to (40)'s limit). Feasible for the model whenever the trajectory is
+        angles), and b̃ = 1 at each object's best-weighted seen step (the first of equal ones),
+        the look (40) pays. Feasible for the model whenever the trajectory is
         kinematically valid and inside the column bounds."""
         lay = self.layout
         m, n, p = lay.m, lay.n, lay.p
@@ -149,13 +108,10 @@ class MilpModel:
         x[lay.b_all] = b
         seen = b.any(axis=0)  # (n, p)
         if n:
-            order, keep, _ = best_looks(np.where(seen, weights, -np.inf), self.look_costs)
-            j = np.repeat(np.arange(n), order.shape[1]).reshape(order.shape)
-            x[lay.bt(j[keep], order[keep])] = 1.0
-            if self.num_col > lay.num_col:  # slack r admits the (r+1)-th paid look
-                paid = keep.sum(axis=1)
-                r = np.arange(1, self.max_looks)
-                x[self.look_slack(np.arange(n)[:, None], r[None, :])] = r[None, :] < paid[:, None]
+            paid = np.where(seen, weights, -np.inf)
+            best = np.argmax(paid, axis=1)
+            keep = paid[np.arange(n), best] > 0
+            x[lay.bt(np.arange(n)[keep], best[keep])] = 1.0
         return x
 
     def restricted(self, camera_angles, radius: float) -> "MilpModel":
@@ -173,14 +129,14 @@ class MilpModel:
         return replace(self, col_upper=upper)
 
     def trivial_bound(self, weights) -> float:
-        """An upper bound on this model's optimum: every object is paid (:func:`best_looks`) for
-        looks at its best-weighted steps among those some camera may look at it."""
+        """An upper bound on this model's optimum: every object is paid its best weight among the
+        steps some camera may look at it."""
         lay = self.layout
         w = positive_weights(weights, lay.n, lay.p)
         if lay.n == 0:
             return 0.0
-        free = (self.col_upper[lay.b_all] > 0).any(axis=0)
-        return best_looks(np.where(free, w, -np.inf), self.look_costs)[2]
+        best = np.where((self.col_upper[lay.b_all] > 0).any(axis=0), w, -np.inf).max(axis=1)
+        return float(best[best > 0].sum())
 
     def write_mps(self, path, minimize: bool = False) -> Path:
         """Write the model as free MPS for other solvers and return the path. Columns are named
@@ -202,11 +158,8 @@ def build_milp(
     fov_margin: float = DEFAULT_FOV_MARGIN,
     tighten: bool = True,
     look_margin=None,
-    max_looks: int = 1,
-    pair_gap: int | None = None,
-    look_decay: float = 1.0,
 ) -> MilpModel:
-    """Assemble the MILP of SPEC §5 for one planning cycle.
+    """Assemble the MILP of one planning cycle (docs/method.md §5).
 
     Parameters
     ----------
@@ -235,21 +188,6 @@ def build_milp(
         theta), e.g. the object's predicted angular uncertainty seen from that camera: planned
         looks then keep the object that far inside the view.
         Looks whose view shrinks to nothing are fixed to 0.
-    max_looks : int
-        Steps at which each object may pay off per cycle, the right-hand side of (40) (paper: 1).
-    look_decay : float
-        With ``max_looks`` > 1, the r-th look of an object earns ``look_decay``^(r−1) of its best
-        weight (a diminishing reward, :func:`look_costs`); 1 pays every look in full.
-    pair_gap : int, optional
-        Append the valid inequalities b + b' <= 1 for every pair of looks by one camera at
-        steps at most ``pair_gap`` apart (0: the same step) that it cannot both make: objects
-        farther apart on some axis than the two views' half widths plus what the camera can
-        turn in between (Δt·max|rate| per step). They come after the :attr:`MilpModel.layout`
-        rows. The optimum is unchanged and the LP relaxation tighter, but only slightly on the
-        paper scenario (docs/tracking.md, "What is in place"), so ``None`` (no such rows) is the default. Their
-        number grows as m·p·n²·(pair_gap + ½) — with ``pair_gap=1`` about 15 000 at 2×20×30
-        and 850 000 at 4×100×30, where they dwarf the model's own 52 000 rows.
-
     Returns
     -------
     MilpModel
@@ -268,46 +206,14 @@ def build_milp(
         raise ValueError(f"fov_margin: must lie in [0, {0.5 * rig.fov.min()}) (half the smallest view), got {fov_margin}")
     initial = state.stacked()
     lm = look_margins(look_margin, rig.m, n, p)
-    costs = look_costs(w, max_looks, look_decay)  # checks max_looks and look_decay
-    max_looks = costs.shape[1]
-    if pair_gap is not None:
-        pair_gap = positive_int("pair_gap", pair_gap, minimum=0)
     if backend == "rust":
-        arrays = _core.build_milp(cams, rig.mount, rig.fov, rig.bounds, initial, obj, w, dt, fov_margin, bool(tighten), lm,
-                                  max_looks, pair_gap)
+        arrays = _core.build_milp(cams, rig.mount, rig.fov, rig.bounds, initial, obj, w, dt, fov_margin, bool(tighten), lm)
     else:
         angles, viewable = _np_geometry.local_angles(cams, rig.mount, obj)
         angles = _np_geometry.unwrap_azimuth(angles, state.angles[:, 1])
         reach = _np_milp.reachable_angles(rig.bounds, initial, dt, p) if tighten else None
-        arrays = _np_milp.build(angles, viewable, w, rig.fov, rig.bounds, initial, dt, fov_margin, reach, lm, max_looks,
-                                pair_gap)
-    lay = MilpLayout(rig.m, n, p)
-    if max_looks > 1 and float(look_decay) < 1:
-        arrays = _with_look_slacks(arrays, lay, costs)
-    return MilpModel(layout=lay, look_costs=costs, **arrays)
-
-
-def _with_look_slacks(arrays: dict, lay: MilpLayout, costs: np.ndarray) -> dict:
-    """The model's arrays with the diminishing-reward columns of :attr:`MilpModel.look_costs`
-    appended (one entry each, −1 in its object's (40) row) and (40)'s right-hand side set to 1."""
-    n, r = costs.shape
-    extra = n * (r - 1)
-    rows = np.repeat(lay.once_row(np.arange(n)), r - 1).astype(np.int32)
-    row_upper = arrays["row_upper"].copy()
-    row_upper[lay.once_row(np.arange(n))] = 1.0
-    cat = np.concatenate
-    return dict(
-        arrays,
-        num_col=arrays["num_col"] + extra,
-        col_cost=cat([arrays["col_cost"], -costs[:, 1:].ravel()]),
-        col_lower=cat([arrays["col_lower"], np.zeros(extra)]),
-        col_upper=cat([arrays["col_upper"], np.ones(extra)]),
-        integrality=cat([arrays["integrality"], np.zeros(extra, dtype=np.int32)]),
-        row_upper=row_upper,
-        a_start=cat([arrays["a_start"], arrays["a_start"][-1] + 1 + np.arange(extra, dtype=np.int32)]),
-        a_index=cat([arrays["a_index"], rows]),
-        a_value=cat([arrays["a_value"], -np.ones(extra)]),
-    )
+        arrays = _np_milp.build(angles, viewable, w, rig.fov, rig.bounds, initial, dt, fov_margin, reach, lm)
+    return MilpModel(layout=MilpLayout(rig.m, n, p), **arrays)
 
 
 def reachable_angles(rig: CameraRig, state: CameraState, p: int, dt, backend: str = "rust") -> np.ndarray:

@@ -147,20 +147,22 @@ def _provenance() -> str:
 
 def look_searches_text(sc: dict) -> str:
     """How many look searches each cycle of a run ran, from its ``scenario.toml`` (``sc``): the
-    count ``solver.look_searches`` names, else the default that applied
-    (:func:`~camcoord_rs.horizon.look_searches_of`)."""
-    from .horizon import look_searches_of
+    count ``solver.look_searches`` names, else the default that applied."""
+    from .horizon import REALTIME_LOOK_SEARCHES
+    from .starts import WORK_SEARCHES
 
-    if not sc["planner"].get("reach", False):
+    solver = sc["solver"]
+    if not solver.get("reach", True):
         return "no look search"
-    if "look_searches" not in sc["solver"]:  # runs made before session 33: one search per core
-        return "look searches a cycle not recorded (one per core)"
-    given, work = sc["solver"]["look_searches"] or None, sc["solver"].get("work_limit", 0) or None
-    count = look_searches_of(given, sc["planner"].get("realtime", False), work)
-    if count is None:
+    given, work = solver.get("look_searches", 0), solver.get("work_limit", 0)
+    if given:
+        count, how = given, "`solver.look_searches`"
+    elif work:
+        count, how = WORK_SEARCHES, "the default of a work-bounded cycle"
+    elif sc["planner"].get("realtime", False):
+        count, how = REALTIME_LOOK_SEARCHES, "the default of a real-time cycle"
+    else:
         return "one look search per core a cycle (the default of a cycle with a time limit)"
-    how = ("`solver.look_searches`" if given else
-           "the default of a work-bounded cycle" if work else "the default of a real-time cycle")
     return f"{count} look search{'es' if count > 1 else ''} a cycle ({how})"
 
 
@@ -190,7 +192,7 @@ def write_report(runs: dict[str, Path], out: Path, figure_dir: Path | None = Non
         "## What the paper claims",
         "",
         "Section 5 of the paper simulates two downward-looking cameras tracking 5, 10, 15 and 20 objects thrown up from "
-        "the ground (SPEC §8), planning 30 steps and executing 15, with GLPK limited to 10 s per MILP. Its Figures 3–6 "
+        "the ground (docs/method.md §8), planning 30 steps and executing 15, with GLPK limited to 10 s per MILP. Its Figures 3–6 "
         "show all four metrics staying small and bounded for 5, 10 and 15 objects and diverging for 20 objects, "
         "\"because in 10 s GLPK could not improve on the free incumbent\" (the cameras hold still).",
         "",
@@ -245,8 +247,8 @@ def write_report(runs: dict[str, Path], out: Path, figure_dir: Path | None = Non
         "- **Looks on the edge of the view.** The optimum puts planned looks exactly on |ε| = ν/2; a prediction "
         "error of a few thousandths of a radian turns a planned observation into a miss. Uncertain objects are "
         "looked for at their predicted mean and, once missed, their uncertainty grows and they are never "
-        "re-acquired (issue 5 addresses this with an improved mode; these runs are `mode = \"paper\"`).",
-        "- **SPEC decisions the paper leaves open** (each changes the numbers): cameras mounted straight down "
+        "re-acquired (the improved mode addresses this, docs/tracking.md; these runs are `mode = \"paper\"`).",
+        "- **Decisions the paper leaves open** (docs/method.md) (each changes the numbers): cameras mounted straight down "
         "(c_φ = −π/2) with zero initial offsets; \"variance\" read as variance; a new object's filter starts at its "
         "true spawn state with P₀ = I₉; the azimuth is unwrapped and shifted next to the camera's azimuth instead of "
         "the paper's extra integers; big-M is computed per row from the bounds (the paper's M = 10 is too small for "
@@ -254,7 +256,7 @@ def write_report(runs: dict[str, Path], out: Path, figure_dir: Path | None = Non
         "- **Unstated details**: the paper does not give its random seeds, its camera placement, GLPK's options "
         "(presolve, cuts, heuristics), or its machine; GLPK's best bound is not available through its API here, so "
         "the GLPK gap column is measured against the root LP relaxation (an upper bound on the gap).",
-        "- **The random-acceleration model** (variance 0.1 per step on every axis, SPEC §6) lets the vertical "
+        "- **The random-acceleration model** (variance 0.1 per step on every axis, docs/method.md §6) lets the vertical "
         "acceleration drift by ~±5 after 300 steps, so some objects fly much longer than a ballistic arc: object "
         "counts in the air stay at n, respawns are fewer than a ballistic estimate suggests.",
         "",

@@ -1,246 +1,220 @@
 """Scenario files: everything one experiment needs, as TOML, validated on load.
 
-A scenario names the cameras and their limits, the object spawn model, Δt, the horizon p,
-the executed steps e, how many steps to simulate, the solver and its time limit, and the
-seed. ``scenarios/paper.toml`` (shipped inside the package, :func:`paper_scenario_path`) is
-SPEC §8. Unknown keys and out-of-range values are errors that name the key
-(``ScenarioError``, a ``ValueError``).
+A scenario names the run (object counts, steps, seeds, Δt, horizon), the cameras and their
+limits, the objects' spawn model, the filters' noise, the planner's mode and the improved
+mode's settings, and how each cycle is solved. ``scenarios/paper.toml`` (shipped inside the
+package, :func:`paper_scenario_path`) is the paper's experiment (docs/method.md §8). Unknown keys and out-of-range values are :class:`ScenarioError`\\ s (a
+``ValueError``) that name the key; :func:`scenario_schema` is the JSON Schema editors check
+scenario files with.
 """
 
 from __future__ import annotations
 
+import json
 import math
 import tomllib
-from dataclasses import dataclass, fields, replace
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar, Literal
 
-from .policy import MODES, PAPER_EXECUTE, ImprovedPolicy, executed_steps
+from pydantic import Field, StrictBool, ValidationError, field_validator, model_validator
 
-SOLVERS = ("highs", "glpk")
+from .options import Float, ImprovedPolicy, Int, Options, OptionsError, SolverOptions, describe
+from .policy import MODES, PAPER_EXECUTE, executed_steps
 
 
-class ScenarioError(ValueError):
+class ScenarioError(OptionsError):
     """A scenario file or override is malformed; the message names the key."""
 
 
-def _positive(v):
-    return v > 0
+class RunSettings(Options):
+    """``[run]``: what is simulated."""
 
+    objects: tuple[Int, ...] = Field((5, 10, 15, 20), min_length=1)
+    """Object counts, one simulation each."""
+    steps: Int = Field(500, gt=0)
+    """Simulated steps."""
+    seeds: tuple[Int, ...] = Field((0,), min_length=1)
+    """Seeds, one simulation each; a seed fixes the camera placement and the objects."""
+    dt: Float = Field(0.02, gt=0, allow_inf_nan=False)
+    """Step length Δt (the paper's dimensionless time)."""
+    horizon: Int = Field(30, ge=2)
+    """Planning steps p (step 0 = the current state)."""
+    execute: Int = Field(PAPER_EXECUTE, gt=0)
+    """Steps e executed per plan in the paper mode (the improved mode's is ``improved.execute``)."""
 
-def _non_negative(v):
-    return v >= 0
+    @field_validator("objects")
+    @classmethod
+    def _positive_counts(cls, v):
+        if any(x <= 0 for x in v):
+            raise ValueError("every object count must be > 0")
+        return v
 
+    @field_validator("seeds")
+    @classmethod
+    def _nonnegative_seeds(cls, v):
+        if any(x < 0 for x in v):
+            raise ValueError("every seed must be >= 0")
+        return v
 
-def _is_xz(v) -> bool:
-    return (isinstance(v, (list, tuple)) and len(v) == 2
-            and all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in v))
-
-
-# key in the file -> (field, type, check, what the check means)
-_SCHEMA: dict[str, tuple[str, type, Any, str]] = {
-    "run.objects": ("objects", list, lambda v: len(v) > 0 and all(isinstance(x, int) and x > 0 for x in v),
-                    "a non-empty list of positive integers"),
-    "run.steps": ("steps", int, _positive, "> 0"),
-    "run.seeds": ("seeds", list, lambda v: len(v) > 0 and all(isinstance(x, int) and x >= 0 for x in v),
-                  "a non-empty list of integers >= 0"),
-    "run.dt": ("dt", float, _positive, "> 0"),
-    "run.horizon": ("horizon", int, lambda v: v >= 2, ">= 2"),
-    "run.execute": ("execute", int, _positive, "> 0 (and < run.horizon)"),
-    "cameras.count": ("cameras", int, _positive, "> 0"),
-    "cameras.height": ("camera_height", float, lambda v: math.isfinite(v), "finite"),
-    "cameras.xz_variance": ("camera_xz_variance", float, _non_negative, ">= 0"),
-    "cameras.positions": ("camera_positions", list, lambda v: all(_is_xz(x) for x in v),
-                          "[] (drawn from cameras.xz_variance) or one [x, z] of finite numbers per camera"),
-    "cameras.mount": ("mount", list, lambda v: len(v) == 2 and all(math.isfinite(x) for x in v),
-                      "[c_phi, c_theta] in rad"),
-    "cameras.fov": ("fov", list, lambda v: len(v) == 2 and all(0 < x <= 2 * math.pi for x in v),
-                    "[nu_phi, nu_theta], full angles in (0, 2π] rad"),
-    "cameras.angle_limit": ("angle_limit", float, _positive, "> 0 (rad; bounds are [-s, s])"),
-    "cameras.rate_limit": ("rate_limit", float, _positive, "> 0 (rad per time unit)"),
-    "cameras.accel_limit": ("accel_limit", float, _positive, "> 0 (rad per time unit²)"),
-    "objects.spawn_xz_variance": ("spawn_xz_variance", float, _non_negative, ">= 0"),
-    "objects.spawn_vxz_variance": ("spawn_vxz_variance", float, _non_negative, ">= 0"),
-    "objects.spawn_vy_min": ("spawn_vy_min", float, _positive, "> 0"),
-    "objects.spawn_vy_max": ("spawn_vy_max", float, _positive, "> 0 (and >= objects.spawn_vy_min)"),
-    "objects.gravity": ("gravity", float, _non_negative, ">= 0"),
-    "objects.accel_noise_var": ("accel_noise_var", float, _positive, "> 0"),
-    "tracking.meas_var": ("meas_var", float, _positive, "> 0"),
-    "tracking.initial_var": ("initial_var", float, _positive, "> 0 (P0 = initial_var · I9)"),
-    "planner.mode": ("mode", str, lambda v: v in MODES, f"one of {MODES}"),
-    "planner.realtime": ("realtime", bool, lambda v: isinstance(v, bool), "true or false"),
-    "planner.tighten": ("tighten", bool, lambda v: isinstance(v, bool), "true or false"),
-    "planner.greedy": ("greedy", bool, lambda v: isinstance(v, bool), "true or false"),
-    "planner.neighbourhood": ("neighbourhood", str, lambda v: v in ("auto", "on", "off"), '"auto", "on" or "off"'),
-    "planner.reach": ("reach", bool, lambda v: isinstance(v, bool), "true or false"),
-    "planner.look_start": ("look_start", bool, lambda v: isinstance(v, bool), "true or false"),
-    "planner.clairvoyant": ("clairvoyant", bool, lambda v: isinstance(v, bool), "true or false"),
-    "planner.pair_gap": ("pair_gap", int, lambda v: v >= -1, ">= -1 (-1 = no pair rows; d: pairs of looks up to d steps apart)"),
-    "solver.name": ("solver", str, lambda v: v in SOLVERS, f"one of {SOLVERS}"),
-    "solver.time_limit": ("time_limit", float, _positive, "> 0 (seconds per planning cycle)"),
-    "solver.mip_rel_gap": ("mip_rel_gap", float, lambda v: 0 <= v < 1, "in [0, 1)"),
-    "solver.threads": ("threads", int, _non_negative, ">= 0 (0 = the solver's choice)"),
-    "solver.work_limit": ("work_limit", int, _non_negative, ">= 0 (0 = bound cycles by wall time)"),
-    "solver.look_searches": ("look_searches", int, _non_negative,
-                             ">= 0 (0 = one in real time, else one per core; two with solver.work_limit)"),
-}
-# The improved mode's keys are ImprovedPolicy's fields, under [planner]: it declares them, holds
-# their defaults and checks their values (its errors are re-keyed to planner.KEY).
-_SCHEMA.update({f"planner.{f.name}": (f"policy.{f.name}", type(f.default), None, "") for f in fields(ImprovedPolicy)})
-
-
-@dataclass(frozen=True)
-class Scenario:
-    """One experiment (SPEC §8 by default). Lengths in world units, angles in rad, time in the
-    paper's units; "variance" fields are variances (std = sqrt), SPEC §8 **decision**.
-    ``policy`` holds the improved mode's ``[planner]`` keys: they are the fields of
-    :class:`~camcoord_rs.policy.ImprovedPolicy`, which checks them."""
-
-    objects: tuple[int, ...] = (5, 10, 15, 20)
-    steps: int = 500
-    seeds: tuple[int, ...] = (0,)
-    dt: float = 0.02
-    horizon: int = 30
-    execute: int = PAPER_EXECUTE
-    cameras: int = 2
-    camera_height: float = 100.0
-    camera_xz_variance: float = 30.0
-    camera_positions: tuple[tuple[float, float], ...] = ()  # (m, 2) fixed (x, z); () = drawn
-    mount: tuple[float, float] = (-math.pi / 2, 0.0)
-    fov: tuple[float, float] = (math.pi / 12, math.pi / 12)
-    angle_limit: float = 5 * math.pi
-    rate_limit: float = 10.0
-    accel_limit: float = 100.0
-    spawn_xz_variance: float = 20.0
-    spawn_vxz_variance: float = 15.0
-    spawn_vy_min: float = 30.0
-    spawn_vy_max: float = 60.0
-    gravity: float = 9.8
-    accel_noise_var: float = 0.1
-    meas_var: float = 1e-3
-    initial_var: float = 1.0
-    mode: str = "paper"
-    realtime: bool = False
-    tighten: bool = True
-    greedy: bool = True
-    neighbourhood: str = "off"
-    reach: bool = True
-    look_start: bool = True
-    pair_gap: int = -1
-    clairvoyant: bool = False
-    policy: ImprovedPolicy = ImprovedPolicy()  # the improved mode's [planner] keys
-    solver: str = "highs"
-    time_limit: float = 10.0
-    mip_rel_gap: float = 1e-4
-    threads: int = 0
-    work_limit: int = 0
-    look_searches: int = 0
-
-    def __post_init__(self):
-        if not isinstance(self.policy, ImprovedPolicy):
-            raise ScenarioError(f"policy: expected an ImprovedPolicy, got {type(self.policy).__name__}")
-        for key, (name, _, check, meaning) in _SCHEMA.items():
-            if check is None:  # ImprovedPolicy checked it when it was built
-                continue
-            value = getattr(self, name)
-            if isinstance(value, tuple):
-                value = list(value)
-            if not check(value):
-                raise ScenarioError(f"{key}: must be {meaning}, got {value!r}")
-        if self.camera_positions and len(self.camera_positions) != self.cameras:
-            raise ScenarioError(f"cameras.positions: must give one [x, z] per camera (cameras.count = {self.cameras}), "
-                                f"got {len(self.camera_positions)}")
+    @model_validator(mode="after")
+    def _execute_in_horizon(self) -> "RunSettings":
         if self.execute >= self.horizon:
-            raise ScenarioError(f"run.execute: must be < run.horizon ({self.horizon}), got {self.execute}")
-        if self.mode == "improved" and self.policy.execute >= self.horizon:  # the paper mode never uses it
-            raise ScenarioError(f"planner.execute: must be < run.horizon ({self.horizon}), got {self.policy.execute}")
-        if self.neighbourhood == "on" and self.solver != "highs":
-            raise ScenarioError(f'planner.neighbourhood: "on" needs solver.name = "highs", got {self.solver!r}')
+            raise ValueError(f"execute: must be < run.horizon ({self.horizon}), got {self.execute}")
+        return self
+
+
+class CameraSettings(Options):
+    """``[cameras]``: where the cameras stand and what they can do."""
+
+    count: Int = Field(2, gt=0)
+    """Number of cameras."""
+    height: Float = Field(100.0, allow_inf_nan=False)
+    """y of every camera (y is up)."""
+    xz_variance: Float = Field(30.0, ge=0, allow_inf_nan=False)
+    """Camera (x, z) ~ Normal(0, xz_variance), drawn per seed ..."""
+    positions: tuple[tuple[Float, Float], ...] = ()
+    """... unless fixed here: one [x, z] per camera (the seed's objects stay the same)."""
+    mount: tuple[Float, Float] = (-math.pi / 2, 0.0)
+    """(c_phi, c_theta) in rad: the orientation the offsets are measured from (looking straight down)."""
+    fov: tuple[Float, Float] = (math.pi / 12, math.pi / 12)
+    """Full field-of-view angles (ν_phi, ν_theta) in rad, in (0, 2π]."""
+    angle_limit: Float = Field(5 * math.pi, gt=0, allow_inf_nan=False)
+    """Offsets stay within [−angle_limit, angle_limit] (rad)."""
+    rate_limit: Float = Field(10.0, gt=0, allow_inf_nan=False)
+    """Rates within [−rate_limit, rate_limit] (rad per time unit)."""
+    accel_limit: Float = Field(100.0, gt=0, allow_inf_nan=False)
+    """Accelerations within [−accel_limit, accel_limit] (rad per time unit²)."""
+
+    @field_validator("positions", "mount")
+    @classmethod
+    def _finite_pairs(cls, v):
+        flat = [x for pair in v for x in pair] if v and isinstance(v[0], tuple) else list(v)
+        if not all(math.isfinite(x) for x in flat):
+            raise ValueError("every value must be finite")
+        return v
+
+    @field_validator("fov")
+    @classmethod
+    def _fov_range(cls, v):
+        if not all(0 < x <= 2 * math.pi for x in v):
+            raise ValueError("full angles must lie in (0, 2π] rad")
+        return v
+
+    @model_validator(mode="after")
+    def _one_position_per_camera(self) -> "CameraSettings":
+        if self.positions and len(self.positions) != self.count:
+            raise ValueError(f"positions: must give one [x, z] per camera (cameras.count = {self.count}), "
+                             f"got {len(self.positions)}")
+        return self
+
+
+class ObjectSettings(Options):
+    """``[objects]``: how objects are thrown up from the ground and move."""
+
+    spawn_xz_variance: Float = Field(20.0, ge=0, allow_inf_nan=False)
+    """Spawn (x, z) ~ Normal(0, variance), y = 0."""
+    spawn_vxz_variance: Float = Field(15.0, ge=0, allow_inf_nan=False)
+    """Initial v_x, v_z ~ Normal(0, variance)."""
+    spawn_vy_min: Float = Field(30.0, gt=0, allow_inf_nan=False)
+    """Initial v_y ~ Uniform(min, max) ..."""
+    spawn_vy_max: Float = Field(60.0, gt=0, allow_inf_nan=False)
+    """... (max >= min)."""
+    gravity: Float = Field(9.8, ge=0, allow_inf_nan=False)
+    """Initial acceleration (0, −gravity, 0)."""
+    accel_noise_var: Float = Field(0.1, gt=0, allow_inf_nan=False)
+    """Variance of the random acceleration increments per step and axis, eqs. (43)-(47)."""
+
+    @model_validator(mode="after")
+    def _ordered_speeds(self) -> "ObjectSettings":
         if self.spawn_vy_max < self.spawn_vy_min:
-            raise ScenarioError(f"objects.spawn_vy_max: must be >= objects.spawn_vy_min ({self.spawn_vy_min}), "
-                                f"got {self.spawn_vy_max}")
+            raise ValueError(f"spawn_vy_max: must be >= objects.spawn_vy_min ({self.spawn_vy_min}), "
+                             f"got {self.spawn_vy_max}")
+        return self
+
+
+class TrackingSettings(Options):
+    """``[tracking]``: the filters' measurement model and start."""
+
+    meas_var: Float = Field(1e-3, gt=0, allow_inf_nan=False)
+    """Position measurement noise variance per axis."""
+    initial_var: Float = Field(1.0, gt=0, allow_inf_nan=False)
+    """A new object's filter starts at its true state with P0 = initial_var · I9."""
+
+
+class PlannerSettings(Options):
+    """``[planner]``: which policy plans, and on what budget."""
+
+    mode: Literal[MODES] = "paper"  # type: ignore[valid-type]
+    """"paper": the paper's formulation with weights (41); "improved": ``[improved]``."""
+    realtime: StrictBool = False
+    """Each cycle's wall budget is e·Δt seconds (0.3 s in the paper mode, 0.1 s in the improved
+    one), and every solve is warm-started from the previous plan."""
+    clairvoyant: StrictBool = False
+    """Diagnostic: plan on the true future positions, not the filters' means (what better
+    estimates alone could give on this rig)."""
+
+
+class Scenario(Options):
+    """One experiment (the paper's by default). Lengths in world units, angles in rad, time in
+    the paper's units; "variance" fields are variances. Each table of a scenario file is one
+    attribute: ``scenario.run.steps``, ``scenario.improved.late_weight``, ``scenario.solver``
+    (a :class:`~camcoord_rs.options.SolverOptions`)."""
+
+    run: RunSettings = RunSettings()
+    cameras: CameraSettings = CameraSettings()
+    objects: ObjectSettings = ObjectSettings()
+    tracking: TrackingSettings = TrackingSettings()
+    planner: PlannerSettings = PlannerSettings()
+    improved: ImprovedPolicy = ImprovedPolicy()
+    solver: SolverOptions = SolverOptions()
+
+    _error_type: ClassVar[type[ValueError]] = ScenarioError
+
+    @model_validator(mode="after")
+    def _improved_execute_in_horizon(self) -> "Scenario":
+        if self.planner.mode == "improved" and self.improved.execute >= self.run.horizon:  # the paper mode never uses it
+            raise ValueError(f"improved.execute: must be < run.horizon ({self.run.horizon}), got {self.improved.execute}")
+        return self
+
+    @property
+    def cycle_execute(self) -> int:
+        """Steps executed per planning cycle in this scenario's mode: ``run.execute`` in the paper
+        mode, ``improved.execute`` in the improved one (whose real-time budget is that many Δt)."""
+        return executed_steps(self.planner.mode, self.improved, self.run.execute)
 
     def to_dict(self) -> dict[str, dict[str, Any]]:
         """The scenario as nested TOML tables (every key, resolved)."""
-        out: dict[str, dict[str, Any]] = {}
-        for key, (name, _, _, _) in _SCHEMA.items():
-            section, leaf = key.split(".")
-            value = _field_value(self, name)
-            out.setdefault(section, {})[leaf] = _plain(value)
-        return out
+        return json.loads(self.model_dump_json())
 
     def to_toml(self) -> str:
         import tomli_w
 
         return tomli_w.dumps(self.to_dict())
 
-    @property
-    def cycle_execute(self) -> int:
-        """Steps executed per planning cycle in this scenario's mode: ``run.execute`` in the paper
-        mode, ``planner.execute`` in the improved one (whose real-time budget is that many Δt)."""
-        return executed_steps(self.mode, self.policy, self.execute)
-
-    @property
-    def neighbourhood_search(self) -> bool | None:
-        """``planner.neighbourhood`` as :func:`~camcoord_rs.plan` takes it (None = auto)."""
-        return {"auto": None, "on": True, "off": False}[self.neighbourhood]
-
-    def override(self, **changes) -> "Scenario":
-        """A copy with fields replaced (validated again)."""
-        return replace(self, **changes)
+    def with_changes(self, changes: dict[str, dict[str, Any]]) -> "Scenario":
+        """A copy with the keys of ``changes`` (nested tables, as in a file) replaced, validated
+        again; :class:`ScenarioError` names a bad key."""
+        return from_dict(changes, base=self)
 
 
-def _field_value(scenario: Scenario, name: str):
-    """The value behind a schema field name ("policy.x" is the policy's field x)."""
-    owner, _, leaf = name.rpartition(".")
-    return getattr(scenario.policy if owner == "policy" else scenario, leaf)
-
-
-def _plain(value):
-    """Tuples (nested too) as lists, as TOML writes them."""
-    return [_plain(x) for x in value] if isinstance(value, (tuple, list)) else value
-
-
-def _coerce(key: str, kind: type, value):
-    if kind is float and isinstance(value, int) and not isinstance(value, bool):
-        return float(value)
-    if key == "cameras.positions" and isinstance(value, list):
-        # checked here, not only in Scenario: tuple() of a malformed row must not hide what was wrong
-        for row in value:
-            if not _is_xz(row):
-                raise ScenarioError(f"cameras.positions: every entry must be [x, z] of finite numbers, got {row!r}")
-        return tuple((float(x), float(z)) for x, z in value)
-    if kind is list and isinstance(value, list):
-        return tuple(float(x) if isinstance(x, int) and key in ("cameras.mount", "cameras.fov") else x for x in value)
-    if not isinstance(value, kind) or (isinstance(value, bool) and kind is not bool):
-        raise ScenarioError(f"{key}: expected {kind.__name__}, got {type(value).__name__} {value!r}")
-    return value
+def _merge(base: dict, changes: dict) -> dict:
+    out = dict(base)
+    for key, value in changes.items():
+        out[key] = _merge(out[key], value) if isinstance(value, dict) and isinstance(out.get(key), dict) else value
+    return out
 
 
 def from_dict(data: dict[str, Any], base: Scenario | None = None) -> Scenario:
-    """Scenario from nested tables; keys not given keep ``base``'s (default: SPEC §8) values."""
-    changes, policy_changes = {}, {}
+    """Scenario from nested tables; keys not given keep ``base``'s (default: the paper's) values."""
     for section, table in data.items():
-        if not isinstance(table, dict):
+        if section in Scenario.model_fields and not isinstance(table, dict):
             raise ScenarioError(f"{section}: expected a table [{section}], got {type(table).__name__}")
-        for leaf, value in table.items():
-            key = f"{section}.{leaf}"
-            if key not in _SCHEMA:
-                known = sorted(k for k in _SCHEMA if k.startswith(section + ".")) or sorted(_SCHEMA)
-                raise ScenarioError(f"{key}: unknown key (known: {', '.join(known)})")
-            name, kind, _, _ = _SCHEMA[key]
-            if name.startswith("policy."):
-                policy_changes[name.removeprefix("policy.")] = _coerce(key, kind, value)
-            else:
-                changes[name] = _coerce(key, kind, value)
-    base = base or Scenario()
-    if policy_changes:
-        try:
-            changes["policy"] = replace(base.policy, **policy_changes)
-        except ValueError as exc:  # ImprovedPolicy names the field: make it the key
-            raise ScenarioError(f"planner.{exc}") from None
-    return replace(base, **changes)
+    merged = _merge((base or Scenario()).to_dict(), data)
+    try:
+        return Scenario.model_validate(merged)
+    except ValidationError as exc:
+        raise ScenarioError(describe(exc, Scenario)) from None
 
 
 def load_scenario(path) -> Scenario:
@@ -269,15 +243,34 @@ def parse_override(text: str) -> tuple[str, Any]:
     return key, value
 
 
-def apply_overrides(scenario: Scenario, overrides: list[str]) -> Scenario:
-    tables: dict[str, dict[str, Any]] = {}
+def overrides_to_tables(overrides: list[str]) -> dict[str, dict[str, Any]]:
+    """``["section.key=value", ...]`` as nested tables (``solver.highs.presolve=off`` too)."""
+    tables: dict[str, Any] = {}
     for text in overrides:
         key, value = parse_override(text)
-        section, leaf = key.split(".", 1)
-        tables.setdefault(section, {})[leaf] = value
-    return from_dict(tables, base=scenario)
+        *path, leaf = key.split(".")
+        table = tables
+        for part in path:
+            table = table.setdefault(part, {})
+            if not isinstance(table, dict):
+                raise ScenarioError(f"--set {text!r}: {part} is a value, not a table")
+        table[leaf] = value
+    return tables
+
+
+def apply_overrides(scenario: Scenario, overrides: list[str]) -> Scenario:
+    """``scenario`` with ``--set section.key=value`` overrides applied."""
+    return from_dict(overrides_to_tables(overrides), base=scenario)
 
 
 def paper_scenario_path() -> Path:
     """Path of the shipped ``scenarios/paper.toml``."""
     return Path(str(resources.files("camcoord_rs") / "scenarios" / "paper.toml"))
+
+
+def scenario_schema() -> dict:
+    """The JSON Schema of scenario files (every table and key, its type, range and meaning)."""
+    schema = Scenario.model_json_schema()
+    schema["title"] = "camcoord_rs scenario"
+    schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
+    return schema

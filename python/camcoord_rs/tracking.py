@@ -1,4 +1,4 @@
-"""One constant-acceleration Kalman filter per object (SPEC §6): :class:`KalmanBank`,
+"""One constant-acceleration Kalman filter per object (docs/method.md §6): :class:`KalmanBank`,
 the observation weights of eq. (41): :func:`paper_weights`, and how often an object must be
 seen to stay tracked: :func:`revisit_period`."""
 
@@ -46,9 +46,6 @@ class KalmanBank:
     Attributes
     ----------
     means, covs : arrays as above, the current (a-posteriori or a-priori) estimates.
-    unobserved : (n,) bool array
-        Filters not corrected by any measurement since they were started (at construction or
-        :meth:`reset`): objects known only from where they were detected.
     restarts : (n,) int array
         How often each filter has been restarted by :meth:`reset` (a new object in its place).
     """
@@ -61,7 +58,6 @@ class KalmanBank:
         x = finite_array("means", means, (None, 9))
         self.means = np.array(x, dtype=np.float64, copy=True)
         self.covs = _covariances("covs", covs, x.shape[0])
-        self.unobserved = np.ones(x.shape[0], dtype=bool)
         self.restarts = np.zeros(x.shape[0], dtype=np.int64)
 
     @property
@@ -113,7 +109,6 @@ class KalmanBank:
             self.means, self.covs = _core.kalman_update(self.means, self.covs, mk, zz, self.meas_var)
         else:
             self.means, self.covs = _np_kalman.update(self.means, self.covs, mk, zz, self.meas_var)
-        self.unobserved &= ~mk
 
     def forecast(self, p: int, return_lambda_max: bool = False):
         """Predicted positions and position covariances over p steps; the bank is unchanged.
@@ -140,7 +135,6 @@ class KalmanBank:
             raise ValueError(f"index: must lie in [0, {self.n}), got {idx.tolist()}")
         self.means[idx] = finite_array("means", means, (idx.size, 9))
         self.covs[idx] = _covariances("covs", covs, idx.size)
-        self.unobserved[idx] = True
         np.add.at(self.restarts, idx, 1)
 
 

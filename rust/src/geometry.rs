@@ -1,5 +1,5 @@
-//! Object positions in each camera's local angles (SPEC §3, paper eqs. (31)–(35)) and the
-//! azimuth unwrapping of SPEC §3. Pure kernels over flat, C-ordered slices.
+//! Object positions in each camera's local angles (docs/method.md §3, paper eqs. (31)–(35)) and the
+//! azimuth unwrapping of docs/method.md §3. Pure kernels over flat, C-ordered slices.
 
 use std::f64::consts::PI;
 
@@ -105,7 +105,7 @@ pub fn local_angles(
     }
 }
 
-/// Unwraps the azimuth of every (camera, object) series in place (SPEC §3, **decision**).
+/// Unwraps the azimuth of every (camera, object) series in place (docs/method.md §3, **decision**).
 ///
 /// Along k, every jump larger than π is undone by a whole turn; then the whole series is
 /// shifted by the number of turns that brings its first value nearest the camera's current

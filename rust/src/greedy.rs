@@ -1,4 +1,4 @@
-//! A fast greedy plan, the MILP's starting incumbent (issue 5: anytime planning).
+//! A fast greedy plan, the MILP's starting incumbent (anytime planning).
 //!
 //! Camera by camera, the greedy repeatedly picks the look (object j, step k) that pays most per
 //! step waited among those the camera can still reach — counting also the objects the camera
@@ -49,8 +49,6 @@ impl LookInputs<'_> {
 /// Inputs of [`greedy_plan`]: the looks (`g.angles`, ... through `Deref`) and the pass's settings.
 pub struct GreedyInput<'a> {
     pub looks: LookInputs<'a>,
-    /// Looks each object pays per cycle.
-    pub max_looks: usize,
     /// A look's score is its weight / (1 + wait_penalty · steps waited) (deterministic pass).
     pub wait_penalty: f64,
     /// Plan the cameras last to first instead of first to last (deterministic pass).
@@ -210,7 +208,7 @@ fn passing_gain(
     }
     let mut total = 0.0;
     for jj in 0..n {
-        if jj == j || paid[jj] >= g.max_looks {
+        if jj == j || paid[jj] > 0 {
             continue;
         }
         let mut best = 0.0f64;
@@ -325,7 +323,7 @@ pub fn greedy_plan(
             // per step waited
             candidates.clear();
             for j in 0..n {
-                if paid[j] >= g.max_looks {
+                if paid[j] > 0 {
                     continue;
                 }
                 for k in (k0 + 1)..p {
@@ -448,7 +446,6 @@ pub(crate) mod tests {
                 bounds,
                 initial,
             },
-            max_looks: 1,
             wait_penalty: 0.1,
             reverse: false,
         }

@@ -1,4 +1,4 @@
-//! A bank of constant-acceleration Kalman filters (SPEC §6, paper eqs. (42)–(48)).
+//! A bank of constant-acceleration Kalman filters (docs/method.md §6, paper eqs. (42)–(48)).
 //!
 //! State order s = (x, ẋ, ẍ, y, ẏ, ÿ, z, ż, z̈); positions are components 0, 3, 6.
 //! The arithmetic follows filterpy's `KalmanFilter` (predict `P = F P Fᵀ + Q`, update with

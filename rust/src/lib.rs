@@ -1,5 +1,5 @@
-//! camcoord_rs kernels: batched spherical transforms (SPEC §3), MILP assembly in CSC form
-//! (SPEC §5) and a bank of constant-acceleration Kalman filters (SPEC §6).
+//! camcoord_rs kernels: batched spherical transforms (docs/method.md §3), MILP assembly in CSC form
+//! (docs/method.md §5) and a bank of constant-acceleration Kalman filters (docs/method.md §6).
 //!
 //! The kernel modules are plain Rust over flat slices and never touch Python; the PyO3
 //! bindings live in `py` and are compiled only with the `python` feature (maturin sets it).

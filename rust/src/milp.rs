@@ -1,4 +1,4 @@
-//! The MILP of SPEC §5 assembled in one pass, column-wise (HiGHS's CSC layout).
+//! The MILP of docs/method.md §5 assembled in one pass, column-wise (HiGHS's CSC layout).
 //!
 //! Column layout (all 0-based, k = 0 is the current, fixed state):
 //!
@@ -111,8 +111,6 @@ pub struct MilpInput<'a> {
     /// angular uncertainty), added to `margin`; a look whose view shrinks to nothing is
     /// fixed to 0.
     pub look_margin: Option<&'a [f64]>,
-    /// Right-hand side of (40): how many steps each object may pay off per cycle (paper: 1).
-    pub max_looks: f64,
     /// (m, 3, 2, 2) bounds: quantity (angle, rate, accel) × axis (φ, θ) × (lower, upper).
     pub bounds: &'a [f64],
     /// (m, 3, 2) current state: quantity × axis.
@@ -122,9 +120,6 @@ pub struct MilpInput<'a> {
     /// and fix to 0 every b whose object lies outside them. `None`: the rig's bounds (the
     /// paper's model as written). Both models have the same optimum.
     pub reach: Option<&'a [f64]>,
-    /// `Some(d)`: append the valid inequalities b + b' ≤ 1 of [`conflicting_looks`] for looks
-    /// at most d steps apart (0: same step only). Same optimum, tighter relaxation.
-    pub pair_gap: Option<usize>,
 }
 
 /// Outer bounds of the angles camera i can reach on each axis at each step, from its current
@@ -220,101 +215,6 @@ fn look_half_view(input: &MilpInput, i: usize, t: usize) -> ([f64; 2], bool) {
     )
 }
 
-/// Slack (rad) by which two looks must be too far apart before [`conflicting_looks`] calls them
-/// incompatible: keeps rounding from ever cutting off a feasible plan.
-pub const CONFLICT_TOLERANCE: f64 = 1e-9;
-
-/// Pairs of looks one camera cannot both make: (i, j, k) and (i, j', k + d) with 0 ≤ d ≤
-/// `max_gap`, both free in `col_upper`, whose objects lie farther apart on some axis than the
-/// two half views plus the farthest the camera can turn in d steps. Each step moves the angle
-/// by Δt times the mean of two consecutive rates, so d steps move it at most d·Δt·max|rate|.
-/// Every feasible plan sees at most one look of each pair, so the rows b + b' ≤ 1 change no
-/// optimum. Ordered by d, then i, k, j, j' (j < j' when d = 0); entries are b column indices.
-pub fn conflicting_looks(input: &MilpInput, col_upper: &[f64], max_gap: usize) -> Vec<[i32; 2]> {
-    let lay = Layout { dims: input.dims };
-    let Dims { m, n, p } = input.dims;
-    let free = |i: usize, j: usize, k: usize| col_upper[lay.b(i, j, k)] > 0.0;
-    let tasks: Vec<(usize, usize, usize)> = (0..=max_gap.min(p.saturating_sub(1)))
-        .flat_map(|d| (0..m).flat_map(move |i| (0..p - d).map(move |k| (d, i, k))))
-        .collect();
-    let body = |&(d, i, k): &(usize, usize, usize)| {
-        let slew: [f64; 2] = std::array::from_fn(|axis| {
-            let (lo, hi) = (
-                bound(input, i, RATE, axis, 0),
-                bound(input, i, RATE, axis, 1),
-            );
-            d as f64 * input.dt * lo.abs().max(hi.abs())
-        });
-        let look = |j: usize, k: usize| {
-            let t = (i * n + j) * p + k;
-            let o = [input.angles[2 * t], input.angles[2 * t + 1]];
-            (o, look_half_view(input, i, t).0)
-        };
-        let mut out = Vec::new();
-        for j in (0..n).filter(|&j| free(i, j, k)) {
-            let (o, h) = look(j, k);
-            let first = if d == 0 { j + 1 } else { 0 };
-            for j2 in (first..n).filter(|&j2| free(i, j2, k + d)) {
-                let (o2, h2) = look(j2, k + d);
-                if (0..2)
-                    .any(|a| (o[a] - o2[a]).abs() > h[a] + h2[a] + slew[a] + CONFLICT_TOLERANCE)
-                {
-                    out.push([lay.b(i, j, k) as i32, lay.b(i, j2, k + d) as i32]);
-                }
-            }
-        }
-        out
-    };
-    if m * n * p >= PARALLEL_MIN_WORK {
-        tasks.par_iter().flat_map_iter(body).collect()
-    } else {
-        tasks.iter().flat_map(body).collect()
-    }
-}
-
-/// Appends one row x_a + x_b ≤ 1 per pair after the model's rows, keeping every column's row
-/// indices increasing.
-pub fn append_pair_rows(model: &mut MilpModel, pairs: &[[i32; 2]]) {
-    let (num_col, first_row) = (model.num_col, model.num_row);
-    let mut extra = vec![0usize; num_col];
-    for pair in pairs {
-        for &c in pair {
-            extra[c as usize] += 1;
-        }
-    }
-    let nnz = model.a_index.len() + 2 * pairs.len();
-    let mut start = Vec::with_capacity(num_col + 1);
-    let mut end = 0i32;
-    start.push(end);
-    for (own, add) in model.a_start.windows(2).zip(&extra) {
-        end += own[1] - own[0] + *add as i32;
-        start.push(end);
-    }
-    let (mut index, mut value) = (vec![0i32; nnz], vec![0.0f64; nnz]);
-    let mut cursor: Vec<usize> = Vec::with_capacity(num_col);
-    for c in 0..num_col {
-        let (s, e) = (model.a_start[c] as usize, model.a_start[c + 1] as usize);
-        let to = start[c] as usize;
-        index[to..to + e - s].copy_from_slice(&model.a_index[s..e]);
-        value[to..to + e - s].copy_from_slice(&model.a_value[s..e]);
-        cursor.push(to + e - s);
-    }
-    for (t, pair) in pairs.iter().enumerate() {
-        for &c in pair {
-            let at = &mut cursor[c as usize];
-            index[*at] = (first_row + t) as i32;
-            value[*at] = 1.0;
-            *at += 1;
-        }
-    }
-    model.a_start = start;
-    model.a_index = index;
-    model.a_value = value;
-    model.num_row += pairs.len();
-    model.row_lower.resize(model.num_row, f64::NEG_INFINITY);
-    model.row_upper.resize(model.num_row, 1.0);
-}
-
 /// Minimum number of (camera, object) pairs per parallel task.
 const PAIRS_PER_TASK: usize = 32;
 
@@ -384,7 +284,7 @@ pub fn build(input: &MilpInput) -> MilpModel {
         b();
     }
 
-    let mut model = MilpModel {
+    MilpModel {
         num_col,
         num_row,
         col_cost,
@@ -396,12 +296,7 @@ pub fn build(input: &MilpInput) -> MilpModel {
         a_start,
         a_index,
         a_value,
-    };
-    if let Some(gap) = input.pair_gap {
-        let pairs = conflicting_looks(input, &model.col_upper, gap);
-        append_pair_rows(&mut model, &pairs);
     }
-    model
 }
 
 #[inline]
@@ -692,7 +587,7 @@ fn bt_columns(
         row_lower[r] = f64::NEG_INFINITY;
     }
     for j in 0..n {
-        row_upper[lay.once_row(j) - first_row] = input.max_looks;
+        row_upper[lay.once_row(j) - first_row] = 1.0;
     }
 }
 
@@ -744,11 +639,9 @@ mod tests {
                 fov: &self.fov,
                 margin: 0.0,
                 look_margin: None,
-                max_looks: 1.0,
                 bounds: &self.bounds,
                 initial: &self.initial,
                 reach: None,
-                pair_gap: None,
             }
         }
     }
@@ -775,46 +668,6 @@ mod tests {
                     assert!(model.a_index[t] > model.a_index[t - 1]);
                 }
             }
-        }
-    }
-
-    #[test]
-    fn pair_rows_are_appended_as_sorted_two_entry_rows() {
-        let dims = Dims { m: 2, n: 4, p: 6 };
-        let data = SmallInput::new(dims);
-        let mut input = data.paper();
-        let plain = build(&input);
-        input.pair_gap = Some(1);
-        let paired = build(&input);
-        let pairs = conflicting_looks(&input, &plain.col_upper, 1);
-        assert!(!pairs.is_empty());
-        assert_eq!(paired.num_row, plain.num_row + pairs.len());
-        assert_eq!(paired.a_value.len(), plain.a_value.len() + 2 * pairs.len());
-        let mut per_row = vec![0usize; paired.num_row];
-        for c in 0..paired.num_col {
-            let (s, e) = (paired.a_start[c] as usize, paired.a_start[c + 1] as usize);
-            let (ps, pe) = (plain.a_start[c] as usize, plain.a_start[c + 1] as usize);
-            // the plain column comes first, unchanged, then its pair rows in increasing order
-            assert_eq!(&paired.a_index[s..s + pe - ps], &plain.a_index[ps..pe]);
-            for t in s..e {
-                per_row[paired.a_index[t] as usize] += 1;
-                if t > s {
-                    assert!(paired.a_index[t] > paired.a_index[t - 1]);
-                }
-            }
-        }
-        assert!(per_row[plain.num_row..].iter().all(|&k| k == 2));
-        assert!(paired.row_upper[plain.num_row..].iter().all(|&u| u == 1.0));
-        // a pair's looks are farther apart than the views plus one step's turn (ν/2 = 0.13, 0.2 rad)
-        let lay = Layout { dims };
-        for &[a, b] in &pairs {
-            let (a, b) = (a as usize - lay.num_cont(), b as usize - lay.num_cont());
-            let (ka, kb) = (a % dims.p, b % dims.p);
-            assert!(kb == ka || kb == ka + 1);
-            let gap = (0..2)
-                .map(|x| (data.angles[2 * a + x] - data.angles[2 * b + x]).abs())
-                .fold(0.0, f64::max);
-            assert!(gap > 0.26 + 0.2 * (kb - ka) as f64);
         }
     }
 
@@ -890,7 +743,7 @@ mod tests {
 
     #[test]
     fn hold_plan_satisfies_every_row() {
-        // x = current state everywhere, all binaries 0: the free incumbent of SPEC §5.
+        // x = current state everywhere, all binaries 0: the free incumbent of docs/method.md §5.
         let dims = Dims { m: 2, n: 2, p: 4 };
         let model = small_paper_model(dims);
         let x = vec![0.0; model.num_col];

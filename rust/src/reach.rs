@@ -1,4 +1,4 @@
-//! Look-set search on exact reachable sets (issue 5: plan quality within the budget).
+//! Look-set search on exact reachable sets: plan quality within a real-time budget.
 //!
 //! Pan and tilt are independent double integrators with box limits, and a look (object j in
 //! view at step k) constrains one camera's angle on each axis to an interval at one step. So
@@ -15,7 +15,7 @@
 //! end. It builds a look set by randomised greedy insertion and improves it by ruin and recreate
 //! (remove some looks, insert greedily again, keep what earns at least as much) until its
 //! deadline; the plan is then one trajectory through the final sets. The value searched is the
-//! model's objective over the planned looks ((28) with (40), the costs of `milp.look_costs`).
+//! model's objective over the planned looks ((28) with (40): each object its best seen weight).
 
 use std::cmp::Ordering;
 
@@ -49,28 +49,6 @@ const CENTRING_ITERATIONS: usize = 8;
 fn look_interval(o: f64, h: f64) -> [f64; 2] {
     let h = (h - LOOK_SLACK).max(0.5 * h);
     [o - h, o + h]
-}
-
-/// Inputs of [`reach_best`]: the looks (`g.angles`, ... through `Deref`) and what each pays.
-pub struct ReachInput<'a> {
-    pub looks: LookInputs<'a>,
-    /// (n, r) what each object's r-th paid look costs (`milp.look_costs`; r = looks paid).
-    pub costs: &'a [f64],
-    pub looks_paid: usize,
-}
-
-impl<'a> std::ops::Deref for ReachInput<'a> {
-    type Target = LookInputs<'a>;
-    fn deref(&self) -> &LookInputs<'a> {
-        &self.looks
-    }
-}
-
-impl ReachInput<'_> {
-    /// What object j's r-th paid look costs, r = 0..looks_paid.
-    fn costs_of(&self, j: usize) -> &[f64] {
-        &self.costs[j * self.looks_paid..(j + 1) * self.looks_paid]
-    }
 }
 
 #[inline]
@@ -261,7 +239,7 @@ pub struct AxisModel {
 }
 
 impl AxisModel {
-    /// Acceleration range of the step from k to k + 1 (the current one is fixed, SPEC §2).
+    /// Acceleration range of the step from k to k + 1 (the current one is fixed, docs/method.md §2).
     fn accel_range(&self, k: usize) -> [f64; 2] {
         if k == 0 {
             [self.a0, self.a0]
@@ -354,8 +332,8 @@ fn compute_axis(ax: &AxisModel, cx: &[[f64; 2]], sets: &mut AxisSets, s: &mut Sc
 /// changed are propagated forward, and backward from the last; and where a set comes out as
 /// before, to the bit, so does every set up to the next (forward) or previous (backward) step
 /// whose constraint changed, which is where the pass goes on (half of the forward sets a
-/// search computed came out as before, a third of the backward ones, on the recorded cycles
-/// of session 41). The same arithmetic, so the same sets to the bit. The windows of the steps
+/// search computed came out as before, a third of the backward ones, on recorded cycles of the
+/// paper scenario). The same arithmetic, so the same sets to the bit. The windows of the steps
 /// whose sets changed are marked unknown (a window kept belongs to sets the same to the bit).
 fn update_axis(
     ax: &AxisModel,
@@ -590,7 +568,7 @@ fn extract_axis(
 }
 
 /// One camera's axis models from the input.
-fn axis_models(g: &ReachInput, i: usize) -> [AxisModel; 2] {
+fn axis_models(g: &LookInputs, i: usize) -> [AxisModel; 2] {
     [0, 1].map(|axis| {
         let (lim, cur) = (g.limits(i, axis), g.current(i, axis));
         AxisModel {
@@ -605,20 +583,14 @@ fn axis_models(g: &ReachInput, i: usize) -> [AxisModel; 2] {
     })
 }
 
-/// What an object's seen weights (sorted, best first) earn: the r-th pays its weight less the
-/// r-th cost, while that is positive (`milp.best_looks`).
-fn object_value(sorted: &[f64], costs: &[f64]) -> f64 {
-    sorted
-        .iter()
-        .zip(costs)
-        .map(|(w, c)| w - c)
-        .take_while(|g| *g > 0.0)
-        .sum()
+/// What an object's seen weights (sorted, best first) earn under (40): the best of them.
+fn object_value(sorted: &[f64]) -> f64 {
+    sorted.first().map_or(0.0, |&w| w.max(0.0))
 }
 
 /// The search's state: the looks of every camera, their reachable sets, what they earn.
 struct LookSet<'a> {
-    g: &'a ReachInput<'a>,
+    g: &'a LookInputs<'a>,
     axes: Vec<[AxisModel; 2]>,
     looks: Looks,
     sets: Vec<[AxisSets; 2]>,
@@ -661,7 +633,7 @@ impl Snapshot {
 }
 
 impl<'a> LookSet<'a> {
-    fn new(g: &'a ReachInput<'a>) -> Option<Self> {
+    fn new(g: &'a LookInputs<'a>) -> Option<Self> {
         let Dims { m, n, p } = g.dims;
         let mut this = LookSet {
             g,
@@ -740,29 +712,12 @@ impl<'a> LookSet<'a> {
             return 0.0;
         }
         let w = self.g.weights[j * p + k];
-        let costs = self.g.costs_of(j);
         let seen = &self.seen[j];
-        let at = seen.partition_point(|&x| x >= w);
-        if at >= costs.len() {
+        // only a weight above every seen one raises what the object pays
+        if seen.first().is_some_and(|&best| best >= w) || w <= 0.0 {
             return 0.0;
         }
-        let old = object_value(seen, costs);
-        let mut new = 0.0;
-        for (r, c) in costs.iter().enumerate() {
-            let x = match r.cmp(&at) {
-                Ordering::Less => seen[r],
-                Ordering::Equal => w,
-                Ordering::Greater => match seen.get(r - 1) {
-                    Some(&x) => x,
-                    None => break,
-                },
-            };
-            if x - c <= 0.0 {
-                break;
-            }
-            new += x - c;
-        }
-        new - old
+        w - object_value(seen)
     }
 
     fn mark(&mut self, j: usize, k: usize, add: bool) {
@@ -771,7 +726,7 @@ impl<'a> LookSet<'a> {
         self.gains_valid[j] = false;
         let w = self.g.weights[t];
         let seen = &mut self.seen[j];
-        let before = object_value(seen, self.g.costs_of(j));
+        let before = object_value(seen);
         if add {
             self.count[t] += 1;
             if self.count[t] > 1 {
@@ -788,7 +743,7 @@ impl<'a> LookSet<'a> {
                 seen.remove(at);
             }
         }
-        let after = object_value(seen, self.g.costs_of(j));
+        let after = object_value(seen);
         self.value += after - before;
     }
 
@@ -1112,7 +1067,7 @@ pub type Look = (usize, usize, usize);
 /// where it still adds something and fits (e.g. the previous cycle's looks, shifted by the
 /// executed steps: the search then goes on from the last cycle's work instead of from scratch).
 /// The other searches start afresh, so a stale start cannot hold every search back.
-pub fn reach_best(g: &ReachInput, opt: &ReachOptions, start: &[Look]) -> Option<ReachResult> {
+pub fn reach_best(g: &LookInputs, opt: &ReachOptions, start: &[Look]) -> Option<ReachResult> {
     let started = std::time::Instant::now();
     let threads = opt.threads.max(1);
     let runs: Vec<Option<(f64, Looks, usize)>> = if threads == 1 {
@@ -1156,7 +1111,7 @@ pub fn reach_best(g: &ReachInput, opt: &ReachOptions, start: &[Look]) -> Option<
 /// and recreate from `seed` until the deadline, `opt.max_stale` rounds without improvement or
 /// `opt.max_rounds` rounds. The best value, its looks, rounds.
 fn search(
-    g: &ReachInput,
+    g: &LookInputs,
     opt: &ReachOptions,
     seed: u64,
     start: &[Look],
@@ -1252,7 +1207,7 @@ fn search(
 mod tests {
     use super::*;
 
-    /// `$input`: a [`ReachInput`] of 8 objects spread over the view for `$p` steps (more to
+    /// `$input`: a [`LookInputs`] of 8 objects spread over the view for `$p` steps (more to
     /// try than a few rounds of search), its arrays held in the caller's scope.
     macro_rules! spread_objects {
         ($input:ident, $p:expr) => {
@@ -1261,12 +1216,7 @@ mod tests {
                 .collect();
             let (a, al, h, w, b, ini) = crate::greedy::tests::fixture(&objects, $p);
             let g = crate::greedy::tests::input(&a, &al, &h, &w, &b, &ini, objects.len(), $p);
-            let costs = vec![0.0; objects.len()];
-            let $input = ReachInput {
-                looks: g.looks,
-                costs: &costs,
-                looks_paid: 1,
-            };
+            let $input = g.looks;
         };
     }
 
@@ -1504,9 +1454,8 @@ mod tests {
     proptest! {
         // Many random look sets of the second test are infeasible by design (looks placed beyond
         // the reach as well as within it) and are rejected: proptest's default budget of 1024
-        // rejects for 256 cases ran out once in session 24's CI (248 cases kept; 0 of 12 reruns
-        // failed). A larger budget keeps the cases and the test's power and ends that flake; it
-        // grows with the cases (64 rejects each, 16 384 at the default 256), so runs with many
+        // rejects for 256 cases can run out (248 cases kept). A larger budget keeps the cases and
+        // the test's power; it grows with the cases (64 rejects each, 16 384 at the default 256), so runs with many
         // more cases (PROPTEST_CASES) do not run out of it either.
         #![proptest_config({
             let base = ProptestConfig::default();

@@ -1,5 +1,4 @@
-//! A tour of the cameras across planning cycles (issue 5; docs/tracking-history.md, "A tour
-//! across cycles (session 24)").
+//! A tour of the cameras across planning cycles (docs/method.md §9).
 //!
 //! One planning cycle sees 30 steps; an object that falls due (its forecast λ_max passes the
 //! threshold) after them, but that only a camera leaving now reaches in time, is invisible to it.
@@ -245,7 +244,7 @@ mod tests {
     /// rate `v0`, gets within `tol` of `d` (full acceleration toward the target, rate clamped):
     /// a brute-force check of `axis_time`. A step that carries the axis across `d` arrives
     /// within it: with a band narrower than one step's travel (`tol` 0 among them) the steps
-    /// would jump over the band back and forth for ever (session 41: CI drew `tol` 0).
+    /// would jump over the band back and forth for ever (`tol` 0 among them).
     fn simulated_time(d: f64, v0: f64, rate: f64, acc: f64, tol: f64, h: f64) -> f64 {
         let (mut x, mut v, mut t) = (0.0f64, v0.clamp(-rate, rate), 0.0);
         while (d - x).abs() > tol {
@@ -264,8 +263,7 @@ mod tests {
 
     #[test]
     fn the_simulated_time_arrives_on_a_band_narrower_than_a_step() {
-        // the case CI drew in session 41 (proptest's shrunk input): without the crossing test
-        // the simulation never arrived
+        // a case proptest drew and shrank: without the crossing test the simulation never arrived
         let (d, rate, acc) = (2.6756436691805807, 6.089022332076527, 5.0);
         let v0 = -0.8508744874160681 * rate;
         let (t, _) = axis_time(d, v0, rate, acc, 0.0);

@@ -1,4 +1,4 @@
-"""NumPy twin of ``rust/src/geometry.rs``: local angles (SPEC §3) and azimuth unwrapping."""
+"""NumPy twin of ``rust/src/geometry.rs``: local angles (docs/method.md §3) and azimuth unwrapping."""
 
 from __future__ import annotations
 

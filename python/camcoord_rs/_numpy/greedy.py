@@ -87,21 +87,21 @@ class SplitMix64:
         return (self.next_u64() >> 11) / float(1 << 53)
 
 
-def greedy_best(angles, allowed, half, weights, max_looks, bounds, initial, dt, wait_penalty, reverse, restarts,
+def greedy_best(angles, allowed, half, weights, bounds, initial, dt, wait_penalty, reverse, restarts,
                 alpha, seed, max_seconds=float("inf")) -> np.ndarray:
     """Best of the deterministic pass and ``restarts`` randomised ones, the restarts cut short
     after ``max_seconds`` (see ``greedy::greedy_best``)."""
     import time
 
     started = time.perf_counter()
-    best = greedy_plan(angles, allowed, half, weights, max_looks, bounds, initial, dt, wait_penalty, reverse)
+    best = greedy_plan(angles, allowed, half, weights, bounds, initial, dt, wait_penalty, reverse)
     rng = SplitMix64(seed)
     for _ in range(restarts):
         if time.perf_counter() - started > max_seconds:
             break
         penalty = 0.4 * rng.uniform()
         rev = rng.uniform() < 0.5
-        cand = greedy_plan(angles, allowed, half, weights, max_looks, bounds, initial, dt, penalty, rev, (rng, alpha))
+        cand = greedy_plan(angles, allowed, half, weights, bounds, initial, dt, penalty, rev, (rng, alpha))
         if cand[1] > best[1]:
             best = cand
     return best[0]
@@ -132,13 +132,13 @@ def _passing(o, h, allowed, weights, pays, cand, k0, kc, mix, lo, hi):
     return np.where(inside, weights[None], 0.0).max(axis=2, initial=0.0)
 
 
-def greedy_plan(angles, allowed, half, weights, max_looks, bounds, initial, dt, wait_penalty, reverse, random=None):
+def greedy_plan(angles, allowed, half, weights, bounds, initial, dt, wait_penalty, reverse, random=None):
     """One greedy pass: accelerations (m, p, 2) and the weight its segments earn (targeted looks
     and the objects passed over on the way)."""
     m, n, p, _ = angles.shape
     out = np.zeros((m, p, 2))
     earned = 0.0
-    paid = np.zeros(n, dtype=int)
+    paid = np.zeros(n, dtype=bool)  # objects a look of the plan already pays for
     steps = np.arange(p)
     for i in (range(m - 1, -1, -1) if reverse else range(m)):
         lim = [[tuple(bounds[i, q, axis]) for q in range(3)] for axis in range(2)]
@@ -160,7 +160,7 @@ def greedy_plan(angles, allowed, half, weights, max_looks, bounds, initial, dt, 
             lo = np.stack([ext[0][0][1], ext[1][0][1]], axis=-1)  # (p, 2)
             hi = np.stack([ext[0][1][1], ext[1][1][1]], axis=-1)
             reach = np.all((o - h <= hi[None]) & (o + h >= lo[None]), axis=-1) & allowed[i]
-            reach &= (steps > k0)[None, :] & (paid < max_looks)[:, None]
+            reach &= (steps > k0)[None, :] & (~paid)[:, None]
             has = reach.any(axis=1)
             if not has.any():
                 break
@@ -172,7 +172,7 @@ def greedy_plan(angles, allowed, half, weights, max_looks, bounds, initial, dt, 
             cand = cand[order]
             kc = first[cand]
             mix = _segment_mix(angles[i, cand, kc], lo[kc], hi[kc])  # (C, 2)
-            passing = _passing(o, h, allowed[i], weights, paid < max_looks, cand, k0, kc, mix, lo, hi)  # (C, n)
+            passing = _passing(o, h, allowed[i], weights, ~paid, cand, k0, kc, mix, lo, hi)  # (C, n)
             gain = weights[cand, kc] + np.cumsum(passing, axis=1)[:, -1]  # sequential sum, as in Rust
             score = gain / (1.0 + wait_penalty * (kc - k0))
             top = int(np.argmax(score))
@@ -183,7 +183,7 @@ def greedy_plan(angles, allowed, half, weights, max_looks, bounds, initial, dt, 
             j = int(cand[top])
             kk = int(kc[top])
             earned += gain[top]
-            paid[passing[top] > 0] += 1
+            paid[passing[top] > 0] = True
             for axis in range(2):
                 lam = mix[top, axis]
                 xa, va = x[axis], v[axis]
@@ -193,7 +193,7 @@ def greedy_plan(angles, allowed, half, weights, max_looks, bounds, initial, dt, 
                     xa = xa + (dt * va + 0.5 * dt * dt * a)
                     va = va + dt * a
                 x[axis], v[axis] = xa, va
-            paid[j] += 1
+            paid[j] = True
             k0 = kk
         for axis in range(2):
             (a_lo, a_hi) = lim[axis][2]

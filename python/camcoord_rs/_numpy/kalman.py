@@ -1,4 +1,4 @@
-"""NumPy twin of ``rust/src/kalman.rs``: the constant-acceleration Kalman bank (SPEC §6)."""
+"""NumPy twin of ``rust/src/kalman.rs``: the constant-acceleration Kalman bank (docs/method.md §6)."""
 
 from __future__ import annotations
 

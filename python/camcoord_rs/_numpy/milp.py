@@ -1,4 +1,4 @@
-"""NumPy twin of ``rust/src/milp.rs``: the MILP of SPEC §5 as CSC arrays.
+"""NumPy twin of ``rust/src/milp.rs``: the MILP of docs/method.md §5 as CSC arrays.
 
 Built independently of the Rust one-pass assembly: every block of the matrix is written
 as (row, col, value) triplets over index grids, then sorted column-major into CSC.
@@ -44,42 +44,11 @@ def reachable_angles(bounds, initial, dt: float, p: int) -> np.ndarray:
 MIN_HALF_VIEW = 1e-6
 
 
-#: Slack (rad) of the pair conflict test (``milp::CONFLICT_TOLERANCE``).
-CONFLICT_TOLERANCE = 1e-9
-
-
-def conflicting_looks(angles, half, free, bounds, dt: float, max_gap: int) -> np.ndarray:
-    """(pairs, 2) b column indices of looks one camera cannot both make (see
-    ``milp::conflicting_looks``): (i, j, k) and (i, j', k + d), d ≤ ``max_gap``, both ``free``
-    (m, n, p), farther apart on some axis than their ``half`` views (m, n, p, 2) plus d·Δt·max|rate|.
-    Same order as Rust: d, then i, k, j, j' (j < j' when d = 0)."""
-    m, n, p = free.shape
-    lay = MilpLayout(m, n, p)
-    rate = np.abs(bounds[:, 1, :, :]).max(axis=-1)  # (m, 2)
-    out = [np.zeros((0, 2), dtype=np.int64)]
-    for d in range(min(max_gap, p - 1) + 1):
-        # (m, p - d, n, n, 2): look (j, k) against look (j', k + d)
-        o1 = np.transpose(angles[:, :, : p - d], (0, 2, 1, 3))[:, :, :, None, :]
-        o2 = np.transpose(angles[:, :, d:], (0, 2, 1, 3))[:, :, None, :, :]
-        h1 = np.transpose(half[:, :, : p - d], (0, 2, 1, 3))[:, :, :, None, :]
-        h2 = np.transpose(half[:, :, d:], (0, 2, 1, 3))[:, :, None, :, :]
-        slew = d * dt * rate[:, None, None, None, :]
-        conflict = np.any(np.abs(o1 - o2) > h1 + h2 + slew + CONFLICT_TOLERANCE, axis=-1)
-        conflict &= np.transpose(free[:, :, : p - d], (0, 2, 1))[:, :, :, None]
-        conflict &= np.transpose(free[:, :, d:], (0, 2, 1))[:, :, None, :]
-        if d == 0:
-            conflict &= np.triu(np.ones((n, n), dtype=bool), 1)
-        i, k, j, j2 = np.nonzero(conflict)
-        out.append(np.column_stack([lay.b(i, j, k), lay.b(i, j2, k + d)]))
-    return np.concatenate(out)
-
-
 def build(angles, viewable, weights, fov, bounds, initial, dt: float, fov_margin: float, reach=None,
-          look_margin=None, max_looks: int = 1, pair_gap: int | None = None) -> dict:
+          look_margin=None) -> dict:
     """Arrays of the model; inputs as in ``milp::MilpInput`` (angles already unwrapped);
     ``reach`` (m, 2, p, 2) tightens the angle bounds, big-M and b's as in Rust; ``look_margin``
-    (m, n, p, 2) shrinks each look's view further, per axis; ``pair_gap`` appends the rows
-    b + b' ≤ 1 of :func:`conflicting_looks` after the layout's rows."""
+    (m, n, p, 2) shrinks each look's view further, per axis."""
     m, n, p = viewable.shape
     lay = MilpLayout(m, n, p)
     inf = np.inf
@@ -152,7 +121,7 @@ def build(angles, viewable, weights, fov, bounds, initial, dt: float, fov_margin
     add(lay.couple_row(jb, kb), cb, -1.0)
     add(lay.couple_row(jt, kt), ct, 1.0)
     add(lay.once_row(jt), ct, 1.0)
-    row_upper[lay.once_row(np.arange(n))] = float(max_looks)
+    row_upper[lay.once_row(np.arange(n))] = 1.0
 
     # --- dynamics (1)-(4): x[k+1] - x[k] - dt v[k] - dt²/2 a[k] = 0, v[k+1] - v[k] - dt a[k] = 0
     if p > 1:
@@ -170,13 +139,6 @@ def build(angles, viewable, weights, fov, bounds, initial, dt: float, fov_margin
         row_upper[dyn_rows] = 0.0
 
     num_row = lay.num_row
-    if pair_gap is not None:
-        pairs = conflicting_looks(angles, half, col_upper[cb] > 0, bounds, dt, pair_gap)
-        add(num_row + np.arange(len(pairs))[:, None], pairs, 1.0)
-        num_row += len(pairs)
-        row_lower = np.concatenate([row_lower, np.full(len(pairs), -inf)])
-        row_upper = np.concatenate([row_upper, np.ones(len(pairs))])
-
     r = np.concatenate(rows).astype(np.int64)
     cidx = np.concatenate(cols).astype(np.int64)
     v = np.concatenate(vals)

@@ -262,25 +262,20 @@ def extract_axis(ax: AxisModel, bwd, centres):
     return acc
 
 
-def _object_value(sorted_weights, costs):
-    total = 0.0
-    for w, c in zip(sorted_weights, costs):
-        g = w - c
-        if not g > 0.0:
-            break
-        total += g
-    return total
+def _object_value(sorted_weights):
+    """What an object's seen weights (best first) earn under (40): the best of them."""
+    return max(sorted_weights[0], 0.0) if sorted_weights else 0.0
 
 
 class LookSet:
     """The search's state (``reach.rs``'s ``LookSet``)."""
 
-    def __init__(self, angles, allowed, half, weights, costs, bounds, initial, dt):
+    def __init__(self, angles, allowed, half, weights, bounds, initial, dt):
         self.allowed = allowed
         # each look's interval (``look_interval``), narrowed so its trajectory stays off the edge
         h = np.maximum(half - LOOK_SLACK, 0.5 * half)
         self.lo, self.hi = angles - h, angles + h
-        self.weights, self.costs = weights, costs
+        self.weights = weights
         self.m, self.n, self.p = allowed.shape
         self.axes = [[AxisModel(dt, bounds[i, ANGLE, a], bounds[i, RATE, a], bounds[i, ACCEL, a], initial[i, ANGLE, a],
                                 initial[i, RATE, a], initial[i, ACCEL, a]) for a in range(2)] for i in range(self.m)]
@@ -310,25 +305,11 @@ class LookSet:
 
     def gains(self):
         """(n, p) what seeing each object also at each step adds (vectorised ``gain``)."""
-        n, p = self.n, self.p
-        r = self.costs.shape[1]
-        top = np.full((n, r), -np.inf)
-        for j, s in enumerate(self.seen):  # at most r weights per object
-            top[j, :min(r, len(s))] = s[:r]
+        top = np.array([s[0] if s else -np.inf for s in self.seen])  # (n,) each object's best seen weight
+        old = np.array([_object_value(s) for s in self.seen])
         w = self.weights
-        at = (top[:, None, :] >= w[:, :, None]).sum(axis=2)  # (n, p) the new weight's rank
-        rank = np.arange(r)
-        prev = np.concatenate([np.full((n, 1), -np.inf), top[:, :-1]], axis=1)
-        new = np.where(rank < at[..., None], top[:, None, :], np.where(rank == at[..., None], w[..., None],
-                                                                        prev[:, None, :]))
-        gain = new - self.costs[:, None, :]
-        value_new = np.where(np.cumprod(gain > 0.0, axis=2) > 0, gain, 0.0)
-        old = np.array([_object_value(s, c) for s, c in zip(self.seen, self.costs)])
-        total = np.zeros((n, p))
-        for q in range(r):  # the sum in the kernel's order
-            total = total + value_new[..., q]
-        out = total - old[:, None]
-        return np.where((self.count == 0) & (at < r), out, 0.0)
+        # only a weight above every seen one raises what the object pays
+        return np.where((self.count == 0) & (top[:, None] < w) & (w > 0.0), w - old[:, None], 0.0)
 
     def fits(self):
         """(m, n, p) whether each camera can add each look (vectorised ``can_add``)."""
@@ -338,7 +319,7 @@ class LookSet:
     def mark(self, j, k, add):
         w = float(self.weights[j, k])
         seen = self.seen[j]
-        before = _object_value(seen, self.costs[j])
+        before = _object_value(seen)
         if add:
             self.count[j, k] += 1
             if self.count[j, k] > 1:
@@ -351,7 +332,7 @@ class LookSet:
                 return
             if w in seen:
                 seen.remove(w)
-        self.value += _object_value(seen, self.costs[j]) - before
+        self.value += _object_value(seen) - before
 
     def recreate(self, rng, alpha):
         m, n, p = self.m, self.n, self.p
@@ -545,15 +526,14 @@ def start_looks(start):
     return [(int(a), int(b), int(c)) for a, b, c in zip(i, j, k)]
 
 
-def reach_best(angles, allowed, half, weights, costs, bounds, initial, dt, seed, max_seconds, max_stale, max_rounds,
+def reach_best(angles, allowed, half, weights, bounds, initial, dt, seed, max_seconds, max_stale, max_rounds,
                restart_after, threads, threshold, start=None):
     """(accelerations (m, p, 2), value of the looks, rounds) as ``_core.reach_plan``, or None.
     The ``threads`` searches run one after the other (on a shared deadline); the first begins
     with the looks of ``start`` ((m, n, p) bool) that fit."""
     started = time.perf_counter()
     args = (np.asarray(angles, dtype=np.float64), np.asarray(allowed, dtype=bool), np.asarray(half, dtype=np.float64),
-            np.asarray(weights, dtype=np.float64), np.asarray(costs, dtype=np.float64),
-            np.asarray(bounds, dtype=np.float64), np.asarray(initial, dtype=np.float64), float(dt))
+            np.asarray(weights, dtype=np.float64), np.asarray(bounds, dtype=np.float64), np.asarray(initial, dtype=np.float64), float(dt))
     threads = max(int(threads), 1)
     if start is not None and np.shape(start) != np.shape(allowed):
         raise ValueError(f"start: expected shape {np.shape(allowed)}, got {np.shape(start)}")

@@ -1,4 +1,4 @@
-"""The paper's simulated world (SPEC §8): object spawning and motion, visibility, metrics."""
+"""The paper's simulated world (docs/method.md §8): object spawning and motion, visibility, metrics."""
 
 from .metrics import METRIC_NAMES, step_metrics
 from .world import PaperWorld

@@ -10,7 +10,7 @@ from .._numpy.kalman import lambda_max
 
 METRIC_NAMES = ("mean_rel_error", "max_error", "mean_lambda_max", "max_lambda_max")
 
-#: An object is tracked while λ_max of its position covariance is at most this (issue 5).
+#: An object is tracked while λ_max of its position covariance is at most this (docs/tracking.md).
 TRACKED = 10.0
 
 
@@ -27,7 +27,7 @@ def step_metrics(true_pos: np.ndarray, est_pos: np.ndarray, pos_cov: np.ndarray,
     true_pos, est_pos : (n, 3) arrays
         Actual and a-priori estimated positions.
     pos_cov : (n, 3, 3) array
-        A-priori position covariances (SPEC §8 **decision**: λ_max of the 3×3 position block,
+        A-priori position covariances (docs/method.md §8 **decision**: λ_max of the 3×3 position block,
         the same quantity the weights (41) use).
     lam : (n,) array, optional
         λ_max of ``pos_cov`` when the caller has it already.

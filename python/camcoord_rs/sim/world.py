@@ -1,4 +1,5 @@
-"""The paper's experiment world (SPEC §8): two cameras above a field of ballistic objects."""
+"""The paper's experiment world (docs/method.md §8): cameras above a
+field of ballistic objects."""
 
 from __future__ import annotations
 
@@ -24,31 +25,32 @@ class PaperWorld:
 
     def __init__(self, scenario: Scenario, objects: int, seed: int):
         self.scenario = s = scenario
+        c = s.cameras
         self.n = positive_int("objects", objects)
         self.seed = seed
         self.rng = np.random.default_rng(seed)
         # drawn even when cameras.positions fixes them, so that the objects stay the seed's: one
         # seed then compares camera placements on the same flights
-        xz = self.rng.normal(0.0, np.sqrt(s.camera_xz_variance), size=(s.cameras, 2))
-        if s.camera_positions:
-            xz = np.array(s.camera_positions, dtype=np.float64)
-        positions = np.column_stack([xz[:, 0], np.full(s.cameras, s.camera_height), xz[:, 1]])
-        mount = np.tile(s.mount, (s.cameras, 1))
-        self.rig = CameraRig(positions, mount, s.fov, s.angle_limit, s.rate_limit, s.accel_limit)
-        self.transition = transition(s.dt)
+        xz = self.rng.normal(0.0, np.sqrt(c.xz_variance), size=(c.count, 2))
+        if c.positions:
+            xz = np.array(c.positions, dtype=np.float64)
+        positions = np.column_stack([xz[:, 0], np.full(c.count, c.height), xz[:, 1]])
+        mount = np.tile(c.mount, (c.count, 1))
+        self.rig = CameraRig(positions, mount, c.fov, c.angle_limit, c.rate_limit, c.accel_limit)
+        self.transition = transition(s.run.dt)
         self.states = self.spawn(self.n)
         self.respawned = np.zeros(self.n, dtype=bool)
 
     def spawn(self, count: int) -> np.ndarray:
         """(count, 9) new objects on the ground, flying up toward the cameras."""
-        s = self.scenario
+        o = self.scenario.objects
         st = np.zeros((count, 9))
-        st[:, 0] = self.rng.normal(0.0, np.sqrt(s.spawn_xz_variance), count)
-        st[:, 6] = self.rng.normal(0.0, np.sqrt(s.spawn_xz_variance), count)
-        st[:, 1] = self.rng.normal(0.0, np.sqrt(s.spawn_vxz_variance), count)
-        st[:, 7] = self.rng.normal(0.0, np.sqrt(s.spawn_vxz_variance), count)
-        st[:, 4] = self.rng.uniform(s.spawn_vy_min, s.spawn_vy_max, count)
-        st[:, 5] = -s.gravity
+        st[:, 0] = self.rng.normal(0.0, np.sqrt(o.spawn_xz_variance), count)
+        st[:, 6] = self.rng.normal(0.0, np.sqrt(o.spawn_xz_variance), count)
+        st[:, 1] = self.rng.normal(0.0, np.sqrt(o.spawn_vxz_variance), count)
+        st[:, 7] = self.rng.normal(0.0, np.sqrt(o.spawn_vxz_variance), count)
+        st[:, 4] = self.rng.uniform(o.spawn_vy_min, o.spawn_vy_max, count)
+        st[:, 5] = -o.gravity
         return st
 
     @property
@@ -59,8 +61,8 @@ class PaperWorld:
     def step(self) -> np.ndarray:
         """Advance one step (43); objects back at height 0 are replaced. Returns the respawn mask."""
         s = self.scenario
-        g = np.array([0.5 * s.dt * s.dt, s.dt, 1.0])
-        noise = self.rng.normal(0.0, np.sqrt(s.accel_noise_var), size=(self.n, 3))
+        g = np.array([0.5 * s.run.dt * s.run.dt, s.run.dt, 1.0])
+        noise = self.rng.normal(0.0, np.sqrt(s.objects.accel_noise_var), size=(self.n, 3))
         self.states = self.states @ self.transition.T + (noise[:, :, None] * g[None, None, :]).reshape(self.n, 9)
         self.respawned = self.states[:, 3] <= 0.0
         if self.respawned.any():
@@ -83,7 +85,7 @@ class PaperWorld:
         return visible, visible.any(axis=0), z
 
     def _measurement_noise(self) -> np.ndarray:
-        return self.rng.normal(0.0, np.sqrt(self.scenario.meas_var), size=(self.n, 3))
+        return self.rng.normal(0.0, np.sqrt(self.scenario.tracking.meas_var), size=(self.n, 3))
 
     def future_positions(self, steps: int) -> np.ndarray:
         """(n, steps, 3) true positions now (step 0) and after 1..steps−1 further steps, as the

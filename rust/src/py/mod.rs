@@ -156,7 +156,7 @@ fn local_angles<'py>(
     ))
 }
 
-/// Azimuth unwrapping of SPEC §3 on a copy of `angles` (m, n, p, 2); `theta0` (m,).
+/// Azimuth unwrapping of docs/method.md §3 on a copy of `angles` (m, n, p, 2); `theta0` (m,).
 #[pyfunction]
 fn unwrap_azimuth<'py>(
     py: Python<'py>,
@@ -177,12 +177,12 @@ fn unwrap_azimuth<'py>(
     to_numpy(py, (s[0], s[1], s[2], 2), out)
 }
 
-/// Assembles the MILP of SPEC §5 (local angles, unwrapping and CSC assembly fused); with
+/// Assembles the MILP of one planning cycle (local angles, unwrapping and CSC assembly fused); with
 /// `tighten`, angle bounds and big-M from the reachable angles (same optimum, tighter model).
 ///
 /// Returns a dict with the HiGHS arrays, `num_col` and `num_row`.
 #[pyfunction]
-#[pyo3(signature = (camera_positions, mount, fov, bounds, initial, objects, weights, dt, fov_margin, tighten=false, look_margin=None, max_looks=1, pair_gap=None))]
+#[pyo3(signature = (camera_positions, mount, fov, bounds, initial, objects, weights, dt, fov_margin, tighten=false, look_margin=None))]
 #[allow(clippy::too_many_arguments)]
 fn build_milp<'py>(
     py: Python<'py>,
@@ -197,8 +197,6 @@ fn build_milp<'py>(
     fov_margin: f64,
     tighten: bool,
     look_margin: Option<PyReadonlyArray4<'py, f64>>,
-    max_looks: usize,
-    pair_gap: Option<usize>,
 ) -> PyResult<Bound<'py, PyDict>> {
     check_shape("mount", mount.shape(), &[None, Some(2)])?;
     let dims = dims_of(&camera_positions, &objects, mount.shape()[0])?;
@@ -238,9 +236,6 @@ fn build_milp<'py>(
         )?;
     }
     let lm = look_margin.as_ref().map(contiguous);
-    if max_looks < 1 {
-        return Err(PyValueError::new_err("max_looks: must be >= 1"));
-    }
     if let Some(lm) = &lm {
         if let Some(bad) = lm.iter().find(|v| !(v.is_finite() && **v >= 0.0)) {
             return Err(PyValueError::new_err(format!(
@@ -272,11 +267,9 @@ fn build_milp<'py>(
             fov: &fov_s,
             margin: fov_margin,
             look_margin: lm.as_deref(),
-            max_looks: max_looks as f64,
             bounds: &bnd,
             initial: &ini,
             reach: reach.as_deref(),
-            pair_gap,
         });
         (model, angles, viewable)
     });
@@ -535,7 +528,6 @@ fn greedy_plan<'py>(
     allowed: PyReadonlyArray3<'py, bool>,
     half: PyReadonlyArray4<'py, f64>,
     weights: PyReadonlyArray2<'py, f64>,
-    max_looks: usize,
     bounds: PyReadonlyArray4<'py, f64>,
     initial: PyReadonlyArray3<'py, f64>,
     dt: f64,
@@ -561,7 +553,6 @@ fn greedy_plan<'py>(
     let out = py.detach(|| {
         let g = greedy::GreedyInput {
             looks: arrays.inputs(dt),
-            max_looks,
             wait_penalty,
             reverse,
         };
@@ -577,7 +568,7 @@ type ReachResult<'py> = (PyArr<'py, f64, numpy::Ix3>, f64, usize);
 /// search finds (see `reach.rs`), or None when no trajectory stays inside the bounds. `start`
 /// (m, n, p) bool: looks the first search begins from (camera by camera, step by step).
 #[pyfunction]
-#[pyo3(signature = (angles, allowed, half, weights, costs, bounds, initial, dt, seed, max_seconds, max_stale,
+#[pyo3(signature = (angles, allowed, half, weights, bounds, initial, dt, seed, max_seconds, max_stale,
     max_rounds, restart_after, threads, threshold, start=None))]
 #[allow(clippy::too_many_arguments)]
 fn reach_plan<'py>(
@@ -586,7 +577,6 @@ fn reach_plan<'py>(
     allowed: PyReadonlyArray3<'py, bool>,
     half: PyReadonlyArray4<'py, f64>,
     weights: PyReadonlyArray2<'py, f64>,
-    costs: PyReadonlyArray2<'py, f64>,
     bounds: PyReadonlyArray4<'py, f64>,
     initial: PyReadonlyArray3<'py, f64>,
     dt: f64,
@@ -601,7 +591,6 @@ fn reach_plan<'py>(
 ) -> PyResult<Option<ReachResult<'py>>> {
     let arrays = LookArrays::check(&angles, &allowed, &half, &weights, &bounds, &initial, dt)?;
     let Dims { m, n, p } = arrays.dims;
-    check_shape("costs", costs.shape(), &[Some(n), None])?;
     let mut start_looks: Vec<reach::Look> = Vec::new();
     if let Some(start) = &start {
         check_shape("start", start.shape(), &[Some(m), Some(n), Some(p)])?;
@@ -611,12 +600,6 @@ fn reach_plan<'py>(
                 start_looks.extend((0..n).filter(|&j| s[[i, j, k]]).map(|j| (i, j, k)));
             }
         }
-    }
-    let looks_paid = costs.shape()[1];
-    if looks_paid == 0 {
-        return Err(PyValueError::new_err(
-            "costs: need at least one look per object (shape (n, r), r >= 1)",
-        ));
     }
     if max_seconds.is_nan() || max_seconds < 0.0 {
         return Err(PyValueError::new_err(format!(
@@ -633,25 +616,19 @@ fn reach_plan<'py>(
     } else {
         threads
     };
-    let c = contiguous(&costs);
     if arrays
         .angles
         .iter()
         .chain(arrays.half.iter())
         .chain(arrays.weights.iter())
-        .chain(c.iter())
         .any(|x| !x.is_finite())
     {
         return Err(PyValueError::new_err(
-            "angles, half, weights, costs: must be finite",
+            "angles, half, weights: must be finite",
         ));
     }
     let out = py.detach(|| {
-        let g = reach::ReachInput {
-            looks: arrays.inputs(dt),
-            costs: &c,
-            looks_paid,
-        };
+        let g = arrays.inputs(dt);
         let opt = reach::ReachOptions {
             seed,
             max_seconds,
