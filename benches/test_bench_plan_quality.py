@@ -34,8 +34,19 @@ def reference(seed: int, solver: str = "highs") -> cc.Plan:
     key = (seed, solver)
     if key not in _REFERENCE:
         i = INPUTS[seed]
-        _REFERENCE[key] = cc.plan(i.rig, i.state, i.positions, i.weights, bench.DT, time_limit=10.0, tighten=False,
-                                  greedy=False, reach=False, neighbourhood=False, solver=solver)
+        _REFERENCE[key] = cc.plan(
+            i.rig,
+            i.state,
+            i.positions,
+            i.weights,
+            bench.DT,
+            time_limit=10.0,
+            tighten=False,
+            greedy=False,
+            reach=False,
+            neighbourhood=False,
+            solver=solver,
+        )
     return _REFERENCE[key]
 
 
@@ -76,10 +87,17 @@ def test_plan_at_real_time_budget(benchmark, seed):
 
     result = benchmark.pedantic(once, rounds=1, iterations=1, warmup_rounds=0)
     # a slow machine can leave the paper's model without an incumbent after 10 s (earning 0)
-    info = {"ratio_to_highs_10s": result.objective / ref if ref > 0 else float("inf"), "highs_10s": ref,
-            "objective": result.objective, "highs_10s_bound": reference(seed).bound, "best_known": best,
-            "ratio_to_best_known": result.objective / best,
-            "wall_time": walls[-1], "source": result.source, "status": result.status}
+    info = {
+        "ratio_to_highs_10s": result.objective / ref if ref > 0 else float("inf"),
+        "highs_10s": ref,
+        "objective": result.objective,
+        "highs_10s_bound": reference(seed).bound,
+        "best_known": best,
+        "ratio_to_best_known": result.objective / best,
+        "wall_time": walls[-1],
+        "source": result.source,
+        "status": result.status,
+    }
     try:
         import swiglpk  # noqa: F401
 
@@ -96,8 +114,19 @@ def test_plan_quality_against_the_budget(benchmark, seed, budget):
     i = INPUTS[seed]
     best = best_known(seed)
     benchmark.group = f"plan-quality-(2x20x30)-{budget:g}s"
-    result = benchmark.pedantic(lambda: cc.plan(i.rig, i.state, i.positions, i.weights, bench.DT, time_limit=budget,
-                                                neighbourhood=True), rounds=1, iterations=1, warmup_rounds=0)
-    benchmark.extra_info.update({"budget": budget, "objective": result.objective, "best_known": best,
-                                 "ratio_to_best_known": result.objective / best, "source": result.source})
+    result = benchmark.pedantic(
+        lambda: cc.plan(i.rig, i.state, i.positions, i.weights, bench.DT, time_limit=budget, neighbourhood=True),
+        rounds=1,
+        iterations=1,
+        warmup_rounds=0,
+    )
+    benchmark.extra_info.update(
+        {
+            "budget": budget,
+            "objective": result.objective,
+            "best_known": best,
+            "ratio_to_best_known": result.objective / best,
+            "source": result.source,
+        }
+    )
     assert np.isfinite(result.objective)

@@ -38,8 +38,11 @@ def assert_plan_valid(plan, rig, state, objects, dt, tol=1e-6, camera_positions=
             assert abs(plan.rates[i, 0, a] - state.rates[i, a]) <= tol
             assert abs(plan.accels[i, 0, a] - state.accels[i, a]) <= tol
             for k in range(p):
-                for values, lim in ((plan.angles, rig.angle_limits), (plan.rates, rig.rate_limits),
-                                    (plan.accels, rig.accel_limits)):
+                for values, lim in (
+                    (plan.angles, rig.angle_limits),
+                    (plan.rates, rig.rate_limits),
+                    (plan.accels, rig.accel_limits),
+                ):
                     assert lim[i, a, 0] - tol <= values[i, k, a] <= lim[i, a, 1] + tol, (i, k, a)
                 if k + 1 < p:
                     x, v, acc = plan.angles[i, k, a], plan.rates[i, k, a], plan.accels[i, k, a]

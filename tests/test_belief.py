@@ -187,8 +187,12 @@ def test_belief_search_rejects_targets_and_beliefs_that_do_not_fit():
 def test_beliefs_reject_bad_arguments():
     bank = bank_of([lost_state()], 1.0)
     f, q = bank.transition, bank.process_noise
-    for kwargs, needle in [(dict(particles=5), "particles"), (dict(start=0.0), "start"),
-                           (dict(miss_weight=1.0), "miss_weight"), (dict(clusters=0), "clusters")]:
+    for kwargs, needle in [
+        (dict(particles=5), "particles"),
+        (dict(start=0.0), "start"),
+        (dict(miss_weight=1.0), "miss_weight"),
+        (dict(clusters=0), "clusters"),
+    ]:
         with pytest.raises(ValueError, match=needle):
             LostBeliefs(1, f, q, **kwargs)
     with pytest.raises(ValueError, match="transition"):

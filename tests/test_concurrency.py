@@ -23,8 +23,17 @@ def test_kernel_outputs_are_handed_over_without_copies():
     angles, viewable = _core.local_angles(rig.camera_positions(10), rig.mount, obj)
     assert owned_by_rust(angles) and owned_by_rust(viewable)
     model = cc.build_milp(rig, cc.CameraState.zeros(2), obj, weights_for(5, 10), 0.02)
-    for name in ("col_cost", "col_lower", "col_upper", "integrality", "row_lower", "row_upper", "a_start", "a_index",
-                 "a_value"):
+    for name in (
+        "col_cost",
+        "col_lower",
+        "col_upper",
+        "integrality",
+        "row_lower",
+        "row_upper",
+        "a_start",
+        "a_index",
+        "a_value",
+    ):
         assert owned_by_rust(getattr(model, name)), name
     bank = cc.KalmanBank(np.zeros((3, 9)), np.tile(np.eye(9), (3, 1, 1)), 0.02)
     for arr in bank.forecast(5, return_lambda_max=True):
@@ -80,8 +89,9 @@ def test_plan_batch_equals_one_by_one():
     problems = []
     for s in range(4):
         rig = paper_rig(2, seed=s)
-        problems.append(cc.Problem(rig, cc.CameraState.zeros(2), objects_near(rig, 3, 20, seed=s), weights_for(3, 20, s),
-                                   0.02))
+        problems.append(
+            cc.Problem(rig, cc.CameraState.zeros(2), objects_near(rig, 3, 20, seed=s), weights_for(3, 20, s), 0.02)
+        )
     batch = cc.plan_batch(problems, time_limit=30, workers=2, mip_rel_gap=0.0)
     for prob, got in zip(problems, batch):
         want = cc.plan(prob.rig, prob.state, prob.objects, prob.weights, prob.dt, time_limit=30, mip_rel_gap=0.0)
@@ -103,8 +113,15 @@ def test_plan_batch_rejects_bad_arguments():
 
 def _plan_status(seed):
     rig = paper_rig(2)
-    return cc.plan(rig, cc.CameraState.zeros(2), objects_near(rig, 3, 10, seed=seed), weights_for(3, 10), 0.02,
-                   time_limit=10, greedy=False).status
+    return cc.plan(
+        rig,
+        cc.CameraState.zeros(2),
+        objects_near(rig, 3, 10, seed=seed),
+        weights_for(3, 10),
+        0.02,
+        time_limit=10,
+        greedy=False,
+    ).status
 
 
 def test_solver_threads_are_reused_and_work_in_forked_children():

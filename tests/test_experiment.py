@@ -17,8 +17,30 @@ from camcoord_rs.sim import METRIC_NAMES
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory):
     out = tmp_path_factory.mktemp("exp")
-    assert main(["experiment", "--objects", "2", "4", "--steps", "32", "--time-limit", "1", "--out", str(out),
-                 "--quiet", "--set", "solver.mip_rel_gap=0.01", "--export-mps", "1", "--snapshot-step", "20"]) == 0
+    assert (
+        main(
+            [
+                "experiment",
+                "--objects",
+                "2",
+                "4",
+                "--steps",
+                "32",
+                "--time-limit",
+                "1",
+                "--out",
+                str(out),
+                "--quiet",
+                "--set",
+                "solver.mip_rel_gap=0.01",
+                "--export-mps",
+                "1",
+                "--snapshot-step",
+                "20",
+            ]
+        )
+        == 0
+    )
     return out
 
 
@@ -68,9 +90,9 @@ def test_runs_npz_hold_planned_looks_and_each_objects_uncertainty(run_dir):
     execute = 15
     for t in range(32):
         start = t - t % execute
-        untouched = ~observed[start:t].any(axis=0) & ~respawned[start:t + 1].any(axis=0)
+        untouched = ~observed[start:t].any(axis=0) & ~respawned[start : t + 1].any(axis=0)
         np.testing.assert_allclose(forecast[t, untouched], lam[t, untouched], rtol=1e-9)
-        kept = ~respawned[start:t + 1].any(axis=0)
+        kept = ~respawned[start : t + 1].any(axis=0)
         assert np.all(forecast[t, kept] >= lam[t, kept] * (1 - 1e-9))
     assert (forecast > lam * (1 + 1e-6)).any()  # some sightings did update within a cycle
 
@@ -111,8 +133,14 @@ def test_trajectories_and_exported_models(run_dir):
 
 
 def test_figures_are_pngs(run_dir):
-    for name in ("fig2_snapshot.png", "fig3_mean_rel_error.png", "fig4_max_error.png", "fig5_mean_lambda_max.png",
-                 "fig6_max_lambda_max.png", "solver.png"):
+    for name in (
+        "fig2_snapshot.png",
+        "fig3_mean_rel_error.png",
+        "fig4_max_error.png",
+        "fig5_mean_lambda_max.png",
+        "fig6_max_lambda_max.png",
+        "solver.png",
+    ):
         data = (run_dir / name).read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000, name
 
@@ -127,8 +155,26 @@ def test_plot_command_redraws_and_animates(run_dir, capsys):
 
 
 def test_glpk_solver_runs_the_same_loop(tmp_path):
-    assert main(["experiment", "--objects", "3", "--steps", "16", "--time-limit", "1", "--solver", "glpk",
-                 "--out", str(tmp_path), "--quiet", "--no-figures"]) == 0
+    assert (
+        main(
+            [
+                "experiment",
+                "--objects",
+                "3",
+                "--steps",
+                "16",
+                "--time-limit",
+                "1",
+                "--solver",
+                "glpk",
+                "--out",
+                str(tmp_path),
+                "--quiet",
+                "--no-figures",
+            ]
+        )
+        == 0
+    )
     doc = json.loads((tmp_path / "metrics.json").read_text())
     assert len(doc["max_lambda_max"]) == 16
     assert load_scenario(tmp_path / "scenario.toml").solver.name == "glpk"
@@ -181,8 +227,16 @@ def test_report_puts_every_cycle_in_exactly_one_bucket(run_dir, tmp_path):
     shutil.copytree(run_dir, folder)
     with open(folder / "cycles.csv") as f:
         cycles = list(csv.DictReader(f))
-    outcomes = iter([("optimal", "warm_start:greedy"), ("time_limit", "warm_start:reach"), ("deadline", "fallback"),
-                     ("time_limit", "solver"), ("deadline", "warm_start:previous"), ("optimal", "fallback")])
+    outcomes = iter(
+        [
+            ("optimal", "warm_start:greedy"),
+            ("time_limit", "warm_start:reach"),
+            ("deadline", "fallback"),
+            ("time_limit", "solver"),
+            ("deadline", "warm_start:previous"),
+            ("optimal", "fallback"),
+        ]
+    )
     for c in cycles:
         c["status"], c["source"] = next(outcomes)
     with open(folder / "cycles.csv", "w", newline="") as f:
@@ -195,8 +249,26 @@ def test_report_puts_every_cycle_in_exactly_one_bucket(run_dir, tmp_path):
 
 
 def test_capacity_study_writes_figure_table_and_json(tmp_path, capsys):
-    assert main(["capacity", "--objects", "2", "3", "--seeds", "0", "--steps", "32", "--first", "10",
-                 "--out", str(tmp_path), "--quiet"]) == 0
+    assert (
+        main(
+            [
+                "capacity",
+                "--objects",
+                "2",
+                "3",
+                "--seeds",
+                "0",
+                "--steps",
+                "32",
+                "--first",
+                "10",
+                "--out",
+                str(tmp_path),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     doc = json.loads((tmp_path / "capacity.json").read_text())
     assert {(r["mode"], r["objects"]) for r in doc["rows"]} == {(m, n) for m in ("paper", "improved") for n in (2, 3)}
     for r in doc["rows"]:
@@ -217,8 +289,14 @@ def test_capacity_study_writes_figure_table_and_json(tmp_path, capsys):
     assert int.from_bytes(png[16:20], "big") == 14 * 120
     from camcoord_rs.capacity import capacity_figure
 
-    old_rows = [{k: v for k, v in r.items() if k not in ("visits_per_cycle", "visits_needed_per_cycle",
-                                                          "revisit_period", "sighting_gap_p90")} for r in doc["rows"]]
+    old_rows = [
+        {
+            k: v
+            for k, v in r.items()
+            if k not in ("visits_per_cycle", "visits_needed_per_cycle", "revisit_period", "sighting_gap_p90")
+        }
+        for r in doc["rows"]
+    ]
     width = int.from_bytes(capacity_figure(old_rows, tmp_path / "old.png").read_bytes()[16:20], "big")
     assert width == int(7.5 * 120)  # rows from before the visit statistics: the metric panel only
     text = (tmp_path / "capacity.md").read_text()
@@ -236,12 +314,34 @@ def test_capacity_study_names_what_it_changes_from_the_standard_study():
     assert study_departures(None, 1000, 200) == []
     assert study_departures(str(paper_scenario_path()), 1000, 200) == []  # the shipped file named is no departure
     assert study_departures("/x/my.toml", 1000, 200, ["solver.reach=false"]) == [
-        "scenario my.toml", "solver.reach=false"]
+        "scenario my.toml",
+        "solver.reach=false",
+    ]
 
 
 def test_capacity_study_runs_the_clairvoyant_bound(tmp_path):
-    assert main(["capacity", "--objects", "2", "--seeds", "1", "--steps", "32", "--first", "10", "--modes",
-                 "improved", "clairvoyant", "--out", str(tmp_path), "--quiet"]) == 0
+    assert (
+        main(
+            [
+                "capacity",
+                "--objects",
+                "2",
+                "--seeds",
+                "1",
+                "--steps",
+                "32",
+                "--first",
+                "10",
+                "--modes",
+                "improved",
+                "clairvoyant",
+                "--out",
+                str(tmp_path),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     doc = json.loads((tmp_path / "capacity.json").read_text())
     assert [r["mode"] for r in doc["rows"]] == ["improved", "clairvoyant"]
     assert "clairvoyant" in (tmp_path / "capacity.md").read_text()
@@ -272,15 +372,28 @@ def test_capacity_rows_plan_as_their_label_says(monkeypatch):
         got.append((scenario.planner.mode, scenario.planner.clairvoyant, scenario.planner.realtime))
         cycle = types.SimpleNamespace(wall_time=0.1, source="greedy")
         never = np.zeros((20, n), dtype=bool)
-        return types.SimpleNamespace(series={"max_lambda_max": [1.0] * 20, "tracked_share": [1.0] * 20}, cycles=[cycle],
-                                     trajectory={"observed": never, "respawned": never, "planned": never,
-                                                 "lambda_max": np.ones((20, n)), "forecast_lambda": np.ones((20, n)),
-                                                 "planned_at_mean": never},
-                                     objects=n)
+        return types.SimpleNamespace(
+            series={"max_lambda_max": [1.0] * 20, "tracked_share": [1.0] * 20},
+            cycles=[cycle],
+            trajectory={
+                "observed": never,
+                "respawned": never,
+                "planned": never,
+                "lambda_max": np.ones((20, n)),
+                "forecast_lambda": np.ones((20, n)),
+                "planned_at_mean": never,
+            },
+            objects=n,
+        )
 
     monkeypatch.setattr(experiment, "simulate", fake_simulate)
-    rows = run_capacity(Scenario(run={"steps": 20}, planner={"clairvoyant": True}), [2], [0], modes=("paper", "improved", "clairvoyant"),
-                        first=10)
+    rows = run_capacity(
+        Scenario(run={"steps": 20}, planner={"clairvoyant": True}),
+        [2],
+        [0],
+        modes=("paper", "improved", "clairvoyant"),
+        first=10,
+    )
     assert [r["mode"] for r in rows] == ["paper", "improved", "clairvoyant"]
     assert got == [("paper", False, True), ("improved", False, True), ("improved", True, True)]
 
@@ -299,8 +412,10 @@ def test_visit_statistics_count_distinct_objects_per_cycle_and_gaps_within_one_l
     # gaps 5->9, 9->12 and 4->6; not 6->11 across the respawn, not 2->5 from before the window
     assert out["sighting_gap_p90"] == pytest.approx(np.percentile([4, 3, 2], 90))
     # nothing seen twice, no whole cycle in the window: no statistic rather than a made-up one
-    assert visit_statistics(observed[:5], respawned[:5], execute=3, first=4) == {"visits_per_cycle": None,
-                                                                                 "sighting_gap_p90": None}
+    assert visit_statistics(observed[:5], respawned[:5], execute=3, first=4) == {
+        "visits_per_cycle": None,
+        "sighting_gap_p90": None,
+    }
     with pytest.raises(ValueError, match="observed, respawned"):
         visit_statistics(observed, respawned[:, :1], execute=3)
     with pytest.raises(ValueError, match="execute, first"):
@@ -327,7 +442,8 @@ def test_look_statistics_count_planned_looks_hits_and_bins():
         {"lambda_max": [0.0, 1.0], "planned_looks": 1, "hit_rate": 1.0},
         {"lambda_max": [1.0, 10.0], "planned_looks": 2, "hit_rate": 0.5},
         {"lambda_max": [10.0, 100.0], "planned_looks": 0, "hit_rate": None},
-        {"lambda_max": [100.0, None], "planned_looks": 1, "hit_rate": 0.0}]
+        {"lambda_max": [100.0, None], "planned_looks": 1, "hit_rate": 0.0},
+    ]
     json.dumps(out)  # goes into metrics.json as it is
     nothing = look_statistics(planned[:, :0], observed[:, :0], lam[:, :0])
     assert nothing["planned_looks"] == 0 and nothing["planned_hit_rate"] is None
@@ -347,15 +463,37 @@ def test_planned_looks_are_the_looks_at_the_commanded_step():
     from camcoord_rs.scenario import load_scenario, paper_scenario_path
 
     scenario = load_scenario(paper_scenario_path()).with_changes(
-        {"planner": {"mode": "improved", "clairvoyant": True, "realtime": True}, "run": {"steps": 90}})
+        {"planner": {"mode": "improved", "clairvoyant": True, "realtime": True}, "run": {"steps": 90}}
+    )
     run = simulate(scenario, 5, 1)
     looks = run_visits(run, scenario)
     assert looks["planned_looks"] >= 10 and looks["planned_hit_rate"] >= 0.95
 
 
 def test_improved_realtime_run_exports_the_model_it_solved(tmp_path):
-    assert main(["experiment", "--mode", "improved", "--realtime", "--objects", "2", "--steps", "16", "--seed", "3",
-                 "--out", str(tmp_path), "--quiet", "--no-figures", "--export-mps", "0"]) == 0
+    assert (
+        main(
+            [
+                "experiment",
+                "--mode",
+                "improved",
+                "--realtime",
+                "--objects",
+                "2",
+                "--steps",
+                "16",
+                "--seed",
+                "3",
+                "--out",
+                str(tmp_path),
+                "--quiet",
+                "--no-figures",
+                "--export-mps",
+                "0",
+            ]
+        )
+        == 0
+    )
     doc = json.loads((tmp_path / "metrics.json").read_text())
     assert len(doc["max_lambda_max"]) == 16 and doc["runs"][0]["seed"] == 3
     assert doc["visits"] == doc["runs"][0]["visits"] and doc["visits"]["revisit_period"] == 67

@@ -4,6 +4,7 @@ import json
 
 import numpy as np
 import pytest
+from checks import assert_plan_valid
 
 import camcoord_rs as cc
 from camcoord_rs.cli import main
@@ -11,7 +12,6 @@ from camcoord_rs.experiment import simulate
 from camcoord_rs.options import ImprovedPolicy
 from camcoord_rs.scenario import Scenario
 from camcoord_rs.sim import METRIC_NAMES, PaperWorld, step_metrics
-from checks import assert_plan_valid
 from scenarios import objects_near, paper_rig, weights_for
 
 
@@ -21,11 +21,12 @@ def test_every_cycle_plan_is_valid_and_starts_where_the_last_one_left_off(mode, 
     run = sc.run
     world = PaperWorld(sc, 6, seed=3)
     bank = cc.KalmanBank(world.states, np.tile(np.eye(9), (6, 1, 1)), run.dt)
-    ctrl = cc.RecedingHorizon(world.rig, bank, run.dt, run.horizon, run.execute, time_limit=0.5, mode=mode,
-                              realtime=realtime)
+    ctrl = cc.RecedingHorizon(
+        world.rig, bank, run.dt, run.horizon, run.execute, time_limit=0.5, mode=mode, realtime=realtime
+    )
     seen_any = 0
     previous = None
-    for t in range(run.steps):
+    for _ in range(run.steps):
         if ctrl.replan_due:
             start = ctrl.state
             plan = ctrl.replan()
@@ -76,9 +77,13 @@ def test_each_mode_executes_its_own_steps_per_cycle_and_real_time_budget():
         return cc.RecedingHorizon(world.rig, bank, dt, realtime=True, **kwargs)
 
     assert ImprovedPolicy().execute == 5
-    for kwargs, e in [(dict(), 15), (dict(mode="paper", policy=ImprovedPolicy(execute=3)), 15),
-                      (dict(mode="improved"), 5), (dict(mode="improved", policy=ImprovedPolicy(execute=7)), 7),
-                      (dict(mode="improved", execute=10), 10)]:
+    for kwargs, e in [
+        (dict(), 15),
+        (dict(mode="paper", policy=ImprovedPolicy(execute=3)), 15),
+        (dict(mode="improved"), 5),
+        (dict(mode="improved", policy=ImprovedPolicy(execute=7)), 7),
+        (dict(mode="improved", execute=10), 10),
+    ]:
         ctrl = controller(**kwargs)
         assert ctrl.execute == e
         assert ctrl.options.time_limit == pytest.approx(e * dt)
@@ -111,8 +116,12 @@ def test_the_look_search_runs_unless_told_not_to(monkeypatch):
         return real(*args, **kwargs)
 
     monkeypatch.setattr(planner, "reach_accels", counting)
-    for key, mode, runs in ((True, "paper", True), (True, "improved", True), (False, "improved", False),
-                            (False, "paper", False)):
+    for key, mode, runs in (
+        (True, "paper", True),
+        (True, "improved", True),
+        (False, "improved", False),
+        (False, "paper", False),
+    ):
         calls.clear()
         sc = Scenario(run={"steps": 16}, solver={"time_limit": 0.3, "reach": key}, planner={"mode": mode})
         run = simulate(sc, 3, seed=1)
@@ -145,8 +154,11 @@ def test_warm_started_look_searches_go_on_from_the_previous_plans_looks(monkeypa
     for realtime, handed in ((True, True), (False, False)):
         starts.clear()
         plans.clear()
-        sc = Scenario(run={"steps": 21}, planner={"mode": "improved", "realtime": realtime},
-                      solver={"work_limit": 5, "time_limit": 0.3})
+        sc = Scenario(
+            run={"steps": 21},
+            planner={"mode": "improved", "realtime": realtime},
+            solver={"work_limit": 5, "time_limit": 0.3},
+        )
         run = simulate(sc, n, seed=2)
         assert len(starts) == len(run.cycles) == 5 and starts[0] is None
         if not handed:
@@ -160,8 +172,9 @@ def test_warm_started_look_searches_go_on_from_the_previous_plans_looks(monkeypa
         assert any(s[:, :n].any() for s in starts[1:]), "the test needs some looks to hand on"
     # without the look search nothing is handed on (and plan refuses a start it cannot use)
     plans.clear()
-    sc = Scenario(run={"steps": 21}, planner={"mode": "improved", "realtime": True},
-                  solver={"work_limit": 5, "reach": False})
+    sc = Scenario(
+        run={"steps": 21}, planner={"mode": "improved", "realtime": True}, solver={"work_limit": 5, "reach": False}
+    )
     assert len(simulate(sc, n, seed=2).cycles) == 5
 
 
@@ -181,18 +194,33 @@ def test_look_searches_sets_how_many_searches_each_cycles_look_search_runs(monke
 
     monkeypatch.setattr(planner, "reach_accels", recording_reach)
     assert REALTIME_LOOK_SEARCHES == 1
-    for key, realtime, work, expected in ((0, True, 0, 1), (2, True, 0, 2), (0, True, 3, planner.WORK_SEARCHES),
-                                          (3, True, 3, 3), (0, False, 0, 0), (1, False, 0, 1)):
+    for key, realtime, work, expected in (
+        (0, True, 0, 1),
+        (2, True, 0, 2),
+        (0, True, 3, planner.WORK_SEARCHES),
+        (3, True, 3, 3),
+        (0, False, 0, 0),
+        (1, False, 0, 1),
+    ):
         threads.clear()
-        sc = Scenario(run={"steps": 11}, planner={"mode": "improved", "realtime": realtime},
-                      solver={"work_limit": work, "look_searches": key, "time_limit": 0.1})
+        sc = Scenario(
+            run={"steps": 11},
+            planner={"mode": "improved", "realtime": realtime},
+            solver={"work_limit": work, "look_searches": key, "time_limit": 0.1},
+        )
         run = simulate(sc, 3, seed=1)
         assert threads == [expected] * len(run.cycles), (key, realtime, work)
     with pytest.raises(Exception, match="solver.look_searches"):
         Scenario(solver={"look_searches": -1})
     with pytest.raises(ValueError, match="look_searches"):
-        cc.plan(paper_rig(), cc.CameraState.zeros(2), objects_near(paper_rig(), 2, 30), weights_for(2, 30), 0.02,
-                look_searches=-1)
+        cc.plan(
+            paper_rig(),
+            cc.CameraState.zeros(2),
+            objects_near(paper_rig(), 2, 30),
+            weights_for(2, 30),
+            0.02,
+            look_searches=-1,
+        )
 
 
 def test_a_work_limit_makes_real_time_runs_reproducible_without_the_solver(monkeypatch):
@@ -219,8 +247,9 @@ def test_a_work_limit_makes_real_time_runs_reproducible_without_the_solver(monke
     np.testing.assert_array_equal(runs[0].trajectory["camera_angles"], runs[1].trajectory["camera_angles"])
     assert runs[0].series["max_lambda_max"] == runs[1].series["max_lambda_max"]
     assert {c.status for c in runs[0].cycles} == {"fallback:skipped: work limit"}
-    assert searches and all(s == dict(max_seconds=np.inf, max_rounds=12, threads=planner.WORK_SEARCHES)
-                            for s in searches)
+    assert searches and all(
+        s == dict(max_seconds=np.inf, max_rounds=12, threads=planner.WORK_SEARCHES) for s in searches
+    )
     with pytest.raises(ValueError, match="solver.work_limit: must be >= 0"):
         Scenario(solver={"work_limit": -1})
 
@@ -295,8 +324,24 @@ def test_run_is_reproducible_and_reports_every_step():
 
 
 def test_cli_experiment_writes_metrics(tmp_path, capsys):
-    assert main(["experiment", "--objects", "2", "--steps", "20", "--time-limit", "1", "--out", str(tmp_path),
-                 "--quiet", "--no-figures"]) == 0
+    assert (
+        main(
+            [
+                "experiment",
+                "--objects",
+                "2",
+                "--steps",
+                "20",
+                "--time-limit",
+                "1",
+                "--out",
+                str(tmp_path),
+                "--quiet",
+                "--no-figures",
+            ]
+        )
+        == 0
+    )
     data = json.loads((tmp_path / "metrics.json").read_text())
     assert data["objects"] == 2
     for key in METRIC_NAMES:
@@ -307,8 +352,25 @@ def test_cli_experiment_writes_metrics(tmp_path, capsys):
 
 
 def test_cli_sweep_keys_metrics_by_object_count(tmp_path):
-    assert main(["experiment", "--objects", "1", "3", "--steps", "16", "--time-limit", "1", "--out", str(tmp_path),
-                 "--quiet", "--no-figures"]) == 0
+    assert (
+        main(
+            [
+                "experiment",
+                "--objects",
+                "1",
+                "3",
+                "--steps",
+                "16",
+                "--time-limit",
+                "1",
+                "--out",
+                str(tmp_path),
+                "--quiet",
+                "--no-figures",
+            ]
+        )
+        == 0
+    )
     data = json.loads((tmp_path / "metrics.json").read_text())
     assert data["objects"] == [1, 3]
     assert set(data["max_error"]) == {"1", "3"}
@@ -328,8 +390,9 @@ def test_model_options_reach_every_cycle_and_its_export():
     dt = sc.run.dt
     world = PaperWorld(sc, 4, seed=1)
     bank = cc.KalmanBank(world.states, np.tile(np.eye(9), (4, 1, 1)), dt)
-    ctrl = cc.RecedingHorizon(world.rig, bank, dt, sc.run.horizon, sc.run.execute, time_limit=0.5, mode="improved",
-                              tighten=False)
+    ctrl = cc.RecedingHorizon(
+        world.rig, bank, dt, sc.run.horizon, sc.run.execute, time_limit=0.5, mode="improved", tighten=False
+    )
     plan = ctrl.replan()
     state, pos, weights, options = ctrl.last_problem
     assert options["tighten"] is False and options["look_margin"].shape == (2,) + weights.shape + (2,)
@@ -364,22 +427,26 @@ def test_clairvoyant_controller_plans_on_the_truth_without_search_or_sigma_margi
     p0 = np.tile(100.0 * np.eye(9), (5, 1, 1))  # very uncertain filters: the normal planner would search
     bank = cc.KalmanBank(world.states + 5.0, p0, dt)
     pol = ImprovedPolicy(margin_sigmas=3.0, max_searched=4, tour_boost=1.0)
-    ctrl = cc.RecedingHorizon(world.rig, bank, dt, mode="improved", realtime=True, policy=pol,
-                              truth=world.future_positions)
+    ctrl = cc.RecedingHorizon(
+        world.rig, bank, dt, mode="improved", realtime=True, policy=pol, truth=world.future_positions
+    )
     ctrl.replan()
     _, planned_on, clairvoyant_weights, options = ctrl.last_problem
     np.testing.assert_array_equal(planned_on, world.future_positions(sc.run.horizon))
     assert ctrl.last_targets.searched.size == 0 and ctrl.last_targets.swept.size == 0
     half = 0.5 * world.rig.fov[:, None, None, :]
-    np.testing.assert_allclose(options["look_margin"], CLAIRVOYANT_MARGIN * np.broadcast_to(half, options["look_margin"].shape))
+    np.testing.assert_allclose(
+        options["look_margin"], CLAIRVOYANT_MARGIN * np.broadcast_to(half, options["look_margin"].shape)
+    )
     # the weighting is kept: the filters' uncertainty at the true positions
     pos, _, lam = bank.forecast(sc.run.horizon, return_lambda_max=True)
     from camcoord_rs.policy import object_weights
 
     np.testing.assert_array_equal(clairvoyant_weights, object_weights(world.rig, planned_on, lam, ctrl.execute, pol))
     # the same controller without the truth searches and widens its margins
-    plain = cc.RecedingHorizon(world.rig, cc.KalmanBank(world.states + 5.0, p0, dt), dt, mode="improved",
-                               realtime=True, policy=pol)
+    plain = cc.RecedingHorizon(
+        world.rig, cc.KalmanBank(world.states + 5.0, p0, dt), dt, mode="improved", realtime=True, policy=pol
+    )
     plain.replan()
     assert plain.last_targets.searched.size > 0
 
@@ -406,7 +473,7 @@ def test_clairvoyant_looks_all_hit():
     planned = hits = 0
     assert ctrl.planned_looks().shape == (6,) and not ctrl.planned_looks().any()  # nothing commanded yet
     assert np.isnan(ctrl.forecast_lambda()).all()
-    for t in range(90):
+    for _ in range(90):
         command = ctrl.next_command()
         world.step()
         ctrl.predict()

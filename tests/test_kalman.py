@@ -17,7 +17,7 @@ def filterpy_filter(x0, p0):
     kf.H[0, 0] = kf.H[1, 3] = kf.H[2, 6] = 1.0
     g = np.zeros((9, 3))
     for a in range(3):  # K_1, K_2, K_3 of eqs. (45)-(47)
-        g[3 * a:3 * a + 3, a] = [DT * DT / 2, DT, 1.0]
+        g[3 * a : 3 * a + 3, a] = [DT * DT / 2, DT, 1.0]
     kf.Q = Q_VAR * g @ g.T
     kf.R = R_VAR * np.eye(3)
     kf.x = x0.copy()
@@ -34,7 +34,7 @@ def test_bank_matches_filterpy_step_by_step(backend):
     covs = a @ np.swapaxes(a, 1, 2) + 0.5 * np.eye(9)
     bank = cc.KalmanBank(means, covs, DT, Q_VAR, R_VAR, backend=backend)
     filters = [filterpy_filter(means[j], covs[j]) for j in range(n)]
-    for step in range(40):
+    for _ in range(40):
         bank.predict()
         for kf in filters:
             kf.predict()
@@ -114,8 +114,12 @@ def test_revisit_period_shrinks_with_noise_and_grows_with_the_threshold():
     # below the filter's floor (seen every step) nothing keeps it; the search stops at max_period
     assert cc.revisit_period(DT, Q_VAR, R_VAR, threshold=1e-6) == 0
     assert cc.revisit_period(DT, Q_VAR, R_VAR, threshold=1e9, max_period=50) == 50
-    for kwargs, needle in [(dict(dt=0.0), "dt"), (dict(accel_noise_var=-1.0), "accel_noise_var"),
-                           (dict(meas_var=np.nan), "meas_var"), (dict(threshold=0.0), "threshold"),
-                           (dict(max_period=0), "max_period")]:
+    for kwargs, needle in [
+        (dict(dt=0.0), "dt"),
+        (dict(accel_noise_var=-1.0), "accel_noise_var"),
+        (dict(meas_var=np.nan), "meas_var"),
+        (dict(threshold=0.0), "threshold"),
+        (dict(max_period=0), "max_period"),
+    ]:
         with pytest.raises(ValueError, match=needle):
             cc.revisit_period(**{**dict(dt=DT, accel_noise_var=Q_VAR, meas_var=R_VAR), **kwargs})

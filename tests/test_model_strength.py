@@ -2,9 +2,9 @@
 
 import numpy as np
 import pytest
+from checks import assert_plan_valid
 
 import camcoord_rs as cc
-from checks import assert_plan_valid
 from scenarios import objects_near, paper_rig, weights_for
 
 DT = 0.02
@@ -12,8 +12,9 @@ DT = 0.02
 
 def lp_relaxation(model):
     h = model.to_highs()
-    h.changeColsIntegrality(model.num_col, np.arange(model.num_col, dtype=np.int32),
-                            np.zeros(model.num_col, dtype=np.uint8))
+    h.changeColsIntegrality(
+        model.num_col, np.arange(model.num_col, dtype=np.int32), np.zeros(model.num_col, dtype=np.uint8)
+    )
     h.run()
     return h.getInfo().objective_function_value
 

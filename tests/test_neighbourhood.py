@@ -2,10 +2,10 @@
 
 import numpy as np
 import pytest
+from checks import assert_plan_valid
 
 import camcoord_rs as cc
 from camcoord_rs import bench, planner
-from checks import assert_plan_valid
 from scenarios import objects_near, paper_rig, weights_for
 
 DT = 0.02
@@ -58,8 +58,9 @@ def test_real_time_plan_searches_neighbourhoods_and_beats_its_start(monkeypatch)
     budget = planner.SHORT_BUDGET
     i = bench.make_inputs(2, 20, 30, seed=5)
     # from the greedy start alone (the look search's plan is rarely beaten in real time)
-    greedy_only = cc.plan(i.rig, i.state, i.positions, i.weights, DT, time_limit=budget, neighbourhood=False,
-                          reach=False)
+    greedy_only = cc.plan(
+        i.rig, i.state, i.positions, i.weights, DT, time_limit=budget, neighbourhood=False, reach=False
+    )
     searched = cc.plan(i.rig, i.state, i.positions, i.weights, DT, time_limit=budget, reach=False)
     assert searched.status == "neighbourhood" and searched.source == "solver"
     assert_plan_valid(searched, i.rig, i.state, i.positions, DT)
@@ -90,8 +91,10 @@ def test_real_time_plan_searches_neighbourhoods_and_beats_its_start(monkeypatch)
     assert_plan_valid(with_reach, i.rig, i.state, i.positions, DT)
     monkeypatch.undo()
     # the whole model for a long budget is still the default
-    assert cc.plan(i.rig, i.state, i.positions, i.weights, DT, time_limit=1.5,
-                   highs={"mip_max_nodes": 1}).status != "neighbourhood"
+    assert (
+        cc.plan(i.rig, i.state, i.positions, i.weights, DT, time_limit=1.5, highs={"mip_max_nodes": 1}).status
+        != "neighbourhood"
+    )
 
 
 def test_neighbourhood_needs_a_start_and_falls_back_to_the_whole_model():
@@ -108,8 +111,12 @@ def test_restriction_and_bound_reject_bad_arguments():
     rig = paper_rig(2)
     obj, w = objects_near(rig, 3, 8), weights_for(3, 8)
     model = cc.build_milp(rig, cc.CameraState.zeros(2), obj, w, DT)
-    for args, needle in [((np.zeros((2, 7, 2)), 0.3), "camera_angles"), ((np.full((2, 8, 2), np.nan), 0.3), "camera_angles"),
-                         ((np.zeros((2, 8, 2)), 0.0), "radius"), ((np.zeros((2, 8, 2)), -1.0), "radius")]:
+    for args, needle in [
+        ((np.zeros((2, 7, 2)), 0.3), "camera_angles"),
+        ((np.full((2, 8, 2), np.nan), 0.3), "camera_angles"),
+        ((np.zeros((2, 8, 2)), 0.0), "radius"),
+        ((np.zeros((2, 8, 2)), -1.0), "radius"),
+    ]:
         with pytest.raises(ValueError, match=needle):
             model.restricted(*args)
     with pytest.raises(ValueError, match="weights"):

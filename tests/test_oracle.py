@@ -8,11 +8,11 @@ import math
 
 import numpy as np
 import pytest
+from checks import direction
 from scipy.optimize import Bounds, LinearConstraint, milp
 from scipy.sparse import coo_matrix
 
 import camcoord_rs as cc
-from checks import direction
 from scenarios import objects_near, paper_rig, weights_for
 
 
@@ -100,8 +100,16 @@ def oracle_optimum(rig, state, objects, weights, dt):
     for i in range(m):
         for ax in range(2):
             for k in range(p - 1):
-                row([(var("x", i, ax, k + 1), 1.0), (var("x", i, ax, k), -1.0), (var("v", i, ax, k), -dt),
-                     (var("a", i, ax, k), -dt * dt / 2)], 0.0, 0.0)
+                row(
+                    [
+                        (var("x", i, ax, k + 1), 1.0),
+                        (var("x", i, ax, k), -1.0),
+                        (var("v", i, ax, k), -dt),
+                        (var("a", i, ax, k), -dt * dt / 2),
+                    ],
+                    0.0,
+                    0.0,
+                )
                 row([(var("v", i, ax, k + 1), 1.0), (var("v", i, ax, k), -1.0), (var("a", i, ax, k), -dt)], 0.0, 0.0)
 
     nv = len(names)

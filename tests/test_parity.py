@@ -43,7 +43,9 @@ def test_local_angles_agree_on_non_contiguous_inputs():
     cams = np.random.default_rng(1).normal(0, 10, (3, 40, 3))[:, ::3]
     r = cc.local_angles(rig, obj, backend="rust", camera_positions=cams)
     close(r, cc.local_angles(rig, obj, backend="numpy", camera_positions=cams))
-    close(r, cc.local_angles(rig, np.ascontiguousarray(obj), backend="rust", camera_positions=np.ascontiguousarray(cams)))
+    close(
+        r, cc.local_angles(rig, np.ascontiguousarray(obj), backend="rust", camera_positions=np.ascontiguousarray(cams))
+    )
 
 
 def test_fortran_ordered_inputs_are_read_in_c_order():
@@ -133,7 +135,7 @@ def test_kalman_bank_agrees(n):
     means, covs = random_bank_arrays(n, seed=n)
     banks = {b: cc.KalmanBank(means, covs, 0.02, 0.1, 1e-3, backend=b) for b in ("rust", "numpy")}
     rng = np.random.default_rng(42)
-    for step in range(25):
+    for _ in range(25):
         mask = rng.random(n) < 0.5
         z = rng.normal(0, 10, (n, 3))
         for bank in banks.values():
@@ -200,7 +202,10 @@ def test_fused_unwrap_equals_separate_unwrap(m, n, p):
 def test_reachable_angles_agree(m, p):
     rig = paper_rig(m)
     state = random_state(rig, seed=p)
-    close(cc.reachable_angles(rig, state, p, 0.02, backend="rust"), cc.reachable_angles(rig, state, p, 0.02, backend="numpy"))
+    close(
+        cc.reachable_angles(rig, state, p, 0.02, backend="rust"),
+        cc.reachable_angles(rig, state, p, 0.02, backend="numpy"),
+    )
 
 
 @pytest.mark.parametrize("m,n,p", [(1, 1, 2), (2, 5, 30), (3, 4, 7)])
@@ -241,6 +246,7 @@ def test_greedy_plan_agrees(m, n, p, restarts):
         close(a, b)
         # no time for restarts leaves the deterministic pass
         for backend in ("rust", "numpy"):
-            quick = greedy_accels(model, rig, state, w, 0.02, 1e-6, look_margin, backend, restarts=restarts, seed=7,
-                                  max_seconds=0.0)
+            quick = greedy_accels(
+                model, rig, state, w, 0.02, 1e-6, look_margin, backend, restarts=restarts, seed=7, max_seconds=0.0
+            )
             close(quick, greedy_accels(model, rig, state, w, 0.02, 1e-6, look_margin, backend, restarts=0))

@@ -4,13 +4,13 @@ import time
 
 import numpy as np
 import pytest
+from checks import assert_plan_valid, kinematically_feasible, paper_value
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import camcoord_rs as cc
 import camcoord_rs.neighbourhood as neighbourhood
 import camcoord_rs.planner as planner
-from checks import assert_plan_valid, kinematically_feasible, paper_value
 from scenarios import objects_near, paper_rig, weights_for
 
 DT = 0.02
@@ -53,8 +53,7 @@ def test_plan_objective_matches_solver_and_sees_cover_looks():
     rig = paper_rig(2)
     obj = objects_near(rig, 6, 30, seed=1)
     w = weights_for(6, 30, seed=1)
-    plan = cc.plan(rig, cc.CameraState.zeros(2), obj, w, DT, time_limit=20, mip_rel_gap=0.0, greedy=False,
-                   reach=False)
+    plan = cc.plan(rig, cc.CameraState.zeros(2), obj, w, DT, time_limit=20, mip_rel_gap=0.0, greedy=False, reach=False)
     assert plan.status == "optimal" and plan.source == "solver"
     assert plan.objective >= plan.solver_objective - 1e-6
     assert plan.gap == pytest.approx(0.0, abs=1e-9)
@@ -175,8 +174,9 @@ def test_time_limit_bounds_the_whole_call(monkeypatch):
     rig = paper_rig(2)
     # reach=False: the look search's 85 % of the budget, overrun on a loaded machine, once left the
     # solver no time at all (not called, nothing to check); the greedy's share is cut short by the clock
-    cc.plan(rig, cc.CameraState.zeros(2), objects_near(rig, 10, 30), weights_for(10, 30), DT, time_limit=0.3,
-            reach=False)
+    cc.plan(
+        rig, cc.CameraState.zeros(2), objects_near(rig, 10, 30), weights_for(10, 30), DT, time_limit=0.3, reach=False
+    )
     assert 0 < seen["limit"] <= 0.3 - planner.FINISH_RESERVE
 
 
@@ -191,8 +191,18 @@ def test_a_start_the_solver_does_not_beat_is_returned_with_its_own_trajectory():
         obj, w = objects_near(rig, 6, 12, seed=seed), weights_for(6, 12, seed=seed)
         best = cc.plan(rig, state, obj, w, DT, time_limit=30, mip_rel_gap=0.0, greedy=False, reach=False)
         assert best.status == "optimal"
-        again = cc.plan(rig, state, obj, w, DT, time_limit=30, mip_rel_gap=0.0, greedy=False, reach=False,
-                        warm_starts={"mine": best.accels})
+        again = cc.plan(
+            rig,
+            state,
+            obj,
+            w,
+            DT,
+            time_limit=30,
+            mip_rel_gap=0.0,
+            greedy=False,
+            reach=False,
+            warm_starts={"mine": best.accels},
+        )
         assert again.status == "optimal"
         assert again.objective >= best.objective - 1e-9
         if again.objective <= best.objective + 1e-9:
@@ -285,8 +295,8 @@ def test_a_camera_wound_up_near_its_azimuth_bound_still_plans_looks():
     ~11 rad (bound 5π) planned nothing; at 35 objects the solver found nothing in 0.3 s either,
     and the cameras froze for good."""
     from camcoord_rs import bench
-    from camcoord_rs.geometry import in_view_of_angles
     from camcoord_rs.candidates import plan_value
+    from camcoord_rs.geometry import in_view_of_angles
     from camcoord_rs.kinematics import integrate
     from camcoord_rs.starts import greedy_accels
 
@@ -447,8 +457,17 @@ def test_ctrl_c_during_a_long_solve_stops_it_at_once(monkeypatch, to_thread):
     try:
         t0 = time.perf_counter()
         with pytest.raises(KeyboardInterrupt):
-            cc.plan(rig, cc.CameraState.zeros(2), obj, w, DT, time_limit=30.0, greedy=False, reach=False,
-                    neighbourhood=False)
+            cc.plan(
+                rig,
+                cc.CameraState.zeros(2),
+                obj,
+                w,
+                DT,
+                time_limit=30.0,
+                greedy=False,
+                reach=False,
+                neighbourhood=False,
+            )
         raised = time.perf_counter()
     finally:
         ctrl_c.cancel()

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from checks import assert_plan_valid
 
 import camcoord_rs as cc
 from camcoord_rs.geometry import in_view, local_angles
@@ -9,7 +10,6 @@ from camcoord_rs.options import ImprovedPolicy
 from camcoord_rs.policy import cycle_inputs
 from camcoord_rs.targets import boost_searched, search_targets, sweep_targets
 from camcoord_rs.weights import angular_margin, executed_weights, near_factor
-from checks import assert_plan_valid
 from scenarios import paper_rig
 
 DT = 0.02
@@ -91,8 +91,9 @@ def test_at_most_max_searched_objects_are_searched_most_uncertain_first():
 
 def test_cycle_inputs_split_a_searched_objects_weight():
     rig = paper_rig(2)
-    pol = ImprovedPolicy(late_weight=1.0, max_searched=4, weight_decay=0.0, near_distance=0.0,
-                         search_boost=1.0)  # the split alone, no boost
+    pol = ImprovedPolicy(
+        late_weight=1.0, max_searched=4, weight_decay=0.0, near_distance=0.0, search_boost=1.0
+    )  # the split alone, no boost
     n, p = 2, 8
     q = p
     pos = np.zeros((n, q, 3))
@@ -180,8 +181,9 @@ def test_objects_nearer_than_near_distance_weigh_as_their_angular_uncertainty():
     delta = pos[:, 0] - rig.positions[0]
     dist = np.hypot(delta[:, 0], delta[:, 2])
     assert np.allclose(dist[1], 40.0)
-    base = cycle_inputs("improved", rig, pos, cov, lam, 15, ImprovedPolicy(near_distance=0.0, search_boost=1.0),
-                        backend="numpy")
+    base = cycle_inputs(
+        "improved", rig, pos, cov, lam, 15, ImprovedPolicy(near_distance=0.0, search_boost=1.0), backend="numpy"
+    )
     on = ImprovedPolicy(near_distance=near, search_boost=1.0)
     weighed = cycle_inputs("improved", rig, pos, cov, lam, 15, on, backend="numpy")
     np.testing.assert_array_equal(weighed["objects"], base["objects"])
@@ -190,11 +192,13 @@ def test_objects_nearer_than_near_distance_weigh_as_their_angular_uncertainty():
     objects = base["targets"].objects
     for j in range(3):
         # every target of object j (its mean, sweep and search points) weighs as if λ were (D / d)² λ
-        expected = executed_weights(lam[j:j + 1] * (near / dist[j]) ** 2, 15, pol.late_weight, pol.weight_scale,
-                                    pol.weight_decay)[0]
+        expected = executed_weights(
+            lam[j : j + 1] * (near / dist[j]) ** 2, 15, pol.late_weight, pol.weight_scale, pol.weight_decay
+        )[0]
         share = base["targets"].share[objects == j]
-        np.testing.assert_allclose(weighed["weights"][objects == j], np.maximum(share[:, None] * expected, 1e-12),
-                                   rtol=1e-12)
+        np.testing.assert_allclose(
+            weighed["weights"][objects == j], np.maximum(share[:, None] * expected, 1e-12), rtol=1e-12
+        )
         assert (weighed["weights"][objects == j] > base["weights"][objects == j]).all()
     # objects beyond near_distance keep their weights; 0 turns it off
     beyond = 0.9 * dist.min()
@@ -213,8 +217,14 @@ def test_objects_nearer_than_near_distance_weigh_as_their_angular_uncertainty():
 def test_near_objects_are_measured_horizontally_from_the_camera_that_sees_their_azimuth_best():
     assert ImprovedPolicy().near_distance == 50.0  # the default
     # two cameras 30 m apart; an object right under camera 0, 30 m beside camera 1's axis
-    rig = cc.CameraRig([[0.0, 100.0, 0.0], [30.0, 100.0, 0.0]], [[-np.pi / 2, 0.0]] * 2, (np.pi / 12, np.pi / 12),
-                       5 * np.pi, 10.0, 100.0)
+    rig = cc.CameraRig(
+        [[0.0, 100.0, 0.0], [30.0, 100.0, 0.0]],
+        [[-np.pi / 2, 0.0]] * 2,
+        (np.pi / 12, np.pi / 12),
+        5 * np.pi,
+        10.0,
+        100.0,
+    )
     pos = np.array([[[0.0, 20.0, 0.0]]])
     np.testing.assert_allclose(near_factor(rig, pos, 50.0), (50.0 / 30.0) ** 2)
 
@@ -244,8 +254,12 @@ def test_sweep_points_turn_the_mean_about_the_cameras_vertical_axis():
     # off, or above the threshold: nothing added
     assert sweep_targets(rig, searched, lam, 15, step=0.0, points=2, threshold=0.5) is searched
     assert sweep_targets(rig, searched, lam, 15, step=0.15, points=2, threshold=3.0) is searched
-    for kwargs, needle in [(dict(step=np.nan), "step"), (dict(step=-0.1), "step"), (dict(points=0), "points"),
-                           (dict(threshold=0.0), "threshold")]:
+    for kwargs, needle in [
+        (dict(step=np.nan), "step"),
+        (dict(step=-0.1), "step"),
+        (dict(points=0), "points"),
+        (dict(threshold=0.0), "threshold"),
+    ]:
         with pytest.raises(ValueError, match=needle):
             sweep_targets(rig, searched, lam, 15, **{**dict(step=0.15, points=2, threshold=0.5), **kwargs})
     with pytest.raises(ValueError, match="lam"):
@@ -260,13 +274,21 @@ def test_search_targets_rejects_bad_arguments_by_name():
     for off in (dict(spread=0.0), dict(max_searched=0)):
         t = search_targets(rig, pos, cov, lam, 15, **{**good, **off})
         assert t.searched.size == 0 and t.positions.shape == pos.shape
-    for kwargs, needle in [(dict(spread=-1.0), "spread"), (dict(spread=np.inf), "spread"),
-                           (dict(threshold=0.0), "threshold"), (dict(threshold=np.nan), "threshold"),
-                           (dict(max_searched=-1), "max_searched"), (dict(max_searched=2.5), "max_searched")]:
+    for kwargs, needle in [
+        (dict(spread=-1.0), "spread"),
+        (dict(spread=np.inf), "spread"),
+        (dict(threshold=0.0), "threshold"),
+        (dict(threshold=np.nan), "threshold"),
+        (dict(max_searched=-1), "max_searched"),
+        (dict(max_searched=2.5), "max_searched"),
+    ]:
         with pytest.raises(ValueError, match=needle):
             search_targets(rig, pos, cov, lam, 15, **{**good, **kwargs})
-    for args, needle in [((pos, cov, lam[:, :5]), "lam"), ((pos, cov[:2], lam), "pos_cov"),
-                         ((pos[..., :2], cov, lam), "positions")]:
+    for args, needle in [
+        ((pos, cov, lam[:, :5]), "lam"),
+        ((pos, cov[:2], lam), "pos_cov"),
+        ((pos[..., :2], cov, lam), "positions"),
+    ]:
         with pytest.raises(ValueError, match=needle):
             search_targets(rig, *args, 15, **good)
 
@@ -280,8 +302,9 @@ def test_a_plan_with_sweep_points_covers_more_of_the_azimuth_uncertainty():
     samples = pos[0, 0] + 0.5 * np.random.default_rng(0).standard_normal((4000, 3))
     coverage = {}
     for step in (0.15, 0.0):
-        inputs = cycle_inputs("improved", rig, pos, cov, lam, 15, ImprovedPolicy(sweep_step=step, weight_decay=0.0),
-                              backend="numpy")
+        inputs = cycle_inputs(
+            "improved", rig, pos, cov, lam, 15, ImprovedPolicy(sweep_step=step, weight_decay=0.0), backend="numpy"
+        )
         assert inputs.pop("targets").swept.size == (1 if step else 0)
         objects = inputs.pop("objects")
         plan = cc.plan(rig, state, objects, inputs.pop("weights"), DT, time_limit=5.0, **inputs)
@@ -295,15 +318,21 @@ def test_a_plan_with_sweep_points_covers_more_of_the_azimuth_uncertainty():
 
 
 def test_improved_policy_rejects_bad_values():
-    for change, needle in [(dict(weight_scale=0.0), "weight_scale: must be > 0"),
-                           (dict(late_weight=1.5), "late_weight: must be <= 1"),
-                           (dict(margin_sigmas=-1.0), "margin_sigmas"), (dict(near_distance=np.nan), "near_distance"),
-                           (dict(search_threshold=0.0), "search_threshold"), (dict(max_searched=-1), "max_searched"),
-                           (dict(max_searched=2.0), "max_searched: expected an integer"),
-                           (dict(weight_decay=1.0), "weight_decay: must be < 1"), (dict(execute=0), "execute"),
-                           (dict(sweep_step=-0.1), "sweep_step"), (dict(sweep_step=np.nan), "sweep_step"),
-                           (dict(late_weight="high"), "late_weight: expected a number"),
-                           (dict(lookahead=3), "lookahead: unknown key")]:
+    for change, needle in [
+        (dict(weight_scale=0.0), "weight_scale: must be > 0"),
+        (dict(late_weight=1.5), "late_weight: must be <= 1"),
+        (dict(margin_sigmas=-1.0), "margin_sigmas"),
+        (dict(near_distance=np.nan), "near_distance"),
+        (dict(search_threshold=0.0), "search_threshold"),
+        (dict(max_searched=-1), "max_searched"),
+        (dict(max_searched=2.0), "max_searched: expected an integer"),
+        (dict(weight_decay=1.0), "weight_decay: must be < 1"),
+        (dict(execute=0), "execute"),
+        (dict(sweep_step=-0.1), "sweep_step"),
+        (dict(sweep_step=np.nan), "sweep_step"),
+        (dict(late_weight="high"), "late_weight: expected a number"),
+        (dict(lookahead=3), "lookahead: unknown key"),
+    ]:
         with pytest.raises(ValueError, match=needle):
             ImprovedPolicy(**change)
 
@@ -317,8 +346,9 @@ def test_lost_objects_are_searched_and_every_cycle_is_valid():
     sc = Scenario(run={"steps": 45}, planner={"mode": "improved"}, improved={"max_searched": 4})
     world = PaperWorld(sc, 5, seed=2)
     bank = cc.KalmanBank(world.states, np.tile(400.0 * np.eye(9), (5, 1, 1)), sc.run.dt)
-    ctrl = cc.RecedingHorizon(world.rig, bank, sc.run.dt, sc.run.horizon, sc.run.execute, time_limit=0.5,
-                              mode="improved", policy=sc.improved)
+    ctrl = cc.RecedingHorizon(
+        world.rig, bank, sc.run.dt, sc.run.horizon, sc.run.execute, time_limit=0.5, mode="improved", policy=sc.improved
+    )
     searched = 0
     for _ in range(sc.run.steps):
         if ctrl.replan_due:

@@ -6,17 +6,17 @@ import math
 
 import numpy as np
 import pytest
+from checks import assert_plan_valid, axis_window_lp, kinematically_feasible
+from test_parity import close, random_state
 
 import camcoord_rs as cc
 from camcoord_rs import _core
 from camcoord_rs._numpy import reach as np_reach
 from camcoord_rs._numpy.reach import NO_ROUND_LIMIT
-from camcoord_rs.milp import look_half_views
 from camcoord_rs.candidates import candidate, plan_valuer, value_of_seen
+from camcoord_rs.milp import look_half_views
 from camcoord_rs.starts import reach_accels
-from checks import assert_plan_valid, axis_window_lp, kinematically_feasible
 from scenarios import objects_near, paper_rig, weights_for
-from test_parity import close, random_state
 
 DT = 0.02
 
@@ -92,13 +92,15 @@ def test_search_plans_are_valid_make_their_looks_and_reach_the_optimum(seed):
     lay = model.layout
     half = look_half_views(rig.fov, DEFAULT_FOV_MARGIN, None, lay.m, lay.n, lay.p)
     allowed = model.col_upper[lay.b_all] > 0
-    accels, value, rounds = _core.reach_plan(model.angles, allowed, half, w, rig.bounds,
-                                             state.stacked(), DT, 3, math.inf, 300, NO_ROUND_LIMIT, 50, 1, 0.0)
+    accels, value, rounds = _core.reach_plan(
+        model.angles, allowed, half, w, rig.bounds, state.stacked(), DT, 3, math.inf, 300, NO_ROUND_LIMIT, 50, 1, 0.0
+    )
     assert rounds >= 300
     cand, made = _looks_value(model, rig, w, accels, state, DEFAULT_FOV_MARGIN)
     assert made >= value - 1e-9
-    best = cc.plan(rig, state, obj, w, DT, time_limit=30, mip_rel_gap=0.0, greedy=False, reach=False,
-                   neighbourhood=False)
+    best = cc.plan(
+        rig, state, obj, w, DT, time_limit=30, mip_rel_gap=0.0, greedy=False, reach=False, neighbourhood=False
+    )
     assert best.status == "optimal"
     assert value <= best.solver_objective + 1e-6
     assert value == pytest.approx(best.solver_objective, rel=1e-9)
@@ -127,7 +129,7 @@ def test_the_returned_trajectory_centres_its_looks_as_far_as_they_allow():
     many lie nearer the middle."""
     from camcoord_rs.milp import DEFAULT_FOV_MARGIN
 
-    resolution = np_reach.CENTRING_MAX / 2 ** np_reach.CENTRING_ITERATIONS
+    resolution = np_reach.CENTRING_MAX / 2**np_reach.CENTRING_ITERATIONS
     gained = 0.0
     for seed in range(4):
         rig, state, obj, w, model = _search_inputs(2, 6, 20, seed)
@@ -159,8 +161,11 @@ def test_a_camera_at_its_limits_still_gets_a_valid_plan():
     rig, _, obj, w, _ = _search_inputs(2, 5, 20, 0)
     lim = rig.angle_limits
     # full rate toward the bound, just far enough from it to stop in time
-    state = cc.CameraState(np.stack([lim[:, 0, 1] - 0.75, lim[:, 1, 0] + 0.75], axis=1),
-                           np.stack([rig.rate_limits[:, 0, 1], rig.rate_limits[:, 1, 0]], axis=1), np.zeros((2, 2)))
+    state = cc.CameraState(
+        np.stack([lim[:, 0, 1] - 0.75, lim[:, 1, 0] + 0.75], axis=1),
+        np.stack([rig.rate_limits[:, 0, 1], rig.rate_limits[:, 1, 0]], axis=1),
+        np.zeros((2, 2)),
+    )
     assert kinematically_feasible(rig, state, 20, DT)
     model = cc.build_milp(rig, state, obj, w, DT)
     for backend in ("rust", "numpy"):
@@ -174,8 +179,11 @@ def test_a_camera_at_its_limits_still_gets_a_valid_plan():
 def test_no_plan_when_no_trajectory_stays_inside():
     rig, _, obj, w, _ = _search_inputs(1, 2, 8, 0)
     # full rate into the bound, accelerating further: no acceleration can stop it in time
-    state = cc.CameraState(np.array([[rig.angle_limits[0, 0, 1] - 1e-4, 0.0]]),
-                           np.array([[rig.rate_limits[0, 0, 1], 0.0]]), np.array([[rig.accel_limits[0, 0, 1], 0.0]]))
+    state = cc.CameraState(
+        np.array([[rig.angle_limits[0, 0, 1] - 1e-4, 0.0]]),
+        np.array([[rig.rate_limits[0, 0, 1], 0.0]]),
+        np.array([[rig.accel_limits[0, 0, 1], 0.0]]),
+    )
     model = cc.build_milp(rig, state, obj, w, DT)
     for backend in ("rust", "numpy"):
         assert reach_accels(model, rig, state, w, DT, 1e-6, max_seconds=math.inf, max_stale=5, backend=backend) is None
@@ -194,8 +202,24 @@ def test_search_agrees_with_its_numpy_twin(m, n, p, limit):
     rig, state, obj, w, model = _search_inputs(m, n, p, m + n + p)
     lm = np.full((m, n, p), 0.005)
     for margin in (None, lm):
-        plans = [reach_accels(model, rig, state, w, DT, 1e-6, margin, seed=5, max_seconds=math.inf, **limit,
-                              restart_after=4, threads=2, backend=b) for b in ("rust", "numpy")]
+        plans = [
+            reach_accels(
+                model,
+                rig,
+                state,
+                w,
+                DT,
+                1e-6,
+                margin,
+                seed=5,
+                max_seconds=math.inf,
+                **limit,
+                restart_after=4,
+                threads=2,
+                backend=b,
+            )
+            for b in ("rust", "numpy")
+        ]
         assert plans[0] is not None
         close(plans[0], plans[1])
 
@@ -206,9 +230,25 @@ def test_search_from_a_start_agrees_with_its_numpy_twin(m, n, p):
     order, the same ones skipped, by both backends: the same plan, bit for bit."""
     rig, state, obj, w, model = _search_inputs(m, n, p, 2 * m + n + p)
     start = np.random.default_rng(m * n * p).random((m, n, p)) < 0.3
-    plans = [reach_accels(model, rig, state, w, DT, 1e-6, seed=5, max_seconds=math.inf, max_stale=10**9,
-                          max_rounds=3, restart_after=2, threads=2, backend=b, start=start)
-             for b in ("rust", "numpy")]
+    plans = [
+        reach_accels(
+            model,
+            rig,
+            state,
+            w,
+            DT,
+            1e-6,
+            seed=5,
+            max_seconds=math.inf,
+            max_stale=10**9,
+            max_rounds=3,
+            restart_after=2,
+            threads=2,
+            backend=b,
+            start=start,
+        )
+        for b in ("rust", "numpy")
+    ]
     assert plans[0] is not None
     close(plans[0], plans[1])
 
@@ -231,14 +271,16 @@ def test_a_search_started_from_a_better_plan_keeps_it(seed):
     start[0] = True
     for backend in ("rust", "numpy"):
         fresh = reach_accels(model, rig, state, w, DT, 1e-6, max_rounds=0, threads=1, backend=backend, **run)
-        kept = reach_accels(model, rig, state, w, DT, 1e-6, max_rounds=0, threads=1, backend=backend, start=looks,
-                            **run)
+        kept = reach_accels(
+            model, rig, state, w, DT, 1e-6, max_rounds=0, threads=1, backend=backend, start=looks, **run
+        )
         _, fresh_value = _looks_value(model, rig, w, fresh, state, 1e-6)
         _, kept_value = _looks_value(model, rig, w, kept, state, 1e-6)
         assert fresh_value < long_value - 1e-6, "the instance must leave the greedy insertion something to gain"
         assert kept_value >= long_value - 1e-9
-        noisy = reach_accels(model, rig, state, w, DT, 1e-6, max_rounds=0, threads=1, backend=backend, start=start,
-                             **run)
+        noisy = reach_accels(
+            model, rig, state, w, DT, 1e-6, max_rounds=0, threads=1, backend=backend, start=start, **run
+        )
         cand = candidate(rig, state, noisy, DT, model, plan_valuer(w), "reach")
         assert cand is not None, "a start with impossible looks still gives a valid plan"
 

@@ -6,8 +6,7 @@ import pytest
 
 import camcoord_rs as cc
 from camcoord_rs.cli import main
-from camcoord_rs.scenario import (Scenario, ScenarioError, apply_overrides, from_dict, load_scenario,
-                                  paper_scenario_path)
+from camcoord_rs.scenario import Scenario, ScenarioError, apply_overrides, from_dict, load_scenario, paper_scenario_path
 
 
 def test_shipped_paper_scenario_is_the_papers_experiment():
@@ -23,9 +22,17 @@ def test_shipped_paper_scenario_is_the_papers_experiment():
 
 
 def test_resolved_scenario_round_trips(tmp_path):
-    s = apply_overrides(Scenario(), ["solver.time_limit=2.5", "run.objects=[3, 4]", "solver.name=glpk",
-                                     "improved.late_weight=0.5", "improved.max_searched=3",
-                                     "cameras.positions=[[-12, 0.5], [12, 3]]"])
+    s = apply_overrides(
+        Scenario(),
+        [
+            "solver.time_limit=2.5",
+            "run.objects=[3, 4]",
+            "solver.name=glpk",
+            "improved.late_weight=0.5",
+            "improved.max_searched=3",
+            "cameras.positions=[[-12, 0.5], [12, 3]]",
+        ],
+    )
     path = tmp_path / "s.toml"
     path.write_text(s.to_toml())
     assert load_scenario(path) == s
@@ -44,8 +51,11 @@ def test_the_shipped_file_lists_every_key():
     data = tomllib.loads(paper_scenario_path().read_text())
 
     def keys(tables, prefix=""):
-        return {k for name, v in tables.items()
-                for k in (keys(v, f"{prefix}{name}.") if isinstance(v, dict) and v else {f"{prefix}{name}"})}
+        return {
+            k
+            for name, v in tables.items()
+            for k in (keys(v, f"{prefix}{name}.") if isinstance(v, dict) and v else {f"{prefix}{name}"})
+        }
 
     assert keys(data) == keys(Scenario().to_dict())
     assert {f"improved.{name}" for name in cc.ImprovedPolicy.model_fields} <= keys(data)
@@ -75,15 +85,21 @@ def test_the_shipped_schema_is_the_scenarios_and_accepts_the_shipped_file():
         ("[camera]\ncount = 2\n", "camera: unknown key"),
         ("[cameras]\nrate_limit = -1.0\n", "cameras.rate_limit: must be > 0"),
         ("[cameras]\nfov = [0.2, 0.0]\n", "cameras.fov"),
-        ("[cameras]\npositions = [[1.0, 2.0]]\n", r"cameras.positions: must give one \[x, z\] per camera \(cameras.count = 2\), got 1"),
-        ("[cameras]\npositions = [[1.0, 2.0, 3.0], [0, 0]]\n", r"cameras.positions.0: Tuple should have at most 2 items"),
+        (
+            "[cameras]\npositions = [[1.0, 2.0]]\n",
+            r"cameras.positions: must give one \[x, z\] per camera \(cameras.count = 2\), got 1",
+        ),
+        (
+            "[cameras]\npositions = [[1.0, 2.0, 3.0], [0, 0]]\n",
+            r"cameras.positions.0: Tuple should have at most 2 items",
+        ),
         ("[cameras]\npositions = [[1.0, nan], [0, 0]]\n", "cameras.positions: every value must be finite"),
         ("[cameras]\npositions = [1.0, 2.0]\n", "cameras.positions.0"),
-        ("[cameras]\npositions = \"origin\"\n", "cameras.positions"),
+        ('[cameras]\npositions = "origin"\n', "cameras.positions"),
         ("[run]\nsteps = 2.5\n", "run.steps: expected an integer, got 2.5"),
         ("[run]\nobjects = []\n", "run.objects"),
         ("[run]\nhorizon = 10\nexecute = 10\n", "run.execute: must be < run.horizon"),
-        ("[solver]\nname = \"cplex\"\n", "solver.name"),
+        ('[solver]\nname = "cplex"\n', "solver.name"),
         ("[solver]\ntime_limit = 0\n", "solver.time_limit"),
         ("[objects]\nspawn_vy_min = 50.0\nspawn_vy_max = 40.0\n", "objects.spawn_vy_max"),
         ("run = 3\n", "run: expected a table"),
@@ -93,11 +109,13 @@ def test_the_shipped_schema_is_the_scenarios_and_accepts_the_shipped_file():
         ("[improved]\nsweep_step = -1.0\n", "improved.sweep_step: must be >= 0"),
         ("[improved]\nmax_searched = 2.0\n", "improved.max_searched: expected an integer"),
         ("[improved]\nexecute = 0\n", "improved.execute: must be >= 1"),
-        ("[run]\nhorizon = 10\nexecute = 5\n[planner]\nmode = \"improved\"\n[improved]\nexecute = 10\n",
-         "improved.execute: must be < run.horizon"),
-        ("[solver]\nneighbourhood = \"on\"\nname = \"glpk\"\n", "solver.neighbourhood.*highs"),
+        (
+            '[run]\nhorizon = 10\nexecute = 5\n[planner]\nmode = "improved"\n[improved]\nexecute = 10\n',
+            "improved.execute: must be < run.horizon",
+        ),
+        ('[solver]\nneighbourhood = "on"\nname = "glpk"\n', "solver.neighbourhood.*highs"),
         ("[solver]\ntighten = 1\n", "solver.tighten: expected true or false"),
-        ("[planner]\nmode = \"fast\"\n", "planner.mode: must be one of"),
+        ('[planner]\nmode = "fast"\n', "planner.mode: must be one of"),
     ],
 )
 def test_malformed_scenarios_are_errors_naming_the_key(tmp_path, text, needle):

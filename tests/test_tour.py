@@ -3,15 +3,15 @@
 
 import numpy as np
 import pytest
+from checks import assert_plan_valid
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import camcoord_rs as cc
 from camcoord_rs.options import ImprovedPolicy
-from camcoord_rs.tour import TOUR_DUE, TOUR_SLACK, TOUR_STEPS, tour_arrivals, tour_boosted
 from camcoord_rs.scenario import Scenario
 from camcoord_rs.sim import PaperWorld
-from checks import assert_plan_valid
+from camcoord_rs.tour import TOUR_DUE, TOUR_SLACK, TOUR_STEPS, tour_arrivals, tour_boosted
 from scenarios import objects_near, paper_rig
 
 DT = 0.02
@@ -88,8 +88,9 @@ def test_tour_arrivals_names_its_bad_arguments():
         tour_arrivals(rig, state, angles, due, todo, DT, backend="fortran")
     one_way = cc.CameraRig(rig.positions, rig.mount, rig.fov, 5 * np.pi, np.array([[[0.0, 10.0]] * 2] * 2), 100.0)
     with pytest.raises(ValueError, match="rate_limits"):  # a camera that can turn one way only
-        tour_arrivals(one_way, cc.CameraState(np.zeros((2, 2)), np.ones((2, 2)), np.zeros((2, 2))), angles, due,
-                      todo, DT)
+        tour_arrivals(
+            one_way, cc.CameraState(np.zeros((2, 2)), np.ones((2, 2)), np.zeros((2, 2))), angles, due, todo, DT
+        )
 
 
 def test_the_policy_checks_the_tour_options():

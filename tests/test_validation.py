@@ -8,8 +8,14 @@ from camcoord_rs import _core
 from scenarios import objects_near, paper_rig, weights_for
 
 DT = 0.02
-GOOD = dict(positions=np.zeros((2, 3)), mount=np.zeros((2, 2)), fov=(0.2, 0.2), angle_limits=5.0,
-            rate_limits=10.0, accel_limits=100.0)
+GOOD = dict(
+    positions=np.zeros((2, 3)),
+    mount=np.zeros((2, 2)),
+    fov=(0.2, 0.2),
+    angle_limits=5.0,
+    rate_limits=10.0,
+    accel_limits=100.0,
+)
 
 
 def rig_with(**changes):
@@ -143,5 +149,14 @@ def test_extension_functions_raise_value_errors_not_panics():
     with pytest.raises(ValueError, match="covs"):
         _core.kalman_forecast(np.zeros((1, 9)), np.zeros((2, 9, 9)), 0.1, 0.1, 3)
     with pytest.raises(ValueError, match="weights"):
-        _core.build_milp(np.zeros((1, 2, 3)), np.zeros((1, 2)), np.ones((1, 2)), np.zeros((1, 3, 2, 2)),
-                         np.zeros((1, 3, 2)), np.ones((2, 2, 3)), np.ones((2, 3)), 0.1, 0.0)
+        _core.build_milp(
+            np.zeros((1, 2, 3)),
+            np.zeros((1, 2)),
+            np.ones((1, 2)),
+            np.zeros((1, 3, 2, 2)),
+            np.zeros((1, 3, 2)),
+            np.ones((2, 2, 3)),
+            np.ones((2, 3)),
+            0.1,
+            0.0,
+        )

@@ -7,7 +7,7 @@ trajectory known and solves it with HiGHS, and :class:`RecedingHorizon` executes
 and repeats. :class:`SolverOptions` and :class:`ImprovedPolicy` hold the settings.
 """
 
-from . import _core  # the compiled extension is required: a missing build is an ImportError here
+from . import _core  # noqa: F401 - the compiled extension is required: a missing build is an ImportError here
 from .batch import Problem, plan_batch
 from .belief import LostBeliefs
 from .candidates import plan_value

@@ -7,29 +7,43 @@ argument on a wrong shape or a bad scalar; outputs are new arrays owned by NumPy
 import numpy as np
 import numpy.typing as npt
 
-F64 = npt.NDArray[np.float64]
+__all__ = [
+    "local_angles",
+    "unwrap_azimuth",
+    "build_milp",
+    "kalman_predict",
+    "kalman_update",
+    "kalman_forecast",
+    "lambda_max",
+    "reachable_angles",
+    "greedy_plan",
+    "reach_plan",
+    "tour_arrivals",
+]
+
+_F64 = npt.NDArray[np.float64]
 
 def local_angles(
-    camera_positions: F64, mount: F64, objects: F64, theta0: F64 | None = None
-) -> tuple[F64, npt.NDArray[np.bool_]]:
+    camera_positions: _F64, mount: _F64, objects: _F64, theta0: _F64 | None = None
+) -> tuple[_F64, npt.NDArray[np.bool_]]:
     """(m, p, 3), (m, 2), (n, p, 3)[, (m,)] -> angles (m, n, p, 2), viewable (m, n, p); with
     ``theta0`` the azimuths are unwrapped against it in the same pass."""
 
-def unwrap_azimuth(angles: F64, theta0: F64) -> F64:
+def unwrap_azimuth(angles: _F64, theta0: _F64) -> _F64:
     """(m, n, p, 2), (m,) -> (m, n, p, 2) with the azimuth unwrapped next to ``theta0``."""
 
 def build_milp(
-    camera_positions: F64,
-    mount: F64,
-    fov: F64,
-    bounds: F64,
-    initial: F64,
-    objects: F64,
-    weights: F64,
+    camera_positions: _F64,
+    mount: _F64,
+    fov: _F64,
+    bounds: _F64,
+    initial: _F64,
+    objects: _F64,
+    weights: _F64,
     dt: float,
     fov_margin: float,
     tighten: bool = False,
-    look_margin: F64 | None = None,
+    look_margin: _F64 | None = None,
 ) -> dict:
     """(m, p, 3), (m, 2), (m, 2), (m, 3, 2, 2), (m, 3, 2), (n, p, 3), (n, p); ``look_margin``
     (m, n, p, 2) -> dict with
@@ -37,32 +51,28 @@ def build_milp(
     ``integrality`` (int32), ``row_lower``, ``row_upper``, ``a_start``/``a_index`` (int32),
     ``a_value``."""
 
-def kalman_predict(means: F64, covs: F64, dt: float, accel_noise_var: float) -> tuple[F64, F64]:
+def kalman_predict(means: _F64, covs: _F64, dt: float, accel_noise_var: float) -> tuple[_F64, _F64]:
     """(n, 9), (n, 9, 9) -> one predicted step (n, 9), (n, 9, 9)."""
 
-def kalman_update(
-    means: F64, covs: F64, mask: npt.NDArray[np.bool_], z: F64, meas_var: float
-) -> tuple[F64, F64]:
+def kalman_update(means: _F64, covs: _F64, mask: npt.NDArray[np.bool_], z: _F64, meas_var: float) -> tuple[_F64, _F64]:
     """(n, 9), (n, 9, 9), (n,), (n, 3) -> updated (n, 9), (n, 9, 9)."""
 
-def kalman_forecast(
-    means: F64, covs: F64, dt: float, accel_noise_var: float, steps: int
-) -> tuple[F64, F64, F64]:
+def kalman_forecast(means: _F64, covs: _F64, dt: float, accel_noise_var: float, steps: int) -> tuple[_F64, _F64, _F64]:
     """(n, 9), (n, 9, 9) -> positions (n, steps, 3), covariances (n, steps, 3, 3), λ_max (n, steps)."""
 
-def lambda_max(mats: F64) -> F64:
+def lambda_max(mats: _F64) -> _F64:
     """(N, 3, 3) symmetric -> (N,) largest eigenvalues."""
 
-def reachable_angles(bounds: F64, initial: F64, dt: float, steps: int) -> F64:
+def reachable_angles(bounds: _F64, initial: _F64, dt: float, steps: int) -> _F64:
     """(m, 3, 2, 2), (m, 3, 2) -> (m, 2, steps, 2) outer bounds [lo, hi] of reachable angles."""
 
 def greedy_plan(
-    angles: F64,
+    angles: _F64,
     allowed: npt.NDArray[np.bool_],
-    half: F64,
-    weights: F64,
-    bounds: F64,
-    initial: F64,
+    half: _F64,
+    weights: _F64,
+    bounds: _F64,
+    initial: _F64,
     dt: float,
     wait_penalty: float,
     reverse: bool,
@@ -70,18 +80,18 @@ def greedy_plan(
     alpha: float,
     seed: int,
     max_seconds: float,
-) -> F64:
+) -> _F64:
     """(m, n, p, 2), (m, n, p), (m, n, p, 2), (n, p), (m, 3, 2, 2), (m, 3, 2), dt, penalty, reverse,
     restarts, alpha, seed, max_seconds (wall-time cap on the restarts) -> accelerations (m, p, 2)
     of the best greedy pass."""
 
 def reach_plan(
-    angles: F64,
+    angles: _F64,
     allowed: npt.NDArray[np.bool_],
-    half: F64,
-    weights: F64,
-    bounds: F64,
-    initial: F64,
+    half: _F64,
+    weights: _F64,
+    bounds: _F64,
+    initial: _F64,
     dt: float,
     seed: int,
     max_seconds: float,
@@ -91,7 +101,7 @@ def reach_plan(
     threads: int,
     threshold: float,
     start: npt.NDArray[np.bool_] | None = None,
-) -> tuple[F64, float, int] | None:
+) -> tuple[_F64, float, int] | None:
     """(m, n, p, 2), (m, n, p), (m, n, p, 2), (n, p), (m, 3, 2, 2), (m, 3, 2), dt, seed,
     max_seconds, max_stale (rounds without a better look set before stopping), max_rounds (rounds
     per search in all; 2**64 - 1 for none), restart_after,
@@ -102,14 +112,14 @@ def reach_plan(
     the bounds. The look-set search on reachable sets (``reach.rs``)."""
 
 def tour_arrivals(
-    angles: F64,
+    angles: _F64,
     due: npt.NDArray[np.int64],
     todo: npt.NDArray[np.bool_],
-    start_angles: F64,
-    start_rates: F64,
-    rate: F64,
-    acc: F64,
-    tol: F64,
+    start_angles: _F64,
+    start_rates: _F64,
+    rate: _F64,
+    acc: _F64,
+    tol: _F64,
     dt: float,
     sweeps: int,
 ) -> npt.NDArray[np.int64]:

@@ -6,7 +6,7 @@ what was wrong, so a user can fix the call without reading the source.
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 

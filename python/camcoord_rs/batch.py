@@ -15,6 +15,7 @@ from .rig import CameraRig, CameraState
 from .solvers import solve_model
 from .starts import usable_cores
 
+
 @dataclass(frozen=True)
 class Problem:
     """One independent planning problem for :func:`plan_batch` (arguments as in :func:`plan`)."""
@@ -27,9 +28,15 @@ class Problem:
     camera_positions: np.ndarray | None = None
 
 
-def plan_batch(problems, time_limit: float = 10.0, workers: int | None = None, mip_rel_gap: float = 1e-4,
-               backend: str = "rust", highs: dict | None = None,
-               fov_margin: float = DEFAULT_FOV_MARGIN) -> list[Plan]:
+def plan_batch(
+    problems,
+    time_limit: float = 10.0,
+    workers: int | None = None,
+    mip_rel_gap: float = 1e-4,
+    backend: str = "rust",
+    highs: dict | None = None,
+    fov_margin: float = DEFAULT_FOV_MARGIN,
+) -> list[Plan]:
     """Plan B independent problems (B rigs, or B Monte-Carlo replicas) at once.
 
     The models are assembled first (Rust, the GIL released), then solved concurrently by
@@ -54,12 +61,16 @@ def plan_batch(problems, time_limit: float = 10.0, workers: int | None = None, m
     # without the look search: it would take most of each problem's budget, one problem after
     # another, before the parallel solves start
     opts = solver_options(time_limit=time_limit, mip_rel_gap=mip_rel_gap, reach=False, highs=highs or {})
-    prepared = [_prepare(pr.rig, pr.state, pr.objects, pr.weights, pr.dt, opts, backend, pr.camera_positions,
-                         fov_margin) for pr in problems]
+    prepared = [
+        _prepare(pr.rig, pr.state, pr.objects, pr.weights, pr.dt, opts, backend, pr.camera_positions, fov_margin)
+        for pr in problems
+    ]
 
     def solve(prep: Prepared) -> Plan:
-        return _finish(prep, solve_model(prep.model, time_limit, mip_rel_gap, threads=1, options=dict(opts.highs),
-                                         start=prep.start))
+        return _finish(
+            prep,
+            solve_model(prep.model, time_limit, mip_rel_gap, threads=1, options=dict(opts.highs), start=prep.start),
+        )
 
     highspy.Highs.resetGlobalScheduler(True)
     try:

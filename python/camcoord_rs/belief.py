@@ -13,11 +13,11 @@ every sighting and every empty look. The cloud is dropped once the object is see
 filter is then good), its λ_max falls back below ``start``, or its filter is restarted
 (:meth:`KalmanBank.reset <camcoord_rs.tracking.KalmanBank.reset>`, a new object).
 
-The improved mode plans the search of a lost object on its cloud: the object's predicted mean and six search points are replaced by
-the means of seven weighted clusters of the cloud (k-means), moved over the horizon by the motion
-model, each paying its cluster's share of the object's weight. The filters, and so every
-tracking metric, are unchanged; only where the cameras look for lost objects is
-(docs/tracking.md, "Levers").
+The improved mode plans the search of a lost object on its cloud: the object's predicted mean and
+six search points are replaced by the means of seven weighted clusters of the cloud (k-means),
+moved over the horizon by the motion model, each paying its cluster's share of the object's
+weight. The filters, and so every tracking metric, are unchanged; only where the cameras look
+for lost objects is (docs/tracking.md, "Levers").
 
 Everything here is vectorised over objects and particles (NumPy; a few clouds of 1000 particles
 cost well under a millisecond per step).
@@ -70,8 +70,17 @@ class LostBeliefs:
         Their normalised weights.
     """
 
-    def __init__(self, n: int, transition, process_noise, particles: int = 1000, start: float = DEFAULT_START,
-                 miss_weight: float = 1e-3, clusters: int = 7, seed: int = 0):
+    def __init__(
+        self,
+        n: int,
+        transition,
+        process_noise,
+        particles: int = 1000,
+        start: float = DEFAULT_START,
+        miss_weight: float = 1e-3,
+        clusters: int = 7,
+        seed: int = 0,
+    ):
         self.n = positive_int("n", n, minimum=0)
         self.transition = finite_array("transition", transition, (9, 9)).astype(np.float64)
         q = finite_array("process_noise", process_noise, (9, 9)).astype(np.float64)

@@ -9,8 +9,9 @@ from __future__ import annotations
 
 import json
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
+from pathlib import Path
 
 import numpy as np
 
@@ -63,8 +64,17 @@ def make_inputs(m: int, n: int, p: int, seed: int = 0) -> Inputs:
     covs = np.eye(9) + a @ np.swapaxes(a, 1, 2)
     bank = KalmanBank(means, covs, DT)
     pos, pos_cov = bank.forecast(p)
-    return Inputs(rig, state, means, covs, pos, pos_cov, paper_weights(pos_cov), rng.random(n) < 0.3,
-                  means[:, [0, 3, 6]] + rng.normal(0, 0.03, (n, 3)))
+    return Inputs(
+        rig,
+        state,
+        means,
+        covs,
+        pos,
+        pos_cov,
+        paper_weights(pos_cov),
+        rng.random(n) < 0.3,
+        means[:, [0, 3, 6]] + rng.normal(0, 0.03, (n, 3)),
+    )
 
 
 def _filterpy_forecast(inp: Inputs, p: int):
@@ -129,19 +139,28 @@ def _cycle(inp: Inputs, p: int, backend: str):
 
 
 def _copy_of_outputs(model):
-    arrays = [model.col_cost, model.col_lower, model.col_upper, model.integrality, model.row_lower,
-              model.row_upper, model.a_start, model.a_index, model.a_value]
+    arrays = [
+        model.col_cost,
+        model.col_lower,
+        model.col_upper,
+        model.integrality,
+        model.row_lower,
+        model.row_upper,
+        model.a_start,
+        model.a_index,
+        model.a_value,
+    ]
     return lambda: [np.copy(a) for a in arrays]
 
 
-def _tour_inputs(inp: Inputs, steps: int = TOUR_STEPS):
+def _tour_inputs(inp: Inputs, steps: int = TOUR_STEPS) -> dict:
     """The tour's arguments: the objects' forecast angles over ``steps`` and deadlines spread
     over the tour and past it, every object to visit."""
     n = inp.means.shape[0]
     positions = KalmanBank(inp.means, inp.covs, DT).forecast(steps)[0]
     angles = local_angles(inp.rig, positions, theta0=inp.state.angles[:, 1])
     due = np.random.default_rng(1).permutation(np.linspace(0, 1.2 * steps, n).astype(np.int64))
-    return inp.rig, inp.state, angles, due, np.ones(n, dtype=bool), DT
+    return dict(rig=inp.rig, state=inp.state, angles=angles, due=due, todo=np.ones(n, dtype=bool), dt=DT)
 
 
 def cases(m: int, n: int, p: int, with_filterpy: bool = True) -> dict[str, dict[str, Callable[[], object]]]:
@@ -154,8 +173,10 @@ def cases(m: int, n: int, p: int, with_filterpy: bool = True) -> dict[str, dict[
             b: (lambda b=b: local_angles(inp.rig, inp.positions, backend=b, theta0=theta0)) for b in ("rust", "numpy")
         },
         "milp_assembly": {
-            **{b: (lambda b=b: build_milp(inp.rig, inp.state, inp.positions, inp.weights, DT, backend=b))
-               for b in ("rust", "numpy")},
+            **{
+                b: (lambda b=b: build_milp(inp.rig, inp.state, inp.positions, inp.weights, DT, backend=b))
+                for b in ("rust", "numpy")
+            },
             "copy": _copy_of_outputs(model),
         },
         "kalman_forecast": {
@@ -166,14 +187,26 @@ def cases(m: int, n: int, p: int, with_filterpy: bool = True) -> dict[str, dict[
     }
     if n <= REACH_MAX_OBJECTS:
         out["reach_search"] = {
-            b: (lambda b=b: reach_accels(model, inp.rig, inp.state, inp.weights, DT, DEFAULT_FOV_MARGIN,
-                                         max_seconds=np.inf, max_stale=REACH_STALE_ROUNDS, restart_after=10**9,
-                                         threads=1, backend=b))
+            b: (
+                lambda b=b: reach_accels(
+                    model,
+                    inp.rig,
+                    inp.state,
+                    inp.weights,
+                    DT,
+                    DEFAULT_FOV_MARGIN,
+                    max_seconds=np.inf,
+                    max_stale=REACH_STALE_ROUNDS,
+                    restart_after=10**9,
+                    threads=1,
+                    backend=b,
+                )
+            )
             for b in ("rust", "numpy")
         }
     if n <= TOUR_MAX_OBJECTS:
         tour_in = _tour_inputs(inp)
-        out["tour"] = {b: (lambda b=b: tour_arrivals(*tour_in, backend=b)) for b in ("rust", "numpy")}
+        out["tour"] = {b: (lambda b=b: tour_arrivals(**tour_in, backend=b)) for b in ("rust", "numpy")}
     if with_filterpy:
         out["kalman_forecast"]["filterpy"] = lambda: _filterpy_forecast(inp, p)
         filters = _filterpy_filters(inp)
@@ -184,7 +217,7 @@ def cases(m: int, n: int, p: int, with_filterpy: bool = True) -> dict[str, dict[
 def median_seconds(fn: Callable[[], object], min_time: float = 0.3, max_rounds: int = 200) -> float:
     """Median wall time of ``fn`` over rounds until ``min_time`` has passed (at least 5)."""
     fn()  # warm up
-    times = []
+    times: list[float] = []
     start = time.perf_counter()
     while len(times) < 5 or (time.perf_counter() - start < min_time and len(times) < max_rounds):
         t0 = time.perf_counter()
@@ -193,54 +226,54 @@ def median_seconds(fn: Callable[[], object], min_time: float = 0.3, max_rounds: 
     return float(np.median(times))
 
 
-#: (group, slower implementation, faster implementation) ratios reported, and the speed-up each
-#: kernel is expected to reach at (8, 500, 60) where there is one.
+#: (group, slower implementation, faster implementation): the ratios reported.
 RATIOS = (
-    ("local_angles", "numpy", "rust", 3.0),
-    ("milp_assembly", "numpy", "rust", 10.0),
-    ("kalman_forecast", "numpy", "rust", 5.0),
-    ("kalman_forecast", "filterpy", "rust", 100.0),
-    ("kalman_step", "numpy", "rust", None),
-    ("kalman_step", "filterpy", "rust", None),
-    ("cycle_preprocessing", "numpy", "rust", 10.0),
-    ("reach_search", "numpy", "rust", None),
-    ("tour", "numpy", "rust", None),
+    ("local_angles", "numpy", "rust"),
+    ("milp_assembly", "numpy", "rust"),
+    ("kalman_forecast", "numpy", "rust"),
+    ("kalman_forecast", "filterpy", "rust"),
+    ("kalman_step", "numpy", "rust"),
+    ("kalman_step", "filterpy", "rust"),
+    ("cycle_preprocessing", "numpy", "rust"),
+    ("reach_search", "numpy", "rust"),
+    ("tour", "numpy", "rust"),
 )
 
 
 def table(medians: dict[tuple[int, int, int], dict[str, dict[str, float]]]) -> str:
-    """Markdown table of medians (ms) and ratios, one row per size and group."""
-    lines = ["| size (m, n, p) | kernel | rust (ms) | numpy (ms) | other (ms) | ratios |", "|---|---|---:|---:|---:|---|"]
+    """Markdown table of medians (ms) and ratios, one row per size and group; the assembly is
+    also given against a plain copy of its output, the cycle as a share of a 0.3 s cycle."""
+    lines = [
+        "| size (m, n, p) | kernel | rust (ms) | numpy (ms) | other (ms) | ratios |",
+        "|---|---|---:|---:|---:|---|",
+    ]
     for size, groups in medians.items():
         for group, impls in groups.items():
             other = ", ".join(f"{k} {v * 1e3:.3g}" for k, v in impls.items() if k not in ("rust", "numpy"))
-            ratios = []
-            for g, slow, fast, target in RATIOS:
-                if g == group and slow in impls and fast in impls:
-                    r = impls[slow] / impls[fast]
-                    mark = "" if target is None or size != SIZES[-1] else (" ✓" if r >= target else f" ✗ (target ≥ {target:g})")
-                    ratios.append(f"{slow}/{fast} {r:.1f}×{mark}")
+            ratios = [
+                f"{slow}/{fast} {impls[slow] / impls[fast]:.1f}×"
+                for g, slow, fast in RATIOS
+                if g == group and slow in impls and fast in impls
+            ]
             if group == "milp_assembly" and "copy" in impls:
-                r = impls["rust"] / impls["copy"]
-                mark = "" if size != SIZES[-1] else (" ✓" if r <= 3 else " ✗ (target ≤ 3)")
-                ratios.append(f"rust/copy {r:.2f}{mark}")
-            if group == "cycle_preprocessing":
-                budget = 6e-3 if size == SIZES[0] else 30e-3 if size == SIZES[-1] else None
-                if budget:
-                    ok = " ✓" if impls["rust"] <= budget else " ✗"
-                    ratios.append(f"{impls['rust'] / 0.3:.1%} of the 0.3 s cycle (target ≤ {budget / 0.3:.0%}){ok}")
-            lines.append(f"| {size} | {group} | {impls.get('rust', float('nan')) * 1e3:.3g} | "
-                         f"{impls.get('numpy', float('nan')) * 1e3:.3g} | {other} | {'; '.join(ratios)} |")
+                ratios.append(f"rust/copy {impls['rust'] / impls['copy']:.2f}")
+            if group == "cycle_preprocessing" and "rust" in impls:
+                ratios.append(f"{impls['rust'] / 0.3:.1%} of a 0.3 s cycle")
+            lines.append(
+                f"| {size} | {group} | {impls.get('rust', float('nan')) * 1e3:.3g} | "
+                f"{impls.get('numpy', float('nan')) * 1e3:.3g} | {other} | {'; '.join(ratios)} |"
+            )
     return "\n".join(lines)
 
 
 def run(sizes=SIZES, with_filterpy: bool = True, min_time: float = 0.3, progress=print) -> dict:
     """Median seconds per size, group and implementation (every group's implementations timed
     back to back)."""
-    out = {}
-    for size in sizes:
+    out: dict = {}
+    for m, n, p in sizes:
+        size = (m, n, p)
         out[size] = {}
-        for group, impls in cases(*size, with_filterpy=with_filterpy).items():
+        for group, impls in cases(m, n, p, with_filterpy=with_filterpy).items():
             out[size][group] = {}
             for name, fn in impls.items():
                 # filterpy at the big size takes ~1 s per call: fewer rounds
@@ -252,7 +285,7 @@ def run(sizes=SIZES, with_filterpy: bool = True, min_time: float = 0.3, progress
 
 def from_pytest_benchmark(path) -> dict:
     """Kernel medians from a ``pytest benches/ --benchmark-json FILE`` run, keyed like :func:`run`."""
-    data = json.loads(open(path).read())
+    data = json.loads(Path(path).read_text())
     out: dict = {}
     for b in data["benchmarks"]:
         if "size" not in b["params"]:
@@ -265,9 +298,12 @@ def from_pytest_benchmark(path) -> dict:
 
 def batch_from_pytest_benchmark(path) -> dict[int, float]:
     """plan_batch medians (s) by worker count from a pytest-benchmark JSON (empty if absent)."""
-    data = json.loads(open(path).read())
-    return {int(b["params"]["workers"]): b["stats"]["median"] for b in data["benchmarks"]
-            if b["extra_info"].get("group") == "plan_batch"}
+    data = json.loads(Path(path).read_text())
+    return {
+        int(b["params"]["workers"]): b["stats"]["median"]
+        for b in data["benchmarks"]
+        if b["extra_info"].get("group") == "plan_batch"
+    }
 
 
 def batch_table(medians: dict[int, float]) -> str:
@@ -276,6 +312,53 @@ def batch_table(medians: dict[int, float]) -> str:
     lines = ["| plan_batch, B = 8 at (2, 20, 30) | median wall (s) | vs 1 worker |", "|---|---:|---:|"]
     one = medians.get(1)
     for w, t in sorted(medians.items()):
-        ratio = "" if one is None else f"{t / one:.2f}" + (" ✓" if w == 2 and t / one <= 0.6 else " ✗ (target ≤ 0.6)" if w == 2 else "")
+        ratio = (
+            ""
+            if one is None
+            else f"{t / one:.2f}" + (" ✓" if w == 2 and t / one <= 0.6 else " ✗ (target ≤ 0.6)" if w == 2 else "")
+        )
         lines.append(f"| {w} worker{'s' if w > 1 else ''} | {t:.3g} | {ratio} |")
+    return "\n".join(lines)
+
+
+def quality_from_pytest_benchmark(path) -> list[dict]:
+    """The single-cycle plan-quality rows (``benches/test_bench_plan_quality.py``) of a
+    pytest-benchmark JSON, by budget and seed (empty if absent)."""
+    data = json.loads(Path(path).read_text())
+    rows = []
+    for b in data["benchmarks"]:
+        if "ratio_to_best_known" in b["extra_info"]:
+            rows.append({"seed": b["params"]["seed"], "budget": b["params"].get("budget", 0.3), **b["extra_info"]})
+    return sorted(rows, key=lambda r: (r["budget"], r["seed"]))
+
+
+def quality_table(rows: list[dict]) -> str:
+    """Markdown table of the plan-quality rows: per seed the paper's model solved by HiGHS (and
+    GLPK) in 10 s, ``plan`` at the budget, and both against the best plan known; then medians."""
+    if not rows:
+        return ""
+    lines = [
+        "| budget | seed | HiGHS 10 s, paper's model | GLPK 10 s | plan | plan / HiGHS 10 s | best known "
+        "| plan / best known | wall (s) |",
+        "|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+
+    def cell(r, key, spec):
+        return format(r[key], spec) if key in r else "–"
+
+    for r in rows:
+        lines.append(
+            f"| {r['budget']:g} s | {r['seed']} | {cell(r, 'highs_10s', '.1f')} | {cell(r, 'glpk_10s', '.1f')} "
+            f"| {r['objective']:.1f} | {cell(r, 'ratio_to_highs_10s', '.3f')} | {r['best_known']:.1f} "
+            f"| {r['ratio_to_best_known']:.3f} | {cell(r, 'wall_time', '.3f')} |"
+        )
+    for budget in sorted({r["budget"] for r in rows}):
+        mine = [r for r in rows if r["budget"] == budget]
+        highs = [r["ratio_to_highs_10s"] for r in mine if "ratio_to_highs_10s" in r]
+        lines.append(
+            f"| {budget:g} s | median | | | | {np.median(highs):.3f} | | "
+            f"{np.median([r['ratio_to_best_known'] for r in mine]):.3f} | |"
+            if highs
+            else f"| {budget:g} s | median | | | | – | | {np.median([r['ratio_to_best_known'] for r in mine]):.3f} | |"
+        )
     return "\n".join(lines)

@@ -13,7 +13,7 @@ from .milp import MilpModel
 from .rig import CameraRig, CameraState
 
 
-def value_of_seen(seen: np.ndarray, weights: np.ndarray) -> float:
+def value_of_seen(seen, weights: np.ndarray) -> float:
     """What ``seen`` (n, p) earns under (40): each object its best seen weight; 0 without objects."""
     return float(np.where(seen, weights, 0.0).max(axis=1, initial=0.0).sum())
 
@@ -21,7 +21,7 @@ def value_of_seen(seen: np.ndarray, weights: np.ndarray) -> float:
 def plan_value(sees: np.ndarray, weights: np.ndarray) -> float:
     """Objective (28) of a plan: each object pays, per (40), its best weight among the steps at
     which some camera sees it (``sees`` (m, n, p), ``weights`` (n, p))."""
-    return value_of_seen(sees.any(axis=0), weights)
+    return value_of_seen(np.asarray(sees).any(axis=0), weights)
 
 
 @dataclass(frozen=True)
@@ -61,8 +61,9 @@ def plan_valuer(weights: np.ndarray):
 def candidate(rig, state, accels, dt, model, value, source) -> Candidate | None:
     """The trajectory of ``accels`` (step 0 set to the state's), or None if it is not valid.
     What it sees is judged on the local angles ``model`` was built from (no second transform)."""
-    accels = np.clip(np.array(accels, dtype=np.float64), rig.accel_limits[:, None, :, 0],
-                     rig.accel_limits[:, None, :, 1])
+    accels = np.clip(
+        np.array(accels, dtype=np.float64), rig.accel_limits[:, None, :, 0], rig.accel_limits[:, None, :, 1]
+    )
     accels[:, 0] = state.accels
     angles, rates = clip_to_bounds(rig, *integrate(state, accels, dt))
     if kinematic_violation(rig, state, angles, rates, accels, dt) > PLAN_TOLERANCE:
@@ -78,4 +79,3 @@ def solver_candidate(prep: Prepared, x: np.ndarray) -> Candidate | None:
     i, a, k = np.ix_(np.arange(lay.m), np.arange(2), np.arange(lay.p))
     accels = np.transpose(x[lay.cont(i, a, 2, k)], (0, 2, 1))
     return candidate(prep.rig, prep.state, accels, prep.dt, prep.model, prep.value, "solver")
-

@@ -22,15 +22,18 @@ from pathlib import Path
 
 import numpy as np
 
-from .sim.metrics import TRACKED
 from .policy import MODES
 from .scenario import Scenario, paper_scenario_path
+from .sim.metrics import TRACKED
+from .summary import run_summary
 
 #: Rows of the study and the scenario settings each stands for: the planner modes (planning on
 #: the filters, even when the scenario says ``planner.clairvoyant``: a row is what its label
 #: says), and the clairvoyant improved mode (a diagnostic).
-_ROW_SETTINGS = {**{mode: {"mode": mode, "clairvoyant": False} for mode in MODES},
-                 "clairvoyant": {"mode": "improved", "clairvoyant": True}}
+_ROW_SETTINGS = {
+    **{mode: {"mode": mode, "clairvoyant": False} for mode in MODES},
+    "clairvoyant": {"mode": "improved", "clairvoyant": True},
+}
 CAPACITY_MODES = tuple(_ROW_SETTINGS)
 
 #: The standard study: 1000 steps, the metric over steps 200–1000 (``camcoord capacity``'s defaults).
@@ -42,8 +45,10 @@ def study_departures(scenario_file: str | None, steps: int, first: int, override
     """What a study's settings change from the standard study (the shipped paper scenario, 1000
     steps, the metric from step 200, no overrides), one short phrase each; empty for that study.
     Shown on the figure and in the table so that a figure made otherwise is not read as it."""
-    shipped = scenario_file is None or Path(scenario_file).resolve() == paper_scenario_path().resolve()
-    out = [] if shipped else [f"scenario {Path(scenario_file).name}"]
+    if scenario_file is None or Path(scenario_file).resolve() == paper_scenario_path().resolve():
+        out = []
+    else:
+        out = [f"scenario {Path(scenario_file).name}"]
     if steps != STUDY_STEPS:
         out.append(f"run.steps={steps}")
     if first != STUDY_FIRST:
@@ -57,19 +62,18 @@ def _one(args) -> dict:
     scenario, mode, n, seed, first = args
     sc = scenario.with_changes({"planner": {"realtime": True, **_ROW_SETTINGS[mode]}})
     run = simulate(sc, n, seed)
-    lam = np.asarray(run.series["max_lambda_max"][first - 1:])
-    walls = [c.wall_time for c in run.cycles]
-    return {"mode": mode, "objects": n, "seed": seed, "metric": float(np.percentile(lam, 95)),
-            # steadier than the 95th percentile, which one lost object decides
-            "tracked_steps": float(np.mean(lam <= TRACKED)),
-            "tracked_objects": float(np.mean(run.series["tracked_share"][first - 1:])),
-            **run_visits(run, sc, first),
-            "median_cycle_wall_time": float(np.median(walls)), "max_cycle_wall_time": float(np.max(walls)),
-            "fallback_cycles": sum(c.source == "fallback" for c in run.cycles), "cycles": len(run.cycles)}
+    return {"mode": mode, **run_summary(run, sc, first), **run_visits(run, sc, first)}
 
 
-def run_capacity(scenario: Scenario, counts, seeds, modes=("paper", "improved"), first: int = STUDY_FIRST, jobs: int = 1,
-                 progress=None) -> list[dict]:
+def run_capacity(
+    scenario: Scenario,
+    counts,
+    seeds,
+    modes=("paper", "improved"),
+    first: int = STUDY_FIRST,
+    jobs: int = 1,
+    progress=None,
+) -> list[dict]:
     """One realtime closed-loop simulation per (mode, count, seed); returns a row for each."""
     bad = [m for m in modes if m not in CAPACITY_MODES]
     if bad:
@@ -113,15 +117,20 @@ def summary(rows: list[dict]) -> dict:
         summ[mode] = {}
         for n, rs in sorted(by_n.items()):
             v = [r["metric"] for r in rs]
-            summ[mode][n] = {"median": float(np.median(v)), "min": float(min(v)), "max": float(max(v)),
-                             "tracked": int(sum(x <= TRACKED for x in v)), "seeds": len(v),
-                             "tracked_steps": float(np.median([r.get("tracked_steps", np.nan) for r in rs])),
-                             "tracked_objects": float(np.median([r.get("tracked_objects", np.nan) for r in rs])),
-                             **{k: _median(r.get(k) for r in rs)
-                                for k in ("visits_per_cycle", "visits_needed_per_cycle", "sighting_gap_p90",
-                                          "planned_hit_rate")},
-                             "hit_rate_at_mean": _median((r.get("looks_at_mean") or {}).get("planned_hit_rate")
-                                                           for r in rs)}
+            summ[mode][n] = {
+                "median": float(np.median(v)),
+                "min": float(min(v)),
+                "max": float(max(v)),
+                "tracked": int(sum(x <= TRACKED for x in v)),
+                "seeds": len(v),
+                "tracked_steps": float(np.median([r.get("tracked_steps", np.nan) for r in rs])),
+                "tracked_objects": float(np.median([r.get("tracked_objects", np.nan) for r in rs])),
+                **{
+                    k: _median(r.get(k) for r in rs)
+                    for k in ("visits_per_cycle", "visits_needed_per_cycle", "sighting_gap_p90", "planned_hit_rate")
+                },
+                "hit_rate_at_mean": _median((r.get("looks_at_mean") or {}).get("planned_hit_rate") for r in rs),
+            }
     return summ
 
 
@@ -141,8 +150,14 @@ def _visits_panel(ax, rows: list[dict], summ: dict) -> None:
         ns = [n for n in sorted(summ[mode]) if summ[mode][n]["visits_per_cycle"] is not None]
         if not ns:
             continue
-        per_seed = {n: [r["visits_per_cycle"] for r in rows if r["mode"] == mode and r["objects"] == n
-                        and r.get("visits_per_cycle") is not None] for n in ns}
+        per_seed = {
+            n: [
+                r["visits_per_cycle"]
+                for r in rows
+                if r["mode"] == mode and r["objects"] == n and r.get("visits_per_cycle") is not None
+            ]
+            for n in ns
+        }
         ax.fill_between(ns, [min(per_seed[n]) for n in ns], [max(per_seed[n]) for n in ns], color=color, alpha=0.15)
         label = "clairvoyant improved mode" if mode == "clairvoyant" else f"{mode} mode"
         ax.plot(ns, [summ[mode][n]["visits_per_cycle"] for n in ns], "o-", color=color, label=label)
@@ -150,8 +165,13 @@ def _visits_panel(ax, rows: list[dict], summ: dict) -> None:
     periods = _revisit_periods(rows)
     if needed:
         ns = sorted(needed)
-        ax.plot(ns, [needed[n] for n in ns], "k--", lw=1,
-                label=f"needed: every object once per {', '.join(map(str, periods))} steps")
+        ax.plot(
+            ns,
+            [needed[n] for n in ns],
+            "k--",
+            lw=1,
+            label=f"needed: every object once per {', '.join(map(str, periods))} steps",
+        )
     ax.set_xlabel("objects")
     ax.set_ylabel("distinct objects seen per planning cycle")
     ax.set_title("Visits: what the cameras make vs what tracking needs")
@@ -198,15 +218,22 @@ def capacity_table(rows: list[dict]) -> str:
     summ = summary(rows)
     modes = list(summ)
     counts = sorted({n for m in modes for n in summ[m]})
-    head = ("| objects | " + " | ".join(f"{m}: median (min–max), tracked seeds, steps all tracked, object-steps tracked"
-                                       for m in modes) + " |")
+    head = (
+        "| objects | "
+        + " | ".join(f"{m}: median (min–max), tracked seeds, steps all tracked, object-steps tracked" for m in modes)
+        + " |"
+    )
     lines = [head, "|---:|" + "---|" * len(modes)]
     for n in counts:
         cells = []
         for m in modes:
             c = summ[m].get(n)
-            cells.append("–" if c is None else f"{c['median']:.3g} ({c['min']:.3g}–{c['max']:.3g}), {c['tracked']}/{c['seeds']}, "
-                                               f"{100 * c['tracked_steps']:.0f} %, {100 * c['tracked_objects']:.0f} %")
+            cells.append(
+                "–"
+                if c is None
+                else f"{c['median']:.3g} ({c['min']:.3g}–{c['max']:.3g}), {c['tracked']}/{c['seeds']}, "
+                f"{100 * c['tracked_steps']:.0f} %, {100 * c['tracked_objects']:.0f} %"
+            )
         lines.append(f"| {n} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
@@ -229,18 +256,26 @@ def visits_table(rows: list[dict]) -> str:
     modes = list(summ)
     counts = sorted({n for m in modes for n in summ[m]})
     periods = _revisit_periods(rows)
-    lines = [f"Each object must be seen at least once every {', '.join(map(str, periods)) or '?'} steps to stay "
-             "tracked (`revisit_period`).", "",
-             "| objects | needed per cycle | "
-             + " | ".join(f"{m}: seen per cycle, gap p90 (steps), planned looks that hit (at the mean)"
-                          for m in modes)
-             + " |", "|---:|---:|" + "---|" * len(modes)]
+    lines = [
+        f"Each object must be seen at least once every {', '.join(map(str, periods)) or '?'} steps to stay "
+        "tracked (`revisit_period`).",
+        "",
+        "| objects | needed per cycle | "
+        + " | ".join(f"{m}: seen per cycle, gap p90 (steps), planned looks that hit (at the mean)" for m in modes)
+        + " |",
+        "|---:|---:|" + "---|" * len(modes),
+    ]
     for n in counts:
         needed = _median(summ[m][n]["visits_needed_per_cycle"] for m in modes if n in summ[m])
-        cells = ["–" if n not in summ[m] else f"{format_optional(summ[m][n]['visits_per_cycle'], '.2f')}, "
-                 f"{format_optional(summ[m][n]['sighting_gap_p90'], '.0f')}, {format_percent(summ[m][n]['planned_hit_rate'])} "
-                 f"({format_percent(summ[m][n]['hit_rate_at_mean'])})"
-                 for m in modes]
+        cells = [
+            "–"
+            if n not in summ[m]
+            else f"{format_optional(summ[m][n]['visits_per_cycle'], '.2f')}, "
+            f"{format_optional(summ[m][n]['sighting_gap_p90'], '.0f')}, "
+            f"{format_percent(summ[m][n]['planned_hit_rate'])} "
+            f"({format_percent(summ[m][n]['hit_rate_at_mean'])})"
+            for m in modes
+        ]
         lines.append(f"| {n} | {format_optional(needed, '.2f')} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
@@ -251,8 +286,12 @@ def write_capacity(rows: list[dict], out_dir: Path, departures=()) -> dict:
     figure when any."""
     out_dir.mkdir(parents=True, exist_ok=True)
     departures = list(departures)
-    doc = {"rows": rows, "summary": {m: {str(n): v for n, v in s.items()} for m, s in summary(rows).items()},
-           "tracked_threshold": TRACKED, "departures": departures}
+    doc = {
+        "rows": rows,
+        "summary": {m: {str(n): v for n, v in s.items()} for m, s in summary(rows).items()},
+        "tracked_threshold": TRACKED,
+        "departures": departures,
+    }
     (out_dir / "capacity.json").write_text(json.dumps(doc, indent=1))
     capacity_figure(rows, out_dir / "capacity.png", departures)
     head = f"Not the standard study: {', '.join(departures)}.\n\n" if departures else ""

@@ -31,12 +31,19 @@ def _scenario_from_args(args):
         overrides.append(f"run.objects={list(args.objects)}")
     if args.seed is not None:
         overrides.append(f"run.seeds={list(args.seed)}")
-    for flag, key in (("steps", "run.steps"), ("time_limit", "solver.time_limit"), ("mip_rel_gap", "solver.mip_rel_gap"),
-                      ("threads", "solver.threads"), ("work_limit", "solver.work_limit")):
+    for flag, key in (
+        ("steps", "run.steps"),
+        ("time_limit", "solver.time_limit"),
+        ("mip_rel_gap", "solver.mip_rel_gap"),
+        ("threads", "solver.threads"),
+        ("work_limit", "solver.work_limit"),
+    ):
         if getattr(args, flag) is not None:
             overrides.append(f"{key}={getattr(args, flag)}")
     if args.solver:
         overrides.append(f'solver.name="{args.solver}"')
+    if args.mode and args.modes:
+        raise ValueError("--mode and --modes: give one of them (--mode X is --modes X)")
     if args.mode:
         overrides.append(f'planner.mode="{args.mode}"')
     if args.realtime:
@@ -45,33 +52,61 @@ def _scenario_from_args(args):
 
 
 def _experiment(args) -> int:
-    from .experiment import run_experiment
+    from .experiment import run_modes
+    from .summary import verdict_lines, verdict_table
 
     scenario = _scenario_from_args(args)
     out = Path(args.out)
+    modes = args.modes or [scenario.planner.mode]
     if not args.quiet:
         run, solver = scenario.run, scenario.solver
-        print(f"scenario: {args.scenario or paper_scenario_path()}  objects={list(run.objects)} "
-              f"seeds={list(run.seeds)} steps={run.steps} solver={solver.name} "
-              + (f"work_limit={solver.work_limit} rounds" if solver.work_limit else f"time_limit={solver.time_limit}s")
-              + f"  ->  {out}", file=sys.stderr)
-    doc = run_experiment(scenario, out, backend=args.backend, show_progress=not args.quiet,
-                         figures=not args.no_figures, snapshot_step=args.snapshot_step, animate=args.animate,
-                         export_mps=args.export_mps)
-    print(f"wrote {out / 'metrics.json'}, metrics.csv, cycles.csv, scenario.toml"
-          + ("" if args.no_figures else " and figures"))
-    for run in doc["runs"]:
-        lam = run["max_lambda_max"]
-        print(f"  {run['objects']:>3} objects, seed {run['seed']}: max λ_max(P) final {lam[-1]:.4g} "
-              f"(peak {max(lam):.4g}), max error final {run['max_error'][-1]:.4g}")
+        budget = (
+            f"work_limit={solver.work_limit} rounds"
+            if solver.work_limit
+            else "real time (e·Δt per cycle)"
+            if scenario.planner.realtime
+            else f"time_limit={solver.time_limit}s"
+        )
+        print(
+            f"scenario: {args.scenario or paper_scenario_path()}  modes={modes} objects={list(run.objects)} "
+            f"seeds={list(run.seeds)} steps={run.steps} solver={solver.name} {budget}  ->  {out}",
+            file=sys.stderr,
+        )
+    rows = run_modes(
+        scenario,
+        modes,
+        out,
+        backend=args.backend,
+        show_progress=not args.quiet,
+        figures=not args.no_figures,
+        snapshot_step=args.snapshot_step,
+        animate=args.animate,
+        export_mps=args.export_mps,
+    )
+    folders = [out / m for m in modes] if len(modes) > 1 else [out]
+    print()
+    print(verdict_table(rows))
+    print()
+    for line in verdict_lines(rows):
+        print(line)
+    print()
+    print(
+        f"wrote {out / 'summary.md'} and, per mode, metrics.json, metrics.csv, cycles.csv, scenario.toml"
+        + ("" if args.no_figures else " and figures")
+        + f" in {', '.join(map(str, folders))}"
+    )
+    if not args.no_figures:
+        figures = ([out / "modes.png"] if len(modes) > 1 else []) + [f / "fig6_max_lambda_max.png" for f in folders]
+        print("figures: " + ", ".join(map(str, figures)))
     return 0
 
 
 def _plot(args) -> int:
     from .plots import write_figures
 
-    for path in write_figures(args.folder, snapshot_step=args.snapshot_step, animate=args.animate,
-                              snapshot_run=args.run):
+    for path in write_figures(
+        args.folder, snapshot_step=args.snapshot_step, animate=args.animate, snapshot_run=args.run
+    ):
         print(path)
     return 0
 
@@ -82,38 +117,56 @@ def _bench(args) -> int:
     if args.from_json:
         medians = bench.from_pytest_benchmark(args.from_json)
         batch = bench.batch_table(bench.batch_from_pytest_benchmark(args.from_json))
+        quality = bench.quality_table(bench.quality_from_pytest_benchmark(args.from_json))
         print(bench.table(medians))
-        if batch:
-            print()
-            print(batch)
+        for extra in (batch, quality):
+            if extra:
+                print()
+                print(extra)
         return 0
     else:
         sizes = [s for s in bench.SIZES if args.size is None or "x".join(map(str, s)) in args.size]
-        medians = bench.run(sizes, with_filterpy=not args.no_filterpy, min_time=args.min_time,
-                            progress=None if args.quiet else (lambda line: print(line, file=sys.stderr)))
+        medians = bench.run(
+            sizes,
+            with_filterpy=not args.no_filterpy,
+            min_time=args.min_time,
+            progress=None if args.quiet else (lambda line: print(line, file=sys.stderr)),
+        )
     print(bench.table(medians))
     return 0
 
 
 def _capacity(args) -> int:
-    from .capacity import (capacity_table, format_optional, format_percent, run_capacity, study_departures,
-                           visits_table, write_capacity)
+    from .capacity import (
+        capacity_table,
+        format_optional,
+        format_percent,
+        run_capacity,
+        study_departures,
+        visits_table,
+        write_capacity,
+    )
 
     scenario = load_scenario(args.scenario or paper_scenario_path())
     scenario = apply_overrides(scenario, [f"run.steps={args.steps}", *(args.set or [])])
 
     def progress(row):
         if not args.quiet:
-            print(f"{row['mode']:>8} {row['objects']:>3} objects seed {row['seed']}: metric {row['metric']:.4g}, "
-                  f"all tracked at {100 * row['tracked_steps']:.0f} % of steps, "
-                  f"{100 * row['tracked_objects']:.0f} % of object-steps tracked, "
-                  f"{format_optional(row['visits_per_cycle'], '.1f')} objects seen per cycle "
-                  f"({format_optional(row['visits_needed_per_cycle'], '.1f')} needed), "
-                  f"{format_percent(row['planned_hit_rate'])} of planned looks hit "
-                  f"(median cycle {row['median_cycle_wall_time']:.3f} s)", file=sys.stderr, flush=True)
+            print(
+                f"{row['mode']:>8} {row['objects']:>3} objects seed {row['seed']}: metric {row['metric']:.4g}, "
+                f"all tracked at {100 * row['tracked_steps']:.0f} % of steps, "
+                f"{100 * row['tracked_objects']:.0f} % of object-steps tracked, "
+                f"{format_optional(row['visits_per_cycle'], '.1f')} objects seen per cycle "
+                f"({format_optional(row['visits_needed_per_cycle'], '.1f')} needed), "
+                f"{format_percent(row['planned_hit_rate'])} of planned looks hit "
+                f"(median cycle {row['median_cycle_wall_time']:.3f} s)",
+                file=sys.stderr,
+                flush=True,
+            )
 
-    rows = run_capacity(scenario, args.objects, args.seeds, args.modes, first=args.first, jobs=args.jobs,
-                        progress=progress)
+    rows = run_capacity(
+        scenario, args.objects, args.seeds, args.modes, first=args.first, jobs=args.jobs, progress=progress
+    )
     departures = study_departures(args.scenario, args.steps, args.first, args.set or [])
     write_capacity(rows, Path(args.out), departures)
     if departures:
@@ -138,6 +191,40 @@ def _report(args) -> int:
     return 0
 
 
+def _study(args) -> int:
+    from .study import load_study, run_study, shipped_studies, study_table, write_study
+
+    if args.list or not args.name:
+        for name in shipped_studies():
+            print(f"{name}: {' '.join(load_study(name)['description'].split())}")
+        return 0
+    study = load_study(args.name)
+    out = Path(args.out or f"study-{study['name']}")
+    total = len(study["rows"]) * len(study["objects"]) * len(study["seeds"])
+    if not args.quiet:
+        print(
+            f"study {study['name']}: {len(study['rows'])} rows x {len(study['objects'])} object counts x "
+            f"{len(study['seeds'])} seeds = {total} runs  ->  {out}",
+            file=sys.stderr,
+        )
+
+    def progress(cell, done, total):
+        if not args.quiet:
+            print(
+                f"[{done}/{total}] {cell['row']}, {cell['objects']} objects, seed {cell['seed']}: "
+                f"all tracked at {100 * cell['tracked_steps']:.1f} % of the steps, "
+                f"{100 * cell['tracked_objects']:.2f} % of the object-steps",
+                file=sys.stderr,
+                flush=True,
+            )
+
+    cells = run_study(study, out, jobs=args.jobs, progress=progress)
+    write_study(study, cells, out)
+    print(study_table(study, cells))
+    print(f"wrote {out / 'study.md'}, study.json, cells.jsonl")
+    return 0
+
+
 def _schema(args) -> int:
     import json
 
@@ -157,39 +244,67 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     ex = sub.add_parser(
         "experiment",
-        help="run a scenario (default: the paper's, docs/method.md §8) and write metrics, figures and the resolved scenario",
-        description="Run a scenario file (default: the shipped scenarios/paper.toml). Every key of the file can be "
-                    "overridden with --set section.key=value; the named options below are shorthands.",
+        help="run a scenario (default: the paper's, docs/method.md §8) and write metrics, figures and a verdict",
+        description="Run a scenario file (default: the shipped scenarios/paper.toml: the paper's experiment, HiGHS "
+        "with 10 s per cycle) and print a verdict per object count and mode. Every key of the file can "
+        "be overridden with --set section.key=value; the named options below are shorthands. "
+        "The quick comparison: camcoord experiment --realtime --modes paper improved.",
     )
     ex.add_argument("--scenario", help="scenario TOML file (default: the shipped paper.toml)")
-    ex.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE",
-                    help="override any scenario key, e.g. --set cameras.fov=[0.3,0.3] (repeatable)")
+    ex.add_argument(
+        "--set",
+        action="append",
+        metavar="SECTION.KEY=VALUE",
+        help="override any scenario key, e.g. --set cameras.fov=[0.3,0.3] (repeatable)",
+    )
     ex.add_argument("--objects", type=int, nargs="+", help="object counts, one simulation each (run.objects)")
     ex.add_argument("--seed", "--seeds", type=int, nargs="+", help="seeds, one simulation each (run.seeds)")
     ex.add_argument("--steps", type=int, help="simulated steps (run.steps)")
     ex.add_argument("--time-limit", type=float, help="solver time limit per cycle in s (solver.time_limit)")
     ex.add_argument("--mip-rel-gap", type=float, help="relative gap at which the solver stops (solver.mip_rel_gap)")
     ex.add_argument("--threads", type=int, help="solver threads, 0 = the solver's choice (solver.threads)")
-    ex.add_argument("--work-limit", type=int, metavar="ROUNDS",
-                    help="bound each cycle by work, not wall time: ROUNDS look-search rounds per search and no "
-                         "solver, reproducible under any load (solver.work_limit; 0 = by time)")
+    ex.add_argument(
+        "--work-limit",
+        type=int,
+        metavar="ROUNDS",
+        help="bound each cycle by work, not wall time: ROUNDS look-search rounds per search and no "
+        "solver, reproducible under any load (solver.work_limit; 0 = by time)",
+    )
     ex.add_argument("--solver", choices=SOLVERS, help="MILP solver (solver.name)")
     ex.add_argument("--mode", choices=MODES, help="observation policy (planner.mode)")
-    ex.add_argument("--realtime", action="store_true",
-                    help="bound each cycle by the wall time of its executed segment, e·Δt s (planner.realtime)")
+    ex.add_argument(
+        "--modes",
+        nargs="+",
+        choices=MODES,
+        metavar="MODE",
+        help="run each of these modes (paper, improved), each into OUT/<mode>, and compare them",
+    )
+    ex.add_argument(
+        "--realtime",
+        action="store_true",
+        help="bound each cycle by the wall time of its executed segment, e·Δt s (planner.realtime)",
+    )
     ex.add_argument("--backend", choices=("rust", "numpy"), default="rust", help="preprocessing backend")
     ex.add_argument("--out", default=".", help="output folder (default: the working folder)")
     ex.add_argument("--snapshot-step", type=int, help="step shown in fig2_snapshot.png (default: the middle)")
     ex.add_argument("--animate", action="store_true", help="also write fig2_animation.gif")
-    ex.add_argument("--export-mps", type=int, nargs="+", metavar="CYCLE",
-                    help="write the MILP of these planning cycles (0-based) as runs/<run>_cycle<K>.mps")
+    ex.add_argument(
+        "--export-mps",
+        type=int,
+        nargs="+",
+        metavar="CYCLE",
+        help="write the MILP of these planning cycles (0-based) as runs/<run>_cycle<K>.mps",
+    )
     ex.add_argument("--no-figures", action="store_true", help="write the data files only")
     ex.add_argument("--quiet", action="store_true", help="no progress bars")
     ex.set_defaults(func=_experiment)
 
-    be = sub.add_parser("bench", help="time the Rust kernels against their NumPy twins and print medians and ratios",
-                        description="Times every kernel of benches/ side by side in one run (median wall time) and "
-                                    "prints a markdown table; --from-json renders a pytest-benchmark JSON instead.")
+    be = sub.add_parser(
+        "bench",
+        help="time the Rust kernels against their NumPy twins and print medians and ratios",
+        description="Times every kernel of benches/ side by side in one run (median wall time) and "
+        "prints a markdown table; --from-json renders a pytest-benchmark JSON instead.",
+    )
     be.add_argument("--size", nargs="+", metavar="MxNxP", help="only these sizes, e.g. 8x500x60")
     be.add_argument("--min-time", type=float, default=0.3, help="seconds of rounds per measurement")
     be.add_argument("--no-filterpy", action="store_true", help="skip the filterpy loops")
@@ -197,13 +312,20 @@ def build_parser() -> argparse.ArgumentParser:
     be.add_argument("--quiet", action="store_true", help="no per-measurement lines")
     be.set_defaults(func=_bench)
 
-    ca = sub.add_parser("capacity", help="tracking metric against the object count, paper vs improved mode, realtime",
-                        formatter_class=_DefaultsHelp)
+    ca = sub.add_parser(
+        "capacity",
+        help="tracking metric against the object count, paper vs improved mode, realtime",
+        formatter_class=_DefaultsHelp,
+    )
     ca.add_argument("--objects", type=int, nargs="+", default=list(range(5, 65, 5)), help="object counts")
     ca.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3], help="seeds per count")
-    ca.add_argument("--modes", nargs="+", choices=CAPACITY_MODES, default=list(MODES),
-                    help="planner modes; clairvoyant: the improved mode planning on the true future positions "
-                         "(a diagnostic bound)")
+    ca.add_argument(
+        "--modes",
+        nargs="+",
+        choices=CAPACITY_MODES,
+        default=list(MODES),
+        help="planner modes; clairvoyant: the improved mode planning on the true future positions (a diagnostic bound)",
+    )
     ca.add_argument("--steps", type=int, default=STUDY_STEPS, help="simulated steps per run")
     ca.add_argument("--first", type=int, default=STUDY_FIRST, help="first step of the metric window")
     ca.add_argument("--jobs", type=int, default=1, help="simulations run in parallel (processes)")
@@ -214,16 +336,39 @@ def build_parser() -> argparse.ArgumentParser:
     ca.set_defaults(func=_capacity)
 
     rp = sub.add_parser("report", help="write the paper-reproduction report from experiment folders")
-    rp.add_argument("--run", action="append", required=True, metavar="LABEL=FOLDER",
-                    help="an experiment folder and its label, e.g. HiGHS=results/highs (repeatable)")
+    rp.add_argument(
+        "--run",
+        action="append",
+        required=True,
+        metavar="LABEL=FOLDER",
+        help="an experiment folder and its label, e.g. HiGHS=results/highs (repeatable)",
+    )
     rp.add_argument("--out", default="docs/paper-reproduction.md", help="the markdown file to write")
     rp.add_argument("--command-text", help="the commands that made the folders, quoted in the report")
     rp.set_defaults(func=_report)
 
-    sc = sub.add_parser("schema", help="print the JSON Schema of scenario files (for editors that check TOML)",
-                        description="The JSON Schema of scenario files: every table and key, its type, range and "
-                                    "meaning. The shipped scenarios/paper.toml names it in its first line "
-                                    "(#:schema), which editors with TOML support (Taplo, Even Better TOML) follow.")
+    st = sub.add_parser(
+        "study",
+        help="run a paired study (several settings on the same seeds) and print its table",
+        description="Run a study file (shipped: capacity, levers, rigs; --list says what each is) "
+        "and print, per row, the tracking shares and the paired difference against "
+        "the first row. Finished runs are kept in OUT/cells.jsonl: rerunning with the "
+        "same --out runs only the rest.",
+    )
+    st.add_argument("name", nargs="?", help="a shipped study's name or a study TOML file")
+    st.add_argument("--list", action="store_true", help="list the shipped studies")
+    st.add_argument("--jobs", type=int, default=1, help="runs in parallel (processes)")
+    st.add_argument("--out", help="output folder (default: study-NAME)")
+    st.add_argument("--quiet", action="store_true", help="no per-run lines")
+    st.set_defaults(func=_study)
+
+    sc = sub.add_parser(
+        "schema",
+        help="print the JSON Schema of scenario files (for editors that check TOML)",
+        description="The JSON Schema of scenario files: every table and key, its type, range and "
+        "meaning. The shipped scenarios/paper.toml names it in its first line "
+        "(#:schema), which editors with TOML support (Taplo, Even Better TOML) follow.",
+    )
     sc.add_argument("--out", help="write it to this file instead of printing it")
     sc.set_defaults(func=_schema)
 

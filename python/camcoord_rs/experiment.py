@@ -7,9 +7,9 @@ from __future__ import annotations
 import csv
 import json
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
@@ -18,6 +18,7 @@ from .milp import build_milp
 from .scenario import Scenario
 from .sim.metrics import METRIC_NAMES, TRACKED, look_statistics, step_metrics, visit_statistics
 from .sim.world import PaperWorld
+from .summary import run_summary
 from .tracking import KalmanBank, lambda_max, revisit_period
 
 #: Per-step series recorded besides the metrics (49)–(52).
@@ -59,9 +60,14 @@ class RunResult:
         return f"n{self.objects}_seed{self.seed}"
 
 
-def simulate(scenario: Scenario, objects: int, seed: int, backend: str = "rust",
-             progress: Callable[[int, dict], None] | None = None,
-             export_mps: dict[int, Path] | None = None) -> RunResult:
+def simulate(
+    scenario: Scenario,
+    objects: int,
+    seed: int,
+    backend: str = "rust",
+    progress: Callable[[int, dict], None] | None = None,
+    export_mps: dict[int, Path] | None = None,
+) -> RunResult:
     """Simulate ``scenario.run.steps`` steps with ``objects`` objects.
 
     Step t = 1..steps: the world moves, the filters predict (metrics over these a-priori
@@ -73,12 +79,28 @@ def simulate(scenario: Scenario, objects: int, seed: int, backend: str = "rust",
     run = s.run
     world = PaperWorld(s, objects, seed)
     p0 = s.tracking.initial_var * np.eye(9)
-    bank = KalmanBank(world.states, np.tile(p0, (objects, 1, 1)), run.dt, s.objects.accel_noise_var,
-                      s.tracking.meas_var, backend=backend)
-    ctrl = RecedingHorizon(world.rig, bank, run.dt, run.horizon, s.cycle_execute, mode=s.planner.mode,
-                           policy=s.improved, options=s.solver, realtime=s.planner.realtime,
-                           truth=world.future_positions if s.planner.clairvoyant else None, seed=seed,
-                           backend=backend)
+    bank = KalmanBank(
+        world.states,
+        np.tile(p0, (objects, 1, 1)),
+        run.dt,
+        s.objects.accel_noise_var,
+        s.tracking.meas_var,
+        backend=backend,
+    )
+    ctrl = RecedingHorizon(
+        world.rig,
+        bank,
+        run.dt,
+        run.horizon,
+        s.cycle_execute,
+        mode=s.planner.mode,
+        policy=s.improved,
+        options=s.solver,
+        realtime=s.planner.realtime,
+        truth=world.future_positions if s.planner.clairvoyant else None,
+        seed=seed,
+        backend=backend,
+    )
     series: dict[str, list] = {"step": [], "time": [], **{k: [] for k in METRIC_NAMES}, **{k: [] for k in EXTRA_SERIES}}
     m = world.rig.m
     traj = {
@@ -99,6 +121,7 @@ def simulate(scenario: Scenario, objects: int, seed: int, backend: str = "rust",
         traj["planned_at_mean"][t - 1] = ctrl.planned_looks(means_only=True)
         traj["forecast_lambda"][t - 1] = ctrl.forecast_lambda()
         if planning and export_mps and len(ctrl.cycles) - 1 in export_mps:
+            assert ctrl.last_problem is not None
             state, pos, weights, options = ctrl.last_problem
             build_milp(world.rig, state, pos, weights, run.dt, **options).write_mps(export_mps[len(ctrl.cycles) - 1])
         respawned = world.step()
@@ -127,10 +150,22 @@ def simulate(scenario: Scenario, objects: int, seed: int, backend: str = "rust",
         series["source"].append(cycle.source)
         series["in_view"].append(int(seen.sum()))
         if progress is not None:
-            progress(t, {"solve_time": cycle.solve_time, "gap": cycle.gap, "status": cycle.status,
-                         "in_view": int(seen.sum()), **metrics})
-    traj.update(camera_positions=world.rig.positions.copy(), mount=world.rig.mount.copy(), fov=world.rig.fov.copy(),
-                dt=np.float64(run.dt))
+            progress(
+                t,
+                {
+                    "solve_time": cycle.solve_time,
+                    "gap": cycle.gap,
+                    "status": cycle.status,
+                    "in_view": int(seen.sum()),
+                    **metrics,
+                },
+            )
+    traj.update(  # type: ignore[call-overload]  # the rig and Δt beside the per-step arrays
+        camera_positions=world.rig.positions.copy(),
+        mount=world.rig.mount.copy(),
+        fov=world.rig.fov.copy(),
+        dt=np.float64(run.dt),
+    )
     return RunResult(objects, seed, series, list(ctrl.cycles), traj)
 
 
@@ -150,14 +185,15 @@ def run_visits(run: RunResult, scenario: Scenario, first: int = 1) -> dict:
     period = revisit_period(s.run.dt, s.objects.accel_noise_var, s.tracking.meas_var, TRACKED)
     traj = run.trajectory
     execute = s.run.execute
-    return {**visit_statistics(traj["observed"], traj["respawned"], execute, first),
-            "revisit_period": period,
-            "visits_needed_per_cycle": execute * run.objects / period if period else None,
-            # binned by what the plan believed when it chose the look, not by what the filter
-            # knows once a sighting earlier in the cycle has updated it
-            **look_statistics(traj["planned"], traj["observed"], traj["forecast_lambda"], first),
-            "looks_at_mean": look_statistics(traj["planned_at_mean"], traj["observed"], traj["forecast_lambda"],
-                                             first)}
+    return {
+        **visit_statistics(traj["observed"], traj["respawned"], execute, first),
+        "revisit_period": period,
+        "visits_needed_per_cycle": execute * run.objects / period if period else None,
+        # binned by what the plan believed when it chose the look, not by what the filter
+        # knows once a sighting earlier in the cycle has updated it
+        **look_statistics(traj["planned"], traj["observed"], traj["forecast_lambda"], first),
+        "looks_at_mean": look_statistics(traj["planned_at_mean"], traj["observed"], traj["forecast_lambda"], first),
+    }
 
 
 def _progress_bar(total: int, desc: str, enabled: bool):
@@ -168,8 +204,13 @@ def _progress_bar(total: int, desc: str, enabled: bool):
     def update(t, info):
         bar.update(1)
         gap = info["gap"]
-        bar.set_postfix(solve=f"{info['solve_time']:.2f}s", gap="-" if not math.isfinite(gap) else f"{gap:.1%}",
-                        seen=info["in_view"], maxlam=f"{info['max_lambda_max']:.3g}", refresh=False)
+        bar.set_postfix(
+            solve=f"{info['solve_time']:.2f}s",
+            gap="-" if not math.isfinite(gap) else f"{gap:.1%}",
+            seen=info["in_view"],
+            maxlam=f"{info['max_lambda_max']:.3g}",
+            refresh=False,
+        )
 
     return bar, update
 
@@ -219,30 +260,40 @@ def write_outputs(runs: list[RunResult], scenario: Scenario, out_dir: Path) -> d
                 w.writerow([r.objects, r.seed, c, *(getattr(rec, k) for k in fields_)])
     (out_dir / "runs").mkdir(exist_ok=True)
     for r in runs:
-        np.savez_compressed(out_dir / "runs" / f"{r.label}.npz", **r.trajectory)
+        np.savez_compressed(out_dir / "runs" / f"{r.label}.npz", **r.trajectory)  # type: ignore[arg-type]
     return doc
 
 
-def run_experiment(scenario: Scenario, out_dir, backend: str = "rust", show_progress: bool = True,
-                   figures: bool = True, snapshot_step: int | None = None, animate: bool = False,
-                   export_mps: list[int] | None = None) -> dict:
+def run_experiment(
+    scenario: Scenario,
+    out_dir,
+    backend: str = "rust",
+    show_progress: bool = True,
+    figures: bool = True,
+    snapshot_step: int | None = None,
+    animate: bool = False,
+    export_mps: list[int] | None = None,
+    label: str = "",
+) -> dict:
     """One simulation per (seed, object count) — the same seed gives the same camera placement
     for every count — then every output file and figure in ``out_dir``. Returns metrics.json's
-    content. ``export_mps`` lists planning cycles (0-based) whose models are written as
-    ``runs/<run>_cycle<K>.mps``."""
+    content, with the runs' summaries (:func:`~camcoord_rs.summary.run_summary`) under
+    ``"summaries"``. ``export_mps`` lists planning cycles (0-based) whose models are written as
+    ``runs/<run>_cycle<K>.mps``; ``label`` heads the progress bars (e.g. the mode)."""
     out_dir = Path(out_dir)
     (out_dir / "runs").mkdir(parents=True, exist_ok=True)
-    cycles_total = -(-scenario.run.steps // scenario.cycle_execute)
+    run = scenario.run
+    cycles_total = -(-run.steps // scenario.cycle_execute)
     for k in export_mps or ():
         if not 0 <= k < cycles_total:
             raise ValueError(f"export_mps: cycle {k} does not exist (the run has cycles 0..{cycles_total - 1})")
     runs = []
-    for seed in scenario.run.seeds:
-        for n in scenario.run.objects:
-            desc = f"{n} objects" + (f", seed {seed}" if len(scenario.run.seeds) > 1 else "")
-            bar, update = _progress_bar(scenario.run.steps, desc, show_progress)
-            label = f"n{n}_seed{seed}"
-            mps = {k: out_dir / "runs" / f"{label}_cycle{k}.mps" for k in export_mps or ()}
+    for seed in run.seeds:
+        for n in run.objects:
+            desc = (f"{label}: " if label else "") + f"{n} objects" + (f", seed {seed}" if len(run.seeds) > 1 else "")
+            bar, update = _progress_bar(run.steps, desc, show_progress)
+            name = f"n{n}_seed{seed}"
+            mps = {k: out_dir / "runs" / f"{name}_cycle{k}.mps" for k in export_mps or ()}
             runs.append(simulate(scenario, n, seed, backend=backend, progress=update, export_mps=mps))
             bar.close()
     doc = write_outputs(runs, scenario, out_dir)
@@ -250,4 +301,49 @@ def run_experiment(scenario: Scenario, out_dir, backend: str = "rust", show_prog
         from . import plots
 
         plots.write_figures(out_dir, snapshot_step=snapshot_step, animate=animate)
-    return doc
+    return {**doc, "summaries": [run_summary(r, scenario) for r in runs]}
+
+
+def run_modes(
+    scenario: Scenario,
+    modes,
+    out_dir,
+    backend: str = "rust",
+    show_progress: bool = True,
+    figures: bool = True,
+    **options,
+) -> list[dict]:
+    """:func:`run_experiment` once per mode of ``modes`` (the scenario's own mode when one), each
+    in ``out_dir/<mode>`` when there are several (else in ``out_dir``); then ``summary.md`` and
+    ``summary.json`` (:func:`~camcoord_rs.summary.write_summary`) and, with ``figures`` and several
+    modes, ``modes.png`` (metric (52) per mode) in ``out_dir``. Returns the summary rows, each
+    with its ``mode``. ``options`` go to :func:`run_experiment`."""
+    from .policy import MODES
+    from .summary import write_summary
+
+    modes = list(dict.fromkeys(modes or [scenario.planner.mode]))
+    bad = [m for m in modes if m not in MODES]
+    if bad:
+        raise ValueError(f"modes: must be among {MODES}, got {bad}")
+    out_dir = Path(out_dir)
+    rows, series = [], {}
+    for mode in modes:
+        sc = scenario.with_changes({"planner": {"mode": mode}})
+        folder = out_dir / mode if len(modes) > 1 else out_dir
+        doc = run_experiment(
+            sc,
+            folder,
+            backend=backend,
+            show_progress=show_progress,
+            figures=figures,
+            label=f"{mode} mode" if len(modes) > 1 else "",
+            **options,
+        )
+        rows += [{"mode": mode, **r} for r in doc["summaries"]]
+        series[mode] = doc["runs"]
+    write_summary(rows, out_dir)
+    if figures and len(modes) > 1:
+        from .plots import modes_figure
+
+        modes_figure(series, out_dir / "modes.png", TRACKED)
+    return rows

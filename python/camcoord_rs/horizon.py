@@ -72,7 +72,7 @@ def shifted_looks(previous: Plan, executed: int, objects: int, shape) -> np.ndar
     kept = min(shape[2], previous.looks.shape[2] - executed)
     cols = min(objects, shape[1], previous.looks.shape[1])
     if kept > 0 and cols > 0:
-        start[:, :cols, :kept] = previous.looks[:, :cols, executed:executed + kept]
+        start[:, :cols, :kept] = previous.looks[:, :cols, executed : executed + kept]
     return start
 
 
@@ -89,6 +89,12 @@ def shifted_accels(rig: CameraRig, previous: Plan, executed: int, dt: float):
 
 class RecedingHorizon:
     """Plan p steps, execute e of them, update the filters, repeat.
+
+    With ``work_limit`` every cycle is bounded by work instead of wall time: the look search
+    runs that many rounds per search and no solver runs, so a run gives the same result on any
+    machine and under any load (a real-time run does not: how far the search gets within the
+    budget depends on both). With ``realtime`` too, the cycles still warm-start from the previous
+    plan; the clock is not used.
 
     Parameters
     ----------
@@ -135,12 +141,6 @@ class RecedingHorizon:
     backend : {"rust", "numpy"}
         Preprocessing kernels, passed to :func:`~camcoord_rs.plan` every cycle.
 
-    With ``work_limit`` every cycle is bounded by work instead of wall time: the look search
-    runs that many rounds per search and no solver runs, so a run gives the same result on any
-    machine and under any load (a real-time run does not: how far the search gets within the
-    budget depends on both). With ``realtime`` too, the cycles still warm-start from the previous
-    plan; the clock is not used.
-
     Attributes
     ----------
     options : SolverOptions
@@ -151,10 +151,24 @@ class RecedingHorizon:
         mode, no search, or the clairvoyant planner).
     """
 
-    def __init__(self, rig: CameraRig, bank: KalmanBank, dt, horizon: int = 30, execute: int | None = None,
-                 state: CameraState | None = None, mode: str = "paper", policy: ImprovedPolicy | None = None,
-                 options: SolverOptions | None = None, realtime: bool = False, warm_start: bool | None = None,
-                 truth=None, seed: int = 0, backend: str = "rust", **settings):
+    def __init__(
+        self,
+        rig: CameraRig,
+        bank: KalmanBank,
+        dt,
+        horizon: int = 30,
+        execute: int | None = None,
+        state: CameraState | None = None,
+        mode: str = "paper",
+        policy: ImprovedPolicy | None = None,
+        options: SolverOptions | None = None,
+        realtime: bool = False,
+        warm_start: bool | None = None,
+        truth=None,
+        seed: int = 0,
+        backend: str = "rust",
+        **settings,
+    ):
         self.rig, self.bank = rig, bank
         seed = positive_int("seed", seed, minimum=0)
         if truth is not None and not callable(truth):
@@ -197,8 +211,9 @@ class RecedingHorizon:
         self.beliefs: LostBeliefs | None = None
         if mode == "improved" and truth is None and self.policy.max_searched > 0:
             # one cluster for the mean and one for each search point
-            self.beliefs = LostBeliefs(bank.n, bank.transition, bank.process_noise, clusters=1 + SEARCH_POINTS,
-                                       seed=seed)
+            self.beliefs = LostBeliefs(
+                bank.n, bank.transition, bank.process_noise, clusters=1 + SEARCH_POINTS, seed=seed
+            )
 
     def replan(self) -> Plan:
         """Forecast, weigh, solve the MILP; the new plan starts at the current state."""
@@ -210,8 +225,18 @@ class RecedingHorizon:
         clairvoyant = self.truth is not None
         if clairvoyant:
             pos = finite_array("truth(steps)", self.truth(self.horizon), pos.shape)
-        inputs = cycle_inputs(self.mode, self.rig, pos, pos_cov, lam, self.execute, self.policy, self.backend,
-                              beliefs=self.beliefs, clairvoyant=clairvoyant)
+        inputs = cycle_inputs(
+            self.mode,
+            self.rig,
+            pos,
+            pos_cov,
+            lam,
+            self.execute,
+            self.policy,
+            self.backend,
+            beliefs=self.beliefs,
+            clairvoyant=clairvoyant,
+        )
         self.last_targets = inputs.pop("targets")
         weights, pos = inputs.pop("weights"), inputs.pop("objects")
         if self.mode == "improved" and self.policy.tour_boost != 1.0:
@@ -226,26 +251,51 @@ class RecedingHorizon:
         budget = options.time_limit
         if self._timed:  # the forecast and weights above come out of the same budget
             options = options.replace(time_limit=max(budget - (time.perf_counter() - t0) - self._overrun, 1e-3))
-        new = plan(self.rig, self.state, pos, weights, self.dt, options, warm_starts=starts, reach_start=reach_start,
-                   backend=self.backend, **inputs)
+        new = plan(
+            self.rig,
+            self.state,
+            pos,
+            weights,
+            self.dt,
+            options,
+            warm_starts=starts,
+            reach_start=reach_start,
+            backend=self.backend,
+            **inputs,
+        )
         if self._timed:
             over = (time.perf_counter() - t0) - budget
             self._overrun = min(max(self._overrun + 0.5 * over, 0.0), 0.5 * budget)
         self.current_plan, self._k = new, 0
-        self.cycles.append(CycleRecord(self.steps_done, new.status, new.source, new.objective, new.solver_objective,
-                                       new.bound, new.gap, new.solve_time, time.perf_counter() - t0))
+        self.cycles.append(
+            CycleRecord(
+                self.steps_done,
+                new.status,
+                new.source,
+                new.objective,
+                new.solver_objective,
+                new.bound,
+                new.gap,
+                new.solve_time,
+                time.perf_counter() - t0,
+            )
+        )
         return new
 
     def _tour_weights(self, weights) -> np.ndarray:
         """``weights`` (targets, p) with the targets of the objects :func:`tour_boosted` picks
         multiplied by ``policy.tour_boost``; the tour is planned on a forecast over
         :data:`~camcoord_rs.tour.TOUR_STEPS` steps (on the truth for the clairvoyant planner)."""
+        assert self.last_targets is not None
         pos, _, lam = self.bank.forecast(TOUR_STEPS, return_lambda_max=True)
         if self.truth is not None:
             pos = finite_array("truth(steps)", self.truth(TOUR_STEPS), pos.shape)
-        boost = tour_boosted(self.rig, self.state, pos, lam, self.last_targets.searched, self.horizon, self.dt,
-                             backend=self.backend)
-        return np.where(boost[self.last_targets.objects][:, None], weights * self.policy.tour_boost, weights)
+        boost = tour_boosted(
+            self.rig, self.state, pos, lam, self.last_targets.searched, self.horizon, self.dt, backend=self.backend
+        )
+        return np.asarray(
+            np.where(boost[self.last_targets.objects][:, None], weights * self.policy.tour_boost, weights)
+        )
 
     @property
     def replan_due(self) -> bool:
@@ -256,6 +306,7 @@ class RecedingHorizon:
         """Camera state to apply at the next step; replans after every ``execute`` steps."""
         if self.replan_due:
             self.replan()
+        assert self.current_plan is not None
         self._k += 1
         self.steps_done += 1
         self.state = self.current_plan.state_at(self._k)
@@ -269,7 +320,8 @@ class RecedingHorizon:
         n = self.bank.n
         if self.current_plan is None or self._k == 0:
             return np.zeros(n, dtype=bool)
-        looks = self.current_plan.looks[:, :, self._k].any(axis=0)  # (targets,), the first n the means
+        assert self.last_targets is not None
+        looks = np.asarray(self.current_plan.looks[:, :, self._k].any(axis=0))  # (targets,), the first n the means
         if means_only:
             return looks[:n].copy()
         return np.bincount(self.last_targets.objects, weights=looks, minlength=n)[:n] > 0
@@ -296,5 +348,12 @@ class RecedingHorizon:
         self.bank.update(mask, z)
         if self.beliefs is not None:
             bank = self.bank
-            self.beliefs.update(self.rig, self.state.angles, np.asarray(mask, dtype=bool), bank.means, bank.covs,
-                                lambda_max(bank.position_covs, backend=bank.backend), bank.restarts)
+            self.beliefs.update(
+                self.rig,
+                self.state.angles,
+                np.asarray(mask, dtype=bool),
+                bank.means,
+                bank.covs,
+                lambda_max(bank.position_covs, backend=bank.backend),
+                bank.restarts,
+            )

@@ -90,9 +90,11 @@ def hopeless_state_message(rig: CameraRig, state: CameraState, angles, rates) ->
         bad = np.argwhere((values < lo - PLAN_TOLERANCE) | (values > hi + PLAN_TOLERANCE))
         if bad.size:
             i, k, a = bad[0]
-            return (f"state: no kinematically valid plan exists from this state: the solver found none, and braking "
-                    f"as hard as the limits allow, camera {i}'s {name} on axis {('phi', 'theta')[a]} reaches {values[i, k, a]:.6g} at "
-                    f"step {k}, outside [{lim[i, a, 0]}, {lim[i, a, 1]}] (initial rate {state.rates[i, a]}, "
-                    f"acceleration {state.accels[i, a]})")
+            return (
+                f"state: no kinematically valid plan exists from this state: the solver found none, and braking "
+                f"as hard as the limits allow, camera {i}'s {name} on axis {('phi', 'theta')[a]} reaches "
+                f"{values[i, k, a]:.6g} at "
+                f"step {k}, outside [{lim[i, a, 0]}, {lim[i, a, 1]}] (initial rate {state.rates[i, a]}, "
+                f"acceleration {state.accels[i, a]})"
+            )
     return "state: no kinematically valid plan exists from this state"
-

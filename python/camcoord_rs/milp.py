@@ -81,16 +81,29 @@ class MilpModel:
         h.setOptionValue("output_flag", False)
         sense = highspy.ObjSense.kMinimize if minimize else highspy.ObjSense.kMaximize
         status = h.passModel(
-            self.num_col, self.num_row, self.num_nz, int(highspy.MatrixFormat.kColwise), int(sense), 0.0,
-            -self.col_cost if minimize else self.col_cost, self.col_lower, self.col_upper,
-            self.row_lower, self.row_upper, self.a_start, self.a_index, self.a_value, self.integrality,
+            self.num_col,
+            self.num_row,
+            self.num_nz,
+            int(highspy.MatrixFormat.kColwise),
+            int(sense),
+            0.0,
+            -self.col_cost if minimize else self.col_cost,
+            self.col_lower,
+            self.col_upper,
+            self.row_lower,
+            self.row_upper,
+            self.a_start,
+            self.a_index,
+            self.a_value,
+            self.integrality,
         )
         if status == highspy.HighsStatus.kError:
             raise RuntimeError("HiGHS rejected the model in passModel")
         return h
 
-    def solution_from_trajectory(self, angles, rates, accels, weights, fov, fov_margin: float,
-                                 look_margin=None) -> np.ndarray:
+    def solution_from_trajectory(
+        self, angles, rates, accels, weights, fov, fov_margin: float, look_margin=None
+    ) -> np.ndarray:
         """A full column vector for a camera trajectory (each (m, p, 2)): the continuous values,
         every b that the trajectory's geometry allows (|ε| ≤ ν/2 − margin on this model's
         angles), and b̃ = 1 at each object's best-weighted seen step (the first of equal ones),
@@ -114,7 +127,7 @@ class MilpModel:
             x[lay.bt(np.arange(n)[keep], best[keep])] = 1.0
         return x
 
-    def restricted(self, camera_angles, radius: float) -> "MilpModel":
+    def restricted(self, camera_angles, radius: float) -> MilpModel:
         """A copy in which only looks near a camera path stay free: b(i, j, k) is fixed to 0 unless
         the object's angles at step k lie within ``radius`` (rad, both axes, in this model's
         unwrapped angles) of ``camera_angles`` (m, p, 2). Every solution of the copy is a solution
@@ -203,11 +216,15 @@ def build_milp(
     cams = rig.camera_positions(p, camera_positions)
     fov_margin = float(fov_margin)
     if not 0 <= fov_margin < 0.5 * rig.fov.min():
-        raise ValueError(f"fov_margin: must lie in [0, {0.5 * rig.fov.min()}) (half the smallest view), got {fov_margin}")
+        raise ValueError(
+            f"fov_margin: must lie in [0, {0.5 * rig.fov.min()}) (half the smallest view), got {fov_margin}"
+        )
     initial = state.stacked()
     lm = look_margins(look_margin, rig.m, n, p)
     if backend == "rust":
-        arrays = _core.build_milp(cams, rig.mount, rig.fov, rig.bounds, initial, obj, w, dt, fov_margin, bool(tighten), lm)
+        arrays = _core.build_milp(
+            cams, rig.mount, rig.fov, rig.bounds, initial, obj, w, dt, fov_margin, bool(tighten), lm
+        )
     else:
         angles, viewable = _np_geometry.local_angles(cams, rig.mount, obj)
         angles = _np_geometry.unwrap_azimuth(angles, state.angles[:, 1])

@@ -31,6 +31,7 @@ def solve_neighbourhoods(prep: Prepared, deadline: float, mip_rel_gap, threads, 
     """
     t0 = time.perf_counter()
     centre = prep.incumbent
+    assert centre is not None, "the neighbourhood search needs a start"
     radius = NEIGHBOURHOOD_RADIUS
     best: SolverResult | None = None  # the answer whose plan earns most so far
     best_value = -np.inf
@@ -41,8 +42,9 @@ def solve_neighbourhoods(prep: Prepared, deadline: float, mip_rel_gap, threads, 
         if left <= 1e-3:
             break
         sub = prep.model.restricted(centre.angles, radius)
-        start = sub.solution_from_trajectory(centre.angles, centre.rates, centre.accels, prep.weights, prep.rig.fov,
-                                             prep.fov_margin, prep.look_margin)
+        start = sub.solution_from_trajectory(
+            centre.angles, centre.rates, centre.accels, prep.weights, prep.rig.fov, prep.fov_margin, prep.look_margin
+        )
         res = solve_model(sub, left, mip_rel_gap, threads, options=opts, solver="highs", start=start)
         if res.col_value is None:
             break

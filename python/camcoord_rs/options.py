@@ -10,7 +10,7 @@ message starts with the key. The method behind each setting is in docs/method.md
 
 from __future__ import annotations
 
-from typing import Annotated, Any, ClassVar, Literal
+from typing import TYPE_CHECKING, Annotated, Any, ClassVar, Literal, cast
 
 import numpy as np
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, StrictBool, ValidationError, model_validator
@@ -84,7 +84,13 @@ def describe(exc: ValidationError, model: type[BaseModel] | None = None, prefix:
     return "; ".join(lines)
 
 
-class _OptionsMeta(type(BaseModel)):  # type: ignore[misc]
+if TYPE_CHECKING:
+    from pydantic._internal._model_construction import ModelMetaclass
+else:
+    ModelMetaclass = type(BaseModel)
+
+
+class _OptionsMeta(ModelMetaclass):
     """Building a settings object by hand turns pydantic's ValidationError into the class's own
     error type with one ``key: what was wrong`` line per error. (Not an ``__init__`` override:
     pydantic would then call it for nested tables too, and the keys would be lost.)"""
@@ -93,7 +99,8 @@ class _OptionsMeta(type(BaseModel)):  # type: ignore[misc]
         try:
             return super().__call__(*args, **kwargs)
         except ValidationError as exc:
-            raise cls._error_type(describe(exc, cls)) from None
+            model = cast("type[Options]", cls)
+            raise model._error_type(describe(exc, model)) from None
 
 
 class Options(BaseModel, metaclass=_OptionsMeta):
@@ -144,14 +151,16 @@ class SolverOptions(Options):
     """Further HiGHS options by name (``[solver.highs]`` in a scenario file)."""
 
     @model_validator(mode="after")
-    def _consistent(self) -> "SolverOptions":
+    def _consistent(self) -> SolverOptions:
         if self.neighbourhood == "on" and self.name != "highs":
             raise ValueError(f'neighbourhood: "on" needs name = "highs", got name = {self.name!r}')
         if self.neighbourhood == "on" and self.work_limit:
-            raise ValueError('neighbourhood: a work limit runs no solver, so no neighbourhood search either; '
-                             'set neighbourhood = "auto" or "off", or work_limit = 0')
+            raise ValueError(
+                "neighbourhood: a work limit runs no solver, so no neighbourhood search either; "
+                'set neighbourhood = "auto" or "off", or work_limit = 0'
+            )
         if self.highs and self.name != "highs":
-            raise ValueError(f"highs: HiGHS options need name = \"highs\", got name = {self.name!r}")
+            raise ValueError(f'highs: HiGHS options need name = "highs", got name = {self.name!r}')
         return self
 
 

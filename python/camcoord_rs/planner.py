@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -17,8 +18,15 @@ from .neighbourhood import solve_neighbourhoods
 from .options import SolverOptions
 from .rig import CameraRig, CameraState
 from .solvers import SolverResult, solve_model
-from .starts import (GREEDY_TIME_SHARE, GREEDY_TIME_SHARE_WITH_REACH, REACH_TIME_SHARE, WORK_GREEDY_RESTARTS,
-                     WORK_SEARCHES, greedy_accels, reach_accels)
+from .starts import (
+    GREEDY_TIME_SHARE,
+    GREEDY_TIME_SHARE_WITH_REACH,
+    REACH_TIME_SHARE,
+    WORK_GREEDY_RESTARTS,
+    WORK_SEARCHES,
+    greedy_accels,
+    reach_accels,
+)
 
 #: Seconds of a plan() call's budget kept for turning the solver's answer into a Plan.
 FINISH_RESERVE = 0.02
@@ -48,8 +56,9 @@ def solver_options(options: SolverOptions | None = None, **settings) -> SolverOp
             settings[key] = 0
     if "neighbourhood" in settings and not isinstance(settings["neighbourhood"], str):
         value = settings["neighbourhood"]
-        settings["neighbourhood"] = _NEIGHBOURHOOD_WORDS.get(value, value) if isinstance(value, (bool, type(None))) \
-            else value
+        settings["neighbourhood"] = (
+            _NEIGHBOURHOOD_WORDS.get(value, value) if isinstance(value, (bool, type(None))) else value
+        )
     return base.replace(**settings)
 
 
@@ -111,15 +120,37 @@ class Plan:
         return CameraState(self.angles[:, k], self.rates[:, k], self.accels[:, k])
 
 
-def _prepare(rig, state, objects, weights, dt, opts: SolverOptions, backend, camera_positions, fov_margin,
-             warm_starts=None, look_margin=None, reach_start=None) -> Prepared:
+def _prepare(
+    rig,
+    state,
+    objects,
+    weights,
+    dt,
+    opts: SolverOptions,
+    backend,
+    camera_positions,
+    fov_margin,
+    warm_starts=None,
+    look_margin=None,
+    reach_start=None,
+) -> Prepared:
     backend_name(backend)
     time_limit = opts.time_limit
     work_limit = opts.work_limit or None
     reach_searches = opts.look_searches or None
     started = time.perf_counter()
-    model = build_milp(rig, state, objects, weights, dt, backend=backend, camera_positions=camera_positions,
-                       fov_margin=fov_margin, tighten=opts.tighten, look_margin=look_margin)
+    model = build_milp(
+        rig,
+        state,
+        objects,
+        weights,
+        dt,
+        backend=backend,
+        camera_positions=camera_positions,
+        fov_margin=fov_margin,
+        tighten=opts.tighten,
+        look_margin=look_margin,
+    )
     dt = float(dt)
     lay = model.layout
     weights = np.asarray(weights, dtype=np.float64)
@@ -129,36 +160,45 @@ def _prepare(rig, state, objects, weights, dt, opts: SolverOptions, backend, cam
     best = candidate(rig, state, braking_plan_accels(rig, state, lay.p, dt), dt, model, value, "fallback")
     starts = [(f"warm_start:{name}", accels) for name, accels in (warm_starts or {}).items()]
     greedy_share = GREEDY_TIME_SHARE_WITH_REACH if opts.reach else GREEDY_TIME_SHARE
-    if work_limit is None:
-        greedy_work = dict(max_seconds=greedy_share * time_limit)
-    else:
-        greedy_work = dict(restarts=WORK_GREEDY_RESTARTS)
+    greedy_work: dict[str, Any] = (
+        dict(max_seconds=greedy_share * time_limit) if work_limit is None else dict(restarts=WORK_GREEDY_RESTARTS)
+    )
     if opts.greedy and lay.n:
-        starts.append(("warm_start:greedy", greedy_accels(model, rig, state, weights, dt, fov_margin, look_margin,
-                                                          backend=backend, **greedy_work)))
+        starts.append(
+            (
+                "warm_start:greedy",
+                greedy_accels(model, rig, state, weights, dt, fov_margin, look_margin, backend=backend, **greedy_work),
+            )
+        )
     if opts.reach and lay.n:
         if work_limit is None:
             # its share counts from the start of the call, so a slow model build eats into it
-            reach_work = dict(max_seconds=max(REACH_TIME_SHARE * time_limit - (time.perf_counter() - started), 0.0),
-                              threads=reach_searches or 0)
+            reach_work: dict[str, Any] = dict(
+                max_seconds=max(REACH_TIME_SHARE * time_limit - (time.perf_counter() - started), 0.0),
+                threads=reach_searches or 0,
+            )
         else:
             reach_work = dict(max_seconds=np.inf, max_rounds=work_limit, threads=reach_searches or WORK_SEARCHES)
-        accels = reach_accels(model, rig, state, weights, dt, fov_margin, look_margin, backend=backend,
-                              start=reach_start, **reach_work)
+        accels = reach_accels(
+            model, rig, state, weights, dt, fov_margin, look_margin, backend=backend, start=reach_start, **reach_work
+        )
         if accels is not None:
             starts.append(("warm_start:reach", accels))
     for name, accels in starts:
         accels = np.asarray(accels, dtype=np.float64)
         if accels.shape != (lay.m, lay.p, 2):
-            raise ValueError(f"warm_starts: {name.removeprefix('warm_start:')!r} must have shape {(lay.m, lay.p, 2)}, "
-                             f"got {accels.shape}")
+            raise ValueError(
+                f"warm_starts: {name.removeprefix('warm_start:')!r} must have shape {(lay.m, lay.p, 2)}, "
+                f"got {accels.shape}"
+            )
         cand = candidate(rig, state, accels, dt, model, value, name)
         if cand is not None and (best is None or cand.value > best.value):
             best = cand
     start = None
     if best is not None and best.value > 0:
-        start = model.solution_from_trajectory(best.angles, best.rates, best.accels, weights, rig.fov, fov_margin,
-                                               look_margin)
+        start = model.solution_from_trajectory(
+            best.angles, best.rates, best.accels, weights, rig.fov, fov_margin, look_margin
+        )
     return Prepared(rig, state, value, dt, model, best, start, weights, fov_margin, look_margin)
 
 
@@ -191,20 +231,60 @@ def _finish(prep: Prepared, result: SolverResult) -> Plan:
         raise ValueError(hopeless_state_message(rig, state, *integrate(state, accels, dt)))
     if cand is not None and (inc is None or cand.value > inc.value + TIE_TOLERANCE * abs(inc.value)):
         looks = x[lay.b_all] > 0.5
-        return Plan(cand.angles, cand.rates, cand.accels, cand.sees, looks, cand.value, result.objective,
-                    result.bound, result.gap, result.status, "solver", result.solve_time, dt)
+        return Plan(
+            cand.angles,
+            cand.rates,
+            cand.accels,
+            cand.sees,
+            looks,
+            cand.value,
+            result.objective,
+            result.bound,
+            result.gap,
+            result.status,
+            "solver",
+            result.solve_time,
+            dt,
+        )
+    assert inc is not None  # (raised above otherwise)
     # the solver answered but a warm start earns as much or more: keep its status; it had nothing: fallback
     status = result.status if result.col_value is not None and reason == result.status else f"fallback:{reason}"
     looks = np.zeros((m, n, p), dtype=bool)
     if prep.start is not None and inc.source != "fallback":  # prep.start is the incumbent's solution
         looks = prep.start[lay.b_all] > 0.5
-    return Plan(inc.angles, inc.rates, inc.accels, inc.sees, looks, inc.value,
-                result.objective, result.bound, result.gap, status, inc.source, result.solve_time, dt)
+    return Plan(
+        inc.angles,
+        inc.rates,
+        inc.accels,
+        inc.sees,
+        looks,
+        inc.value,
+        result.objective,
+        result.bound,
+        result.gap,
+        status,
+        inc.source,
+        result.solve_time,
+        dt,
+    )
 
 
-def plan(rig: CameraRig, state: CameraState, objects, weights, dt, options: SolverOptions | None = None, *,
-         warm_starts: dict | None = None, reach_start=None, look_margin=None, fov_margin: float = DEFAULT_FOV_MARGIN,
-         camera_positions=None, backend: str = "rust", **settings) -> Plan:
+def plan(
+    rig: CameraRig,
+    state: CameraState,
+    objects,
+    weights,
+    dt,
+    options: SolverOptions | None = None,
+    *,
+    warm_starts: dict | None = None,
+    reach_start=None,
+    look_margin=None,
+    fov_margin: float = DEFAULT_FOV_MARGIN,
+    camera_positions=None,
+    backend: str = "rust",
+    **settings,
+) -> Plan:
     """Plan every camera's pan/tilt trajectory for one cycle (docs/method.md §5).
 
     Parameters
@@ -259,10 +339,23 @@ def plan(rig: CameraRig, state: CameraState, objects, weights, dt, options: Solv
     t0 = time.perf_counter()
     opts = solver_options(options, **settings)
     if reach_start is not None and not opts.reach:
-        raise ValueError("reach_start: it starts the look search, which reach=False turns off; pass reach=True or "
-                         "no reach_start")
-    prep = _prepare(rig, state, objects, weights, dt, opts, backend, camera_positions, fov_margin, warm_starts,
-                    look_margin, reach_start)
+        raise ValueError(
+            "reach_start: it starts the look search, which reach=False turns off; pass reach=True or no reach_start"
+        )
+    prep = _prepare(
+        rig,
+        state,
+        objects,
+        weights,
+        dt,
+        opts,
+        backend,
+        camera_positions,
+        fov_margin,
+        warm_starts,
+        look_margin,
+        reach_start,
+    )
     time_limit = opts.time_limit
     threads = opts.threads or None
     left = time_limit - (time.perf_counter() - t0) - FINISH_RESERVE
@@ -275,11 +368,13 @@ def plan(rig: CameraRig, state: CameraState, objects, weights, dt, options: Solv
         short = opts.name == "highs" and time_limit <= SHORT_BUDGET
         neighbourhood = short if opts.neighbourhood == "auto" else opts.neighbourhood == "on"
         if neighbourhood and prep.start is not None:  # only HiGHS gets here with neighbourhood on
-            result = solve_neighbourhoods(prep, t0 + time_limit - FINISH_RESERVE, opts.mip_rel_gap, threads,
-                                          highs_options)
+            result = solve_neighbourhoods(
+                prep, t0 + time_limit - FINISH_RESERVE, opts.mip_rel_gap, threads, highs_options
+            )
         else:
             if short:
                 highs_options.setdefault("presolve", "off")
-            result = solve_model(prep.model, left, opts.mip_rel_gap, threads, options=highs_options, solver=opts.name,
-                                 start=prep.start)
+            result = solve_model(
+                prep.model, left, opts.mip_rel_gap, threads, options=highs_options, solver=opts.name, start=prep.start
+            )
     return _finish(prep, result)

@@ -15,13 +15,14 @@ import numpy as np
 
 #: metric name -> (file name, title, y label), the paper's Figures 3–6.
 METRIC_FIGURES = {
-    "mean_rel_error": ("fig3_mean_rel_error.png", "Fig. 3 — mean relative position error (49)",
-                       "mean ‖x̂ − x‖ / (1 + ‖x‖)"),
+    "mean_rel_error": (
+        "fig3_mean_rel_error.png",
+        "Fig. 3 — mean relative position error (49)",
+        "mean ‖x̂ − x‖ / (1 + ‖x‖)",
+    ),
     "max_error": ("fig4_max_error.png", "Fig. 4 — maximum position error (50)", "max ‖x̂ − x‖"),
-    "mean_lambda_max": ("fig5_mean_lambda_max.png", "Fig. 5 — mean largest eigenvalue of P (51)",
-                        "mean λ_max(P)"),
-    "max_lambda_max": ("fig6_max_lambda_max.png", "Fig. 6 — maximum largest eigenvalue of P (52)",
-                       "max λ_max(P)"),
+    "mean_lambda_max": ("fig5_mean_lambda_max.png", "Fig. 5 — mean largest eigenvalue of P (51)", "mean λ_max(P)"),
+    "max_lambda_max": ("fig6_max_lambda_max.png", "Fig. 6 — maximum largest eigenvalue of P (52)", "max λ_max(P)"),
 }
 
 
@@ -63,7 +64,7 @@ def metric_figure(runs: list[dict], metric: str, path: Path) -> Path:
     counts = sorted({r["objects"] for r in runs})
     colors = _colors(counts)
     fig, ax = plt.subplots(figsize=(7.5, 4.5), dpi=120)
-    every = []
+    every: list[float] = []
     for n in counts:
         group = [r for r in runs if r["objects"] == n]
         t = np.asarray(group[0]["time"])
@@ -72,7 +73,9 @@ def metric_figure(runs: list[dict], metric: str, path: Path) -> Path:
         if len(group) > 1:
             for y in ys:
                 ax.plot(t, y, color=colors[n], lw=0.6, alpha=0.35)
-            ax.plot(t, np.median(ys, axis=0), color=colors[n], lw=1.8, label=f"{n} objects (median of {len(group)} seeds)")
+            ax.plot(
+                t, np.median(ys, axis=0), color=colors[n], lw=1.8, label=f"{n} objects (median of {len(group)} seeds)"
+            )
         else:
             ax.plot(t, ys[0], color=colors[n], lw=1.4, label=f"{n} objects")
     if _spans_decades(every):
@@ -81,6 +84,36 @@ def metric_figure(runs: list[dict], metric: str, path: Path) -> Path:
     ax.set_ylabel(ylabel)
     ax.set_title(title)
     return finish(fig, ax, path)
+
+
+def modes_figure(runs_by_mode: dict[str, list[dict]], path: Path, threshold: float) -> Path:
+    """Metric (52), max λ_max(P), against time, one panel per mode and a line per object count
+    (the median over seeds): where the paper's formulation loses its objects and the improved mode
+    keeps them. ``threshold`` (the tracking level) is drawn as a dashed line."""
+    plt = _pyplot()
+    modes = list(runs_by_mode)
+    counts = sorted({r["objects"] for runs in runs_by_mode.values() for r in runs})
+    colors = _colors(counts)
+    fig, axes = plt.subplots(1, len(modes), figsize=(6.2 * len(modes), 4.2), dpi=120, sharey=True, squeeze=False)
+    for ax, mode in zip(axes[0], modes):
+        for n in counts:
+            group = [r for r in runs_by_mode[mode] if r["objects"] == n]
+            if not group:
+                continue
+            y = np.median(np.array([r["max_lambda_max"] for r in group], dtype=float), axis=0)
+            ax.plot(group[0]["time"], y, color=colors[n], lw=1.4, label=f"{n} objects")
+        ax.axhline(threshold, color="grey", ls="--", lw=1, label=f"tracked: ≤ {threshold:g}")
+        ax.set_yscale("log")
+        ax.set_xlabel("time (paper units)")
+        ax.set_title(f"{mode} mode")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=8)
+    axes[0][0].set_ylabel("max λ_max(P), metric (52)")
+    fig.suptitle("The largest position uncertainty of any object, two cameras", fontsize=11)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return path
 
 
 def solver_figure(cycles: list[dict], dt: float, path: Path, time_limit: float | None = None) -> Path:
@@ -161,8 +194,16 @@ def draw_scene(ax, traj: dict, step: int, title: str = ""):
     ax.scatter(true[:, 0], true[:, 2], true[:, 1], s=14, color="tab:blue", label="actual")
     ax.scatter(est[:, 0], est[:, 2], est[:, 1], s=18, marker="x", color="tab:red", label="predicted (a priori)")
     if seen.any():
-        ax.scatter(true[seen, 0], true[seen, 2], true[seen, 1], s=70, facecolors="none", edgecolors="tab:green",
-                   linewidths=1.5, label="observed")
+        ax.scatter(
+            true[seen, 0],
+            true[seen, 2],
+            true[seen, 1],
+            s=70,
+            facecolors="none",
+            edgecolors="tab:green",
+            linewidths=1.5,
+            label="observed",
+        )
     for j in range(true.shape[0]):
         ax.plot([true[j, 0], est[j, 0]], [true[j, 2], est[j, 2]], [true[j, 1], est[j, 1]], color="grey", lw=0.5)
     span = max(40.0, float(np.abs(true[:, [0, 2]]).max(initial=0) * 1.1))
@@ -212,8 +253,9 @@ def load_run(path: Path) -> dict:
         return {k: z[k] for k in z.files}
 
 
-def write_figures(out_dir, snapshot_step: int | None = None, animate: bool = False,
-                  snapshot_run: str | None = None) -> list[Path]:
+def write_figures(
+    out_dir, snapshot_step: int | None = None, animate: bool = False, snapshot_run: str | None = None
+) -> list[Path]:
     """Every figure of an experiment folder; returns their paths.
 
     The snapshot (and animation) shows ``snapshot_run`` (a ``runs/*.npz`` stem such as

@@ -21,8 +21,16 @@ import numpy as np
 
 from .options import ImprovedPolicy
 from .rig import CameraRig
-from .targets import (SEARCH_SPREAD, SWEEP_POINTS, SWEEP_THRESHOLD, SearchTargets, belief_search_targets,
-                      boost_searched, search_targets, sweep_targets)
+from .targets import (
+    SEARCH_SPREAD,
+    SWEEP_POINTS,
+    SWEEP_THRESHOLD,
+    SearchTargets,
+    belief_search_targets,
+    boost_searched,
+    search_targets,
+    sweep_targets,
+)
 from .tracking import paper_weights
 from .weights import MAX_MARGIN_FRACTION, angular_margin, executed_weights, near_factor
 
@@ -42,8 +50,9 @@ def executed_steps(mode: str, policy: ImprovedPolicy | None = None, paper: int =
     return (policy or ImprovedPolicy()).execute if mode == "improved" else paper
 
 
-def object_weights(rig: CameraRig, positions: np.ndarray, lam: np.ndarray, execute: int,
-                   policy: ImprovedPolicy) -> np.ndarray:
+def object_weights(
+    rig: CameraRig, positions: np.ndarray, lam: np.ndarray, execute: int, policy: ImprovedPolicy
+) -> np.ndarray:
     """(n, p) what a look at each object at each step weighs in the improved mode, before its
     weight is shared among its targets: :func:`~camcoord_rs.weights.executed_weights` of λ_max,
     near objects weighed up by :func:`~camcoord_rs.weights.near_factor` at their ``positions``
@@ -53,9 +62,18 @@ def object_weights(rig: CameraRig, positions: np.ndarray, lam: np.ndarray, execu
     return executed_weights(lam, execute, policy.late_weight, policy.weight_scale, policy.weight_decay)
 
 
-def cycle_inputs(mode: str, rig: CameraRig, positions, pos_cov, lam, execute: int,
-                 policy: ImprovedPolicy | None = None, backend: str = "rust", beliefs=None,
-                 clairvoyant: bool = False) -> dict:
+def cycle_inputs(
+    mode: str,
+    rig: CameraRig,
+    positions,
+    pos_cov,
+    lam,
+    execute: int,
+    policy: ImprovedPolicy | None = None,
+    backend: str = "rust",
+    beliefs=None,
+    clairvoyant: bool = False,
+) -> dict:
     """What one cycle asks :func:`camcoord_rs.plan` for, in ``mode``.
 
     Parameters
@@ -88,16 +106,20 @@ def cycle_inputs(mode: str, rig: CameraRig, positions, pos_cov, lam, execute: in
     if mode not in MODES:
         raise ValueError(f"mode: must be one of {MODES}, got {mode!r}")
     if mode == "paper":
-        return {"objects": positions, "weights": paper_weights(pos_cov, backend=backend),
-                "targets": SearchTargets.plain(positions)}
+        return {
+            "objects": positions,
+            "weights": paper_weights(pos_cov, backend=backend),
+            "targets": SearchTargets.plain(positions),
+        }
     pol = policy or ImprovedPolicy()
     n = positions.shape[0]
     if clairvoyant:
         targets = SearchTargets.plain(positions)
         margin = angular_margin(rig, positions, lam, 0.0, MAX_MARGIN_FRACTION, min_fraction=CLAIRVOYANT_MARGIN)
     else:
-        targets = search_targets(rig, positions, pos_cov, lam, execute, SEARCH_SPREAD, pol.search_threshold,
-                                 pol.max_searched)
+        targets = search_targets(
+            rig, positions, pos_cov, lam, execute, SEARCH_SPREAD, pol.search_threshold, pol.max_searched
+        )
         if beliefs is not None:
             targets = belief_search_targets(targets, beliefs)
         targets = sweep_targets(rig, targets, lam, execute, pol.sweep_step, SWEEP_POINTS, SWEEP_THRESHOLD)

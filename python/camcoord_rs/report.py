@@ -19,7 +19,7 @@ from .sim.metrics import TRACKED  # "tracked": the tracking metric (95th percent
 
 def tracking_metric(series, first: int) -> float:
     """95th percentile of metric (52), max λ_max(P), over steps ``first``..end (1-based)."""
-    values = np.asarray(series[first - 1:], dtype=float)
+    values = np.asarray(series[first - 1 :], dtype=float)
     return float(np.percentile(values, 95)) if values.size else float("nan")
 
 
@@ -36,25 +36,27 @@ def summarize(folder: Path) -> tuple[dict, list[dict]]:
         mine = [c for c in cycles if int(c["objects"]) == run["objects"] and int(c["seed"]) == run["seed"]]
         statuses = [c["status"] for c in mine]
         gaps = [float(c["gap"]) for c in mine if c["source"] == "solver" and np.isfinite(float(c["gap"]))]
-        rows.append({
-            "objects": run["objects"],
-            "seed": run["seed"],
-            "track": tracking_metric(run["max_lambda_max"], first),
-            "final_lam": run["max_lambda_max"][-1],
-            "peak_lam": max(run["max_lambda_max"]),
-            "final_err": run["max_error"][-1],
-            "median_err": float(np.median(run["max_error"][first - 1:])),
-            "cycles": len(mine),
-            # every cycle in one bucket: proved optimal; stopped at the limit with a plan (the
-            # solver's incumbent or a start it did not beat); no plan but the braking fallback
-            "optimal": sum(s == "optimal" for s in statuses),
-            "limit": sum(c["status"] != "optimal" and c["source"] != "fallback" for c in mine),
-            "fallback": sum(c["status"] != "optimal" and c["source"] == "fallback" for c in mine),
-            "median_solve": float(np.median([float(c["solve_time"]) for c in mine])),
-            "median_gap": float(np.median(gaps)) if gaps else float("nan"),
-            "seen": float(np.mean(run["in_view"])),
-            "first": first,
-        })
+        rows.append(
+            {
+                "objects": run["objects"],
+                "seed": run["seed"],
+                "track": tracking_metric(run["max_lambda_max"], first),
+                "final_lam": run["max_lambda_max"][-1],
+                "peak_lam": max(run["max_lambda_max"]),
+                "final_err": run["max_error"][-1],
+                "median_err": float(np.median(run["max_error"][first - 1 :])),
+                "cycles": len(mine),
+                # every cycle in one bucket: proved optimal; stopped at the limit with a plan (the
+                # solver's incumbent or a start it did not beat); no plan but the braking fallback
+                "optimal": sum(s == "optimal" for s in statuses),
+                "limit": sum(c["status"] != "optimal" and c["source"] != "fallback" for c in mine),
+                "fallback": sum(c["status"] != "optimal" and c["source"] == "fallback" for c in mine),
+                "median_solve": float(np.median([float(c["solve_time"]) for c in mine])),
+                "median_gap": float(np.median(gaps)) if gaps else float("nan"),
+                "seen": float(np.mean(run["in_view"])),
+                "first": first,
+            }
+        )
     return scenario, rows
 
 
@@ -71,15 +73,18 @@ def _pct(v: float) -> str:
 
 
 def run_table(rows: list[dict]) -> str:
-    head = ("| objects | seed | 95th pct max λ_max (2nd half) | final max λ_max | final max error | "
-            "cycles optimal / limit / no solution | median solve (s) | median gap | objects in view / step | tracked |")
+    head = (
+        "| objects | seed | 95th pct max λ_max (2nd half) | final max λ_max | final max error | "
+        "cycles optimal / limit / no solution | median solve (s) | median gap | objects in view / step | tracked |"
+    )
     lines = [head, "|---:|---:|---:|---:|---:|---|---:|---:|---:|---|"]
     for r in sorted(rows, key=lambda r: (r["objects"], r["seed"])):
         lines.append(
             f"| {r['objects']} | {r['seed']} | {_fmt(r['track'])} | {_fmt(r['final_lam'])} | {_fmt(r['final_err'])} | "
             f"{r['optimal']} / {r['limit']} / {r['fallback']} | {_fmt(r['median_solve'], 2)} | "
             f"{_pct(r['median_gap'])} | {r['seen']:.2f} | "
-            f"{'yes' if r['track'] <= TRACKED else 'no'} |")
+            f"{'yes' if r['track'] <= TRACKED else 'no'} |"
+        )
     return "\n".join(lines)
 
 
@@ -103,8 +108,13 @@ def unobserved_steps_to(level: float, scenarios: dict) -> int:
     from .tracking import KalmanBank
 
     sc = next(iter(scenarios.values()))
-    bank = KalmanBank(np.zeros((1, 9)), sc["tracking"]["initial_var"] * np.eye(9)[None], sc["run"]["dt"],
-                      sc["objects"]["accel_noise_var"], sc["tracking"]["meas_var"])
+    bank = KalmanBank(
+        np.zeros((1, 9)),
+        sc["tracking"]["initial_var"] * np.eye(9)[None],
+        sc["run"]["dt"],
+        sc["objects"]["accel_noise_var"],
+        sc["tracking"]["meas_var"],
+    )
     lam = bank.forecast(5000, return_lambda_max=True)[2][0]
     return int(np.argmax(lam > level)) if np.any(lam > level) else -1
 
@@ -114,8 +124,12 @@ def verdict(results: dict[str, list[dict]]) -> list[str]:
     lines = []
     for label, rows in results.items():
         counts = sorted({r["objects"] for r in rows})
-        tracked = [n for n in counts if sum(r["track"] <= TRACKED for r in rows if r["objects"] == n) * 2
-                   > sum(1 for r in rows if r["objects"] == n)]
+        tracked = [
+            n
+            for n in counts
+            if sum(r["track"] <= TRACKED for r in rows if r["objects"] == n) * 2
+            > sum(1 for r in rows if r["objects"] == n)
+        ]
         parts = []
         for n in counts:
             mine = [r for r in rows if r["objects"] == n]
@@ -123,13 +137,19 @@ def verdict(results: dict[str, list[dict]]) -> list[str]:
             none = sum(r["fallback"] for r in mine)
             opt = sum(r["optimal"] for r in mine)
             parts.append(f"{n} objects: optimal in {opt / cycles:.0%} of cycles, no solution in {none / cycles:.0%}")
-        lines.append(f"- **{label}**: tracked (in most seeds) at "
-                     f"{', '.join(map(str, tracked)) if tracked else 'no object count'}; " + "; ".join(parts) + ".")
-    lines.append("- **The paper's claim** (bounded at 5, 10 and 15 objects, divergent at 20) is "
-                 + ("reproduced" if all(
-                     any(r["track"] <= TRACKED for r in rows if r["objects"] == 15) for rows in results.values())
-                    else "not reproduced")
-                 + " by these runs of the paper's formulation: see the reasons below.")
+        lines.append(
+            f"- **{label}**: tracked (in most seeds) at "
+            f"{', '.join(map(str, tracked)) if tracked else 'no object count'}; " + "; ".join(parts) + "."
+        )
+    lines.append(
+        "- **The paper's claim** (bounded at 5, 10 and 15 objects, divergent at 20) is "
+        + (
+            "reproduced"
+            if all(any(r["track"] <= TRACKED for r in rows if r["objects"] == 15) for rows in results.values())
+            else "not reproduced"
+        )
+        + " by these runs of the paper's formulation: see the reasons below."
+    )
     return lines
 
 
@@ -138,8 +158,9 @@ def _provenance() -> str:
     import subprocess
 
     try:
-        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
-                                check=True).stdout.strip()
+        commit = subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=True
+        ).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         commit = "unknown"
     return f"{datetime.date.today().isoformat()}, commit {commit}"
@@ -170,14 +191,22 @@ def write_report(runs: dict[str, Path], out: Path, figure_dir: Path | None = Non
     out = Path(out)
     figure_dir = Path(figure_dir or out.parent / "figures" / "paper-reproduction")
     figure_dir.mkdir(parents=True, exist_ok=True)
-    results, scenarios, figures = {}, {}, {}
+    results: dict = {}
+    scenarios: dict = {}
+    figures: dict = {}
     for label, folder in runs.items():
         folder = Path(folder)
         scenarios[label], results[label] = summarize(folder)
         slug = label.lower().replace(" ", "-")
         figures[label] = []
-        for name in ("fig6_max_lambda_max.png", "fig4_max_error.png", "fig5_mean_lambda_max.png",
-                     "fig3_mean_rel_error.png", "solver.png", "fig2_snapshot.png"):
+        for name in (
+            "fig6_max_lambda_max.png",
+            "fig4_max_error.png",
+            "fig5_mean_lambda_max.png",
+            "fig3_mean_rel_error.png",
+            "solver.png",
+            "fig2_snapshot.png",
+        ):
             if (folder / name).exists():
                 shutil.copy(folder / name, figure_dir / f"{slug}_{name}")
                 figures[label].append(f"{slug}_{name}")
@@ -191,10 +220,11 @@ def write_report(runs: dict[str, Path], out: Path, figure_dir: Path | None = Non
         "",
         "## What the paper claims",
         "",
-        "Section 5 of the paper simulates two downward-looking cameras tracking 5, 10, 15 and 20 objects thrown up from "
-        "the ground (docs/method.md §8), planning 30 steps and executing 15, with GLPK limited to 10 s per MILP. Its Figures 3–6 "
+        "Section 5 of the paper simulates two downward-looking cameras tracking 5, 10, 15 and 20 objects thrown up "
+        "from the ground (docs/method.md §8), planning 30 steps and executing 15, with GLPK limited to 10 s per MILP. "
+        "Its Figures 3–6 "
         "show all four metrics staying small and bounded for 5, 10 and 15 objects and diverging for 20 objects, "
-        "\"because in 10 s GLPK could not improve on the free incumbent\" (the cameras hold still).",
+        '"because in 10 s GLPK could not improve on the free incumbent" (the cameras hold still).',
         "",
         "## How these numbers were made",
         "",
@@ -205,18 +235,28 @@ def write_report(runs: dict[str, Path], out: Path, figure_dir: Path | None = Non
     ]
     for label, sc in scenarios.items():
         pl = sc["planner"]
-        model = ("the paper's model as written" if not pl.get("tighten", True) else "the tightened model (same optimum)")
+        model = "the paper's model as written" if not pl.get("tighten", True) else "the tightened model (same optimum)"
         # runs made before planner.reach existed had no look search
-        starts = [name for name, on in (("greedy", pl.get("greedy", True)), ("look-search", pl.get("reach", False))) if on]
-        start = (f"{' and '.join(starts)} start and fallback" if starts
-                 else "no greedy or look-search start (hold/brake when the solver has nothing)")
+        starts = [
+            name for name, on in (("greedy", pl.get("greedy", True)), ("look-search", pl.get("reach", False))) if on
+        ]
+        start = (
+            f"{' and '.join(starts)} start and fallback"
+            if starts
+            else "no greedy or look-search start (hold/brake when the solver has nothing)"
+        )
         work = sc["solver"].get("work_limit", 0)  # runs made before solver.work_limit existed were timed
-        budget = (f"work limit {work} look-search rounds per search, no solver" if work
-                  else f"solver `{sc['solver']['name']}`, time limit {sc['solver']['time_limit']} s")
-        parts += [f"- **{label}**: {budget}, "
-                  f"threads {sc['solver']['threads'] or 'solver default'}, mode `{pl['mode']}`, {model}, {start}, "
-                  f"{look_searches_text(sc)}, "
-                  f"{sc['run']['steps']} steps, seeds {sc['run']['seeds']}, objects {sc['run']['objects']}."]
+        budget = (
+            f"work limit {work} look-search rounds per search, no solver"
+            if work
+            else f"solver `{sc['solver']['name']}`, time limit {sc['solver']['time_limit']} s"
+        )
+        parts += [
+            f"- **{label}**: {budget}, "
+            f"threads {sc['solver']['threads'] or 'solver default'}, mode `{pl['mode']}`, {model}, {start}, "
+            f"{look_searches_text(sc)}, "
+            f"{sc['run']['steps']} steps, seeds {sc['run']['seeds']}, objects {sc['run']['objects']}."
+        ]
     parts += [
         "",
         f"**Tracking metric**: the 95th percentile of metric (52), max λ_max(P) of the a-priori 3×3 position "
@@ -240,23 +280,25 @@ def write_report(runs: dict[str, Path], out: Path, figure_dir: Path | None = Non
         "## Where our numbers differ from the paper's, and why",
         "",
         "- **The free incumbent.** GLPK often ends its 10 s without any integer solution at 15–20 objects; the "
-        "planner then returns the hold/braking plan (\"no solution\" column), exactly the paper's failure mode. "
+        'planner then returns the hold/braking plan ("no solution" column), exactly the paper\'s failure mode. '
         "HiGHS finds incumbents in every cycle, but a HiGHS incumbent is not a good plan either: tracks diverge "
         "already at the smaller counts (see the tables), because the formulation itself rewards one look per "
         "object per cycle, placed at the edge of the field of view (next point).",
         "- **Looks on the edge of the view.** The optimum puts planned looks exactly on |ε| = ν/2; a prediction "
         "error of a few thousandths of a radian turns a planned observation into a miss. Uncertain objects are "
         "looked for at their predicted mean and, once missed, their uncertainty grows and they are never "
-        "re-acquired (the improved mode addresses this, docs/tracking.md; these runs are `mode = \"paper\"`).",
-        "- **Decisions the paper leaves open** (docs/method.md) (each changes the numbers): cameras mounted straight down "
-        "(c_φ = −π/2) with zero initial offsets; \"variance\" read as variance; a new object's filter starts at its "
+        're-acquired (the improved mode addresses this, docs/tracking.md; these runs are `mode = "paper"`).',
+        "- **Decisions the paper leaves open** (docs/method.md; each changes the numbers): cameras mounted "
+        "straight down "
+        '(c_φ = −π/2) with zero initial offsets; "variance" read as variance; a new object\'s filter starts at its '
         "true spawn state with P₀ = I₉; the azimuth is unwrapped and shifted next to the camera's azimuth instead of "
         "the paper's extra integers; big-M is computed per row from the bounds (the paper's M = 10 is too small for "
         "±5π); λ_max in metrics (51)–(52) is that of the 3×3 position block (the paper does not say which block).",
         "- **Unstated details**: the paper does not give its random seeds, its camera placement, GLPK's options "
         "(presolve, cuts, heuristics), or its machine; GLPK's best bound is not available through its API here, so "
         "the GLPK gap column is measured against the root LP relaxation (an upper bound on the gap).",
-        "- **The random-acceleration model** (variance 0.1 per step on every axis, docs/method.md §6) lets the vertical "
+        "- **The random-acceleration model** (variance 0.1 per step on every axis, docs/method.md §6) lets the "
+        "vertical "
         "acceleration drift by ~±5 after 300 steps, so some objects fly much longer than a ballistic arc: object "
         "counts in the air stay at n, respawns are fewer than a ballistic estimate suggests.",
         "",

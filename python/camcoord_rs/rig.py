@@ -76,7 +76,11 @@ class CameraRig:
         if np.any(fv <= 0) or np.any(fv > 2 * np.pi):
             raise ValueError(f"fov: full angles must lie in (0, 2π], got {fv.tolist()}")
         lims = {}
-        for name, value in (("angle_limits", angle_limits), ("rate_limits", rate_limits), ("accel_limits", accel_limits)):
+        for name, value in (
+            ("angle_limits", angle_limits),
+            ("rate_limits", rate_limits),
+            ("accel_limits", accel_limits),
+        ):
             lims[name] = _limits(name, value, m)
         for name in ("rate_limits", "accel_limits"):
             lo, hi = lims[name][..., 0], lims[name][..., 1]
@@ -102,7 +106,7 @@ class CameraRig:
             return np.ascontiguousarray(np.broadcast_to(self.positions[:, None, :], (self.m, p, 3)))
         return finite_array("camera_positions", camera_positions, (self.m, p, 3))
 
-    def check_state(self, state: "CameraState") -> None:
+    def check_state(self, state: CameraState) -> None:
         """Raise ``ValueError`` if ``state`` does not fit this rig or lies outside its bounds."""
         if not isinstance(state, CameraState):
             raise ValueError(f"state: expected a CameraState, got {type(state).__name__}")
@@ -138,13 +142,17 @@ class CameraState:
     def __init__(self, angles, rates, accels):
         a = finite_array("angles", angles, (None, 2))
         m = a.shape[0]
-        for attr, value in (("angles", a), ("rates", finite_array("rates", rates, (m, 2))), ("accels", finite_array("accels", accels, (m, 2)))):
+        for attr, value in (
+            ("angles", a),
+            ("rates", finite_array("rates", rates, (m, 2))),
+            ("accels", finite_array("accels", accels, (m, 2))),
+        ):
             value = value.copy()
             value.setflags(write=False)
             object.__setattr__(self, attr, value)
 
     @classmethod
-    def zeros(cls, m: int) -> "CameraState":
+    def zeros(cls, m: int) -> CameraState:
         """m cameras at rest at their mount orientation."""
         z = np.zeros((m, 2))
         return cls(z, z, z)

@@ -3,9 +3,9 @@
 A scenario names the run (object counts, steps, seeds, Δt, horizon), the cameras and their
 limits, the objects' spawn model, the filters' noise, the planner's mode and the improved
 mode's settings, and how each cycle is solved. ``scenarios/paper.toml`` (shipped inside the
-package, :func:`paper_scenario_path`) is the paper's experiment (docs/method.md §8). Unknown keys and out-of-range values are :class:`ScenarioError`\\ s (a
-``ValueError``) that name the key; :func:`scenario_schema` is the JSON Schema editors check
-scenario files with.
+package, :func:`paper_scenario_path`) is the paper's experiment (docs/method.md §8). Unknown
+keys and out-of-range values are :class:`ScenarioError`\\ s (a ``ValueError``) that name the key;
+:func:`scenario_schema` is the JSON Schema editors check scenario files with.
 """
 
 from __future__ import annotations
@@ -58,7 +58,7 @@ class RunSettings(Options):
         return v
 
     @model_validator(mode="after")
-    def _execute_in_horizon(self) -> "RunSettings":
+    def _execute_in_horizon(self) -> RunSettings:
         if self.execute >= self.horizon:
             raise ValueError(f"execute: must be < run.horizon ({self.horizon}), got {self.execute}")
         return self
@@ -102,10 +102,11 @@ class CameraSettings(Options):
         return v
 
     @model_validator(mode="after")
-    def _one_position_per_camera(self) -> "CameraSettings":
+    def _one_position_per_camera(self) -> CameraSettings:
         if self.positions and len(self.positions) != self.count:
-            raise ValueError(f"positions: must give one [x, z] per camera (cameras.count = {self.count}), "
-                             f"got {len(self.positions)}")
+            raise ValueError(
+                f"positions: must give one [x, z] per camera (cameras.count = {self.count}), got {len(self.positions)}"
+            )
         return self
 
 
@@ -126,10 +127,11 @@ class ObjectSettings(Options):
     """Variance of the random acceleration increments per step and axis, eqs. (43)-(47)."""
 
     @model_validator(mode="after")
-    def _ordered_speeds(self) -> "ObjectSettings":
+    def _ordered_speeds(self) -> ObjectSettings:
         if self.spawn_vy_max < self.spawn_vy_min:
-            raise ValueError(f"spawn_vy_max: must be >= objects.spawn_vy_min ({self.spawn_vy_min}), "
-                             f"got {self.spawn_vy_max}")
+            raise ValueError(
+                f"spawn_vy_max: must be >= objects.spawn_vy_min ({self.spawn_vy_min}), got {self.spawn_vy_max}"
+            )
         return self
 
 
@@ -172,9 +174,13 @@ class Scenario(Options):
     _error_type: ClassVar[type[ValueError]] = ScenarioError
 
     @model_validator(mode="after")
-    def _improved_execute_in_horizon(self) -> "Scenario":
-        if self.planner.mode == "improved" and self.improved.execute >= self.run.horizon:  # the paper mode never uses it
-            raise ValueError(f"improved.execute: must be < run.horizon ({self.run.horizon}), got {self.improved.execute}")
+    def _improved_execute_in_horizon(self) -> Scenario:
+        if (
+            self.planner.mode == "improved" and self.improved.execute >= self.run.horizon
+        ):  # the paper mode never uses it
+            raise ValueError(
+                f"improved.execute: must be < run.horizon ({self.run.horizon}), got {self.improved.execute}"
+            )
         return self
 
     @property
@@ -192,7 +198,7 @@ class Scenario(Options):
 
         return tomli_w.dumps(self.to_dict())
 
-    def with_changes(self, changes: dict[str, dict[str, Any]]) -> "Scenario":
+    def with_changes(self, changes: dict[str, dict[str, Any]]) -> Scenario:
         """A copy with the keys of ``changes`` (nested tables, as in a file) replaced, validated
         again; :class:`ScenarioError` names a bad key."""
         return from_dict(changes, base=self)

@@ -51,9 +51,16 @@ class SolverResult:
 SOLVERS = ("highs", "glpk")
 
 
-def solve_model(model: MilpModel, time_limit: float = 10.0, mip_rel_gap: float = 1e-4, threads: int | None = None,
-                random_seed: int = 0, options: dict | None = None, solver: str = "highs",
-                start: np.ndarray | None = None) -> SolverResult:
+def solve_model(
+    model: MilpModel,
+    time_limit: float = 10.0,
+    mip_rel_gap: float = 1e-4,
+    threads: int | None = None,
+    random_seed: int = 0,
+    options: dict | None = None,
+    solver: str = "highs",
+    start: np.ndarray | None = None,
+) -> SolverResult:
     """Solve ``model`` with HiGHS (default) or GLPK (the paper's solver, optional extra).
 
     ``start`` (num_col,) is a feasible solution handed to HiGHS as its first incumbent.
@@ -233,8 +240,13 @@ def _solve_highs(model, time_limit, mip_rel_gap, threads, random_seed, options, 
 
     def improved(event):
         out = event.data_out
-        latest[:] = [(float(out.objective_function_value), np.array(out.mip_solution, dtype=np.float64),
-                      float(out.mip_dual_bound))]
+        latest[:] = [
+            (
+                float(out.objective_function_value),
+                np.array(out.mip_solution, dtype=np.float64),
+                float(out.mip_dual_bound),
+            )
+        ]
 
     _subscribe(h, ("cbMipImprovingSolution",), improved)  # without callbacks a dropped solve returns nothing
     failed = _run_by(h, count, t0 + float(time_limit) + DEADLINE_GRACE)
@@ -275,16 +287,18 @@ def _solve_glpk(model, time_limit, mip_rel_gap) -> SolverResult:
         with tempfile.TemporaryDirectory() as tmp:
             path = model.write_mps(Path(tmp) / "model.mps", minimize=True)
             if glpk.glp_read_mps(lp, glpk.GLP_MPS_FILE, None, str(path)) != 0:
-                return SolverResult("error: GLPK could not read the model", None, np.nan, np.nan, np.inf,
-                                    time.perf_counter() - t0)
+                return SolverResult(
+                    "error: GLPK could not read the model", None, np.nan, np.nan, np.inf, time.perf_counter() - t0
+                )
         smcp = glpk.glp_smcp()
         glpk.glp_init_smcp(smcp)
         smcp.msg_lev = glpk.GLP_MSG_OFF
         smcp.tm_lim = max(1, int(1000 * time_limit))
         glpk.glp_simplex(lp, smcp)
         if glpk.glp_get_status(lp) != glpk.GLP_OPT:
-            return SolverResult("error: GLPK's LP relaxation did not solve", None, np.nan, np.nan, np.inf,
-                                time.perf_counter() - t0)
+            return SolverResult(
+                "error: GLPK's LP relaxation did not solve", None, np.nan, np.nan, np.inf, time.perf_counter() - t0
+            )
         bound = -glpk.glp_get_obj_val(lp)
         iocp = glpk.glp_iocp()
         glpk.glp_init_iocp(iocp)
@@ -306,4 +320,3 @@ def _solve_glpk(model, time_limit, mip_rel_gap) -> SolverResult:
         return SolverResult(status, col_value, objective, bound, gap, time.perf_counter() - t0)
     finally:
         glpk.glp_delete_prob(lp)
-

@@ -55,18 +55,42 @@ def _look_views(model: MilpModel, rig: CameraRig, fov_margin: float, look_margin
     return allowed, look_half_views(rig.fov, fov_margin, look_margin, lay.m, lay.n, lay.p)
 
 
-def greedy_accels(model: MilpModel, rig: CameraRig, state: CameraState, weights, dt: float, fov_margin: float,
-                  look_margin=None, backend: str = "rust", wait_penalty: float = 0.1,
-                  reverse: bool = False, restarts: int = GREEDY_RESTARTS, alpha: float = 0.3,
-                  seed: int = 0, max_seconds: float = np.inf) -> np.ndarray:
+def greedy_accels(
+    model: MilpModel,
+    rig: CameraRig,
+    state: CameraState,
+    weights,
+    dt: float,
+    fov_margin: float,
+    look_margin=None,
+    backend: str = "rust",
+    wait_penalty: float = 0.1,
+    reverse: bool = False,
+    restarts: int = GREEDY_RESTARTS,
+    alpha: float = 0.3,
+    seed: int = 0,
+    max_seconds: float = np.inf,
+) -> np.ndarray:
     """Accelerations (m, p, 2) of the greedy plan for ``model``'s cycle: camera by camera, steer to
     the reachable look that pays most per step waited, repeat; then brake. The best of one
     deterministic pass and ``restarts`` randomised ones (each pick among the looks within
     ``alpha`` of the best), the restarts cut short after ``max_seconds``. Computed in Rust."""
     allowed, half = _look_views(model, rig, fov_margin, look_margin, backend)
-    args = (model.angles, allowed, half, np.asarray(weights, dtype=np.float64), rig.bounds,
-            state.stacked(), float(dt), float(wait_penalty), bool(reverse), int(restarts), float(alpha), int(seed),
-            float(max_seconds))
+    args = (
+        model.angles,
+        allowed,
+        half,
+        np.asarray(weights, dtype=np.float64),
+        rig.bounds,
+        state.stacked(),
+        float(dt),
+        float(wait_penalty),
+        bool(reverse),
+        int(restarts),
+        float(alpha),
+        int(seed),
+        float(max_seconds),
+    )
     if backend == "rust":
         return _core.greedy_plan(*args)
     return _np_greedy.greedy_best(*args)
@@ -82,10 +106,24 @@ REACH_RESTART_AFTER = 20
 REACH_THRESHOLD = 0.0
 
 
-def reach_accels(model: MilpModel, rig: CameraRig, state: CameraState, weights, dt: float, fov_margin: float,
-                 look_margin=None, seed: int = 0, max_seconds: float = 0.1, max_stale: int = REACH_MAX_STALE,
-                 restart_after: int = REACH_RESTART_AFTER, threads: int = 0, threshold: float = REACH_THRESHOLD,
-                 backend: str = "rust", max_rounds: int | None = None, start=None) -> np.ndarray | None:
+def reach_accels(
+    model: MilpModel,
+    rig: CameraRig,
+    state: CameraState,
+    weights,
+    dt: float,
+    fov_margin: float,
+    look_margin=None,
+    seed: int = 0,
+    max_seconds: float = 0.1,
+    max_stale: int = REACH_MAX_STALE,
+    restart_after: int = REACH_RESTART_AFTER,
+    threads: int = 0,
+    threshold: float = REACH_THRESHOLD,
+    backend: str = "rust",
+    max_rounds: int | None = None,
+    start=None,
+) -> np.ndarray | None:
     """Accelerations (m, p, 2) of the best set of looks found by a local search that decides
     exactly, on reachable sets, which looks each camera can still add (``reach.rs``): a greedy
     insertion, then rounds of ruin and recreate (remove some looks, insert greedily again, keep
@@ -106,9 +144,22 @@ def reach_accels(model: MilpModel, rig: CameraRig, state: CameraState, weights, 
     if int(threads) == 0 and backend != "rust":
         threads = usable_cores()
     rounds = _np_reach.NO_ROUND_LIMIT if max_rounds is None else positive_int("max_rounds", max_rounds, minimum=0)
-    args = (model.angles, allowed, half, np.asarray(weights, dtype=np.float64), rig.bounds,
-            state.stacked(), float(dt), int(seed), float(max_seconds), int(max_stale), rounds, int(restart_after),
-            int(threads), float(threshold), start)
+    args = (
+        model.angles,
+        allowed,
+        half,
+        np.asarray(weights, dtype=np.float64),
+        rig.bounds,
+        state.stacked(),
+        float(dt),
+        int(seed),
+        float(max_seconds),
+        int(max_stale),
+        rounds,
+        int(restart_after),
+        int(threads),
+        float(threshold),
+        start,
+    )
     out = _core.reach_plan(*args) if backend == "rust" else _np_reach.reach_best(*args)
     return None if out is None else out[0]
-

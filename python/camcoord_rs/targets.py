@@ -67,7 +67,7 @@ class SearchTargets:
         return mask
 
     @classmethod
-    def plain(cls, positions: np.ndarray) -> "SearchTargets":
+    def plain(cls, positions: np.ndarray) -> SearchTargets:
         """The objects themselves and nothing searched."""
         n = positions.shape[0]
         return cls(positions, np.arange(n), np.ones(n), np.zeros(0, dtype=np.int64))
@@ -88,8 +88,17 @@ def _lost_sigma(rig: CameraRig, positions: np.ndarray, lam: np.ndarray, execute:
     return np.sqrt(np.maximum(lam[:, ref], 0.0)) / np.maximum(dist, 1e-9)
 
 
-def search_targets(rig: CameraRig, positions: np.ndarray, pos_cov: np.ndarray, lam: np.ndarray, execute: int,
-                   spread: float, threshold: float, max_searched: int, camera_positions=None) -> SearchTargets:
+def search_targets(
+    rig: CameraRig,
+    positions: np.ndarray,
+    pos_cov: np.ndarray,
+    lam: np.ndarray,
+    execute: int,
+    spread: float,
+    threshold: float,
+    max_searched: int,
+    camera_positions=None,
+) -> SearchTargets:
     """Search points covering the uncertainty regions of the objects a look at the mean would miss.
 
     An object is searched when √λ_max / distance to the nearest camera, at the middle executed
@@ -140,11 +149,14 @@ def belief_search_targets(targets: SearchTargets, beliefs) -> SearchTargets:
         raise ValueError("targets: must not have sweep points yet (add them after the belief's search)")
     n, p = beliefs.n, targets.positions.shape[1]
     if targets.positions.shape[0] != n + SEARCH_POINTS * targets.searched.size:
-        raise ValueError(f"targets: expected {n} objects and {SEARCH_POINTS} points per searched object, got "
-                         f"{targets.positions.shape[0]} targets")
+        raise ValueError(
+            f"targets: expected {n} objects and {SEARCH_POINTS} points per searched object, got "
+            f"{targets.positions.shape[0]} targets"
+        )
     if beliefs.clusters != 1 + SEARCH_POINTS:
-        raise ValueError(f"beliefs: {1 + SEARCH_POINTS} clusters replace the mean and {SEARCH_POINTS} points, "
-                         f"got {beliefs.clusters}")
+        raise ValueError(
+            f"beliefs: {1 + SEARCH_POINTS} clusters replace the mean and {SEARCH_POINTS} points, got {beliefs.clusters}"
+        )
     positions, share = targets.positions.copy(), targets.share.copy()
     for slot, j in enumerate(targets.searched):  # at most max_searched objects
         if not beliefs.active[j]:
@@ -174,8 +186,16 @@ def boost_searched(weights: np.ndarray, targets: SearchTargets, boost: float) ->
     return out
 
 
-def sweep_targets(rig: CameraRig, targets: SearchTargets, lam: np.ndarray, execute: int, step: float, points: int,
-                  threshold: float, camera_positions=None) -> SearchTargets:
+def sweep_targets(
+    rig: CameraRig,
+    targets: SearchTargets,
+    lam: np.ndarray,
+    execute: int,
+    step: float,
+    points: int,
+    threshold: float,
+    camera_positions=None,
+) -> SearchTargets:
     """``targets`` plus sweep points for the objects whose azimuth a single look would miss.
 
     An object that ``targets`` does not search is swept when its azimuth standard deviation
@@ -209,9 +229,14 @@ def sweep_targets(rig: CameraRig, targets: SearchTargets, lam: np.ndarray, execu
     offsets = step * np.arange(1, points + 1)
     angles = np.concatenate([offsets, -offsets])  # (2S,)
     cos, sin = np.cos(angles)[None, :, None], np.sin(angles)[None, :, None]
-    turned = np.stack([cos * d[:, None, :, 0] - sin * d[:, None, :, 2],
-                       np.broadcast_to(d[:, None, :, 1], (swept.size, angles.size, p)),
-                       sin * d[:, None, :, 0] + cos * d[:, None, :, 2]], axis=-1)  # (W, 2S, p, 3)
+    turned = np.stack(
+        [
+            cos * d[:, None, :, 0] - sin * d[:, None, :, 2],
+            np.broadcast_to(d[:, None, :, 1], (swept.size, angles.size, p)),
+            sin * d[:, None, :, 0] + cos * d[:, None, :, 2],
+        ],
+        axis=-1,
+    )  # (W, 2S, p, 3)
     points_xyz = (centre[:, None] + turned).reshape(-1, p, 3)
     density = np.exp(-0.5 * (angles[None, :] / sigma[swept, None]) ** 2)  # (W, 2S)
     total = 1.0 + density.sum(axis=1)

@@ -32,8 +32,9 @@ TOUR_TOLERANCE = 0.5
 TOUR_SWEEPS = 2
 
 
-def tour_arrivals(rig: CameraRig, state: CameraState, angles, due, todo, dt: float, sweeps: int = TOUR_SWEEPS,
-                  backend: str = "rust") -> np.ndarray:
+def tour_arrivals(
+    rig: CameraRig, state: CameraState, angles, due, todo, dt: float, sweeps: int = TOUR_SWEEPS, backend: str = "rust"
+) -> np.ndarray:
     """A tour of the cameras over the next T steps: when it reaches each object.
 
     The objects in ``todo`` are taken in the order they fall due, each by the camera that reaches
@@ -88,18 +89,40 @@ def tour_arrivals(rig: CameraRig, state: CameraState, angles, due, todo, dt: flo
     acc = np.minimum(-rig.accel_limits[..., 0], rig.accel_limits[..., 1])
     for name, lim in (("rate_limits", rate), ("accel_limits", acc)):
         if not np.all(np.isfinite(lim) & (lim > 0)):
-            raise ValueError(f"rig.{name}: the tour needs finite limits on both sides of 0 on every axis, "
-                             f"got {getattr(rig, name).tolist()}")
+            raise ValueError(
+                f"rig.{name}: the tour needs finite limits on both sides of 0 on every axis, "
+                f"got {getattr(rig, name).tolist()}"
+            )
     tol = TOUR_TOLERANCE * 0.5 * np.asarray(rig.fov, dtype=np.float64)
-    args = (a, due.astype(np.int64), todo, np.asarray(state.angles, dtype=np.float64),
-            np.asarray(state.rates, dtype=np.float64), rate, acc, tol, dt, sweeps)
+    args = (
+        a,
+        due.astype(np.int64),
+        todo,
+        np.asarray(state.angles, dtype=np.float64),
+        np.asarray(state.rates, dtype=np.float64),
+        rate,
+        acc,
+        tol,
+        dt,
+        sweeps,
+    )
     if backend == "rust":
         return _core.tour_arrivals(*args)
     return _np_tour.tour_arrivals(*args)
 
 
-def tour_boosted(rig: CameraRig, state: CameraState, positions, lam, searched, window: int, dt: float,
-                 due_level: float = TOUR_DUE, slack: float = TOUR_SLACK, backend: str = "rust") -> np.ndarray:
+def tour_boosted(
+    rig: CameraRig,
+    state: CameraState,
+    positions,
+    lam,
+    searched,
+    window: int,
+    dt: float,
+    due_level: float = TOUR_DUE,
+    slack: float = TOUR_SLACK,
+    backend: str = "rust",
+) -> np.ndarray:
     """(n,) bool: the objects whose weights ``ImprovedPolicy.tour_boost`` multiplies this cycle.
 
     An object falls due at the first step its forecast λ_max passes ``due_level``; the objects
@@ -138,8 +161,9 @@ def tour_boosted(rig: CameraRig, state: CameraState, positions, lam, searched, w
     if not slack >= 0:
         raise ValueError(f"slack: must be >= 0 (inf: every object the tour reaches), got {slack}")
     searched = np.asarray(searched)
-    if searched.ndim != 1 or (searched.size and (not np.issubdtype(searched.dtype, np.integer)
-                                                 or searched.min() < 0 or searched.max() >= n)):
+    if searched.ndim != 1 or (
+        searched.size and (not np.issubdtype(searched.dtype, np.integer) or searched.min() < 0 or searched.max() >= n)
+    ):
         raise ValueError(f"searched: expected a 1-d int array of object indices in [0, {n}), got {searched!r}")
     over = lam > due_level
     due = np.where(over.any(axis=1), np.argmax(over, axis=1), steps)

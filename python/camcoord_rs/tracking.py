@@ -172,8 +172,9 @@ def paper_weights(pos_cov, backend: str = "rust") -> np.ndarray:
     return (p - np.arange(p))[None, :] * lam[:, None]
 
 
-def _peak_lambda(period: int, f: np.ndarray, q: np.ndarray, meas_var: float, threshold: float,
-                 max_cycles: int = 10_000) -> float:
+def _peak_lambda(
+    period: int, f: np.ndarray, q: np.ndarray, meas_var: float, threshold: float, max_cycles: int = 10_000
+) -> float:
     """Steady-state peak of λ_max of the a-priori position covariance when the object is seen
     once every ``period`` steps; returns early (with a value above ``threshold``) once it is
     certain to exceed it.

@@ -34,7 +34,7 @@ def executed_weights(lam: np.ndarray, execute: int, late_weight: float, scale: f
     w = np.log1p(np.maximum(lam, 0.0) / scale)
     if decay and w.shape[1] > 1:
         w = w * (1.0 - decay * np.arange(w.shape[1]) / (w.shape[1] - 1))
-    w[:, execute + 1:] *= late_weight
+    w[:, execute + 1 :] *= late_weight
     return np.maximum(w, 1e-12)
 
 
@@ -60,13 +60,22 @@ def angular_sigma(rig: CameraRig, positions: np.ndarray, lam: np.ndarray, camera
     return np.sqrt(np.maximum(lam, 0.0))[None, :, :, None] / np.maximum(np.stack([dist, horizontal], -1), 1e-9)
 
 
-def angular_margin(rig: CameraRig, positions: np.ndarray, lam: np.ndarray, sigmas: float, max_fraction: float,
-                   camera_positions=None, min_fraction: float = 0.0) -> np.ndarray:
+def angular_margin(
+    rig: CameraRig,
+    positions: np.ndarray,
+    lam: np.ndarray,
+    sigmas: float,
+    max_fraction: float,
+    camera_positions=None,
+    min_fraction: float = 0.0,
+) -> np.ndarray:
     """(m, n, p, 2) margins: ``sigmas`` times the predicted angular standard deviation seen
     from each camera (:func:`angular_sigma`), per axis, at least ``min_fraction`` and at most
     ``max_fraction`` of that axis's half view."""
     half = 0.5 * rig.fov[:, None, None, :]
-    return np.clip(sigmas * angular_sigma(rig, positions, lam, camera_positions), min_fraction * half, max_fraction * half)
+    return np.clip(
+        sigmas * angular_sigma(rig, positions, lam, camera_positions), min_fraction * half, max_fraction * half
+    )
 
 
 def near_factor(rig: CameraRig, positions: np.ndarray, near_distance: float, camera_positions=None) -> np.ndarray:

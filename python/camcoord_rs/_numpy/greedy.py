@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import numpy as np
 
-
 #: As ``greedy::BISECTIONS``.
 BISECTIONS = 48
 
@@ -87,8 +86,21 @@ class SplitMix64:
         return (self.next_u64() >> 11) / float(1 << 53)
 
 
-def greedy_best(angles, allowed, half, weights, bounds, initial, dt, wait_penalty, reverse, restarts,
-                alpha, seed, max_seconds=float("inf")) -> np.ndarray:
+def greedy_best(
+    angles,
+    allowed,
+    half,
+    weights,
+    bounds,
+    initial,
+    dt,
+    wait_penalty,
+    reverse,
+    restarts,
+    alpha,
+    seed,
+    max_seconds=float("inf"),
+) -> np.ndarray:
     """Best of the deterministic pass and ``restarts`` randomised ones, the restarts cut short
     after ``max_seconds`` (see ``greedy::greedy_best``)."""
     import time
@@ -140,7 +152,7 @@ def greedy_plan(angles, allowed, half, weights, bounds, initial, dt, wait_penalt
     earned = 0.0
     paid = np.zeros(n, dtype=bool)  # objects a look of the plan already pays for
     steps = np.arange(p)
-    for i in (range(m - 1, -1, -1) if reverse else range(m)):
+    for i in range(m - 1, -1, -1) if reverse else range(m):
         lim = [[tuple(bounds[i, q, axis]) for q in range(3)] for axis in range(2)]
         x = [initial[i, 0, 0], initial[i, 0, 1]]
         v = [initial[i, 1, 0], initial[i, 1, 1]]

@@ -44,8 +44,9 @@ def reachable_angles(bounds, initial, dt: float, p: int) -> np.ndarray:
 MIN_HALF_VIEW = 1e-6
 
 
-def build(angles, viewable, weights, fov, bounds, initial, dt: float, fov_margin: float, reach=None,
-          look_margin=None) -> dict:
+def build(
+    angles, viewable, weights, fov, bounds, initial, dt: float, fov_margin: float, reach=None, look_margin=None
+) -> dict:
     """Arrays of the model; inputs as in ``milp::MilpInput`` (angles already unwrapped);
     ``reach`` (m, 2, p, 2) tightens the angle bounds, big-M and b's as in Rust; ``look_margin``
     (m, n, p, 2) shrinks each look's view further, per axis."""

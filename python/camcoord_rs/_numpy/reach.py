@@ -111,8 +111,12 @@ def half_planes(poly):
         length = math.sqrt(_dot(e, e))
         u = (e[0] / length, e[1] / length)
         nrm = (u[1], -u[0])
-        return [(nrm, _dot(nrm, a)), ((-nrm[0], -nrm[1]), -_dot(nrm, a)), (u, _dot(u, b)),
-                ((-u[0], -u[1]), -_dot(u, a))]
+        return [
+            (nrm, _dot(nrm, a)),
+            ((-nrm[0], -nrm[1]), -_dot(nrm, a)),
+            (u, _dot(u, b)),
+            ((-u[0], -u[1]), -_dot(u, a)),
+        ]
     out = []
     for i, a in enumerate(poly):
         b = poly[(i + 1) % len(poly)]
@@ -198,10 +202,10 @@ def _same_bits(a, b):
 def compute_axis(ax: AxisModel, cx):
     """(feasible, forward sets, backward sets, windows (p, 2)) for the angle constraints ``cx``."""
     p = len(cx)
-    fwd = []
+    fwd: list = []
     if not _forward_sets(ax, cx, fwd, 0):
         return False, fwd, None, None
-    bwd = [None] * p
+    bwd: list = [None] * p
     if p == 1:
         bwd[0] = list(fwd[0])
     else:
@@ -277,8 +281,21 @@ class LookSet:
         self.lo, self.hi = angles - h, angles + h
         self.weights = weights
         self.m, self.n, self.p = allowed.shape
-        self.axes = [[AxisModel(dt, bounds[i, ANGLE, a], bounds[i, RATE, a], bounds[i, ACCEL, a], initial[i, ANGLE, a],
-                                initial[i, RATE, a], initial[i, ACCEL, a]) for a in range(2)] for i in range(self.m)]
+        self.axes = [
+            [
+                AxisModel(
+                    dt,
+                    bounds[i, ANGLE, a],
+                    bounds[i, RATE, a],
+                    bounds[i, ACCEL, a],
+                    initial[i, ANGLE, a],
+                    initial[i, RATE, a],
+                    initial[i, ACCEL, a],
+                )
+                for a in range(2)
+            ]
+            for i in range(self.m)
+        ]
         self.looks = [[] for _ in range(self.m)]
         self.sets = [[None, None] for _ in range(self.m)]
         self.windows = np.zeros((self.m, 2, self.p, 2))
@@ -420,7 +437,7 @@ class LookSet:
         fit = False
         for _ in range(CENTRING_ITERATIONS):
             mid = 0.5 * (lo + hi)
-            share = [mid] * self.p if at is None else lows[:at] + [mid] + lows[at + 1:]
+            share = [mid] * self.p if at is None else lows[:at] + [mid] + lows[at + 1 :]
             cx = self._shrunk_constraints(i, axis, iv, share)
             if all(c[0] <= c[1] + CLIP_TOL for c in cx) and work.feasible(self.axes[i][axis], cx):
                 lo, fit = mid, True
@@ -478,8 +495,13 @@ def _search(args, seed, max_seconds, max_stale, max_rounds, restart_after, thres
             current = (ls.value, [list(lk) for lk in ls.looks])
             chain_best, chain_stale = ls.value, 0
         elapsed = time.perf_counter() - started
-        if (elapsed + longest_round + finish >= max_seconds or stale >= max_stale or rounds >= max_rounds or n == 0
-                or p < 2):
+        if (
+            elapsed + longest_round + finish >= max_seconds
+            or stale >= max_stale
+            or rounds >= max_rounds
+            or n == 0
+            or p < 2
+        ):
             break
         rounds += 1
         stale += 1
@@ -526,20 +548,54 @@ def start_looks(start):
     return [(int(a), int(b), int(c)) for a, b, c in zip(i, j, k)]
 
 
-def reach_best(angles, allowed, half, weights, bounds, initial, dt, seed, max_seconds, max_stale, max_rounds,
-               restart_after, threads, threshold, start=None):
+def reach_best(
+    angles,
+    allowed,
+    half,
+    weights,
+    bounds,
+    initial,
+    dt,
+    seed,
+    max_seconds,
+    max_stale,
+    max_rounds,
+    restart_after,
+    threads,
+    threshold,
+    start=None,
+):
     """(accelerations (m, p, 2), value of the looks, rounds) as ``_core.reach_plan``, or None.
     The ``threads`` searches run one after the other (on a shared deadline); the first begins
     with the looks of ``start`` ((m, n, p) bool) that fit."""
     started = time.perf_counter()
-    args = (np.asarray(angles, dtype=np.float64), np.asarray(allowed, dtype=bool), np.asarray(half, dtype=np.float64),
-            np.asarray(weights, dtype=np.float64), np.asarray(bounds, dtype=np.float64), np.asarray(initial, dtype=np.float64), float(dt))
+    args = (
+        np.asarray(angles, dtype=np.float64),
+        np.asarray(allowed, dtype=bool),
+        np.asarray(half, dtype=np.float64),
+        np.asarray(weights, dtype=np.float64),
+        np.asarray(bounds, dtype=np.float64),
+        np.asarray(initial, dtype=np.float64),
+        float(dt),
+    )
     threads = max(int(threads), 1)
     if start is not None and np.shape(start) != np.shape(allowed):
         raise ValueError(f"start: expected shape {np.shape(allowed)}, got {np.shape(start)}")
     first = start_looks(start)
-    runs = [_search(args, (int(seed) + 0x5851F42D4C957F2D * t) & MASK64, max_seconds, max_stale, max_rounds,
-                    restart_after, threshold, started, first if t == 0 else ()) for t in range(threads)]
+    runs = [
+        _search(
+            args,
+            (int(seed) + 0x5851F42D4C957F2D * t) & MASK64,
+            max_seconds,
+            max_stale,
+            max_rounds,
+            restart_after,
+            threshold,
+            started,
+            first if t == 0 else (),
+        )
+        for t in range(threads)
+    ]
     runs = [r for r in runs if r is not None]
     if not runs:
         return None

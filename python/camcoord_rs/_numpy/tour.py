@@ -113,9 +113,16 @@ def tour_arrivals(angles, due, todo, start_angles, start_rates, rate, acc, tol, 
     angles = np.asarray(angles, dtype=np.float64)
     n = angles.shape[1]
     due = [int(d) for d in np.asarray(due)]
-    tour = _Tour(angles.tolist(), due, np.asarray(start_angles, dtype=float).tolist(),
-                 np.asarray(start_rates, dtype=float).tolist(), np.asarray(rate, dtype=float).tolist(),
-                 np.asarray(acc, dtype=float).tolist(), np.asarray(tol, dtype=float).tolist(), float(dt))
+    tour = _Tour(
+        angles.tolist(),
+        due,
+        np.asarray(start_angles, dtype=float).tolist(),
+        np.asarray(start_rates, dtype=float).tolist(),
+        np.asarray(rate, dtype=float).tolist(),
+        np.asarray(acc, dtype=float).tolist(),
+        np.asarray(tol, dtype=float).tolist(),
+        float(dt),
+    )
     seqs = tour.deadline_order([bool(t) for t in np.asarray(todo)])
     if sweeps > 0:
         tour.improve(seqs, int(sweeps))

@@ -78,8 +78,9 @@ def visit_statistics(observed, respawned, execute: int, first: int = 1) -> dict:
     obs = np.asarray(observed, dtype=bool)
     resp = np.asarray(respawned, dtype=bool)
     if obs.ndim != 2 or resp.shape != obs.shape:
-        raise ValueError(f"observed, respawned: need two (steps, n) arrays of one shape, got {obs.shape} and "
-                         f"{resp.shape}")
+        raise ValueError(
+            f"observed, respawned: need two (steps, n) arrays of one shape, got {obs.shape} and {resp.shape}"
+        )
     execute = int(execute)
     if execute < 1 or not 1 <= first <= max(obs.shape[0], 1):
         raise ValueError(f"execute, first: need execute >= 1 and 1 <= first <= steps, got {execute}, {first}")
@@ -87,14 +88,13 @@ def visit_statistics(observed, respawned, execute: int, first: int = 1) -> dict:
     c0, c1 = -(-(first - 1) // execute), steps // execute  # cycles wholly inside the window
     visits = None
     if c1 > c0:
-        per_cycle = obs[c0 * execute:c1 * execute].reshape(c1 - c0, execute, n).any(axis=1).sum(axis=1)
+        per_cycle = obs[c0 * execute : c1 * execute].reshape(c1 - c0, execute, n).any(axis=1).sum(axis=1)
         visits = float(per_cycle.mean())
-    window, lives = obs[first - 1:], np.cumsum(resp[first - 1:], axis=0)  # lives: which object occupies slot j
+    window, lives = obs[first - 1 :], np.cumsum(resp[first - 1 :], axis=0)  # lives: which object occupies slot j
     j, t = np.nonzero(window.T)  # sightings, object by object, in time order
     same = (j[1:] == j[:-1]) & (lives[t[1:], j[1:]] == lives[t[:-1], j[:-1]])
     gaps = (t[1:] - t[:-1])[same]
-    return {"visits_per_cycle": visits,
-            "sighting_gap_p90": float(np.percentile(gaps, 90)) if gaps.size else None}
+    return {"visits_per_cycle": visits, "sighting_gap_p90": float(np.percentile(gaps, 90)) if gaps.size else None}
 
 
 #: Bins (low, high] of an object's λ_max(P) for :func:`look_statistics` (whichever λ_max the caller
@@ -132,11 +132,13 @@ def look_statistics(planned, observed, lam, first: int = 1) -> dict:
     obs = np.asarray(observed, dtype=bool)
     lam = np.asarray(lam, dtype=np.float64)
     if looks.ndim != 2 or obs.shape != looks.shape or lam.shape != looks.shape:
-        raise ValueError(f"planned, observed, lam: need three (steps, n) arrays of one shape, got {looks.shape}, "
-                         f"{obs.shape} and {lam.shape}")
+        raise ValueError(
+            f"planned, observed, lam: need three (steps, n) arrays of one shape, got {looks.shape}, "
+            f"{obs.shape} and {lam.shape}"
+        )
     if not 1 <= first <= max(looks.shape[0], 1):
         raise ValueError(f"first: need 1 <= first <= steps = {looks.shape[0]}, got {first}")
-    looks, obs, lam = looks[first - 1:], obs[first - 1:], lam[first - 1:]
+    looks, obs, lam = looks[first - 1 :], obs[first - 1 :], lam[first - 1 :]
     if not np.all(np.isfinite(lam[looks])):
         raise ValueError("lam: must be finite wherever a look is planned (the bin of a look is its λ_max)")
     hits = looks & obs
@@ -152,5 +154,6 @@ def look_statistics(planned, observed, lam, first: int = 1) -> dict:
         "unplanned_sightings": int((obs & ~looks).sum()),
         "hit_rate_by_uncertainty": [
             {"lambda_max": [lo, hi], "planned_looks": int(c), "hit_rate": float(h / c) if c else None}
-            for lo, hi, c, h in zip(LOOK_BINS, edges, planned_per_bin, hits_per_bin)],
+            for lo, hi, c, h in zip(LOOK_BINS, edges, planned_per_bin, hits_per_bin)
+        ],
     }

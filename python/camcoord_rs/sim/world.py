@@ -82,7 +82,7 @@ class PaperWorld:
         """
         visible = in_view(self.rig, camera_angles[:, None, :], self.positions[:, None, :])[:, :, 0]
         z = self.positions + self._measurement_noise()
-        return visible, visible.any(axis=0), z
+        return visible, np.asarray(visible.any(axis=0)), z
 
     def _measurement_noise(self) -> np.ndarray:
         return self.rng.normal(0.0, np.sqrt(self.scenario.tracking.meas_var), size=(self.n, 3))
