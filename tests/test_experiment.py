@@ -373,7 +373,7 @@ def test_capacity_rows_plan_as_their_label_says(monkeypatch):
         cycle = types.SimpleNamespace(wall_time=0.1, source="greedy")
         never = np.zeros((20, n), dtype=bool)
         return types.SimpleNamespace(
-            series={"max_lambda_max": [1.0] * 20, "tracked_share": [1.0] * 20},
+            series={"max_lambda_max": [1.0] * 20, "tracked_share": [1.0] * 20, "in_view": [0] * 20},
             cycles=[cycle],
             trajectory={
                 "observed": never,
@@ -384,6 +384,7 @@ def test_capacity_rows_plan_as_their_label_says(monkeypatch):
                 "planned_at_mean": never,
             },
             objects=n,
+            seed=seed,
         )
 
     monkeypatch.setattr(experiment, "simulate", fake_simulate)

@@ -228,7 +228,7 @@ def write_report(runs: dict[str, Path], out: Path, figure_dir: Path | None = Non
         "",
         "## How these numbers were made",
         "",
-        "```",
+        "```console",
         command.strip() or "(see the folders' scenario.toml)",
         "```",
         "",
