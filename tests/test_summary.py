@@ -138,7 +138,7 @@ def test_a_study_runs_each_cell_once_and_pairs_rows_by_seed(tmp_path):
     mean, se = paired(cells, "paper", "defaults", 2)
     assert mean == pytest.approx(100 * d.mean()) and se == pytest.approx(100 * d.std(ddof=1) / np.sqrt(2))
     table = study_table(study, cells)
-    assert "| defaults | 2 | 2 |" in table and f"| {mean:+.1f} ({se:.1f}) |" in table
+    assert "| defaults | 2 | 2 |" in table and f"| {mean:+.1f} ({se:.1f}) |".replace("-", "−") in table
 
 
 def test_study_files_are_checked_and_the_shipped_ones_load(tmp_path):

@@ -101,8 +101,12 @@ def test_plan_options_are_checked():
         cc.plan(rig, st, obj, w, DT, time_limit=0)
     with pytest.raises(ValueError, match="mip_rel_gap"):
         cc.plan(rig, st, obj, w, DT, mip_rel_gap=2.0)
-    with pytest.raises(ValueError, match="options"):
-        cc.plan(rig, st, obj, w, DT, solver_options={"no_such_option": 1})
+    with pytest.raises(ValueError, match="HiGHS rejected option 'no_such_option'"):
+        cc.plan(rig, st, obj, w, DT, highs={"no_such_option": 1})
+    with pytest.raises(ValueError, match="solver_options: unknown key"):
+        cc.plan(rig, st, obj, w, DT, solver_options={"presolve": "off"})
+    with pytest.raises(ValueError, match="options: expected a SolverOptions"):
+        cc.plan(rig, st, obj, w, DT, {"time_limit": 1.0})
 
 
 def test_local_angles_inputs_are_checked():

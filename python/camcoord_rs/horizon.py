@@ -131,7 +131,8 @@ class RecedingHorizon:
         :meth:`PaperWorld.future_positions <camcoord_rs.sim.world.PaperWorld.future_positions>`.
         A diagnostic, the **clairvoyant** planner: it plans on these instead of the filters'
         means, with the filters' uncertainty still setting the weights, and (improved mode)
-        without search points or σ-margins (:func:`~camcoord_rs.policy.clairvoyant_policy`);
+        without search points or σ-margins (:func:`~camcoord_rs.policy.cycle_inputs` with
+        ``clairvoyant``);
         in the paper mode the looks stay where the paper puts them, on the view's edge, where
         solver tolerances can turn one into a miss. What it tracks is what better estimates
         alone could give this planner on this rig.

@@ -166,6 +166,11 @@ def paired(cells: list[dict], row: str, reference: str, n: int, key: str = "trac
     return float(100 * d.mean()), float(100 * d.std(ddof=1) / np.sqrt(d.size))
 
 
+def _signed(mean: float, se: float) -> str:
+    """``+1.2 (0.3)`` / ``−1.2 (0.3)``, with a true minus sign."""
+    return f"{mean:+.1f} ({se:.1f})".replace("-", "−")
+
+
 def study_table(study: dict, cells: list[dict]) -> str:
     """Markdown table: per row and object count the means over seeds, and the paired difference
     against the first row."""
@@ -180,7 +185,7 @@ def study_table(study: dict, cells: list[dict]) -> str:
             mine = [c for c in cells if c["row"] == row and c["objects"] == n]
             if not mine:
                 continue
-            diff = "–" if row == reference else "{:+.1f} ({:.1f})".format(*paired(cells, row, reference, n))
+            diff = "–" if row == reference else _signed(*paired(cells, row, reference, n))
             lines.append(
                 f"| {row} | {n} | {len(mine)} | {100 * np.mean([c['tracked_objects'] for c in mine]):.2f} % "
                 f"| {100 * np.mean([c['tracked_steps'] for c in mine]):.1f} % | {diff} "
