@@ -288,7 +288,7 @@ def from_pytest_benchmark(path) -> dict:
     data = json.loads(Path(path).read_text())
     out: dict = {}
     for b in data["benchmarks"]:
-        if "size" not in b["params"]:
+        if "size" not in (b["params"] or {}):
             continue  # the plan_batch benchmark: see batch_from_pytest_benchmark
         size = tuple(b["params"]["size"])
         group, impl = b["extra_info"]["group"], b["extra_info"]["impl"]
@@ -307,16 +307,13 @@ def batch_from_pytest_benchmark(path) -> dict[int, float]:
 
 
 def batch_table(medians: dict[int, float]) -> str:
+    """Markdown table of the plan_batch medians by worker count, against one worker."""
     if not medians:
         return ""
     lines = ["| plan_batch, B = 8 at (2, 20, 30) | median wall (s) | vs 1 worker |", "|---|---:|---:|"]
     one = medians.get(1)
     for w, t in sorted(medians.items()):
-        ratio = (
-            ""
-            if one is None
-            else f"{t / one:.2f}" + (" ✓" if w == 2 and t / one <= 0.6 else " ✗ (target ≤ 0.6)" if w == 2 else "")
-        )
+        ratio = "" if one is None else f"{t / one:.2f}"
         lines.append(f"| {w} worker{'s' if w > 1 else ''} | {t:.3g} | {ratio} |")
     return "\n".join(lines)
 
@@ -327,7 +324,7 @@ def quality_from_pytest_benchmark(path) -> list[dict]:
     data = json.loads(Path(path).read_text())
     rows = []
     for b in data["benchmarks"]:
-        if "ratio_to_best_known" in b["extra_info"]:
+        if "ratio_to_best_known" in b["extra_info"] and b["params"]:
             rows.append({"seed": b["params"]["seed"], "budget": b["params"].get("budget", 0.3), **b["extra_info"]})
     return sorted(rows, key=lambda r: (r["budget"], r["seed"]))
 

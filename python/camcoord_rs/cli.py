@@ -118,11 +118,8 @@ def _bench(args) -> int:
         medians = bench.from_pytest_benchmark(args.from_json)
         batch = bench.batch_table(bench.batch_from_pytest_benchmark(args.from_json))
         quality = bench.quality_table(bench.quality_from_pytest_benchmark(args.from_json))
-        print(bench.table(medians))
-        for extra in (batch, quality):
-            if extra:
-                print()
-                print(extra)
+        tables = [bench.table(medians) if medians else "", batch, quality]
+        print("\n\n".join(t for t in tables if t))
         return 0
     else:
         sizes = [s for s in bench.SIZES if args.size is None or "x".join(map(str, s)) in args.size]
