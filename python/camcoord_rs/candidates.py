@@ -8,7 +8,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from .geometry import in_view_of_angles
-from .kinematics import PLAN_TOLERANCE, clip_to_bounds, integrate, kinematic_violation
+from .kinematics import (
+    PLAN_TOLERANCE,
+    brake_into_braking_set,
+    braking_accels,
+    clip_to_bounds,
+    in_braking_set,
+    integrate,
+    kinematic_violation,
+)
 from .milp import MilpModel
 from .rig import CameraRig, CameraState
 
@@ -60,7 +68,10 @@ def plan_valuer(weights: np.ndarray):
 
 def candidate(rig, state, accels, dt, model, value, source) -> Candidate | None:
     """The trajectory of ``accels`` (step 0 set to the state's), or None if it is not valid.
-    What it sees is judged on the local angles ``model`` was built from (no second transform)."""
+    A trajectory that ends outside the braking set brakes from its last step inside it
+    (:func:`~camcoord_rs.kinematics.brake_into_braking_set`), so every plan leaves the next cycle
+    a valid one. What it sees is judged on the local angles ``model`` was built from (no second
+    transform)."""
     accels = np.clip(
         np.array(accels, dtype=np.float64), rig.accel_limits[:, None, :, 0], rig.accel_limits[:, None, :, 1]
     )
@@ -68,6 +79,16 @@ def candidate(rig, state, accels, dt, model, value, source) -> Candidate | None:
     angles, rates = clip_to_bounds(rig, *integrate(state, accels, dt))
     if kinematic_violation(rig, state, angles, rates, accels, dt) > PLAN_TOLERANCE:
         return None
+    if not in_braking_set(model.braking_set, rig.m, angles[:, -1:], rates[:, -1:]).all():
+        # the next cycle must find a valid plan from wherever this one leaves the cameras
+        accels = brake_into_braking_set(rig, model.braking_set, angles, rates, accels, dt)
+        angles, rates = clip_to_bounds(rig, *integrate(state, accels, dt))
+        if kinematic_violation(rig, state, angles, rates, accels, dt) > PLAN_TOLERANCE:
+            return None
+    if accels.shape[1] > 1:
+        # the last acceleration moves nothing within the plan; make it the braking one, so that the
+        # plan's last state, acceleration included, is one the next cycle can start from
+        accels[:, -1] = braking_accels(rig, angles[:, -1], rates[:, -1], 1, dt)[:, 0]
     sees = in_view_of_angles(rig, model.angles, model.viewable, angles)
     return Candidate(angles, rates, accels, sees, value(sees), source)
 

@@ -1,5 +1,14 @@
 """Kinematically valid trajectories: the double integrator of docs/method.md §2 and
-the bounds, and the braking plan every fallback ends in."""
+the bounds, the braking plan every fallback ends in, and the braking set every plan ends in.
+
+**Recursive feasibility.** A plan meets the bounds over its p steps; the next cycle starts e
+steps in and plans p steps further. So every plan this package returns ends (at its last step) in
+the *braking set*: the states (angle, rate) from which braking as hard as the limits allow keeps
+the angle within its bounds (:func:`braking_set_rows`, :func:`in_braking_set`). From there the
+plan shifted by e steps and extended by braking is valid for the next cycle, and ends in the set
+again: whatever the objects do, the controller never reaches a state from which no valid plan
+exists (docs/method.md §10).
+"""
 
 from __future__ import annotations
 
@@ -41,21 +50,19 @@ def clip_to_bounds(rig: CameraRig, angles: np.ndarray, rates: np.ndarray) -> tup
     return angles, rates
 
 
-def braking_plan_accels(rig: CameraRig, state: CameraState, p: int, dt: float) -> np.ndarray:
-    """Accelerations (m, p, 2) that bring every camera to rest as fast as its limits allow.
+def braking_accels(rig: CameraRig, angles, rates, steps: int, dt: float) -> np.ndarray:
+    """Accelerations (m, steps, 2) that bring every camera from angles and rates (m, 2), with this
+    step's acceleration still free, to rest as fast as its limits allow.
 
     Each step takes the acceleration that stops the rate, unless the next angle would then leave
     its bounds: near a bound it decelerates harder, as much as needed (and allowed) to stay
-    inside. With zero initial rates and accelerations this is the "hold still" plan of docs/method.md §5.
-    """
+    inside."""
     lo, hi = rig.accel_limits[..., 0], rig.accel_limits[..., 1]
     x_lo, x_hi = rig.angle_limits[..., 0], rig.angle_limits[..., 1]
     h = 0.5 * dt * dt
-    accels = np.zeros((rig.m, p, 2))
-    accels[:, 0] = state.accels
-    angle = state.angles + dt * state.rates + h * state.accels
-    rate = state.rates + dt * state.accels
-    for k in range(1, p):
+    accels = np.zeros((rig.m, steps, 2))
+    angle, rate = np.array(angles, dtype=np.float64), np.array(rates, dtype=np.float64)
+    for k in range(steps):
         a = np.clip(-rate / dt, lo, hi)
         drift = angle + dt * rate
         # the smallest / largest acceleration that keeps the next angle inside its bounds
@@ -65,6 +72,101 @@ def braking_plan_accels(rig: CameraRig, state: CameraState, p: int, dt: float) -
         angle = drift + h * a
         rate = rate + dt * a
     return accels
+
+
+def braking_plan_accels(rig: CameraRig, state: CameraState, p: int, dt: float) -> np.ndarray:
+    """Accelerations (m, p, 2) that bring every camera to rest as fast as its limits allow, from
+    the next step on (the current step's acceleration is the state's): :func:`braking_accels`.
+    With zero initial rates and accelerations this is the "hold still" plan of docs/method.md §5."""
+    h = 0.5 * dt * dt
+    angle = state.angles + dt * state.rates + h * state.accels
+    rate = state.rates + dt * state.accels
+    first = np.asarray(state.accels, dtype=np.float64)[:, None, :]
+    return np.concatenate([first, braking_accels(rig, angle, rate, p - 1, dt)], axis=1)
+
+
+def stopping_distance(rate, decel, dt: float):
+    """How far an axis moving at ``rate`` >= 0 travels while braking at ``decel`` > 0 from the next
+    step on (the acceleration of the current step free), as :func:`braking_plan_accels` brakes:
+    ``-decel`` until the rate is below ``decel·dt``, then the acceleration that stops it. With the
+    rates v, v − δ, …, v − (N − 1)δ, 0 (δ = decel·dt, N = ⌈v/δ⌉) the steps travel
+    dt·(v_k + v_{k+1})/2, so the distance is dt·((N − ½)·v − δ·N(N − 1)/2): piecewise linear and
+    convex in v. ``decel`` 0 (the axis cannot slow down) gives inf for every positive rate."""
+    rate = np.maximum(np.asarray(rate, dtype=np.float64), 0.0)
+    decel = np.asarray(decel, dtype=np.float64)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        delta = decel * dt
+        n = np.where(delta > 0, np.ceil(rate / np.where(delta > 0, delta, 1.0)), np.inf)
+        dist = dt * ((n - 0.5) * rate - delta * n * (n - 1) / 2)
+    return np.where(rate > 0, np.where(delta > 0, dist, np.inf), 0.0)
+
+
+def braking_set_rows(rig: CameraRig, dt: float, max_pieces: int = 64) -> np.ndarray:
+    """The braking set as linear rows on one step's angle x and rate v, per camera and axis:
+    (camera, axis, cx, cv, b) for each row cx·x + cv·v <= b, as an (r, 5) array.
+
+    The stopping distance is piecewise linear and convex in the rate (:func:`stopping_distance`),
+    so "x + d(v) <= upper bound" is the intersection of one half-plane per piece, and the same
+    for the lower bound with the rate's sign turned. Beyond ``max_pieces`` pieces the rows are the
+    chords of a coarser partition, which lie above d: a slightly smaller set, never a larger one.
+    No row cuts off a state moving away from its bound (every chord's slope is at least d(v)/v)."""
+    rows = []
+    for i in range(rig.m):
+        for axis in range(2):
+            x_lo, x_hi = rig.angle_limits[i, axis]
+            v_lo, v_hi = rig.rate_limits[i, axis]
+            a_lo, a_hi = rig.accel_limits[i, axis]
+            # in the coordinates y = s·x, u = s·v, braking from u > 0 must stop at y <= bound
+            for sign, vmax, decel, bound in ((1.0, v_hi, -a_lo, x_hi), (-1.0, -v_lo, a_hi, -x_lo)):
+                if vmax <= 0:  # the rate never points this way
+                    continue
+                if decel <= 0:  # it can never slow down this way: it must not move this way
+                    rows.append((i, axis, 0.0, sign, 0.0))
+                    continue
+                delta = decel * dt
+                count = int(np.ceil(vmax / delta))
+                knots = np.unique(np.round(np.linspace(0, count, min(count, max_pieces) + 1)).astype(np.int64))
+                u = knots * delta
+                d = stopping_distance(u, decel, dt)
+                for c, d0, u0 in zip(np.diff(d) / np.diff(u), d[:-1], u[:-1]):
+                    # y + d0 + c·(u − u0) <= bound
+                    rows.append((i, axis, sign, sign * c, bound - d0 + c * u0))
+    return np.asarray(rows, dtype=np.float64).reshape(-1, 5)
+
+
+def braking_margin(rows: np.ndarray, m: int, angles, rates) -> np.ndarray:
+    """(m, k) how far each camera's states (``angles``, ``rates`` (m, k, 2)) lie inside the braking
+    set of ``rows`` (:func:`braking_set_rows`): the smallest slack over its rows, negative outside."""
+    angles, rates = np.asarray(angles, dtype=np.float64), np.asarray(rates, dtype=np.float64)
+    out = np.full((m, angles.shape[1]), np.inf)
+    if len(rows):
+        i, axis = rows[:, 0].astype(np.int64), rows[:, 1].astype(np.int64)
+        slack = rows[:, 4, None] - rows[:, 2, None] * angles[i, :, axis] - rows[:, 3, None] * rates[i, :, axis]
+        np.minimum.at(out, i, slack)
+    return out
+
+
+def in_braking_set(rows: np.ndarray, m: int, angles, rates, tol: float = 0.0) -> np.ndarray:
+    """(m, k) bool: camera i's state k lies in the braking set of ``rows`` (to ``tol``)."""
+    return braking_margin(rows, m, angles, rates) >= -tol
+
+
+def brake_into_braking_set(rig: CameraRig, rows: np.ndarray, angles, rates, accels, dt: float) -> np.ndarray:
+    """``accels`` (m, p, 2) of a valid trajectory (``angles``, ``rates``) changed so that it ends in
+    the braking set of ``rows`` (:func:`braking_set_rows`): each camera whose last state lies
+    outside it brakes instead from the last step whose state lies inside (its looks up to that
+    step are kept). A camera with no such step after the fixed step 0 is left as it is (no valid
+    plan ends in the set from its state)."""
+    out = np.array(accels, dtype=np.float64)
+    p = out.shape[1]
+    inside = in_braking_set(rows, rig.m, angles, rates)  # (m, p)
+    for i in np.flatnonzero(~inside[:, -1]):
+        steps = np.flatnonzero(inside[i, 1:]) + 1
+        if steps.size == 0:
+            continue
+        k = int(steps[-1])
+        out[i, k:] = braking_accels(rig, angles[:, k], rates[:, k], p - k, dt)[i]
+    return out
 
 
 def kinematic_violation(rig: CameraRig, state: CameraState, angles, rates, accels, dt: float) -> float:

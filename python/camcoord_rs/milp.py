@@ -12,6 +12,7 @@ from ._numpy import geometry as _np_geometry
 from ._numpy import milp as _np_milp
 from ._validate import backend_name, finite_array, look_margins, positive_int, positive_scalar, positive_weights
 from .geometry import _objects
+from .kinematics import braking_set_rows
 from .layout import MilpLayout
 from .rig import CameraRig, CameraState
 
@@ -51,6 +52,12 @@ class MilpModel:
         The local angles the field-of-view rows use (azimuth unwrapped near the current one).
     viewable : (m, n, p) bool
         False where an object sits exactly at a camera.
+    braking_set : (r, 5) float64
+        The braking set as rows on one step's angle and rate
+        (:func:`~camcoord_rs.kinematics.braking_set_rows`): every plan ends inside it.
+    braking_rows : int
+        Rows after the layout's that keep the model's last step in that set (0 in the paper's
+        model as written, whose plans are braked into it afterwards).
     """
 
     num_col: int
@@ -67,6 +74,8 @@ class MilpModel:
     layout: MilpLayout
     angles: np.ndarray
     viewable: np.ndarray
+    braking_set: np.ndarray
+    braking_rows: int = 0
 
     @property
     def num_nz(self) -> int:
@@ -196,6 +205,8 @@ def build_milp(
         the big-M of every field-of-view row come from the reachable range of that step, and
         every b whose object no reachable angle can see is fixed to 0. The optimum is the same
         as the paper's model as written (``tighten=False``); the LP relaxation is much tighter.
+        It also keeps the last step in the braking set (:mod:`camcoord_rs.kinematics`), so that
+        the next cycle always has a valid plan.
     look_margin : (m, n, p) or (m, n, p, 2) array, optional
         A further margin (rad, ≥ 0) per look, the same on both axes or one per axis (phi,
         theta), e.g. the object's predicted angular uncertainty seen from that camera: planned
@@ -230,7 +241,41 @@ def build_milp(
         angles = _np_geometry.unwrap_azimuth(angles, state.angles[:, 1])
         reach = _np_milp.reachable_angles(rig.bounds, initial, dt, p) if tighten else None
         arrays = _np_milp.build(angles, viewable, w, rig.fov, rig.bounds, initial, dt, fov_margin, reach, lm)
-    return MilpModel(layout=MilpLayout(rig.m, n, p), **arrays)
+    lay = MilpLayout(rig.m, n, p)
+    braking = braking_set_rows(rig, dt)
+    rows = braking if tighten and p > 1 else np.zeros((0, 5))
+    return MilpModel(
+        layout=lay, braking_set=braking, braking_rows=len(rows), **_with_step_rows(arrays, lay, rows, p - 1)
+    )
+
+
+def _with_step_rows(arrays: dict, lay: MilpLayout, rows: np.ndarray, k: int) -> dict:
+    """The model's arrays with ``rows`` ((r, 5): camera, axis, angle and rate coefficients, upper
+    bound) appended as rows on step ``k``'s angle and rate columns. Their indices exceed every
+    existing row's, so each goes at the end of its column: the CSC order is kept."""
+    if not len(rows):
+        return arrays
+    i, axis = rows[:, 0].astype(np.int64), rows[:, 1].astype(np.int64)
+    r = arrays["num_row"] + np.arange(len(rows))
+    cols = np.concatenate([lay.cont(i, axis, 0, k), lay.cont(i, axis, 1, k)])
+    vals = np.concatenate([rows[:, 2], rows[:, 3]])
+    new_rows = np.concatenate([r, r])
+    keep = vals != 0
+    cols, vals, new_rows = cols[keep], vals[keep], new_rows[keep]
+    order = np.lexsort((new_rows, cols))
+    cols, vals, new_rows = cols[order], vals[order], new_rows[order]
+    start = arrays["a_start"]
+    at = start[cols + 1]  # insert before the next column begins
+    added = np.bincount(cols, minlength=len(start) - 1)
+    return dict(
+        arrays,
+        num_row=arrays["num_row"] + len(rows),
+        row_lower=np.concatenate([arrays["row_lower"], np.full(len(rows), -np.inf)]),
+        row_upper=np.concatenate([arrays["row_upper"], rows[:, 4]]),
+        a_start=np.concatenate([[0], np.cumsum(np.diff(start) + added)]).astype(np.int32),
+        a_index=np.insert(arrays["a_index"], at, new_rows.astype(np.int32)),
+        a_value=np.insert(arrays["a_value"], at, vals),
+    )
 
 
 def reachable_angles(rig: CameraRig, state: CameraState, p: int, dt, backend: str = "rust") -> np.ndarray:
