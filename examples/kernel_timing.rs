@@ -67,6 +67,7 @@ fn main() {
         bounds: &bounds,
         initial: &initial,
         reach: None,
+        terminal: &[],
     };
     let t_milp = median_ms(|| {
         std::hint::black_box(milp::build(&input));

@@ -99,7 +99,9 @@ def test_milp_agrees(m, n, p, tighten):
     state = random_state(rig, seed=m + n)
     r = cc.build_milp(rig, state, obj, w, 0.02, backend="rust", tighten=tighten)
     q = cc.build_milp(rig, state, obj, w, 0.02, backend="numpy", tighten=tighten)
-    assert (r.num_col, r.num_row) == (q.num_col, q.num_row) == (r.layout.num_col, r.layout.num_row)
+    assert (r.num_col, r.num_row) == (q.num_col, q.num_row)
+    assert (r.num_col, r.num_row) == (r.layout.num_col, r.layout.num_row + r.braking_rows)
+    assert (r.braking_rows > 0) == (tighten and p > 1)  # the braking set's rows, compared too
     assert r.layout == q.layout
     # the structure is identical bit for bit
     for name in ("a_start", "a_index", "integrality"):

@@ -3,16 +3,15 @@ cameras in admits a valid plan again, whatever the objects do (kinematics.py).""
 
 import numpy as np
 import pytest
+from checks import assert_plan_valid
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import camcoord_rs as cc
 from camcoord_rs.experiment import simulate
 from camcoord_rs.horizon import shifted_accels
-from camcoord_rs.kinematics import (braking_accels, braking_margin, braking_set_rows, in_braking_set,
-                                    stopping_distance)
+from camcoord_rs.kinematics import braking_accels, braking_margin, braking_set_rows, in_braking_set, stopping_distance
 from camcoord_rs.scenario import Scenario
-from checks import assert_plan_valid
 
 DT = 0.02
 
@@ -37,8 +36,9 @@ def test_the_stopping_distance_is_what_braking_step_by_step_travels(decel):
 def tight_rig(m=2, angle=(-0.3, 0.2), rate=10.0, accel=(-6.0, 4.0)):
     lim = np.array([[angle, (-0.5, 0.6)]] * m)
     acc = np.array([[accel, (-5.0, 8.0)]] * m)
-    return cc.CameraRig([[5.0 * i, 100.0, 0.0] for i in range(m)], [[-np.pi / 2, 0.0]] * m, (0.26, 0.26), lim,
-                        rate, acc)
+    return cc.CameraRig(
+        [[5.0 * i, 100.0, 0.0] for i in range(m)], [[-np.pi / 2, 0.0]] * m, (0.26, 0.26), lim, rate, acc
+    )
 
 
 def test_the_rows_hold_exactly_the_states_that_can_brake_in_time():
@@ -58,8 +58,8 @@ def test_the_rows_hold_exactly_the_states_that_can_brake_in_time():
     assert inside.sum() > 500 and (~inside).sum() > 500  # both sides are sampled
     # the rows are at least as strict as the exact set (chords above the distance), never looser
     assert np.all(exact[inside] >= -1e-12)
-    # ... and no stricter than the chords' spacing allows (64 pieces of up to 2 pieces' width)
-    assert np.all(~inside[exact > 0.02])
+    # ... and no stricter than the chords allow: states well inside the exact set are inside the rows
+    assert np.all(inside[exact > 0.02])
     # braking from every state the rows let in stays within the bounds
     for k in rng.choice(np.flatnonzero(inside), 50, replace=False):
         acc = braking_accels(rig, angles[:, k], rates[:, k], 200, DT)
@@ -73,13 +73,15 @@ def test_the_model_keeps_its_last_step_in_the_braking_set_and_stays_valid_csc():
     rng = np.random.default_rng(0)
     obj = rng.normal([0.0, 40.0, 0.0], [20.0, 3.0, 20.0], (4, 12, 3))
     w = rng.uniform(1.0, 2.0, (4, 12))
-    state = cc.CameraState(np.array([[0.1, 0.0], [-0.2, 0.3]]), np.array([[1.0, -2.0], [0.5, 1.0]]), np.zeros((2, 2)))
+    state = cc.CameraState(np.array([[0.05, 0.0], [-0.2, 0.3]]), np.array([[1.0, -2.0], [0.5, 1.0]]), np.zeros((2, 2)))
     model = cc.build_milp(rig, state, obj, w, DT)
+    # step 1 (after the current, fixed acceleration) lies in the braking set: a valid plan exists
+    assert in_braking_set(model.braking_set, 2, (state.angles + DT * state.rates)[:, None], state.rates[:, None]).all()
     plain = cc.build_milp(rig, state, obj, w, DT, tighten=False)
     assert model.braking_rows == len(model.braking_set) > 0 and plain.braking_rows == 0
     assert model.num_row == model.layout.num_row + model.braking_rows
     for c in range(model.num_col):  # every column's rows still strictly increase
-        idx = model.a_index[model.a_start[c]:model.a_start[c + 1]]
+        idx = model.a_index[model.a_start[c] : model.a_start[c + 1]]
         assert np.all(np.diff(idx) > 0) and np.all(idx < model.num_row)
     res = cc.solve_model(model, 30.0, 0.0)
     assert res.status == "optimal"
@@ -97,17 +99,21 @@ def rigs_and_states(draw):
     lo = draw(st.floats(0.05, 0.6))
     hi = draw(st.floats(0.05, 0.6))
     accel = draw(st.floats(1.0, 12.0))
-    rig = cc.CameraRig([[draw(st.floats(-20, 20)), 100.0, draw(st.floats(-20, 20))] for _ in range(m)],
-                       [[draw(st.floats(-np.pi / 2, 0.0)), draw(st.floats(-np.pi, np.pi))] for _ in range(m)],
-                       (draw(st.floats(0.1, 0.6)), draw(st.floats(0.1, 0.6))),
-                       np.array([[(-lo, hi), (-hi, lo)]] * m), draw(st.floats(2.0, 12.0)),
-                       np.array([[(-accel, 0.7 * accel), (-0.8 * accel, accel)]] * m))
+    rig = cc.CameraRig(
+        [[draw(st.floats(-20, 20)), 100.0, draw(st.floats(-20, 20))] for _ in range(m)],
+        [[draw(st.floats(-np.pi / 2, 0.0)), draw(st.floats(-np.pi, np.pi))] for _ in range(m)],
+        (draw(st.floats(0.1, 0.6)), draw(st.floats(0.1, 0.6))),
+        np.array([[(-lo, hi), (-hi, lo)]] * m),
+        draw(st.floats(2.0, 12.0)),
+        np.array([[(-accel, 0.7 * accel), (-0.8 * accel, accel)]] * m),
+    )
     rng = np.random.default_rng(draw(st.integers(0, 2**31)))
     rows = braking_set_rows(rig, DT)
     for _ in range(200):  # a state the controller could be in: moving, inside the braking set
         angles = rng.uniform(rig.angle_limits[..., 0], rig.angle_limits[..., 1])
         rates = rng.uniform(rig.rate_limits[..., 0], rig.rate_limits[..., 1]) * rng.uniform(0, 0.5)
-        if in_braking_set(rows, m, angles[:, None], rates[:, None]).all():
+        # step 1, after the current (zero) acceleration, in the braking set: a valid plan exists
+        if in_braking_set(rows, m, (angles + DT * rates)[:, None], rates[:, None]).all():
             break
     else:
         angles, rates = np.zeros((m, 2)), np.zeros((m, 2))
@@ -135,13 +141,17 @@ def test_every_plan_leaves_a_state_with_a_valid_plan(case, budget, work):
 
 
 @pytest.mark.parametrize("mode", ["paper", "improved"])
-@pytest.mark.parametrize("cameras", [
-    {"angle_limit": 0.3, "accel_limit": 6.0, "rate_limit": 10.0},
-    {"angle_limit": 0.15, "accel_limit": 2.0, "rate_limit": 10.0, "count": 3},
-])
+@pytest.mark.parametrize(
+    "cameras",
+    [
+        {"angle_limit": 0.3, "accel_limit": 6.0, "rate_limit": 10.0},
+        {"angle_limit": 0.15, "accel_limit": 2.0, "rate_limit": 10.0, "count": 3},
+    ],
+)
 def test_a_long_closed_loop_on_a_tight_rig_never_reaches_a_hopeless_state(mode, cameras):
-    sc = Scenario(run={"steps": 600}, cameras=cameras, planner={"mode": mode, "realtime": True},
-                  solver={"work_limit": 5})
+    sc = Scenario(
+        run={"steps": 600}, cameras=cameras, planner={"mode": mode, "realtime": True}, solver={"work_limit": 5}
+    )
     for seed in (0, 1):
         run = simulate(sc, 8, seed)  # a ValueError here would be a state the controller produced
         assert len(run.cycles) == -(-600 // sc.cycle_execute)

@@ -44,9 +44,11 @@ def build_milp(
     fov_margin: float,
     tighten: bool = False,
     look_margin: _F64 | None = None,
+    terminal: _F64 | None = None,
 ) -> dict:
     """(m, p, 3), (m, 2), (m, 2), (m, 3, 2, 2), (m, 3, 2), (n, p, 3), (n, p); ``look_margin``
-    (m, n, p, 2) -> dict with
+    (m, n, p, 2); ``terminal`` (r, 5) rows (camera, axis, cx, cv, b): cx·x + cv·v <= b on the last
+    step's angle and rate, after the layout's rows -> dict with
     ``num_col``, ``num_row`` and the HiGHS arrays ``col_cost``, ``col_lower``, ``col_upper``,
     ``integrality`` (int32), ``row_lower``, ``row_upper``, ``a_start``/``a_index`` (int32),
     ``a_value``."""

@@ -203,10 +203,10 @@ def build_milp(
     tighten : bool
         Use what the cameras can reach (:func:`reachable_angles`): the angle columns' bounds and
         the big-M of every field-of-view row come from the reachable range of that step, and
-        every b whose object no reachable angle can see is fixed to 0. The optimum is the same
-        as the paper's model as written (``tighten=False``); the LP relaxation is much tighter.
-        It also keeps the last step in the braking set (:mod:`camcoord_rs.kinematics`), so that
-        the next cycle always has a valid plan.
+        every b whose object no reachable angle can see is fixed to 0; rows keep the last step in
+        the braking set (:mod:`camcoord_rs.kinematics`), so that the next cycle always has a valid
+        plan. The optimum is the paper's model's (``tighten=False``, as written) among the plans
+        that end in the braking set; the LP relaxation is much tighter.
     look_margin : (m, n, p) or (m, n, p, 2) array, optional
         A further margin (rad, ≥ 0) per look, the same on both axes or one per axis (phi,
         theta), e.g. the object's predicted angular uncertainty seen from that camera: planned
@@ -232,50 +232,18 @@ def build_milp(
         )
     initial = state.stacked()
     lm = look_margins(look_margin, rig.m, n, p)
+    braking = braking_set_rows(rig, dt)
+    terminal = braking if tighten and p > 1 else np.zeros((0, 5))
     if backend == "rust":
         arrays = _core.build_milp(
-            cams, rig.mount, rig.fov, rig.bounds, initial, obj, w, dt, fov_margin, bool(tighten), lm
+            cams, rig.mount, rig.fov, rig.bounds, initial, obj, w, dt, fov_margin, bool(tighten), lm, terminal
         )
     else:
         angles, viewable = _np_geometry.local_angles(cams, rig.mount, obj)
         angles = _np_geometry.unwrap_azimuth(angles, state.angles[:, 1])
         reach = _np_milp.reachable_angles(rig.bounds, initial, dt, p) if tighten else None
-        arrays = _np_milp.build(angles, viewable, w, rig.fov, rig.bounds, initial, dt, fov_margin, reach, lm)
-    lay = MilpLayout(rig.m, n, p)
-    braking = braking_set_rows(rig, dt)
-    rows = braking if tighten and p > 1 else np.zeros((0, 5))
-    return MilpModel(
-        layout=lay, braking_set=braking, braking_rows=len(rows), **_with_step_rows(arrays, lay, rows, p - 1)
-    )
-
-
-def _with_step_rows(arrays: dict, lay: MilpLayout, rows: np.ndarray, k: int) -> dict:
-    """The model's arrays with ``rows`` ((r, 5): camera, axis, angle and rate coefficients, upper
-    bound) appended as rows on step ``k``'s angle and rate columns. Their indices exceed every
-    existing row's, so each goes at the end of its column: the CSC order is kept."""
-    if not len(rows):
-        return arrays
-    i, axis = rows[:, 0].astype(np.int64), rows[:, 1].astype(np.int64)
-    r = arrays["num_row"] + np.arange(len(rows))
-    cols = np.concatenate([lay.cont(i, axis, 0, k), lay.cont(i, axis, 1, k)])
-    vals = np.concatenate([rows[:, 2], rows[:, 3]])
-    new_rows = np.concatenate([r, r])
-    keep = vals != 0
-    cols, vals, new_rows = cols[keep], vals[keep], new_rows[keep]
-    order = np.lexsort((new_rows, cols))
-    cols, vals, new_rows = cols[order], vals[order], new_rows[order]
-    start = arrays["a_start"]
-    at = start[cols + 1]  # insert before the next column begins
-    added = np.bincount(cols, minlength=len(start) - 1)
-    return dict(
-        arrays,
-        num_row=arrays["num_row"] + len(rows),
-        row_lower=np.concatenate([arrays["row_lower"], np.full(len(rows), -np.inf)]),
-        row_upper=np.concatenate([arrays["row_upper"], rows[:, 4]]),
-        a_start=np.concatenate([[0], np.cumsum(np.diff(start) + added)]).astype(np.int32),
-        a_index=np.insert(arrays["a_index"], at, new_rows.astype(np.int32)),
-        a_value=np.insert(arrays["a_value"], at, vals),
-    )
+        arrays = _np_milp.build(angles, viewable, w, rig.fov, rig.bounds, initial, dt, fov_margin, reach, lm, terminal)
+    return MilpModel(layout=MilpLayout(rig.m, n, p), braking_set=braking, braking_rows=len(terminal), **arrays)
 
 
 def reachable_angles(rig: CameraRig, state: CameraState, p: int, dt, backend: str = "rust") -> np.ndarray:

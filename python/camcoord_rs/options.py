@@ -137,8 +137,9 @@ class SolverOptions(Options):
     """Independent searches of each cycle's look search, one thread each; 0 = one in a real-time
     cycle, two with a work limit, else one per core."""
     tighten: StrictBool = True
-    """Solve the stronger model with the paper's optimum (reachable-angle bounds, big-M from
-    them); false: the paper's model exactly as written."""
+    """Solve the stronger model: reachable-angle bounds, big-M from them, and the last step kept in
+    the braking set (the paper's optimum among the plans that leave the next cycle a valid one);
+    false: the paper's model exactly as written."""
     greedy: StrictBool = True
     """Start every solve from the fast greedy plan (changes no optimum)."""
     reach: StrictBool = True

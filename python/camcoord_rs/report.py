@@ -234,22 +234,23 @@ def write_report(runs: dict[str, Path], out: Path, figure_dir: Path | None = Non
         "",
     ]
     for label, sc in scenarios.items():
-        pl = sc["planner"]
-        model = "the paper's model as written" if not pl.get("tighten", True) else "the tightened model (same optimum)"
-        # runs made before planner.reach existed had no look search
-        starts = [
-            name for name, on in (("greedy", pl.get("greedy", True)), ("look-search", pl.get("reach", False))) if on
-        ]
+        pl, so = sc["planner"], sc["solver"]
+        model = (
+            "the paper's model as written"
+            if not so["tighten"]
+            else "the tightened model (the paper's optimum among plans that end in the braking set)"
+        )
+        starts = [name for name, on in (("greedy", so["greedy"]), ("look-search", so["reach"])) if on]
         start = (
             f"{' and '.join(starts)} start and fallback"
             if starts
             else "no greedy or look-search start (hold/brake when the solver has nothing)"
         )
-        work = sc["solver"].get("work_limit", 0)  # runs made before solver.work_limit existed were timed
+        work = so["work_limit"]
         budget = (
             f"work limit {work} look-search rounds per search, no solver"
             if work
-            else f"solver `{sc['solver']['name']}`, time limit {sc['solver']['time_limit']} s"
+            else f"solver `{so['name']}`, time limit {so['time_limit']} s"
         )
         parts += [
             f"- **{label}**: {budget}, "

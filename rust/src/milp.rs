@@ -120,6 +120,34 @@ pub struct MilpInput<'a> {
     /// and fix to 0 every b whose object lies outside them. `None`: the rig's bounds (the
     /// paper's model as written). Both models have the same optimum.
     pub reach: Option<&'a [f64]>,
+    /// (r, 5) rows on the last step's angle and rate, appended after the layout's rows: camera,
+    /// axis, angle coefficient, rate coefficient, upper bound (cx·x + cv·v ≤ b). They keep the
+    /// plan's end in the braking set (`kinematics.braking_set_rows`); empty for none.
+    pub terminal: &'a [f64],
+}
+
+/// One row of [`MilpInput::terminal`].
+#[derive(Clone, Copy)]
+struct TerminalRow {
+    camera: usize,
+    axis: usize,
+    cx: f64,
+    cv: f64,
+    bound: f64,
+}
+
+fn terminal_rows(input: &MilpInput) -> Vec<TerminalRow> {
+    input
+        .terminal
+        .chunks_exact(5)
+        .map(|r| TerminalRow {
+            camera: r[0] as usize,
+            axis: r[1] as usize,
+            cx: r[2],
+            cv: r[3],
+            bound: r[4],
+        })
+        .collect()
 }
 
 /// Outer bounds of the angles camera i can reach on each axis at each step, from its current
@@ -227,7 +255,19 @@ const PAIRS_PER_TASK: usize = 32;
 pub fn build(input: &MilpInput) -> MilpModel {
     let lay = Layout { dims: input.dims };
     let Dims { m, n, p } = input.dims;
-    let (num_col, num_row, nnz) = (lay.num_col(), lay.num_row(), lay.num_nz());
+    let terminal = terminal_rows(input);
+    // each (camera, axis) block's continuous columns: the layout's entries and the terminal rows'
+    let base_block = 2 * n * p + 7 * (p - 1);
+    let mut block_sizes = vec![base_block; 2 * m];
+    for t in &terminal {
+        block_sizes[t.camera * 2 + t.axis] += usize::from(t.cx != 0.0) + usize::from(t.cv != 0.0);
+    }
+    let terminal_nnz: usize = block_sizes.iter().sum::<usize>() - 2 * m * base_block;
+    let (num_col, num_row, nnz) = (
+        lay.num_col(),
+        lay.num_row() + terminal.len(),
+        lay.num_nz() + terminal_nnz,
+    );
     let num_cont = lay.num_cont();
     let mnp = m * n * p;
 
@@ -241,8 +281,7 @@ pub fn build(input: &MilpInput) -> MilpModel {
     let mut a_index = zeroed::<i32>(nnz);
     let mut a_value = zeroed::<f64>(nnz);
 
-    let block_nnz = 2 * n * p + 7 * (p - 1); // one (camera, axis) block of continuous columns
-    let nnz_cont = 2 * m * block_nnz;
+    let nnz_cont = 2 * m * base_block + terminal_nnz;
     let nnz_b = 5 * mnp;
 
     let (idx_cont, rest) = a_index.split_at_mut(nnz_cont);
@@ -257,23 +296,42 @@ pub fn build(input: &MilpInput) -> MilpModel {
     let (_, rest) = integrality.split_at_mut(num_cont);
     let (int_b, int_bt) = rest.split_at_mut(mnp);
     let (_, cost_bt) = col_cost.split_at_mut(num_cont + mnp);
+    let layout_rows = lay.num_row();
+    for (r, t) in terminal.iter().enumerate() {
+        row_lower[layout_rows + r] = f64::NEG_INFINITY;
+        row_upper[layout_rows + r] = t.bound;
+    }
     let (rlo_fov, rlo_rest) = row_lower.split_at_mut(4 * mnp);
     let (rup_fov, rup_rest) = row_upper.split_at_mut(4 * mnp);
+    let (rlo_rest, _) = rlo_rest.split_at_mut(layout_rows - 4 * mnp);
+    let (rup_rest, _) = rup_rest.split_at_mut(layout_rows - 4 * mnp);
 
     let parallel = mnp >= PARALLEL_MIN_WORK;
+    let (terminal, block_sizes) = (&terminal, &block_sizes);
     let mut cont = move || {
         continuous_columns(
-            &lay, input, idx_cont, val_cont, end_cont, lo_cont, up_cont, parallel,
+            &lay, input, terminal, block_sizes, idx_cont, val_cont, end_cont, lo_cont, up_cont,
+            parallel,
         )
     };
     let mut bt = move || {
         bt_columns(
-            &lay, input, idx_bt, val_bt, end_bt, up_bt, int_bt, cost_bt, rlo_rest, rup_rest,
+            &lay,
+            input,
+            nnz_cont + nnz_b,
+            idx_bt,
+            val_bt,
+            end_bt,
+            up_bt,
+            int_bt,
+            cost_bt,
+            rlo_rest,
+            rup_rest,
         )
     };
     let mut b = move || {
         b_columns(
-            &lay, input, idx_b, val_b, end_b, up_b, int_b, rlo_fov, rup_fov, parallel,
+            &lay, input, nnz_cont, idx_b, val_b, end_b, up_b, int_b, rlo_fov, rup_fov, parallel,
         )
     };
     if parallel {
@@ -349,10 +407,10 @@ impl Writer<'_> {
     }
 }
 
-/// `count` consecutive sub-slices of `size` elements each (`size` may be 0).
-fn split_blocks<T>(mut s: &mut [T], size: usize, count: usize) -> Vec<&mut [T]> {
-    let mut out = Vec::with_capacity(count);
-    for _ in 0..count {
+/// Consecutive sub-slices of the given sizes (a size may be 0).
+fn split_blocks<'a, T>(mut s: &'a mut [T], sizes: &[usize]) -> Vec<&'a mut [T]> {
+    let mut out = Vec::with_capacity(sizes.len());
+    for &size in sizes {
         let (head, tail) = s.split_at_mut(size);
         out.push(head);
         s = tail;
@@ -360,11 +418,14 @@ fn split_blocks<T>(mut s: &mut [T], size: usize, count: usize) -> Vec<&mut [T]> 
     out
 }
 
-/// The 6mp camera columns: FOV rows and dynamics rows (1)–(4), and their bounds.
+/// The 6mp camera columns: FOV rows, dynamics rows (1)–(4) and the terminal rows, and their
+/// bounds. `block_sizes` holds each (camera, axis) block's non-zeros.
 #[allow(clippy::too_many_arguments)]
 fn continuous_columns(
     lay: &Layout,
     input: &MilpInput,
+    terminal: &[TerminalRow],
+    block_sizes: &[usize],
     idx: &mut [i32],
     val: &mut [f64],
     ends: &mut [i32],
@@ -375,8 +436,15 @@ fn continuous_columns(
     let Dims { n, p, .. } = lay.dims;
     let dt = input.dt;
     let last = p - 1;
-    let block_nnz = 2 * n * p + 7 * (p - 1); // may be 0 (n = 0, p = 1): no par_chunks_mut(0)
-    let blocks = ends.len() / (3 * p);
+    let first_terminal_row = lay.num_row();
+    let offsets: Vec<usize> = block_sizes
+        .iter()
+        .scan(0, |acc, &size| {
+            let start = *acc;
+            *acc += size;
+            Some(start)
+        })
+        .collect();
     #[allow(clippy::type_complexity)]
     let body = |(block, (((idx, val), ends), (lower, upper))): (
         usize,
@@ -390,7 +458,14 @@ fn continuous_columns(
             idx,
             val,
             pos: 0,
-            base: block * block_nnz,
+            base: offsets[block],
+        };
+        // this block's terminal rows, in row order: after every layout row of their columns
+        let mine = || {
+            terminal
+                .iter()
+                .enumerate()
+                .filter(move |(_, t)| t.camera == i && t.axis == axis)
         };
         for q in 0..3 {
             for k in 0..p {
@@ -416,6 +491,11 @@ fn continuous_columns(
                         if k < last {
                             w.push(lay.dyn_row(i, axis, k, 0), -1.0);
                         }
+                        if k == last {
+                            for (r, t) in mine().filter(|(_, t)| t.cx != 0.0) {
+                                w.push(first_terminal_row + r, t.cx);
+                            }
+                        }
                     }
                     RATE => {
                         if k >= 1 {
@@ -424,6 +504,11 @@ fn continuous_columns(
                         if k < last {
                             w.push(lay.dyn_row(i, axis, k, 0), -dt);
                             w.push(lay.dyn_row(i, axis, k, 1), -1.0);
+                        }
+                        if k == last {
+                            for (r, t) in mine().filter(|(_, t)| t.cv != 0.0) {
+                                w.push(first_terminal_row + r, t.cv);
+                            }
                         }
                     }
                     _ => {
@@ -436,12 +521,9 @@ fn continuous_columns(
                 ends[c] = w.end();
             }
         }
-        debug_assert_eq!(w.pos, block_nnz);
+        debug_assert_eq!(w.pos, block_sizes[block]);
     };
-    let (idx, val) = (
-        split_blocks(idx, block_nnz, blocks),
-        split_blocks(val, block_nnz, blocks),
-    );
+    let (idx, val) = (split_blocks(idx, block_sizes), split_blocks(val, block_sizes));
     if parallel {
         idx.into_par_iter()
             .zip(val)
@@ -464,6 +546,7 @@ fn continuous_columns(
 fn b_columns(
     lay: &Layout,
     input: &MilpInput,
+    base: usize,
     idx: &mut [i32],
     val: &mut [f64],
     ends: &mut [i32],
@@ -474,7 +557,6 @@ fn b_columns(
     parallel: bool,
 ) {
     let Dims { n, p, .. } = lay.dims;
-    let base = lay.num_nz_cont();
     #[allow(clippy::type_complexity)]
     let body = |(pair, (((idx, val), (ends, upper)), (integrality, (row_lower, row_upper)))): (
         usize,
@@ -554,6 +636,7 @@ fn b_columns(
 fn bt_columns(
     lay: &Layout,
     input: &MilpInput,
+    base: usize,
     idx: &mut [i32],
     val: &mut [f64],
     ends: &mut [i32],
@@ -569,7 +652,7 @@ fn bt_columns(
         idx,
         val,
         pos: 0,
-        base: lay.num_nz_cont() + 5 * m * n * p,
+        base,
     };
     for j in 0..n {
         for k in 0..p {
@@ -642,6 +725,7 @@ mod tests {
                 bounds: &self.bounds,
                 initial: &self.initial,
                 reach: None,
+                terminal: &[],
             }
         }
     }

@@ -45,11 +45,22 @@ MIN_HALF_VIEW = 1e-6
 
 
 def build(
-    angles, viewable, weights, fov, bounds, initial, dt: float, fov_margin: float, reach=None, look_margin=None
+    angles,
+    viewable,
+    weights,
+    fov,
+    bounds,
+    initial,
+    dt: float,
+    fov_margin: float,
+    reach=None,
+    look_margin=None,
+    terminal=None,
 ) -> dict:
     """Arrays of the model; inputs as in ``milp::MilpInput`` (angles already unwrapped);
     ``reach`` (m, 2, p, 2) tightens the angle bounds, big-M and b's as in Rust; ``look_margin``
-    (m, n, p, 2) shrinks each look's view further, per axis."""
+    (m, n, p, 2) shrinks each look's view further, per axis; ``terminal`` (r, 5) rows on the last
+    step's angle and rate come after the layout's rows."""
     m, n, p = viewable.shape
     lay = MilpLayout(m, n, p)
     inf = np.inf
@@ -140,6 +151,17 @@ def build(
         row_upper[dyn_rows] = 0.0
 
     num_row = lay.num_row
+    # --- terminal rows cx·x + cv·v <= b on the last step (``milp::MilpInput::terminal``)
+    if terminal is not None and len(terminal):
+        t = np.asarray(terminal, dtype=np.float64)
+        ti, ta = t[:, 0].astype(np.int64), t[:, 1].astype(np.int64)
+        tr = num_row + np.arange(len(t))
+        for quantity, coef in ((0, t[:, 2]), (1, t[:, 3])):
+            nz = coef != 0
+            add(tr[nz], lay.cont(ti[nz], ta[nz], quantity, p - 1), coef[nz])
+        num_row += len(t)
+        row_lower = np.concatenate([row_lower, np.full(len(t), -inf)])
+        row_upper = np.concatenate([row_upper, t[:, 4]])
     r = np.concatenate(rows).astype(np.int64)
     cidx = np.concatenate(cols).astype(np.int64)
     v = np.concatenate(vals)

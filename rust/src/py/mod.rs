@@ -182,7 +182,7 @@ fn unwrap_azimuth<'py>(
 ///
 /// Returns a dict with the HiGHS arrays, `num_col` and `num_row`.
 #[pyfunction]
-#[pyo3(signature = (camera_positions, mount, fov, bounds, initial, objects, weights, dt, fov_margin, tighten=false, look_margin=None))]
+#[pyo3(signature = (camera_positions, mount, fov, bounds, initial, objects, weights, dt, fov_margin, tighten=false, look_margin=None, terminal=None))]
 #[allow(clippy::too_many_arguments)]
 fn build_milp<'py>(
     py: Python<'py>,
@@ -197,6 +197,7 @@ fn build_milp<'py>(
     fov_margin: f64,
     tighten: bool,
     look_margin: Option<PyReadonlyArray4<'py, f64>>,
+    terminal: Option<PyReadonlyArray2<'py, f64>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     check_shape("mount", mount.shape(), &[None, Some(2)])?;
     let dims = dims_of(&camera_positions, &objects, mount.shape()[0])?;
@@ -236,6 +237,26 @@ fn build_milp<'py>(
         )?;
     }
     let lm = look_margin.as_ref().map(contiguous);
+    let term: Vec<f64> = match &terminal {
+        None => Vec::new(),
+        Some(t) => {
+            check_shape("terminal", t.shape(), &[None, Some(5)])?;
+            let t = contiguous(t).to_vec();
+            for row in t.chunks_exact(5) {
+                let (camera, axis) = (row[0], row[1]);
+                if !row.iter().all(|v| v.is_finite())
+                    || camera.fract() != 0.0
+                    || !(0.0..m as f64).contains(&camera)
+                    || !(axis == 0.0 || axis == 1.0)
+                {
+                    return Err(PyValueError::new_err(format!(
+                        "terminal: every row must be (camera in 0..{m}, axis 0 or 1, finite cx, cv, bound), got {row:?}"
+                    )));
+                }
+            }
+            t
+        }
+    };
     if let Some(lm) = &lm {
         if let Some(bad) = lm.iter().find(|v| !(v.is_finite() && **v >= 0.0)) {
             return Err(PyValueError::new_err(format!(
@@ -270,6 +291,7 @@ fn build_milp<'py>(
             bounds: &bnd,
             initial: &ini,
             reach: reach.as_deref(),
+            terminal: &term,
         });
         (model, angles, viewable)
     });
