@@ -164,3 +164,58 @@ def test_extension_functions_raise_value_errors_not_panics():
             0.1,
             0.0,
         )
+
+
+def test_requests_too_large_are_refused_at_once_with_their_sizes():
+    import time
+
+    from camcoord_rs import _core
+
+    rig = paper_rig(2)
+    state = cc.CameraState.zeros(2)
+    huge = np.broadcast_to(np.array([0.0, 40.0, 0.0]), (3_000_000, 30, 3))  # a view: nothing allocated
+    t0 = time.perf_counter()
+    with pytest.raises(MemoryError, match=r"build_milp: 2 cameras × 3000000 objects × 30 steps needs about [\d.]+ GiB"):
+        cc.build_milp(rig, state, huge, np.broadcast_to(1.0, (3_000_000, 30)), DT)
+    with pytest.raises(ValueError, match="more than the 2147483647 the model's int32 indices can number"):
+        cc.build_milp(rig, state, np.broadcast_to(huge[:1], (10**8, 30, 3)), np.broadcast_to(1.0, (10**8, 30)), DT)
+    bank = cc.KalmanBank(np.zeros((230, 9)), np.tile(np.eye(9), (230, 1, 1)), DT)
+    with pytest.raises(MemoryError, match="forecast: 230 filters × 10000000 steps needs about"):
+        bank.forecast(10_000_000)
+    assert time.perf_counter() - t0 < 2.0  # refused before reading the inputs
+    # the extension itself refuses what it cannot allocate or index, instead of aborting
+    with pytest.raises(MemoryError, match="steps: a forecast of 230 filters"):
+        _core.kalman_forecast(bank.means, bank.covs, DT, 0.1, 2**62)
+    cams = rig.camera_positions(30)
+    with pytest.raises(ValueError, match="int32 indices"):
+        _core.build_milp(
+            cams,
+            rig.mount,
+            rig.fov,
+            rig.bounds,
+            state.stacked(),
+            np.broadcast_to(huge[:1], (10**8, 30, 3)),
+            np.broadcast_to(1.0, (10**8, 30)),
+            DT,
+            1e-6,
+        )
+
+
+def test_every_large_allocation_is_checked_against_the_machines_memory(monkeypatch):
+    from camcoord_rs import _validate
+    from camcoord_rs.milp import DEFAULT_FOV_MARGIN
+    from camcoord_rs.starts import reach_accels
+
+    rig = paper_rig(2)
+    state = cc.CameraState.zeros(2)
+    obj, w = objects_near(rig, 4, 10), weights_for(4, 10)
+    model = cc.build_milp(rig, state, obj, w, DT)
+    monkeypatch.setattr(_validate, "physical_memory", lambda: 1 << 10)  # a machine of 1 KiB
+    for call, what in [
+        (lambda: cc.build_milp(rig, state, obj, w, DT), "build_milp"),
+        (lambda: cc.local_angles(rig, obj), "local_angles"),
+        (lambda: cc.KalmanBank(np.zeros((4, 9)), np.tile(np.eye(9), (4, 1, 1)), DT).forecast(10), "forecast"),
+        (lambda: reach_accels(model, rig, state, w, DT, DEFAULT_FOV_MARGIN), "reach_accels"),
+    ]:
+        with pytest.raises(MemoryError, match=rf"^{what}: .* needs about .* GiB, more than 50% of this machine's"):
+            call()

@@ -6,11 +6,42 @@ what was wrong, so a user can fix the call without reading the source.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Sequence
 
 import numpy as np
 
 BACKENDS = ("rust", "numpy")
+
+#: Largest index of the model's CSC arrays (int32, what HiGHS takes).
+INDEX_MAX = 2**31 - 1
+#: Share of the machine's physical memory one request may take before it is refused.
+MEMORY_SHARE = 0.5
+
+
+def physical_memory() -> int:
+    """Bytes of physical memory of this machine (16 GiB where the platform does not say)."""
+    try:
+        return int(os.sysconf("SC_PAGE_SIZE")) * int(os.sysconf("SC_PHYS_PAGES"))
+    except (ValueError, OSError, AttributeError):
+        return 16 << 30
+
+
+def check_request(what: str, sizes: str, estimate_bytes: float, largest_index: float = 0) -> None:
+    """Refuse a request before anything large is allocated: a ``ValueError`` when an index would
+    overflow the int32 CSC arrays, a ``MemoryError`` when ``estimate_bytes`` exceeds
+    :data:`MEMORY_SHARE` of the machine's memory; both say the sizes (``sizes``) and the estimate."""
+    if largest_index > INDEX_MAX:
+        raise ValueError(
+            f"{what}: {sizes} needs {largest_index:.3g} entries, more than the {INDEX_MAX} the "
+            "model's int32 indices can number; plan fewer objects, cameras or steps at once"
+        )
+    limit = MEMORY_SHARE * physical_memory()
+    if estimate_bytes > limit:
+        raise MemoryError(
+            f"{what}: {sizes} needs about {estimate_bytes / 2**30:.3g} GiB, more than "
+            f"{MEMORY_SHARE:.0%} of this machine's {physical_memory() / 2**30:.3g} GiB"
+        )
 
 
 def finite_array(name: str, value, shape: Sequence[int | None] | None = None, dtype=np.float64) -> np.ndarray:

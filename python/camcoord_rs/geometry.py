@@ -6,7 +6,7 @@ import numpy as np
 
 from . import _core
 from ._numpy import geometry as _np_geometry
-from ._validate import backend_name, finite_array
+from ._validate import backend_name, check_request, finite_array
 from .rig import CameraRig
 
 
@@ -21,6 +21,13 @@ def local_angles_and_mask(rig: CameraRig, objects, backend: str = "rust", camera
     finite (those of the zero direction).
     """
     backend_name(backend)
+    shape = np.shape(objects)
+    if len(shape) == 3:  # sizes first: nothing large is read or allocated for a request refused
+        check_request(
+            "local_angles",
+            f"{rig.m} cameras × {shape[0]} objects × {shape[1]} steps",
+            17.0 * rig.m * shape[0] * shape[1],
+        )
     obj = _objects(objects)
     cams = rig.camera_positions(obj.shape[1], camera_positions)
     t0 = None if theta0 is None else finite_array("theta0", theta0, (rig.m,))

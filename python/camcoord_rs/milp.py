@@ -10,7 +10,15 @@ import numpy as np
 from . import _core
 from ._numpy import geometry as _np_geometry
 from ._numpy import milp as _np_milp
-from ._validate import backend_name, finite_array, look_margins, positive_int, positive_scalar, positive_weights
+from ._validate import (
+    backend_name,
+    check_request,
+    finite_array,
+    look_margins,
+    positive_int,
+    positive_scalar,
+    positive_weights,
+)
 from .geometry import _objects
 from .kinematics import braking_set_rows
 from .layout import MilpLayout
@@ -169,6 +177,18 @@ class MilpModel:
         return path
 
 
+def check_model_size(m: int, n: int, p: int, margins: bool = False) -> None:
+    """Refuse a model of m cameras, n objects and p steps that would overflow its int32 indices or
+    take more than a sane share of the machine's memory (``_validate.check_request``), before
+    anything is allocated. The estimate counts the model's arrays twice (HiGHS copies them when
+    it takes the model) and the local angles, view flags and margins."""
+    lay = MilpLayout(m, n, p)
+    nnz = 9 * m * n * p + 14 * m * max(p - 1, 0) + 2 * n * p
+    mnp = m * n * p
+    estimate = 2 * (12 * nnz + 28 * lay.num_col + 16 * lay.num_row) + 17 * mnp + (16 * mnp if margins else 0)
+    check_request("build_milp", f"{m} cameras × {n} objects × {p} steps", estimate, max(nnz, lay.num_row))
+
+
 def build_milp(
     rig: CameraRig,
     state: CameraState,
@@ -218,6 +238,9 @@ def build_milp(
     """
     backend_name(backend)
     rig.check_state(state)
+    shape = np.shape(objects)
+    if len(shape) == 3:  # sizes first: nothing large is read or allocated for a request refused
+        check_model_size(rig.m, shape[0], shape[1], look_margin is not None)
     obj = _objects(objects)
     n, p = obj.shape[:2]
     if p < 1:

@@ -11,7 +11,7 @@ import numpy as np
 from . import _core
 from ._numpy import greedy as _np_greedy
 from ._numpy import reach as _np_reach
-from ._validate import backend_name, positive_int
+from ._validate import backend_name, check_request, positive_int
 from .milp import MilpModel, look_half_views
 from .rig import CameraRig, CameraState
 
@@ -137,6 +137,14 @@ def reach_accels(
     makes before its greedy insertion, where they still add something and fit (e.g. the previous
     plan's, shifted by the executed steps); the other searches start afresh."""
     allowed, half = _look_views(model, rig, fov_margin, look_margin, backend)
+    lay = model.layout
+    searches = int(threads) or usable_cores()
+    # each search keeps a table of every look's interval and its sets: ~64 bytes a look
+    check_request(
+        "reach_accels",
+        f"{lay.m} cameras × {lay.n} targets × {lay.p} steps, {searches} searches",
+        64.0 * lay.m * lay.n * lay.p * searches,
+    )
     if start is not None:
         start = np.asarray(start)
         if start.shape != allowed.shape or start.dtype != np.bool_:

@@ -10,7 +10,7 @@ import numpy as np
 
 from . import _core
 from ._numpy import kalman as _np_kalman
-from ._validate import backend_name, finite_array, positive_int, positive_scalar
+from ._validate import backend_name, check_request, finite_array, positive_int, positive_scalar
 
 #: Indices of the positions (x, y, z) in the state (x, ẋ, ẍ, y, ẏ, ÿ, z, ż, z̈).
 POSITION = _np_kalman.POSITION
@@ -122,6 +122,8 @@ class KalmanBank:
             Largest eigenvalue of each ``pos_cov``.
         """
         p = positive_int("p", p)
+        # outputs of 13 floats per object and step, and as much again of working space
+        check_request("forecast", f"{self.n} filters × {p} steps", 2 * 13 * 8 * self.n * p)
         if self.backend == "rust":
             pos, pos_cov, lam = _core.kalman_forecast(self.means, self.covs, self.dt, self.accel_noise_var, p)
         else:

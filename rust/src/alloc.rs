@@ -18,6 +18,22 @@ pub fn zeroed<T: Copy + Default>(n: usize) -> Vec<T> {
     v
 }
 
+/// [`zeroed`] for `n` elements, or why not: the size overflows, or the allocator refused (the
+/// process goes on; a plain `vec!` would abort it).
+pub fn try_zeroed<T: Copy + Default>(n: Option<usize>) -> Result<Vec<T>, String> {
+    let n = n.ok_or_else(|| "the number of elements overflows".to_string())?;
+    let mut v: Vec<T> = Vec::new();
+    v.try_reserve_exact(n).map_err(|_| {
+        format!(
+            "cannot allocate {n} elements ({:.3} GiB)",
+            n as f64 * std::mem::size_of::<T>() as f64 / (1u64 << 30) as f64
+        )
+    })?;
+    v.resize(n, T::default());
+    advise_huge(v.as_ptr() as usize, n * std::mem::size_of::<T>());
+    Ok(v)
+}
+
 #[cfg(target_os = "linux")]
 fn advise_huge(addr: usize, bytes: usize) {
     if bytes < HUGE_MIN_BYTES {
@@ -40,6 +56,14 @@ fn advise_huge(_addr: usize, _bytes: usize) {}
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn try_zeroed_refuses_what_it_cannot_hold() {
+        let v: Vec<f64> = super::try_zeroed(Some(1000)).unwrap();
+        assert!(v.len() == 1000 && v.iter().all(|&x| x == 0.0));
+        assert!(super::try_zeroed::<f64>(None).is_err());
+        assert!(super::try_zeroed::<f64>(Some(usize::MAX / 4)).is_err());
+    }
+
     #[test]
     fn zeroed_is_zero_at_every_size() {
         for n in [0usize, 1, 1000, 3 << 20] {

@@ -310,7 +310,15 @@ pub fn build(input: &MilpInput) -> MilpModel {
     let (terminal, block_sizes) = (&terminal, &block_sizes);
     let mut cont = move || {
         continuous_columns(
-            &lay, input, terminal, block_sizes, idx_cont, val_cont, end_cont, lo_cont, up_cont,
+            &lay,
+            input,
+            terminal,
+            block_sizes,
+            idx_cont,
+            val_cont,
+            end_cont,
+            lo_cont,
+            up_cont,
             parallel,
         )
     };
@@ -523,7 +531,10 @@ fn continuous_columns(
         }
         debug_assert_eq!(w.pos, block_sizes[block]);
     };
-    let (idx, val) = (split_blocks(idx, block_sizes), split_blocks(val, block_sizes));
+    let (idx, val) = (
+        split_blocks(idx, block_sizes),
+        split_blocks(val, block_sizes),
+    );
     if parallel {
         idx.into_par_iter()
             .zip(val)

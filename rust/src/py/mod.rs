@@ -12,11 +12,11 @@ use numpy::{
     IntoPyArray, PyArray, PyReadonlyArray, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3,
     PyReadonlyArray4, PyUntypedArrayMethods,
 };
-use pyo3::exceptions::PyValueError;
+use pyo3::exceptions::{PyMemoryError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::alloc::zeroed;
+use crate::alloc::{try_zeroed, zeroed};
 use crate::geometry::{self, Dims};
 use crate::{greedy, kalman, milp, reach, tour};
 
@@ -209,6 +209,17 @@ fn build_milp<'py>(
     }
     check_shape("fov", fov.shape(), &[Some(m), Some(2)])?;
     check_plan_inputs(dims, weights.shape(), bounds.shape(), initial.shape(), dt)?;
+    // the model's int32 CSC indices must number its entries and rows (in u128: no overflow here)
+    let (mu, nu, pu) = (m as u128, n as u128, p as u128);
+    let extra = terminal.as_ref().map_or(0, |t| t.shape()[0] as u128);
+    let largest = (9 * mu * nu * pu + 14 * mu * pu + 2 * nu * pu + 2 * extra)
+        .max(4 * mu * nu * pu + nu * pu + nu + 4 * mu * pu + extra);
+    if largest > i32::MAX as u128 {
+        return Err(PyValueError::new_err(format!(
+            "objects: a model of {m} cameras × {n} objects × {p} steps needs {largest} entries, more than the \
+             {} its int32 indices can number", i32::MAX
+        )));
+    }
     let (cams, mnt, objs) = (
         contiguous(&camera_positions),
         contiguous(&mount),
@@ -412,10 +423,16 @@ fn kalman_forecast<'py>(
     check_positive("dt", dt)?;
     check_positive("accel_noise_var", accel_noise_var)?;
     let (x, p) = (contiguous(&means), contiguous(&covs));
+    let cells = n.checked_mul(steps);
+    let memory = |e: String| {
+        PyMemoryError::new_err(format!(
+            "steps: a forecast of {n} filters × {steps} steps: {e}"
+        ))
+    };
+    let mut pos = try_zeroed::<f64>(cells.and_then(|c| c.checked_mul(3))).map_err(memory)?;
+    let mut pc = try_zeroed::<f64>(cells.and_then(|c| c.checked_mul(9))).map_err(memory)?;
+    let mut lam = try_zeroed::<f64>(cells).map_err(memory)?;
     let (pos, pc, lam) = py.detach(|| {
-        let mut pos = zeroed::<f64>(n * steps * 3);
-        let mut pc = zeroed::<f64>(n * steps * 9);
-        let mut lam = zeroed::<f64>(n * steps);
         kalman::forecast(
             &x,
             &p,
