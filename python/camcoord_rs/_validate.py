@@ -92,7 +92,7 @@ def positive_int(name: str, value, minimum: int = 1) -> int:
 
 
 def backend_name(backend: str) -> str:
-    if backend not in BACKENDS:
+    if not isinstance(backend, str) or backend not in BACKENDS:
         raise ValueError(f"backend: must be one of {BACKENDS}, got {backend!r}")
     return backend
 

@@ -15,6 +15,7 @@ from ._validate import (
     check_request,
     finite_array,
     look_margins,
+    nonnegative_scalar,
     positive_int,
     positive_scalar,
     positive_weights,
@@ -237,6 +238,8 @@ def build_milp(
     MilpModel
     """
     backend_name(backend)
+    if not isinstance(rig, CameraRig):
+        raise ValueError(f"rig: expected a CameraRig, got {type(rig).__name__}")
     rig.check_state(state)
     shape = np.shape(objects)
     if len(shape) == 3:  # sizes first: nothing large is read or allocated for a request refused
@@ -248,8 +251,8 @@ def build_milp(
     w = positive_weights(weights, n, p)
     dt = positive_scalar("dt", dt)
     cams = rig.camera_positions(p, camera_positions)
-    fov_margin = float(fov_margin)
-    if not 0 <= fov_margin < 0.5 * rig.fov.min():
+    fov_margin = nonnegative_scalar("fov_margin", fov_margin)
+    if not fov_margin < 0.5 * rig.fov.min():
         raise ValueError(
             f"fov_margin: must lie in [0, {0.5 * rig.fov.min()}) (half the smallest view), got {fov_margin}"
         )

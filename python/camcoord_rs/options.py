@@ -133,7 +133,7 @@ class SolverOptions(Options):
     """> 0: bound each cycle by work instead of wall time: the look search runs this many rounds
     in each of its searches and no solver runs, so a run is the same on any machine under any
     load. 0: bounded by ``time_limit`` (or, in real time, by the executed steps' duration)."""
-    look_searches: Int = Field(0, ge=0)
+    look_searches: Int = Field(0, ge=0, le=256)
     """Independent searches of each cycle's look search, one thread each; 0 = one in a real-time
     cycle, two with a work limit, else one per core."""
     tighten: StrictBool = True

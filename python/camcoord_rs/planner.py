@@ -15,7 +15,7 @@ from .candidates import Prepared, candidate, plan_valuer, solver_candidate
 from .kinematics import braking_plan_accels, hopeless_state_message, integrate
 from .milp import DEFAULT_FOV_MARGIN, build_milp
 from .neighbourhood import solve_neighbourhoods
-from .options import SolverOptions
+from .options import OptionsError, SolverOptions
 from .rig import CameraRig, CameraState
 from .solvers import SolverResult, solve_model
 from .starts import (
@@ -49,7 +49,8 @@ def solver_options(options: SolverOptions | None = None, **settings) -> SolverOp
     base = options or SolverOptions()
     if not settings:
         return base
-    if "solver" in settings:
+    alias = "solver" in settings
+    if alias:
         settings["name"] = settings.pop("solver")
     for key in ("threads", "work_limit", "look_searches"):
         if key in settings and settings[key] is None:
@@ -59,7 +60,11 @@ def solver_options(options: SolverOptions | None = None, **settings) -> SolverOp
         settings["neighbourhood"] = (
             _NEIGHBOURHOOD_WORDS.get(value, value) if isinstance(value, (bool, type(None))) else value
         )
-    return base.replace(**settings)
+    try:
+        return base.replace(**settings)
+    except OptionsError as exc:
+        # the caller said solver=..., the field is name
+        raise OptionsError(f"solver{str(exc)[4:]}" if alias and str(exc).startswith("name:") else str(exc)) from None
 
 
 @dataclass(frozen=True)
@@ -338,10 +343,21 @@ def plan(
     """
     t0 = time.perf_counter()
     opts = solver_options(options, **settings)
+    if warm_starts is not None and not isinstance(warm_starts, dict):
+        raise ValueError(
+            f"warm_starts: expected a dict of name -> (m, p, 2) accelerations, got {type(warm_starts).__name__}"
+        )
     if reach_start is not None and not opts.reach:
         raise ValueError(
             "reach_start: it starts the look search, which reach=False turns off; pass reach=True or no reach_start"
         )
+    if reach_start is not None:
+        reach_start = np.asarray(reach_start)
+        want = (rig.m, *np.shape(objects)[:2])
+        if reach_start.dtype != np.bool_ or reach_start.shape != want:
+            raise ValueError(
+                f"reach_start: expected a bool array of shape {want}, got {reach_start.dtype} {reach_start.shape}"
+            )
     prep = _prepare(
         rig,
         state,

@@ -71,7 +71,7 @@ def solve_model(
         return _solve_highs(model, time_limit, mip_rel_gap, threads, random_seed, options, start)
     if solver == "glpk":
         if options:
-            raise ValueError("options: solver-specific options are only supported for HiGHS")
+            raise ValueError("highs: solver-specific options are only supported for HiGHS")
         return _solve_glpk(model, time_limit, mip_rel_gap)
     raise ValueError(f"solver: must be one of {SOLVERS}, got {solver!r}")
 
@@ -227,7 +227,7 @@ def _solve_highs(model, time_limit, mip_rel_gap, threads, random_seed, options, 
             h.setOptionValue("threads", int(threads))
         for key, value in (options or {}).items():
             if h.setOptionValue(key, value) == highspy.HighsStatus.kError:
-                raise ValueError(f"options: HiGHS rejected option {key!r} = {value!r}")
+                raise ValueError(f"highs: HiGHS rejected option {key!r} = {value!r}")
         count = int((options or {}).get("threads", threads or 0))
     except ValueError:
         raise
