@@ -17,5 +17,8 @@ pub mod milp;
 pub mod reach;
 pub mod tour;
 
+#[cfg(test)]
+mod fuzz;
+
 #[cfg(feature = "python")]
 mod py;
