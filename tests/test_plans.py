@@ -5,6 +5,7 @@ import time
 import numpy as np
 import pytest
 from checks import assert_plan_valid, kinematically_feasible, paper_value
+from highs_stand_in import HighsStandIn, stand_in_for_highs
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -337,38 +338,6 @@ def test_neighbourhood_search_with_glpk_is_refused():
     obj = objects_near(rig, 2, 6)
     with pytest.raises(ValueError, match="neighbourhood.*highs"):
         cc.plan(rig, cc.CameraState.zeros(1), obj, weights_for(2, 6), DT, solver="glpk", neighbourhood=True)
-
-
-class HighsStandIn:
-    """Wraps the Highs object a plan solves with, forwarding everything; a test overrides ``run``
-    (or an option) to make HiGHS slow, late or interrupted. ``returned`` collects the
-    ``time.perf_counter()`` at which each ``run`` returned."""
-
-    def __init__(self, h):
-        self.h = h
-        self.returned: list[float] = []
-
-    def run(self):
-        try:
-            return self.h.run()
-        finally:
-            self.returned.append(time.perf_counter())
-
-    def __getattr__(self, name):
-        return getattr(self.h, name)
-
-
-def stand_in_for_highs(monkeypatch, stand_in: type[HighsStandIn]) -> list[HighsStandIn]:
-    """Make every solve use ``stand_in`` around its Highs object; the list collects them."""
-    real_to_highs = cc.MilpModel.to_highs
-    made: list[HighsStandIn] = []
-
-    def to_highs(self, minimize=False):
-        made.append(stand_in(real_to_highs(self, minimize)))
-        return made[-1]
-
-    monkeypatch.setattr(cc.MilpModel, "to_highs", to_highs)
-    return made
 
 
 def test_a_solver_that_overruns_its_time_limit_is_not_waited_for(monkeypatch):

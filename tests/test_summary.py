@@ -72,6 +72,13 @@ def test_the_verdict_table_pools_seeds_and_says_which_counts_each_mode_keeps():
     assert verdict_lines([row("paper", 5, 0, 1.0), row("paper", 20, 0, 50.0)])[0].startswith(
         "paper mode keeps 5 objects tracked, not 20"
     )
+    assert len(sentences) == 2  # no cycle failed
+    failed = verdict_lines(
+        [{**row("paper", 5, 0, 1.0), "failed_cycles": 2}, {**row("paper", 5, 1, 1.0), "failed_cycles": 1}]
+    )
+    assert failed[1] == (
+        "paper mode: 3 planning cycles failed and braked instead (their causes are the status column of cycles.csv)."
+    )
 
 
 def test_an_experiment_of_two_modes_writes_each_and_ends_with_the_verdict(tmp_path, capsys):
@@ -133,6 +140,18 @@ def test_a_study_runs_each_cell_once_and_pairs_rows_by_seed(tmp_path):
     assert len((tmp_path / "out" / "cells.jsonl").read_text().splitlines()) == 4
     again = []
     assert run_study(study, tmp_path / "out", progress=lambda *a: again.append(a)) == cells and again == []
+    # a run killed while writing leaves its last line cut off: that cell runs again, the others do not
+    log = tmp_path / "out" / "cells.jsonl"
+    lines = log.read_text().splitlines()
+    log.write_text("\n".join(lines[:3]) + "\n" + lines[3][: len(lines[3]) // 2])
+    again = []
+    redone = run_study(study, tmp_path / "out", progress=lambda *a: again.append(a))
+    assert len(again) == 1 and [c["key"] for c in redone] == [c["key"] for c in cells]
+    assert redone[3]["tracked_steps"] == cells[3]["tracked_steps"] and log.read_text().splitlines()[:3] == lines[:3]
+    assert len(log.read_text().splitlines()) == 4
+    log.write_text("\n".join(["{not json", *lines]) + "\n")
+    with pytest.raises(ValueError, match="line 1 is not a cell"):
+        run_study(study, tmp_path / "out")
     by = {(c["row"], c["seed"]): c["tracked_steps"] for c in cells}
     d = np.array([by["paper", s] - by["defaults", s] for s in (0, 1)])
     mean, se = paired(cells, "paper", "defaults", 2)

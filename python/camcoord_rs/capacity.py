@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .files import write_text
 from .policy import MODES
 from .scenario import Scenario, paper_scenario_path
 from .sim.metrics import TRACKED
@@ -292,8 +293,8 @@ def write_capacity(rows: list[dict], out_dir: Path, departures=()) -> dict:
         "tracked_threshold": TRACKED,
         "departures": departures,
     }
-    (out_dir / "capacity.json").write_text(json.dumps(doc, indent=1))
+    write_text(out_dir / "capacity.json", json.dumps(doc, indent=1))
     capacity_figure(rows, out_dir / "capacity.png", departures)
     head = f"Not the standard study: {', '.join(departures)}.\n\n" if departures else ""
-    (out_dir / "capacity.md").write_text(head + capacity_table(rows) + "\n\n" + visits_table(rows) + "\n")
+    write_text(out_dir / "capacity.md", head + capacity_table(rows) + "\n\n" + visits_table(rows) + "\n")
     return doc

@@ -225,11 +225,12 @@ def _study(args) -> int:
 def _schema(args) -> int:
     import json
 
+    from .files import write_text
     from .scenario import scenario_schema
 
     text = json.dumps(scenario_schema(), indent=2) + "\n"
     if args.out:
-        Path(args.out).write_text(text)
+        write_text(args.out, text)
         print(f"wrote {args.out}")
     else:
         sys.stdout.write(text)
@@ -385,9 +386,9 @@ def main(argv=None) -> int:
         return args.func(args)
     except (ScenarioError, ValueError, FileNotFoundError) as exc:
         parser.exit(2, f"camcoord: error: {exc}\n")
-    except KeyboardInterrupt:
-        # the running solve has been stopped (solve._run_by); no traceback for a Ctrl-C
-        parser.exit(130, "camcoord: interrupted\n")
+    except KeyboardInterrupt as exc:
+        # the running solve has been stopped (solvers._run_by); no traceback for a Ctrl-C
+        parser.exit(130, f"camcoord: interrupted{'; ' + str(exc) if str(exc) else ''}\n")
 
 
 if __name__ == "__main__":

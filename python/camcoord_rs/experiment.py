@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .files import replaced_on_success, write_text
 from .horizon import CycleRecord, RecedingHorizon
 from .milp import build_milp
 from .scenario import Scenario
@@ -242,16 +243,16 @@ def write_outputs(runs: list[RunResult], scenario: Scenario, out_dir: Path) -> d
     """Write metrics.json, metrics.csv, cycles.csv, scenario.toml and runs/*.npz."""
     out_dir.mkdir(parents=True, exist_ok=True)
     doc = metrics_document(runs, scenario)
-    (out_dir / "metrics.json").write_text(json.dumps(doc, indent=1))
-    (out_dir / "scenario.toml").write_text(scenario.to_toml())
+    write_text(out_dir / "metrics.json", json.dumps(doc, indent=1))
+    write_text(out_dir / "scenario.toml", scenario.to_toml())
     keys = list(runs[0].series) if runs else []
-    with open(out_dir / "metrics.csv", "w", newline="") as f:
+    with replaced_on_success(out_dir / "metrics.csv") as tmp, open(tmp, "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["objects", "seed", *keys])
         for r in runs:
             for row in zip(*(r.series[k] for k in keys)):
                 w.writerow([r.objects, r.seed, *("" if v is None else v for v in row)])
-    with open(out_dir / "cycles.csv", "w", newline="") as f:
+    with replaced_on_success(out_dir / "cycles.csv") as tmp, open(tmp, "w", newline="") as f:
         fields_ = list(CycleRecord.__dataclass_fields__)
         w = csv.writer(f)
         w.writerow(["objects", "seed", "cycle", *fields_])
@@ -260,8 +261,18 @@ def write_outputs(runs: list[RunResult], scenario: Scenario, out_dir: Path) -> d
                 w.writerow([r.objects, r.seed, c, *(getattr(rec, k) for k in fields_)])
     (out_dir / "runs").mkdir(exist_ok=True)
     for r in runs:
-        np.savez_compressed(out_dir / "runs" / f"{r.label}.npz", **r.trajectory)  # type: ignore[arg-type]
+        with replaced_on_success(out_dir / "runs" / f"{r.label}.npz") as tmp:
+            np.savez_compressed(tmp, **r.trajectory)  # type: ignore[arg-type]
     return doc
+
+
+class ExperimentInterrupted(KeyboardInterrupt):
+    """A Ctrl-C during an experiment, raised after the finished runs' outputs are written; its
+    message says how many runs finished and where, ``summaries`` holds theirs."""
+
+    def __init__(self, message: str, summaries: list[dict]):
+        super().__init__(message)
+        self.summaries = summaries
 
 
 def run_experiment(
@@ -287,15 +298,28 @@ def run_experiment(
     for k in export_mps or ():
         if not 0 <= k < cycles_total:
             raise ValueError(f"export_mps: cycle {k} does not exist (the run has cycles 0..{cycles_total - 1})")
-    runs = []
-    for seed in run.seeds:
-        for n in run.objects:
-            desc = (f"{label}: " if label else "") + f"{n} objects" + (f", seed {seed}" if len(run.seeds) > 1 else "")
-            bar, update = _progress_bar(run.steps, desc, show_progress)
-            name = f"n{n}_seed{seed}"
-            mps = {k: out_dir / "runs" / f"{name}_cycle{k}.mps" for k in export_mps or ()}
-            runs.append(simulate(scenario, n, seed, backend=backend, progress=update, export_mps=mps))
-            bar.close()
+    runs: list[RunResult] = []
+    try:
+        for seed in run.seeds:
+            for n in run.objects:
+                desc = (f"{label}: " if label else "") + f"{n} objects"
+                desc += f", seed {seed}" if len(run.seeds) > 1 else ""
+                bar, update = _progress_bar(run.steps, desc, show_progress)
+                name = f"n{n}_seed{seed}"
+                mps = {k: out_dir / "runs" / f"{name}_cycle{k}.mps" for k in export_mps or ()}
+                try:
+                    runs.append(simulate(scenario, n, seed, backend=backend, progress=update, export_mps=mps))
+                finally:
+                    bar.close()
+    except KeyboardInterrupt:
+        # keep what is finished: the outputs of the runs done (each file whole), no figures
+        if runs:
+            write_outputs(runs, scenario, out_dir)
+        total = len(run.seeds) * len(run.objects)
+        raise ExperimentInterrupted(
+            f"{len(runs)} of {total} runs finished" + (f", their outputs written to {out_dir}" if runs else ""),
+            [run_summary(r, scenario) for r in runs],
+        ) from None
     doc = write_outputs(runs, scenario, out_dir)
     if figures:
         from . import plots
@@ -330,15 +354,26 @@ def run_modes(
     for mode in modes:
         sc = scenario.with_changes({"planner": {"mode": mode}})
         folder = out_dir / mode if len(modes) > 1 else out_dir
-        doc = run_experiment(
-            sc,
-            folder,
-            backend=backend,
-            show_progress=show_progress,
-            figures=figures,
-            label=f"{mode} mode" if len(modes) > 1 else "",
-            **options,
-        )
+        try:
+            doc = run_experiment(
+                sc,
+                folder,
+                backend=backend,
+                show_progress=show_progress,
+                figures=figures,
+                label=f"{mode} mode" if len(modes) > 1 else "",
+                **options,
+            )
+        except ExperimentInterrupted as stop:
+            # the summary of every finished run, those of this mode's included
+            rows += [{"mode": mode, **r} for r in stop.summaries]
+            if not rows:
+                raise
+            write_summary(rows, out_dir)
+            total = len(modes) * len(scenario.run.seeds) * len(scenario.run.objects)
+            raise ExperimentInterrupted(
+                f"{len(rows)} of {total} runs finished, their outputs and summary.md written to {out_dir}", rows
+            ) from None
         rows += [{"mode": mode, **r} for r in doc["summaries"]]
         series[mode] = doc["runs"]
     write_summary(rows, out_dir)

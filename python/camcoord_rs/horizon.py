@@ -21,10 +21,10 @@ from ._validate import finite_array, positive_int, positive_scalar
 from .belief import LostBeliefs
 from .kinematics import braking_plan_accels
 from .options import ImprovedPolicy, SolverOptions
-from .planner import Plan, plan, solver_options
+from .planner import Plan, braking_plan, plan, solver_options
 from .policy import MODES, cycle_inputs, executed_steps
 from .rig import CameraRig, CameraState
-from .targets import SEARCH_POINTS
+from .targets import SEARCH_POINTS, SearchTargets
 from .tour import TOUR_STEPS, tour_boosted
 from .tracking import KalmanBank, lambda_max
 
@@ -200,8 +200,10 @@ class RecedingHorizon:
         #: export its model with build_milp(rig, state, positions, weights, dt, **options)
         self.last_problem: tuple | None = None
         #: the latest cycle's targets (objects, then search and sweep points in the improved mode)
-        self.last_targets = None
+        self.last_targets: SearchTargets | None = None
         self.cycles: list[CycleRecord] = []
+        #: the exception of the latest cycle whose planning failed (see :meth:`replan`), else None
+        self.last_fault: Exception | None = None
         self.steps_done = 0
         self._k = 0  # steps of the current plan executed so far
         # Seconds by which recent cycles overran the real-time budget. HiGHS checks its clock
@@ -217,56 +219,36 @@ class RecedingHorizon:
             )
 
     def replan(self) -> Plan:
-        """Forecast, weigh, solve the MILP; the new plan starts at the current state."""
+        """Forecast, weigh, solve the MILP; the new plan starts at the current state.
+
+        A cycle whose planning fails (an exception in the policy, the starting plans or the
+        solver) does not end the loop: the cycle executes the braking plan, with status
+        ``"fallback:error: <type>: <message>"``, the exception is kept in :attr:`last_fault`, and
+        the next cycle plans afresh. The filters are not touched by planning, so they stay as
+        they were. A ``KeyboardInterrupt`` stops the solve at once and propagates, leaving the
+        controller as it was before the cycle (the next :meth:`next_command` replans)."""
         import time
 
         t0 = time.perf_counter()
         pos, pos_cov, lam = self.bank.forecast(self.horizon, return_lambda_max=True)
-        self._forecast_lambda = lam
         clairvoyant = self.truth is not None
         if clairvoyant:
             pos = finite_array("truth(steps)", self.truth(self.horizon), pos.shape)
-        inputs = cycle_inputs(
-            self.mode,
-            self.rig,
-            pos,
-            pos_cov,
-            lam,
-            self.execute,
-            self.policy,
-            self.backend,
-            beliefs=self.beliefs,
-            clairvoyant=clairvoyant,
-        )
-        self.last_targets = inputs.pop("targets")
-        weights, pos = inputs.pop("weights"), inputs.pop("objects")
-        if self.mode == "improved" and self.policy.tour_boost != 1.0:
-            weights = self._tour_weights(weights)
-        self.last_problem = (self.state, pos, weights, dict(inputs, tighten=self.options.tighten, backend=self.backend))
-        starts, reach_start = None, None
-        if self.warm_start and self.current_plan is not None:
-            starts = {"previous": shifted_accels(self.rig, self.current_plan, self._k, self.dt)}
-            if self.options.reach:  # the look search goes on from the previous plan's looks
-                reach_start = shifted_looks(self.current_plan, self._k, self.bank.n, (self.rig.m,) + np.shape(weights))
-        options = self.options
-        budget = options.time_limit
-        if self._timed:  # the forecast and weights above come out of the same budget
-            options = options.replace(time_limit=max(budget - (time.perf_counter() - t0) - self._overrun, 1e-3))
-        new = plan(
-            self.rig,
-            self.state,
-            pos,
-            weights,
-            self.dt,
-            options,
-            warm_starts=starts,
-            reach_start=reach_start,
-            backend=self.backend,
-            **inputs,
-        )
+        try:
+            new, targets, problem = self._plan_cycle(t0, pos, pos_cov, lam)
+            self.last_targets, self.last_problem = targets, problem
+        except Exception as exc:  # noqa: BLE001 - named in the cycle's status, kept in last_fault
+            self.last_fault = exc
+            self.last_targets = SearchTargets.plain(pos)
+            status = f"fallback:error: {type(exc).__name__}: {exc}"
+            try:
+                new = braking_plan(self.rig, self.state, self.bank.n, self.horizon, self.dt, status)
+            except ValueError as hopeless:
+                raise hopeless from exc
+        self._forecast_lambda = lam
         if self._timed:
-            over = (time.perf_counter() - t0) - budget
-            self._overrun = min(max(self._overrun + 0.5 * over, 0.0), 0.5 * budget)
+            over = (time.perf_counter() - t0) - self.options.time_limit
+            self._overrun = min(max(self._overrun + 0.5 * over, 0.0), 0.5 * self.options.time_limit)
         self.current_plan, self._k = new, 0
         self.cycles.append(
             CycleRecord(
@@ -283,20 +265,62 @@ class RecedingHorizon:
         )
         return new
 
-    def _tour_weights(self, weights) -> np.ndarray:
+    def _plan_cycle(self, t0: float, pos, pos_cov, lam) -> tuple[Plan, SearchTargets, tuple]:
+        """One cycle's plan from the forecast (positions, covariances and λ_max over p steps), its
+        targets and its problem (what :attr:`last_problem` keeps); nothing of the controller changes."""
+        import time
+
+        inputs = cycle_inputs(
+            self.mode,
+            self.rig,
+            pos,
+            pos_cov,
+            lam,
+            self.execute,
+            self.policy,
+            self.backend,
+            beliefs=self.beliefs,
+            clairvoyant=self.truth is not None,
+        )
+        targets = inputs.pop("targets")
+        weights, pos = inputs.pop("weights"), inputs.pop("objects")
+        if self.mode == "improved" and self.policy.tour_boost != 1.0:
+            weights = self._tour_weights(weights, targets)
+        problem = (self.state, pos, weights, dict(inputs, tighten=self.options.tighten, backend=self.backend))
+        starts, reach_start = None, None
+        if self.warm_start and self.current_plan is not None:
+            starts = {"previous": shifted_accels(self.rig, self.current_plan, self._k, self.dt)}
+            if self.options.reach:  # the look search goes on from the previous plan's looks
+                reach_start = shifted_looks(self.current_plan, self._k, self.bank.n, (self.rig.m,) + np.shape(weights))
+        options = self.options
+        if self._timed:  # the forecast and weights above come out of the same budget
+            budget = options.time_limit
+            options = options.replace(time_limit=max(budget - (time.perf_counter() - t0) - self._overrun, 1e-3))
+        new = plan(
+            self.rig,
+            self.state,
+            pos,
+            weights,
+            self.dt,
+            options,
+            warm_starts=starts,
+            reach_start=reach_start,
+            backend=self.backend,
+            **inputs,
+        )
+        return new, targets, problem
+
+    def _tour_weights(self, weights, targets: SearchTargets) -> np.ndarray:
         """``weights`` (targets, p) with the targets of the objects :func:`tour_boosted` picks
-        multiplied by ``policy.tour_boost``; the tour is planned on a forecast over
+        multiplied by ``policy.tour_boost`` (``targets`` the cycle's); the tour is planned on a forecast over
         :data:`~camcoord_rs.tour.TOUR_STEPS` steps (on the truth for the clairvoyant planner)."""
-        assert self.last_targets is not None
         pos, _, lam = self.bank.forecast(TOUR_STEPS, return_lambda_max=True)
         if self.truth is not None:
             pos = finite_array("truth(steps)", self.truth(TOUR_STEPS), pos.shape)
         boost = tour_boosted(
-            self.rig, self.state, pos, lam, self.last_targets.searched, self.horizon, self.dt, backend=self.backend
+            self.rig, self.state, pos, lam, targets.searched, self.horizon, self.dt, backend=self.backend
         )
-        return np.asarray(
-            np.where(boost[self.last_targets.objects][:, None], weights * self.policy.tour_boost, weights)
-        )
+        return np.asarray(np.where(boost[targets.objects][:, None], weights * self.policy.tour_boost, weights))
 
     @property
     def replan_due(self) -> bool:

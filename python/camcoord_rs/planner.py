@@ -12,7 +12,14 @@ import numpy as np
 
 from ._validate import backend_name
 from .candidates import Prepared, candidate, plan_valuer, solver_candidate
-from .kinematics import braking_plan_accels, hopeless_state_message, integrate
+from .kinematics import (
+    PLAN_TOLERANCE,
+    braking_plan_accels,
+    clip_to_bounds,
+    hopeless_state_message,
+    integrate,
+    kinematic_violation,
+)
 from .milp import DEFAULT_FOV_MARGIN, build_milp
 from .neighbourhood import solve_neighbourhoods
 from .options import OptionsError, SolverOptions
@@ -123,6 +130,24 @@ class Plan:
     def state_at(self, k: int) -> CameraState:
         """Camera state at plan step k (e.g. the next cycle's start after executing k steps)."""
         return CameraState(self.angles[:, k], self.rates[:, k], self.accels[:, k])
+
+
+def braking_plan(rig: CameraRig, state: CameraState, targets: int, p: int, dt: float, status: str) -> Plan:
+    """The braking plan over ``p`` steps as a :class:`Plan` that claims no looks at its ``targets``
+    (source ``"fallback"``, objective 0): what a cycle returns when planning itself failed. From a
+    state a plan of this package left, it is valid (docs/method.md §10, recursive feasibility).
+
+    Raises
+    ------
+    ValueError
+        When braking leaves the bounds (a state no plan of this package ends in).
+    """
+    accels = braking_plan_accels(rig, state, p, dt)
+    angles, rates = clip_to_bounds(rig, *integrate(state, accels, dt))
+    if kinematic_violation(rig, state, angles, rates, accels, dt) > PLAN_TOLERANCE:
+        raise ValueError(hopeless_state_message(rig, state, angles, rates))
+    none = np.zeros((rig.m, targets, p), dtype=bool)
+    return Plan(angles, rates, accels, none, none.copy(), 0.0, np.nan, np.nan, np.inf, status, "fallback", 0.0, dt)
 
 
 def _prepare(

@@ -13,6 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .files import replaced_on_success
+
 #: metric name -> (file name, title, y label), the paper's Figures 3–6.
 METRIC_FIGURES = {
     "mean_rel_error": (
@@ -35,13 +37,19 @@ def _pyplot():
     return plt
 
 
+def save_figure(fig, path: Path) -> None:
+    """Save ``fig`` to ``path`` (format by its suffix), whole or not at all."""
+    with replaced_on_success(path) as tmp:
+        fig.savefig(tmp)
+
+
 def finish(fig, ax, path: Path) -> Path:
     """Grid, legend, layout; save as PNG and close."""
     plt = _pyplot()
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(path)
+    save_figure(fig, path)
     plt.close(fig)
     return path
 
@@ -111,7 +119,7 @@ def modes_figure(runs_by_mode: dict[str, list[dict]], path: Path, threshold: flo
     axes[0][0].set_ylabel("max λ_max(P), metric (52)")
     fig.suptitle("The largest position uncertainty of any object, two cameras", fontsize=11)
     fig.tight_layout()
-    fig.savefig(path)
+    save_figure(fig, path)
     plt.close(fig)
     return path
 
@@ -149,7 +157,7 @@ def solver_figure(cycles: list[dict], dt: float, path: Path, time_limit: float |
     ax2.set_xlabel("time (paper units)")
     ax2.grid(True, alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path)
+    save_figure(fig, path)
     plt.close(fig)
     return path
 
@@ -225,7 +233,7 @@ def snapshot_figure(traj: dict, step: int, path: Path, label: str = "") -> Path:
     seen = int(traj["observed"][step].sum())
     draw_scene(ax, traj, step, f"Fig. 2 — scene at step {step + 1} ({label}): {seen} of {n} objects in view")
     fig.tight_layout()
-    fig.savefig(path)
+    save_figure(fig, path)
     plt.close(fig)
     return path
 
@@ -243,7 +251,8 @@ def animation(traj: dict, path: Path, every: int = 5, label: str = "") -> Path:
         draw_scene(ax, traj, k, f"step {k + 1} ({label})")
 
     anim = FuncAnimation(fig, frame, frames=frames)
-    anim.save(path, writer=PillowWriter(fps=10))
+    with replaced_on_success(path) as tmp:
+        anim.save(tmp, writer=PillowWriter(fps=10))
     plt.close(fig)
     return path
 

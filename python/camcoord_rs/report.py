@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .files import write_text
 from .sim.metrics import TRACKED  # "tracked": the tracking metric (95th percentile of max λ_max(P)) at most this
 
 
@@ -304,5 +305,5 @@ def write_report(runs: dict[str, Path], out: Path, figure_dir: Path | None = Non
         "counts in the air stay at n, respawns are fewer than a ballistic estimate suggests.",
         "",
     ]
-    out.write_text("\n".join(parts))
+    write_text(out, "\n".join(parts))
     return out

@@ -31,6 +31,8 @@ _STATUS_NAMES = {
     "kObjectiveTarget": "objective_target",
     "kMemoryLimit": "memory_limit",
     "kInfeasible": "infeasible",
+    "kSolveError": "solve_error",
+    "kModelError": "model_error",
     "kUnboundedOrInfeasible": "infeasible_or_unbounded",
     "kUnbounded": "unbounded",
 }
@@ -91,6 +93,8 @@ def _use_highs_threads(threads: int) -> None:
 
 #: Seconds past its time limit that a HiGHS solve is waited for before the plan goes on without it.
 DEADLINE_GRACE = 0.01
+#: Seconds the interpreter waits at exit for running solves to return.
+EXIT_WAIT = 15.0
 #: Seconds between the main thread's looks at a running solve, so a Ctrl-C takes effect at once.
 SIGNAL_POLL = 0.05
 
@@ -111,10 +115,10 @@ class _SolverThread:
     def submit(self, job) -> None:
         self._jobs.put(job)
 
-    def stop(self) -> None:
-        """Finish the running solve, if any, and end the thread."""
+    def stop(self, timeout: float | None = None) -> None:
+        """Finish the running solve, if any, and end the thread (waiting at most ``timeout``)."""
         self._jobs.put(None)
-        self._thread.join()
+        self._thread.join(timeout)
 
 
 class _SolverThreads:
@@ -136,15 +140,18 @@ class _SolverThreads:
 
     def give_back(self, worker: _SolverThread) -> None:
         with self._lock:
-            self._idle.append(worker)
+            if worker in self._all:  # not one stop_all has told to end
+                self._idle.append(worker)
 
-    def stop_all(self) -> None:
+    def stop_all(self, timeout: float = EXIT_WAIT) -> None:
         """At exit: let running solves finish rather than tear HiGHS's threads down under them
-        (which aborts the process)."""
+        (which aborts the process), but wait at most ``timeout`` seconds in all: a solve that
+        never returns must not keep the interpreter from exiting (its threads are daemons)."""
         with self._lock:
             workers, self._all, self._idle = self._all, [], []
+        until = time.perf_counter() + timeout
         for worker in workers:
-            worker.stop()
+            worker.stop(max(until - time.perf_counter(), 0.0))
 
     def forget(self) -> None:
         """In a forked child the threads do not exist: start afresh."""
@@ -157,17 +164,30 @@ atexit.register(_solver_threads.stop_all)
 os.register_at_fork(after_in_child=_solver_threads.forget)
 
 
-def _subscribe(h, channels, callback) -> None:
+def _subscribe(h, channels, callback, faults: list) -> None:
     """Subscribe ``callback`` to the HiGHS callback ``channels`` (attribute names of ``h``); a
-    highspy without such callbacks is left as it is (the caller then does without)."""
+    highspy without such callbacks is left as it is (the caller then does without). An exception
+    inside the callback does not reach HiGHS (which would end the solve with a bare error): it is
+    kept in ``faults`` and the solve asked to stop, and the caller names it in the status."""
+
+    def guarded(event):
+        try:
+            callback(event)
+        except BaseException as exc:  # noqa: BLE001 - reported through the solve's status
+            faults.append(exc)
+            try:
+                event.interrupt()
+            except Exception:  # noqa: BLE001 - a channel that cannot interrupt: the solve goes on
+                pass
+
     try:
         for name in channels:
-            getattr(h, name).subscribe(callback)
+            getattr(h, name).subscribe(guarded)
     except Exception:  # noqa: BLE001 - older highspy: no callback API
         pass
 
 
-def _run_by(h, threads: int, deadline: float) -> str | None:
+def _run_by(h, threads: int, deadline: float, faults: list) -> str | None:
     """Run ``h`` on a solver thread (``h.run`` releases the GIL) and wait for it until ``deadline``
     (``time.perf_counter`` seconds). None when it finished; ``"deadline"`` when it is still
     running then: it is asked to stop through HiGHS's interrupt callbacks (polled where HiGHS
@@ -175,22 +195,23 @@ def _run_by(h, threads: int, deadline: float) -> str | None:
     ``"error: ..."`` when it failed. A KeyboardInterrupt while waiting stops the solve the same
     way, waits for it to return, and propagates: Ctrl-C during a 10 s solve takes effect at
     once instead of leaving the solve to run out its limit (and the interpreter to wait for it
-    at exit)."""
+    at exit). ``faults`` collects exceptions raised inside the callbacks (:func:`_subscribe`)."""
     failure: list[BaseException] = []
+    returned: list = []
     done, stop = threading.Event(), threading.Event()
     worker = _solver_threads.take()
 
     def interrupt(event):
-        if stop.is_set():
+        if stop.is_set() or faults:  # dropped, or a callback failed: the solve's answer is not used
             event.interrupt()
 
     # without callbacks a dropped solve runs on until HiGHS looks at its clock
-    _subscribe(h, ("cbSimplexInterrupt", "cbIpmInterrupt", "cbMipInterrupt"), interrupt)
+    _subscribe(h, ("cbSimplexInterrupt", "cbIpmInterrupt", "cbMipInterrupt"), interrupt, faults)
 
     def solve():
         try:
             _use_highs_threads(threads)
-            h.run()
+            returned.append(h.run())
         except BaseException as exc:  # noqa: BLE001 - reported to the caller
             failure.append(exc)
         finally:
@@ -211,7 +232,18 @@ def _run_by(h, threads: int, deadline: float) -> str | None:
     if not finished:
         stop.set()
         return "deadline"
-    return f"error: {failure[0]}" if failure else None
+    if failure:
+        return f"error: {type(failure[0]).__name__}: {failure[0]}"
+    if faults:
+        return f"error: a HiGHS callback raised {type(faults[0]).__name__}: {faults[0]}"
+    if returned and returned[0] == highspy.HighsStatus.kError:
+        return f"error: HiGHS returned an error (model status {_status_name(h.getModelStatus())})"
+    return None
+
+
+def _status_name(ms) -> str:
+    """The package's name of a HiGHS model status (e.g. ``"time_limit"``), else HiGHS's own."""
+    return _STATUS_NAMES.get(ms.name if hasattr(ms, "name") else str(ms), str(ms).split(".")[-1])
 
 
 def _solve_highs(model, time_limit, mip_rel_gap, threads, random_seed, options, start=None) -> SolverResult:
@@ -232,7 +264,9 @@ def _solve_highs(model, time_limit, mip_rel_gap, threads, random_seed, options, 
     except ValueError:
         raise
     except Exception as exc:  # the solver failing is reported, never raised: the caller gets a fallback
-        return SolverResult(f"error: {exc}", None, np.nan, np.nan, np.inf, time.perf_counter() - t0)
+        return SolverResult(
+            f"error: {type(exc).__name__}: {exc}", None, np.nan, np.nan, np.inf, time.perf_counter() - t0
+        )
     # HiGHS checks its clock only between long steps (its root LP takes 0.1-0.3 s at 40 objects),
     # so it may answer long after its time limit; the plan does not wait for it, but keeps the
     # last improving solution HiGHS reported on the way.
@@ -248,22 +282,26 @@ def _solve_highs(model, time_limit, mip_rel_gap, threads, random_seed, options, 
             )
         ]
 
-    _subscribe(h, ("cbMipImprovingSolution",), improved)  # without callbacks a dropped solve returns nothing
-    failed = _run_by(h, count, t0 + float(time_limit) + DEADLINE_GRACE)
+    faults: list[BaseException] = []
+    _subscribe(h, ("cbMipImprovingSolution",), improved, faults)  # without callbacks a dropped solve returns nothing
+    failed = _run_by(h, count, t0 + float(time_limit) + DEADLINE_GRACE, faults)
     if failed == "deadline" and latest:
         objective, x, bound = latest[0]
         gap = abs(bound - objective) / max(abs(objective), 1.0) if np.isfinite(bound) else np.inf
         return SolverResult("deadline", x, objective, bound, gap, time.perf_counter() - t0)
     if failed:
         return SolverResult(failed, None, np.nan, np.nan, np.inf, time.perf_counter() - t0)
-    ms = h.getModelStatus()
-    name = _STATUS_NAMES.get(ms.name if hasattr(ms, "name") else str(ms), str(ms).split(".")[-1])
-    info = h.getInfo()
-    has_solution = int(info.primal_solution_status) == 2  # kSolutionStatusFeasible
-    col_value = np.asarray(h.getSolution().col_value, dtype=np.float64) if has_solution else None
-    objective = float(info.objective_function_value) if has_solution else np.nan
-    bound = float(info.mip_dual_bound)
-    gap = float(info.mip_gap) if has_solution else np.inf
+    try:
+        name = _status_name(h.getModelStatus())
+        info = h.getInfo()
+        has_solution = int(info.primal_solution_status) == 2  # kSolutionStatusFeasible
+        col_value = np.asarray(h.getSolution().col_value, dtype=np.float64) if has_solution else None
+        objective = float(info.objective_function_value) if has_solution else np.nan
+        bound = float(info.mip_dual_bound)
+        gap = float(info.mip_gap) if has_solution else np.inf
+    except Exception as exc:  # as above: reported, the caller gets a fallback
+        status = f"error: reading HiGHS's answer: {type(exc).__name__}: {exc}"
+        return SolverResult(status, None, np.nan, np.nan, np.inf, time.perf_counter() - t0)
     return SolverResult(name, col_value, objective, bound, gap, time.perf_counter() - t0)
 
 

@@ -37,6 +37,7 @@ from typing import Any
 
 import numpy as np
 
+from .files import write_text
 from .scenario import Scenario, ScenarioError, apply_overrides, load_scenario, paper_scenario_path
 from .summary import run_summary
 
@@ -127,10 +128,17 @@ def run_study(study: dict, out_dir: Path, jobs: int = 1, progress=None) -> list[
     log = out_dir / "cells.jsonl"
     known = {}
     if log.exists():
-        for line in log.read_text().splitlines():
-            if line.strip():
+        lines = [line for line in log.read_text().splitlines() if line.strip()]
+        for k, line in enumerate(lines):
+            try:
                 cell = json.loads(line)
-                known[cell["key"]] = cell
+            except json.JSONDecodeError:
+                if k < len(lines) - 1:
+                    raise ValueError(f"{log}: line {k + 1} is not a cell (JSON): {line[:80]!r}") from None
+                # the last line, cut off by a killed run: that cell runs again, appended after the others
+                write_text(log, "".join(line + "\n" for line in lines[:-1]))
+                break
+            known[cell["key"]] = cell
     tasks, cells = [], {}
     for row in study["rows"]:
         sc = study["scenarios"][row]
@@ -198,12 +206,14 @@ def study_table(study: dict, cells: list[dict]) -> str:
 def write_study(study: dict, cells: list[dict], out_dir: Path) -> Path:
     """``study.md`` (the table, the study's description and the command) and ``study.json``."""
     md = out_dir / "study.md"
-    md.write_text(
+    write_text(
+        md,
         f"# Study `{study['name']}`\n\n{study['description'].strip()}\n\n"
         f"Rerun: `camcoord study {study['name']} --out DIR` (seeds {study['seeds'][0]}–{study['seeds'][-1]}, "
-        f"metric window from step {study['first']}).\n\n{study_table(study, cells)}\n"
+        f"metric window from step {study['first']}).\n\n{study_table(study, cells)}\n",
     )
-    (out_dir / "study.json").write_text(
-        json.dumps({"study": {k: v for k, v in study.items() if k != "scenarios"}, "cells": cells}, indent=1)
+    write_text(
+        out_dir / "study.json",
+        json.dumps({"study": {k: v for k, v in study.items() if k != "scenarios"}, "cells": cells}, indent=1),
     )
     return md

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .files import write_text
 from .sim.metrics import TRACKED
 
 
@@ -44,8 +45,11 @@ def run_summary(run, scenario, first: int | None = None) -> dict:
         ``tracked_steps``: share of those steps with every object tracked; ``tracked_objects``:
         share of the object-steps tracked; ``cycles``; ``budget`` (s, None when bounded by
         work); ``cycles_within_budget``; ``median_cycle_wall_time``, ``max_cycle_wall_time`` (s);
-        ``fallback_cycles`` (plans that were the braking fallback); ``sightings`` (object-steps
-        measured over the whole run).
+        ``fallback_cycles`` (plans that were the braking fallback); ``failed_cycles`` (cycles that
+        braked because of an error, status ``"fallback:error: ..."``: the planning raised, see
+        :meth:`~camcoord_rs.RecedingHorizon.replan`, or the solver failed with no start to fall
+        back on); ``sightings`` (object-steps measured over the
+        whole run).
     """
     steps = len(run.series["max_lambda_max"])
     first = window_start(steps) if first is None else first
@@ -67,6 +71,7 @@ def run_summary(run, scenario, first: int | None = None) -> dict:
         "median_cycle_wall_time": float(np.median(walls)),
         "max_cycle_wall_time": float(np.max(walls)),
         "fallback_cycles": int(sum(c.source == "fallback" for c in run.cycles)),
+        "failed_cycles": int(sum(c.status.startswith("fallback:error") and c.source == "fallback" for c in run.cycles)),
         "sightings": int(np.sum(run.series["in_view"])),
     }
 
@@ -110,6 +115,12 @@ def verdict_lines(rows: list[dict]) -> list[str]:
         else:
             what = f"keeps none of {', '.join(map(str, counts))} objects tracked"
         out.append(f"{mode} mode {what} (tracked: 95th percentile of max λ_max ≤ {TRACKED:g}).")
+        failed = sum(r.get("failed_cycles", 0) for r in mine)
+        if failed:
+            out.append(
+                f"{mode} mode: {failed} planning cycles failed and braked instead "
+                "(their causes are the status column of cycles.csv)."
+            )
     return out
 
 
@@ -117,13 +128,14 @@ def write_summary(rows: list[dict], out_dir: Path) -> tuple[Path, Path]:
     """``summary.md`` (the verdict table and sentences) and ``summary.json`` (the rows)."""
     out_dir.mkdir(parents=True, exist_ok=True)
     md = out_dir / "summary.md"
-    md.write_text(verdict_table(rows) + "\n\n" + "\n".join(verdict_lines(rows)) + "\n")
+    write_text(md, verdict_table(rows) + "\n\n" + "\n".join(verdict_lines(rows)) + "\n")
     js = out_dir / "summary.json"
-    js.write_text(
+    write_text(
+        js,
         json.dumps(
             {"tracked_threshold": TRACKED, "rows": rows},
             indent=1,
             default=lambda v: None if isinstance(v, float) and math.isnan(v) else v,
-        )
+        ),
     )
     return md, js
