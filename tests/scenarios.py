@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 
 import camcoord_rs as cc
@@ -28,3 +30,13 @@ def weights_for(n, p, seed=0):
     rng = np.random.default_rng(seed)
     lam = rng.uniform(0.5, 5.0, n)
     return (p - np.arange(p))[None, :] * lam[:, None]
+
+
+#: Multiplies every property test's example count: ``CAMCOORD_FUZZ_SCALE=100 python -m pytest``
+#: is the long fuzz run (docs/robustness.md); the default keeps the suite quick.
+FUZZ_SCALE = max(int(os.environ.get("CAMCOORD_FUZZ_SCALE", "1")), 1)
+
+
+def examples(n: int) -> int:
+    """A property test's example count: ``n`` times :data:`FUZZ_SCALE`."""
+    return n * FUZZ_SCALE

@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 import camcoord_rs as cc
 from camcoord_rs import _core
 from camcoord_rs.milp import look_half_views
-from scenarios import objects_near, paper_rig, weights_for
+from scenarios import examples, objects_near, paper_rig, weights_for
 
 DT = 0.02
 
@@ -180,6 +180,22 @@ def test_zero_sizes_are_handled_or_refused_clearly():
         cc.CameraRig(np.zeros((0, 3)), np.zeros((0, 2)), (0.2, 0.2), 1.0, 1.0, 1.0)
 
 
+def test_thread_counts_hiGHS_cannot_start_are_refused_before_any_solve():
+    # HiGHS aborts the process when the system refuses it a thread (near 100 000 here), so the
+    # count is refused by name up front, through every way in.
+    rig = paper_rig(2)
+    state = cc.CameraState.zeros(2)
+    obj, w = objects_near(rig, 2, 5), weights_for(2, 5)
+    for bad in (257, 100_000, 10**12, -1):
+        with pytest.raises(ValueError, match="threads"):
+            cc.plan(rig, state, obj, w, DT, time_limit=1.0, threads=bad)
+        with pytest.raises(ValueError, match="highs: option 'threads'"):
+            cc.plan(rig, state, obj, w, DT, time_limit=1.0, options=cc.SolverOptions(highs={"threads": bad}))
+        with pytest.raises(ValueError, match="threads: must be an integer from 0 to 256"):
+            cc.solve_model(cc.build_milp(rig, state, obj, w, DT), 1.0, threads=bad)
+    assert cc.plan(rig, state, obj, w, DT, time_limit=1.0, threads=256).status == "optimal"
+
+
 values = st.one_of(
     st.none(),
     st.booleans(),
@@ -191,7 +207,7 @@ values = st.one_of(
 )
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(150), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
     st.sampled_from(
         [

@@ -15,6 +15,8 @@ from typing import TYPE_CHECKING, Annotated, Any, ClassVar, Literal, cast
 import numpy as np
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, StrictBool, ValidationError, model_validator
 
+from .solvers import MAX_HIGHS_THREADS, highs_thread_count
+
 
 class OptionsError(ValueError):
     """A setting is malformed; the message names the key and what was wrong."""
@@ -127,8 +129,9 @@ class SolverOptions(Options):
     """Wall-time budget of one cycle in seconds, preprocessing included (the paper's 10 s)."""
     mip_rel_gap: Float = Field(1e-4, ge=0, lt=1)
     """Relative optimality gap at which the solver stops."""
-    threads: Int = Field(0, ge=0)
-    """HiGHS threads; 0 = HiGHS's choice."""
+    threads: Int = Field(0, ge=0, le=MAX_HIGHS_THREADS)
+    """HiGHS threads; 0 = HiGHS's choice (at most 256: HiGHS aborts the process when the system
+    refuses it a thread)."""
     work_limit: Int = Field(0, ge=0)
     """> 0: bound each cycle by work instead of wall time: the look search runs this many rounds
     in each of its searches and no solver runs, so a run is the same on any machine under any
@@ -162,6 +165,7 @@ class SolverOptions(Options):
             )
         if self.highs and self.name != "highs":
             raise ValueError(f'highs: HiGHS options need name = "highs", got name = {self.name!r}')
+        highs_thread_count(self.threads, self.highs)
         return self
 
 

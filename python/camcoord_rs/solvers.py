@@ -246,8 +246,25 @@ def _status_name(ms) -> str:
     return _STATUS_NAMES.get(ms.name if hasattr(ms, "name") else str(ms), str(ms).split(".")[-1])
 
 
+#: The most HiGHS threads a solve may ask for. HiGHS starts its scheduler's threads on a
+#: thread's first solve and aborts the whole process (std::terminate) when the system refuses
+#: one, which happens near 100 000 here; past a few per core they only slow the solve down.
+MAX_HIGHS_THREADS = 256
+
+
+def highs_thread_count(threads, options) -> int:
+    """The thread count a solve asks HiGHS for (``options["threads"]`` over ``threads``; 0 =
+    HiGHS's choice), refused by name when HiGHS could not start that many."""
+    key, count = ("highs", (options or {})["threads"]) if "threads" in (options or {}) else ("threads", threads or 0)
+    if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or not 0 <= count <= MAX_HIGHS_THREADS:
+        where = "highs: option 'threads'" if key == "highs" else "threads"
+        raise ValueError(f"{where}: must be an integer from 0 to {MAX_HIGHS_THREADS}, got {count!r}")
+    return int(count)
+
+
 def _solve_highs(model, time_limit, mip_rel_gap, threads, random_seed, options, start=None) -> SolverResult:
     t0 = time.perf_counter()
+    count = highs_thread_count(threads, options)
     try:
         h = model.to_highs()
         if start is not None:
@@ -260,7 +277,6 @@ def _solve_highs(model, time_limit, mip_rel_gap, threads, random_seed, options, 
         for key, value in (options or {}).items():
             if h.setOptionValue(key, value) == highspy.HighsStatus.kError:
                 raise ValueError(f"highs: HiGHS rejected option {key!r} = {value!r}")
-        count = int((options or {}).get("threads", threads or 0))
     except ValueError:
         raise
     except Exception as exc:  # the solver failing is reported, never raised: the caller gets a fallback
