@@ -72,6 +72,19 @@ def positive_scalar(name: str, value) -> float:
     return v
 
 
+#: The step durations the planner and the filters take, in seconds: a microsecond to an hour. Past
+#: them the kinematics' and the covariances' powers of dt overflow or vanish in float64.
+DT_RANGE = (1e-6, 3600.0)
+
+
+def step_duration(value, name: str = "dt") -> float:
+    """``value`` as a step duration in seconds, within :data:`DT_RANGE`."""
+    v = positive_scalar(name, value)
+    if not DT_RANGE[0] <= v <= DT_RANGE[1]:
+        raise ValueError(f"{name}: must be a step of {DT_RANGE[0]:g} s to {DT_RANGE[1]:g} s, got {v:g}")
+    return v
+
+
 def nonnegative_scalar(name: str, value, zero: str = "") -> float:
     """``value`` as a float that is finite and >= 0; ``zero`` says what 0 means (e.g. "off")."""
     try:

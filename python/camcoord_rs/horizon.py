@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._validate import finite_array, positive_int, positive_scalar
+from ._validate import finite_array, positive_int, step_duration
 from .belief import LostBeliefs
 from .kinematics import braking_plan_accels
 from .options import ImprovedPolicy, SolverOptions
@@ -175,7 +175,7 @@ class RecedingHorizon:
         if truth is not None and not callable(truth):
             raise ValueError(f"truth: must be callable (steps -> (n, steps, 3) positions), got {type(truth).__name__}")
         self.truth = truth
-        self.dt = positive_scalar("dt", dt)
+        self.dt = step_duration(dt)
         if abs(self.dt - bank.dt) > 1e-12 * self.dt:
             raise ValueError(f"dt: {self.dt} differs from the bank's dt {bank.dt}")
         self.horizon = positive_int("horizon", horizon, minimum=2)

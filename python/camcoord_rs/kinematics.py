@@ -94,7 +94,7 @@ def stopping_distance(rate, decel, dt: float):
     convex in v. ``decel`` 0 (the axis cannot slow down) gives inf for every positive rate."""
     rate = np.maximum(np.asarray(rate, dtype=np.float64), 0.0)
     decel = np.asarray(decel, dtype=np.float64)
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):  # huge dt: inf, the axis cannot brake
         delta = decel * dt
         n = np.where(delta > 0, np.ceil(rate / np.where(delta > 0, delta, 1.0)), np.inf)
         dist = dt * ((n - 0.5) * rate - delta * n * (n - 1) / 2)

@@ -19,6 +19,7 @@ from ._validate import (
     positive_int,
     positive_scalar,
     positive_weights,
+    step_duration,
 )
 from .geometry import _objects
 from .kinematics import braking_set_rows
@@ -249,7 +250,7 @@ def build_milp(
     if p < 1:
         raise ValueError("objects: need at least one planning step, got p = 0")
     w = positive_weights(weights, n, p)
-    dt = positive_scalar("dt", dt)
+    dt = step_duration(dt)
     cams = rig.camera_positions(p, camera_positions)
     fov_margin = nonnegative_scalar("fov_margin", fov_margin)
     if not fov_margin < 0.5 * rig.fov.min():
@@ -281,7 +282,7 @@ def reachable_angles(rig: CameraRig, state: CameraState, p: int, dt, backend: st
     """
     backend_name(backend)
     rig.check_state(state)
-    dt = positive_scalar("dt", dt)
+    dt = step_duration(dt)
     p = positive_int("p", p)
     if backend == "rust":
         return _core.reachable_angles(rig.bounds, state.stacked(), dt, p)

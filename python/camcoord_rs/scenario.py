@@ -19,6 +19,7 @@ from typing import Any, ClassVar, Literal
 
 from pydantic import Field, StrictBool, ValidationError, field_validator, model_validator
 
+from ._validate import DT_RANGE
 from .options import Float, ImprovedPolicy, Int, Options, OptionsError, SolverOptions, describe
 from .policy import MODES, PAPER_EXECUTE, executed_steps
 
@@ -36,7 +37,7 @@ class RunSettings(Options):
     """Simulated steps."""
     seeds: tuple[Int, ...] = Field((0,), min_length=1)
     """Seeds, one simulation each; a seed fixes the camera placement and the objects."""
-    dt: Float = Field(0.02, gt=0, allow_inf_nan=False)
+    dt: Float = Field(0.02, ge=DT_RANGE[0], le=DT_RANGE[1], allow_inf_nan=False)
     """Step length Δt (the paper's dimensionless time)."""
     horizon: Int = Field(30, ge=2)
     """Planning steps p (step 0 = the current state)."""

@@ -14,7 +14,7 @@ import numpy as np
 
 from . import _core
 from ._numpy import tour as _np_tour
-from ._validate import backend_name, finite_array, positive_int, positive_scalar
+from ._validate import backend_name, finite_array, positive_int, positive_scalar, step_duration
 from .geometry import local_angles
 from .rig import CameraRig, CameraState
 
@@ -82,7 +82,7 @@ def tour_arrivals(
     if todo.shape != (n,) or todo.dtype != bool:
         raise ValueError(f"todo: expected a bool array of shape ({n},), got {todo.dtype} {todo.shape}")
     rig.check_state(state)
-    dt = positive_scalar("dt", dt)
+    dt = step_duration(dt)
     sweeps = positive_int("sweeps", sweeps, minimum=0)
     # the largest rate and acceleration usable in either direction, per camera and axis
     rate = np.minimum(-rig.rate_limits[..., 0], rig.rate_limits[..., 1])

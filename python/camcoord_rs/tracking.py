@@ -10,7 +10,7 @@ import numpy as np
 
 from . import _core
 from ._numpy import kalman as _np_kalman
-from ._validate import backend_name, check_request, finite_array, positive_int, positive_scalar
+from ._validate import backend_name, check_request, finite_array, positive_int, positive_scalar, step_duration
 
 #: Indices of the positions (x, y, z) in the state (x, ẋ, ẍ, y, ẏ, ÿ, z, ż, z̈).
 POSITION = _np_kalman.POSITION
@@ -52,7 +52,7 @@ class KalmanBank:
 
     def __init__(self, means, covs, dt, accel_noise_var=0.1, meas_var=1e-3, backend="rust"):
         self.backend = backend_name(backend)
-        self.dt = positive_scalar("dt", dt)
+        self.dt = step_duration(dt)
         self.accel_noise_var = positive_scalar("accel_noise_var", accel_noise_var)
         self.meas_var = positive_scalar("meas_var", meas_var)
         x = finite_array("means", means, (None, 9))
@@ -227,7 +227,7 @@ def revisit_period(dt, accel_noise_var=0.1, meas_var=1e-3, threshold=None, max_p
     -------
     int
     """
-    dt = positive_scalar("dt", dt)
+    dt = step_duration(dt)
     accel_noise_var = positive_scalar("accel_noise_var", accel_noise_var)
     meas_var = positive_scalar("meas_var", meas_var)
     if threshold is None:
