@@ -57,9 +57,28 @@ fn limits(m: usize) -> impl Strategy<Value = (Vec<f64>, Vec<f64>)> {
     )
 }
 
+/// Every proptest block's configuration: proptest's defaults and its `PROPTEST_*` variables, with
+/// the same cases on every run, so that a red `cargo test` reruns red and points at the change
+/// under test, unless `PROPTEST_CASES` or `PROPTEST_RNG_SEED` asks for a long or a fresh run
+/// (docs/robustness.md).
+pub(crate) fn suite_config() -> ProptestConfig {
+    let base = ProptestConfig::default();
+    let exploring = ["PROPTEST_CASES", "PROPTEST_RNG_SEED"]
+        .iter()
+        .any(|v| std::env::var_os(v).is_some());
+    if exploring {
+        base
+    } else {
+        ProptestConfig {
+            rng_seed: proptest::test_runner::RngSeed::Fixed(0),
+            ..base
+        }
+    }
+}
+
 proptest! {
     // 256 cases by default; PROPTEST_CASES sets more
-    #![proptest_config(ProptestConfig::default())]
+    #![proptest_config(suite_config())]
 
     #[test]
     fn local_angles_never_panics_and_flags_what_it_cannot_see((dims, cams, mount, objs) in scene()) {

@@ -200,6 +200,8 @@ mod tests {
     }
 
     proptest::proptest! {
+        #![proptest_config(crate::fuzz::suite_config())]
+
         #[test]
         fn unwrapped_steps_never_jump_more_than_pi(raw in proptest::collection::vec(-PI..PI, 2..50), t0 in -20.0f64..20.0) {
             let mut s: Vec<f64> = raw.iter().flat_map(|&t| [0.0, t]).collect();

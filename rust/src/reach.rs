@@ -1458,7 +1458,7 @@ mod tests {
         // the test's power; it grows with the cases (64 rejects each, 16 384 at the default 256), so runs with many
         // more cases (PROPTEST_CASES) do not run out of it either.
         #![proptest_config({
-            let base = ProptestConfig::default();
+            let base = crate::fuzz::suite_config();
             ProptestConfig { max_global_rejects: 64 * base.cases, ..base }
         })]
 
@@ -1535,6 +1535,8 @@ mod tests {
     }
 
     proptest! {
+        #![proptest_config(crate::fuzz::suite_config())]
+
         /// Sets updated from those of other constraints (a few steps changed at a time, the
         /// changes binding or not, tightening or loosening, feasible or not) are the sets
         /// computed afresh, to the bit, every window with them, as `recompute` uses them: after

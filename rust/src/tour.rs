@@ -272,6 +272,8 @@ mod tests {
     }
 
     proptest! {
+        #![proptest_config(crate::fuzz::suite_config())]
+
         /// Flat out toward the target (the fly-by, final rate free) is the fastest way there: the
         /// closed form agrees with a fine simulation of it.
         #[test]
