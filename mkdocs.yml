@@ -32,6 +32,7 @@ nav:
   - How a cycle flows: architecture.md
   - Tracking capacity: tracking.md
   - Performance: performance.md
+  - Robustness: robustness.md
   - The paper's experiment: paper-reproduction.md
   - API reference:
       - Planning: reference/planning.md

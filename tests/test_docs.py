@@ -96,6 +96,11 @@ def _check_command(words: list[str]) -> None:
         raise AssertionError(f"unexpected command {words[0]!r}: add it to tests/test_docs.py or fence it as text")
 
 
+def _read_by_the_project(variable: str) -> bool:
+    sources = [*(ROOT / "tests").glob("*.py"), *(ROOT / "rust" / "src").rglob("*.rs")]
+    return any(f'"{variable}"' in path.read_text() for path in sources)
+
+
 @pytest.mark.parametrize("item", [b for b in ALL if b[1] in COMMAND_LANGUAGES], ids=_id)
 def test_command_block_is_well_formed(item):
     _, _, code, _ = item
@@ -107,6 +112,9 @@ def test_command_block_is_well_formed(item):
             words = shlex.split(command)
             if words[:1] == ["cd"]:
                 continue
+            while words and re.match(r"^[A-Z][A-Z0-9_]*=", words[0]):  # an environment variable
+                name = words.pop(0).split("=")[0]
+                assert _read_by_the_project(name), f"{name} is read nowhere in tests/ or rust/src/"
             if words[:2] == ["python", "-m"]:
                 words = words[2:]
             _check_command(words)

@@ -370,7 +370,7 @@ def test_capacity_rows_plan_as_their_label_says(monkeypatch):
 
     def fake_simulate(scenario, n, seed):
         got.append((scenario.planner.mode, scenario.planner.clairvoyant, scenario.planner.realtime))
-        cycle = types.SimpleNamespace(wall_time=0.1, source="greedy")
+        cycle = types.SimpleNamespace(wall_time=0.1, source="greedy", status="time_limit")
         never = np.zeros((20, n), dtype=bool)
         return types.SimpleNamespace(
             series={"max_lambda_max": [1.0] * 20, "tracked_share": [1.0] * 20, "in_view": [0] * 20},

@@ -196,6 +196,25 @@ def test_thread_counts_hiGHS_cannot_start_are_refused_before_any_solve():
     assert cc.plan(rig, state, obj, w, DT, time_limit=1.0, threads=256).status == "optimal"
 
 
+def test_step_durations_outside_a_microsecond_to_an_hour_are_refused_everywhere():
+    # past them the powers of dt in the braking rows and the covariances overflow or vanish
+    rig = paper_rig(2)
+    state = cc.CameraState.zeros(2)
+    obj, w = objects_near(rig, 2, 5), weights_for(2, 5)
+    bank = cc.KalmanBank(np.zeros((2, 9)), np.tile(np.eye(9), (2, 1, 1)), DT)
+    for bad in (1.9e153, 3600.5, 9e-7, 5e-324):
+        for make in (
+            lambda dt: cc.plan(rig, state, obj, w, dt, time_limit=0.05),
+            lambda dt: cc.build_milp(rig, state, obj, w, dt),
+            lambda dt: cc.KalmanBank(np.zeros((2, 9)), np.tile(np.eye(9), (2, 1, 1)), dt),
+            lambda dt: cc.RecedingHorizon(rig, bank, dt),
+        ):
+            with pytest.raises(ValueError, match="dt: must be a step of 1e-06 s to 3600 s"):
+                make(bad)
+    for good in (1e-6, 3600.0):
+        assert cc.plan(rig, state, obj, w, good, time_limit=0.05).angles.shape == (2, 5, 2)
+
+
 values = st.one_of(
     st.none(),
     st.booleans(),

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 import camcoord_rs as cc
 import camcoord_rs.neighbourhood as neighbourhood
 import camcoord_rs.planner as planner
-from scenarios import objects_near, paper_rig, weights_for
+from scenarios import examples, objects_near, paper_rig, weights_for
 
 DT = 0.02
 
@@ -32,7 +32,7 @@ def instances(draw):
     return rig, state, objects_near(rig, n, p, seed=seed), weights_for(n, p, seed=seed)
 
 
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(25), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(instances())
 def test_every_plan_satisfies_kinematics_bounds_and_geometry(instance):
     rig, state, objects, weights = instance
@@ -262,7 +262,7 @@ def test_planned_looks_keep_their_margin_inside_the_view():
     assert_plan_valid(plan, rig, state, obj, DT)
 
 
-@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(15), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(instances())
 def test_greedy_plan_is_kinematically_valid(instance):
     from camcoord_rs.starts import greedy_accels
@@ -468,7 +468,7 @@ def test_a_dropped_solve_still_returns_the_solutions_it_found(monkeypatch):
     assert_plan_valid(plan, rig, state, obj, DT)
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=examples(60), deadline=None)
 @given(st.integers(1, 4), st.integers(1, 40), st.integers(0, 10_000))
 def test_integrate_is_the_step_by_step_recursion_to_the_bit(m, p, seed):
     # integrate's running sums must add exactly what docs/method.md §2's recursion adds, in its order: the

@@ -3,7 +3,7 @@ cameras in admits a valid plan again, whatever the objects do (kinematics.py).""
 
 import numpy as np
 import pytest
-from checks import assert_plan_valid
+from checks import assert_plan_valid, paper_value
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -12,6 +12,7 @@ from camcoord_rs.experiment import simulate
 from camcoord_rs.horizon import shifted_accels
 from camcoord_rs.kinematics import braking_accels, braking_margin, braking_set_rows, in_braking_set, stopping_distance
 from camcoord_rs.scenario import Scenario
+from scenarios import examples
 
 DT = 0.02
 
@@ -95,14 +96,16 @@ def test_the_model_keeps_its_last_step_in_the_braking_set_and_stays_valid_csc():
 
 @st.composite
 def rigs_and_states(draw):
-    m = draw(st.integers(1, 3))
+    """1-4 cameras, any mount, any field of view, tight asymmetric bounds, and a moving state
+    inside the braking set (one a plan of this package can leave the cameras in)."""
+    m = draw(st.integers(1, 4))
     lo = draw(st.floats(0.05, 0.6))
     hi = draw(st.floats(0.05, 0.6))
     accel = draw(st.floats(1.0, 12.0))
     rig = cc.CameraRig(
         [[draw(st.floats(-20, 20)), 100.0, draw(st.floats(-20, 20))] for _ in range(m)],
-        [[draw(st.floats(-np.pi / 2, 0.0)), draw(st.floats(-np.pi, np.pi))] for _ in range(m)],
-        (draw(st.floats(0.1, 0.6)), draw(st.floats(0.1, 0.6))),
+        [[draw(st.floats(-np.pi / 2, np.pi / 2)), draw(st.floats(-np.pi, np.pi))] for _ in range(m)],
+        (draw(st.floats(0.02, 2.0)), draw(st.floats(0.02, 2.0))),
         np.array([[(-lo, hi), (-hi, lo)]] * m),
         draw(st.floats(2.0, 12.0)),
         np.array([[(-accel, 0.7 * accel), (-0.8 * accel, accel)]] * m),
@@ -120,18 +123,56 @@ def rigs_and_states(draw):
     return rig, cc.CameraState(angles, rates, np.zeros((m, 2))), rng
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(rigs_and_states(), st.sampled_from([0.001, 0.05, 0.3]), st.sampled_from([0, 3]))
-def test_every_plan_leaves_a_state_with_a_valid_plan(case, budget, work):
-    """Whatever the budget: the plan is valid, ends in the braking set, and from the state it
-    reaches at every step the previous plan shifted and extended by braking is valid again."""
+#: Where an object of the property tests is: anywhere under the cameras, directly above or below
+#: one, at its height, crossing its azimuth ±π (behind it), 1e-9 from it, at it, 1e9 away.
+PLACES = ("scene", "above", "below", "level", "behind", "tiny", "at", "far")
+
+
+def place_objects(rig, rng, kinds, p):
+    """(n, p, 3) positions, object j placed as ``kinds[j]`` (:data:`PLACES`) near a random camera."""
+    t = DT * np.arange(p)[:, None]
+    out = []
+    for kind in kinds:
+        cam = rig.positions[rng.integers(rig.m)]
+        step = rng.normal(0.0, 30.0, 3)
+        if kind == "scene":
+            pos = rng.normal([0.0, 40.0, 0.0], [25.0, 5.0, 25.0]) + step * t
+        elif kind in ("above", "below"):
+            pos = cam + [0.0, rng.uniform(1.0, 60.0) * (1 if kind == "above" else -1), 0.0] + 0 * t
+        elif kind == "level":
+            pos = cam + np.array([step[0], 0.0, step[2]]) * (1 + t)
+        elif kind == "behind":  # x behind the camera, z through 0: world azimuth through ±π
+            pos = cam + np.array([-rng.uniform(5.0, 50.0), 0.0, 0.0]) + np.array([0.0, 0.0, 40.0]) * (t - t[p // 2])
+        elif kind == "tiny":
+            pos = cam + 1e-9 * rng.normal(size=3) + 0 * t
+        elif kind == "at":
+            pos = cam + 0 * t
+        else:
+            pos = cam + 1e9 * rng.normal(size=3) / 1.7 + step * t
+        out.append(pos)
+    return np.array(out).reshape(len(kinds), p, 3)
+
+
+@settings(max_examples=examples(40), deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    rigs_and_states(),
+    st.lists(st.sampled_from(PLACES), min_size=1, max_size=6),
+    st.sampled_from([0.001, 0.05, 0.3]),
+    st.sampled_from([0, 3]),
+)
+def test_every_plan_leaves_a_state_with_a_valid_plan(case, kinds, budget, work):
+    """Whatever the rig, the objects and the budget (down to 1 ms): the plan meets the kinematics
+    and the bounds to 1e-6, every look it claims is real geometry, it ends in the braking set, and
+    from the state it reaches at every step the previous plan shifted and extended by braking is
+    valid again."""
     rig, state, rng = case
-    n, p = 5, 20
-    base = rng.normal([0.0, 40.0, 0.0], [25.0, 5.0, 25.0], (n, 3))
-    vel = rng.normal(0.0, 30.0, (n, 3))
-    obj = base[:, None] + vel[:, None] * (DT * np.arange(p))[None, :, None]
-    plan = cc.plan(rig, state, obj, rng.uniform(0.5, 2.0, (n, p)), DT, time_limit=budget, work_limit=work)
+    p = 20
+    obj = place_objects(rig, rng, kinds, p)
+    weights = rng.lognormal(0.0, 2.0, (len(kinds), p))
+    plan = cc.plan(rig, state, obj, weights, DT, time_limit=budget, work_limit=work)
     assert_plan_valid(plan, rig, state, obj, DT)
+    assert not np.any(plan.looks & ~plan.sees)
+    assert plan.objective == pytest.approx(paper_value(plan.sees, weights))
     assert in_braking_set(braking_set_rows(rig, DT), rig.m, plan.angles[:, -1:], plan.rates[:, -1:], 1e-6).all()
     for e in range(1, p):
         nxt = plan.state_at(e)

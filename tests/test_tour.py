@@ -12,7 +12,7 @@ from camcoord_rs.options import ImprovedPolicy
 from camcoord_rs.scenario import Scenario
 from camcoord_rs.sim import PaperWorld
 from camcoord_rs.tour import TOUR_DUE, TOUR_SLACK, TOUR_STEPS, tour_arrivals, tour_boosted
-from scenarios import objects_near, paper_rig
+from scenarios import examples, objects_near, paper_rig
 
 DT = 0.02
 
@@ -47,7 +47,7 @@ def test_the_rust_tour_and_its_python_twin_agree(m, n, steps, sweeps):
     assert np.all(rust[~todo] == -1)
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=examples(40), deadline=None)
 @given(m=st.integers(1, 3), n=st.integers(1, 15), seed=st.integers(0, 10_000))
 def test_the_search_never_makes_a_tour_later_and_visits_the_same_objects(m, n, seed):
     rig, state, angles, due, todo = instance(m, n, 100, seed)
