@@ -1,4 +1,4 @@
-"""Long runs, behind the ``slow`` marker (``python -m pytest -m slow``, about 25 minutes on two
+"""Long runs, behind the ``slow`` marker (``python -m pytest -m slow``, about 16 minutes on two
 cores; docs/robustness.md): a real-time closed loop of 20 000 steps with respawning objects in
 each mode, and the property tests and Rust fuzz targets with many times their usual cases."""
 
