@@ -130,3 +130,17 @@ def axis_window_lp(dt, limits, initial, intervals, k):
             return None
         out.append(sense * res.fun)
     return out[0], out[1]
+
+
+def run_checked_loop(ctrl, world, steps, dt):
+    """Run the receding horizon ``ctrl`` on ``world`` for ``steps`` steps, every plan it makes
+    checked by :func:`assert_plan_valid` from the state it was made in."""
+    for _ in range(steps):
+        if ctrl.replan_due:
+            start = ctrl.state
+            assert_plan_valid(ctrl.replan(), world.rig, start, ctrl.last_problem[1], dt)
+        command = ctrl.next_command()
+        world.step()
+        ctrl.predict()
+        _, seen, z = world.observe(command.angles)
+        ctrl.update(seen, z)

@@ -11,7 +11,7 @@ import time
 import highspy
 import numpy as np
 import pytest
-from checks import assert_plan_valid
+from checks import assert_plan_valid, run_checked_loop
 from highs_stand_in import HighsStandIn, stand_in_for_highs
 
 import camcoord_rs as cc
@@ -221,16 +221,7 @@ def test_every_solve_failing_still_runs_the_loop_with_the_cause_named(monkeypatc
     world = PaperWorld(sc, 6, seed=1)
     bank = cc.KalmanBank(world.states, np.tile(np.eye(9), (6, 1, 1)), sc.run.dt)
     ctrl = cc.RecedingHorizon(world.rig, bank, sc.run.dt, sc.run.horizon, time_limit=0.5, neighbourhood=False)
-    for _ in range(45):
-        if ctrl.replan_due:
-            start = ctrl.state
-            plan = ctrl.replan()
-            assert_plan_valid(plan, world.rig, start, ctrl.last_problem[1], sc.run.dt)
-        command = ctrl.next_command()
-        world.step()
-        ctrl.predict()
-        _, seen, z = world.observe(command.angles)
-        ctrl.update(seen, z)
+    run_checked_loop(ctrl, world, 45, sc.run.dt)
     assert len(ctrl.cycles) == 3
     assert all(c.status.startswith("fallback:error: HiGHS returned an error") for c in ctrl.cycles), [
         c.status for c in ctrl.cycles

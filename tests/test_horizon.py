@@ -4,7 +4,7 @@ import json
 
 import numpy as np
 import pytest
-from checks import assert_plan_valid
+from checks import assert_plan_valid, run_checked_loop
 
 import camcoord_rs as cc
 from camcoord_rs.cli import main
@@ -260,15 +260,7 @@ def test_every_work_limited_cycle_plan_is_valid():
     world = PaperWorld(sc, 5, seed=4)
     bank = cc.KalmanBank(world.states, np.tile(np.eye(9), (5, 1, 1)), dt)
     ctrl = cc.RecedingHorizon(world.rig, bank, dt, mode="improved", realtime=True, work_limit=5)
-    for _ in range(sc.run.steps):
-        if ctrl.replan_due:
-            start = ctrl.state
-            assert_plan_valid(ctrl.replan(), world.rig, start, ctrl.last_problem[1], dt)
-        command = ctrl.next_command()
-        world.step()
-        ctrl.predict()
-        _, seen, z = world.observe(command.angles)
-        ctrl.update(seen, z)
+    run_checked_loop(ctrl, world, sc.run.steps, dt)
     assert len(ctrl.cycles) == 6
     with pytest.raises(ValueError, match="work_limit: must be >= 0"):
         cc.RecedingHorizon(world.rig, bank, dt, work_limit=-2)
