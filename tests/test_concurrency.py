@@ -6,6 +6,7 @@ import time
 
 import numpy as np
 import pytest
+from checks import assert_plan_valid
 
 import camcoord_rs as cc
 from camcoord_rs import _core
@@ -97,9 +98,56 @@ def test_plan_batch_equals_one_by_one():
         want = cc.plan(prob.rig, prob.state, prob.objects, prob.weights, prob.dt, time_limit=30, mip_rel_gap=0.0)
         assert got.status == want.status == "optimal"
         assert got.solver_objective == pytest.approx(want.solver_objective, rel=1e-9)
-    # a solve with HiGHS's default threads still works after the batch reset its scheduler
+    # a solve with HiGHS's default threads still works after the batch's one-thread solves
     after = cc.plan(prob.rig, prob.state, prob.objects, prob.weights, prob.dt, time_limit=5, greedy=False, reach=False)
     assert after.source == "solver" and after.status == "optimal"
+
+
+def mixed_problems(count, seed=0):
+    """Problems of different sizes (1-3 cameras, 2-12 objects, 8-30 steps), moving cameras."""
+    rng = np.random.default_rng(seed)
+    problems = []
+    for b in range(count):
+        m, n, p = int(rng.integers(1, 4)), int(rng.integers(2, 13)), int(rng.integers(8, 31))
+        rig = paper_rig(m, seed=seed + b)
+        state = cc.CameraState(rng.uniform(-0.5, 0.5, (m, 2)), rng.uniform(-2, 2, (m, 2)), np.zeros((m, 2)))
+        problems.append(cc.Problem(rig, state, objects_near(rig, n, p, seed=b), weights_for(n, p, b), 0.02))
+    return problems
+
+
+def test_a_work_limited_batch_plans_each_problem_as_plan_does_alone_whatever_the_workers_and_order():
+    problems = mixed_problems(7)
+    alone = [cc.plan(pr.rig, pr.state, pr.objects, pr.weights, pr.dt, work_limit=12) for pr in problems]
+    for workers, order in ((1, range(7)), (2, range(7)), (3, range(6, -1, -1))):
+        order = list(order)
+        got = cc.plan_batch([problems[b] for b in order], work_limit=12, workers=workers)
+        for b, plan in zip(order, got):
+            want = alone[b]
+            assert plan.source == want.source and plan.status == want.status, (b, workers)
+            np.testing.assert_array_equal(plan.accels, want.accels)
+            np.testing.assert_array_equal(plan.looks, want.looks)
+            assert plan.objective == want.objective
+            pr = problems[b]
+            assert_plan_valid(plan, pr.rig, pr.state, pr.objects, pr.dt)
+    # the NumPy twins make the same looks (their trajectories agree to rounding)
+    twins = cc.plan_batch(problems[:2], work_limit=3, backend="numpy", workers=2)
+    rust = cc.plan_batch(problems[:2], work_limit=3, workers=2)
+    for a, b in zip(twins, rust):
+        np.testing.assert_array_equal(a.looks, b.looks)
+        np.testing.assert_allclose(a.accels, b.accels, rtol=0, atol=1e-9)
+
+
+def test_a_timed_batch_keeps_every_plan_valid_within_its_deadline():
+    problems = mixed_problems(6, seed=3)
+    plans = cc.plan_batch(problems, time_limit=0.2, workers=2)
+    assert [p.source for p in plans] != ["fallback"] * 6
+    started = time.perf_counter()
+    late = cc.plan_batch(problems, time_limit=2.0, workers=2, deadline=0.3)
+    wall = time.perf_counter() - started
+    # six problems of 2 s on two workers would take 6 s; the deadline stops them all
+    assert wall < 2.5, wall
+    for plan, pr in zip([*plans, *late], problems * 2):
+        assert_plan_valid(plan, pr.rig, pr.state, pr.objects, pr.dt)
 
 
 def test_plan_batch_rejects_bad_arguments():
@@ -109,6 +157,13 @@ def test_plan_batch_rejects_bad_arguments():
     prob = cc.Problem(rig, cc.CameraState.zeros(1), objects_near(rig, 1, 5), weights_for(1, 5), 0.02)
     with pytest.raises(ValueError, match="workers"):
         cc.plan_batch([prob], workers=0)
+    with pytest.raises(ValueError, match="deadline"):
+        cc.plan_batch([prob], deadline=-1.0)
+    with pytest.raises(ValueError, match="time_limit"):
+        cc.plan_batch([prob], time_limit=0.0)
+    bad = cc.Problem(rig, cc.CameraState.zeros(1), objects_near(rig, 1, 5)[..., :2], weights_for(1, 5), 0.02)
+    with pytest.raises(ValueError, match=r"problems\[1\]: objects"):
+        cc.plan_batch([prob, bad])
 
 
 def _plan_status(seed):

@@ -18,6 +18,7 @@ __all__ = [
     "reachable_angles",
     "greedy_plan",
     "reach_plan",
+    "reach_plan_batch",
     "tour_arrivals",
 ]
 
@@ -112,6 +113,19 @@ def reach_plan(
     something and fit; the other searches start afresh) ->
     (accelerations (m, p, 2), value of the looks, rounds), or None when no trajectory stays inside
     the bounds. The look-set search on reachable sets (``reach.rs``)."""
+
+_ReachArrays = tuple[_F64, npt.NDArray[np.bool_], _F64, _F64, _F64, _F64, npt.NDArray[np.bool_] | None]
+_ReachScalars = tuple[float, int, float, int, int, int, int, float]
+
+def reach_plan_batch(
+    problems: list[tuple[_ReachArrays, _ReachScalars]], workers: int, deadline: float
+) -> list[tuple[_F64, float, int] | None]:
+    """[((angles, allowed, half, weights, bounds, initial, start or None), (dt, seed, max_seconds,
+    max_stale, max_rounds, restart_after, threads, threshold)), ...], workers >= 1, deadline
+    (seconds from the call, inf for none) -> what ``reach_plan`` returns for each problem. Every
+    search of every problem is one task on a pool of ``workers`` threads, the GIL released once;
+    each search's ``max_seconds`` counts from its own start, capped by ``deadline``. With round
+    limits and no deadline each answer is ``reach_plan``'s for that problem alone."""
 
 def tour_arrivals(
     angles: _F64,

@@ -1,24 +1,42 @@
-"""Many independent planning problems at once (several sites, Monte-Carlo replicas of one rig):
-the models assembled in Rust, the solves on parallel threads."""
+"""Many independent planning problems at once (several sites, Monte-Carlo replicas of one rig,
+what-if variants of a scene): every problem gets what :func:`~camcoord_rs.plan` does for it
+alone, the look searches of all of them run in one Rust call across the cores, the solves on
+parallel threads."""
 
 from __future__ import annotations
 
+import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
-import highspy
 import numpy as np
 
-from .candidates import Prepared
+from ._validate import nonnegative_scalar
 from .milp import DEFAULT_FOV_MARGIN
-from .planner import Plan, _finish, _prepare, solver_options
+from .options import SolverOptions
+from .planner import FINISH_RESERVE, Plan, _finish, _prepare_starts, _solve_prepared, _with_look_search, solver_options
 from .rig import CameraRig, CameraState
-from .solvers import solve_model
-from .starts import usable_cores
+from .solvers import SolverResult
+from .starts import run_look_searches, usable_cores
 
 
 @dataclass(frozen=True)
 class Problem:
-    """One independent planning problem for :func:`plan_batch` (arguments as in :func:`plan`)."""
+    """One independent planning problem for :func:`plan_batch` (arguments as in :func:`plan`).
+
+    Attributes
+    ----------
+    rig, state : CameraRig, CameraState
+        The m cameras and their current state.
+    objects : (n, p, 3) array
+        The objects' predicted positions over the p planning steps (step 0 = now).
+    weights : (n, p) array
+        Weights > 0 of a look at each object at each step.
+    dt : float
+        Step length Δt.
+    camera_positions : (m, p, 3) array, optional
+        Camera positions per step for cameras on a known path.
+    """
 
     rig: CameraRig
     state: CameraState
@@ -30,26 +48,46 @@ class Problem:
 
 def plan_batch(
     problems,
-    time_limit: float = 10.0,
+    options: SolverOptions | None = None,
+    *,
     workers: int | None = None,
-    mip_rel_gap: float = 1e-4,
-    backend: str = "rust",
-    highs: dict | None = None,
+    deadline: float | None = None,
     fov_margin: float = DEFAULT_FOV_MARGIN,
+    backend: str = "rust",
+    **settings,
 ) -> list[Plan]:
-    """Plan B independent problems (B rigs, or B Monte-Carlo replicas) at once.
+    """Plan B independent problems at once, each as :func:`plan` plans it alone.
 
-    The models are assembled first (Rust, the GIL released), then solved concurrently by
-    ``workers`` threads (default: the cores this process may run on), each HiGHS instance on one thread —
-    HiGHS's ``run()`` releases the GIL. Returns the plans in the order of ``problems``.
+    Every problem runs :func:`plan`'s whole pipeline with the same options: its model, the greedy
+    plan, the look search, the solver, each within the problem's own budget (``time_limit`` per
+    problem, as in :func:`plan`). The problems may differ in size (m, n, p). The look searches of
+    all problems run in one Rust call on ``workers`` threads with the GIL released once, one
+    search per problem (a single :func:`plan` runs one per core instead); the solves then run on
+    ``workers`` threads, one HiGHS thread each. Under a work limit each problem runs the searches
+    :func:`plan` runs and its plan is the one :func:`plan` returns for it alone, whatever the
+    order of the problems and the number of workers.
 
-    HiGHS keeps one global thread scheduler, sized by the first solve; a batch resets it to one
-    thread per solve and back afterwards, so do not run other HiGHS solves at the same time.
-    The problems start from the greedy plan only, not from the look search of :func:`plan`
-    (``reach``), which would spend most of each budget before the solves begin.
+    Parameters
+    ----------
+    problems : iterable of Problem
+    options : SolverOptions, optional
+        As in :func:`plan`; ``**settings`` are its fields by name (e.g. ``time_limit=0.3``,
+        ``work_limit=320``).
+    workers : int, optional
+        Threads for the searches and the solves (default: the cores this process may run on).
+    deadline : float, optional
+        Seconds for the whole batch: no search runs past it and the solves get what is left of
+        it (a problem reached late gets its greedy insertion and best start); every plan is
+        still valid.
+    fov_margin, backend
+        As in :func:`plan`.
+
+    Returns
+    -------
+    list of Plan
+        In the order of ``problems``.
     """
-    from concurrent.futures import ThreadPoolExecutor
-
+    began = time.perf_counter()
     problems = list(problems)
     for b, prob in enumerate(problems):
         if not isinstance(prob, Problem):
@@ -58,23 +96,40 @@ def plan_batch(
         workers = usable_cores()
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ValueError(f"workers: must be an integer >= 1, got {workers!r}")
-    # without the look search: it would take most of each problem's budget, one problem after
-    # another, before the parallel solves start
-    opts = solver_options(time_limit=time_limit, mip_rel_gap=mip_rel_gap, reach=False, highs=highs or {})
-    prepared = [
-        _prepare(pr.rig, pr.state, pr.objects, pr.weights, pr.dt, opts, backend, pr.camera_positions, fov_margin)
-        for pr in problems
-    ]
+    until = np.inf if deadline is None else began + nonnegative_scalar("deadline", deadline)
+    opts = solver_options(options, **settings)
+    pending = []
+    for b, pr in enumerate(problems):
+        try:
+            pending.append(
+                _prepare_starts(
+                    pr.rig,
+                    pr.state,
+                    pr.objects,
+                    pr.weights,
+                    pr.dt,
+                    opts,
+                    backend,
+                    pr.camera_positions,
+                    fov_margin,
+                    searches_alone=False,
+                )
+            )
+        except ValueError as exc:
+            raise ValueError(f"problems[{b}]: {exc}") from None
+    searched = [b for b, pe in enumerate(pending) if pe.search is not None]
+    found = run_look_searches([pending[b].search for b in searched], workers, max(until - time.perf_counter(), 0.0))
+    by_problem = dict(zip(searched, found))
+    prepared = [_with_look_search(pe, by_problem.get(b)) for b, pe in enumerate(pending)]
+    threads = opts.threads or 1
 
-    def solve(prep: Prepared) -> Plan:
-        return _finish(
-            prep,
-            solve_model(prep.model, time_limit, mip_rel_gap, threads=1, options=dict(opts.highs), start=prep.start),
-        )
+    def solve(b: int) -> Plan:
+        left = min(opts.time_limit - pending[b].spent, until - time.perf_counter()) - FINISH_RESERVE
+        if opts.work_limit or left > 1e-3:
+            result = _solve_prepared(prepared[b], opts, left, threads)
+        else:
+            result = SolverResult("skipped: no time left after preprocessing", None, np.nan, np.nan, np.inf, 0.0)
+        return _finish(prepared[b], result)
 
-    highspy.Highs.resetGlobalScheduler(True)
-    try:
-        with ThreadPoolExecutor(max_workers=workers) as pool:
-            return list(pool.map(solve, prepared))
-    finally:
-        highspy.Highs.resetGlobalScheduler(True)
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        return list(pool.map(solve, range(len(problems))))

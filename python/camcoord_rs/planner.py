@@ -32,7 +32,8 @@ from .starts import (
     WORK_GREEDY_RESTARTS,
     WORK_SEARCHES,
     greedy_accels,
-    reach_accels,
+    look_search_args,
+    run_look_searches,
 )
 
 #: Seconds of a plan() call's budget kept for turning the solver's answer into a Plan.
@@ -150,7 +151,28 @@ def braking_plan(rig: CameraRig, state: CameraState, targets: int, p: int, dt: f
     return Plan(angles, rates, accels, none, none.copy(), 0.0, np.nan, np.nan, np.inf, status, "fallback", 0.0, dt)
 
 
-def _prepare(
+@dataclass
+class _Pending:
+    """A cycle prepared up to its look search: the model, the valid starts known so far, and the
+    look search still to run (``search``: its arguments for :func:`~camcoord_rs.starts.
+    run_look_searches`, or None when it does not run)."""
+
+    rig: CameraRig
+    state: CameraState
+    dt: float
+    model: Any
+    weights: np.ndarray
+    value: Any
+    best: Any
+    starts: list
+    fov_margin: float
+    look_margin: Any
+    search: tuple | None
+    #: seconds of the cycle's budget granted so far: its preparation, and the search's share
+    spent: float
+
+
+def _prepare_starts(
     rig,
     state,
     objects,
@@ -163,7 +185,11 @@ def _prepare(
     warm_starts=None,
     look_margin=None,
     reach_start=None,
-) -> Prepared:
+    searches_alone: bool = True,
+) -> _Pending:
+    """Everything of a cycle's preparation before its look search. ``searches_alone``: the search
+    may use every core (a single :func:`plan`); False: one search, the batch spreads the problems
+    over the cores instead (under a work limit the searches are those of a single plan)."""
     backend_name(backend)
     time_limit = opts.time_limit
     work_limit = opts.work_limit or None
@@ -200,20 +226,29 @@ def _prepare(
                 greedy_accels(model, rig, state, weights, dt, fov_margin, look_margin, backend=backend, **greedy_work),
             )
         )
+    search = None
+    spent = time.perf_counter() - started
     if opts.reach and lay.n:
         if work_limit is None:
-            # its share counts from the start of the call, so a slow model build eats into it
-            reach_work: dict[str, Any] = dict(
-                max_seconds=max(REACH_TIME_SHARE * time_limit - (time.perf_counter() - started), 0.0),
-                threads=reach_searches or 0,
-            )
+            # its share counts from the start of the cycle, so a slow model build eats into it
+            share = max(REACH_TIME_SHARE * time_limit - spent, 0.0)
+            reach_work: dict[str, Any] = dict(max_seconds=share, threads=reach_searches or (0 if searches_alone else 1))
+            spent += share
         else:
             reach_work = dict(max_seconds=np.inf, max_rounds=work_limit, threads=reach_searches or WORK_SEARCHES)
-        accels = reach_accels(
+        search = look_search_args(
             model, rig, state, weights, dt, fov_margin, look_margin, backend=backend, start=reach_start, **reach_work
         )
-        if accels is not None:
-            starts.append(("warm_start:reach", accels))
+    return _Pending(rig, state, dt, model, weights, value, best, starts, fov_margin, look_margin, search, spent)
+
+
+def _with_look_search(pending: _Pending, found) -> Prepared:
+    """The prepared cycle, given what its look search ``found`` (accelerations (m, p, 2), or None):
+    the best valid start, and it as a solution of the model for the solver to start from."""
+    rig, state, dt, model = pending.rig, pending.state, pending.dt, pending.model
+    lay = model.layout
+    best = pending.best
+    starts = pending.starts + ([("warm_start:reach", found)] if found is not None else [])
     for name, accels in starts:
         accels = np.asarray(accels, dtype=np.float64)
         if accels.shape != (lay.m, lay.p, 2):
@@ -221,15 +256,24 @@ def _prepare(
                 f"warm_starts: {name.removeprefix('warm_start:')!r} must have shape {(lay.m, lay.p, 2)}, "
                 f"got {accels.shape}"
             )
-        cand = candidate(rig, state, accels, dt, model, value, name)
+        cand = candidate(rig, state, accels, dt, model, pending.value, name)
         if cand is not None and (best is None or cand.value > best.value):
             best = cand
     start = None
     if best is not None and best.value > 0:
         start = model.solution_from_trajectory(
-            best.angles, best.rates, best.accels, weights, rig.fov, fov_margin, look_margin
+            best.angles, best.rates, best.accels, pending.weights, rig.fov, pending.fov_margin, pending.look_margin
         )
-    return Prepared(rig, state, value, dt, model, best, start, weights, fov_margin, look_margin)
+    return Prepared(
+        rig, state, pending.value, dt, model, best, start, pending.weights, pending.fov_margin, pending.look_margin
+    )
+
+
+def _prepare(*args, **kwargs) -> Prepared:
+    """A single cycle's preparation: its model, starts and look search (:func:`_prepare_starts`)."""
+    pending = _prepare_starts(*args, **kwargs)
+    found = None if pending.search is None else run_look_searches([pending.search])[0]
+    return _with_look_search(pending, found)
 
 
 #: The solver's plan replaces the best start only when it earns more than this share above it.
@@ -397,25 +441,25 @@ def plan(
         look_margin,
         reach_start,
     )
-    time_limit = opts.time_limit
-    threads = opts.threads or None
-    left = time_limit - (time.perf_counter() - t0) - FINISH_RESERVE
+    left = opts.time_limit - (time.perf_counter() - t0) - FINISH_RESERVE
+    return _finish(prep, _solve_prepared(prep, opts, left, opts.threads or None))
+
+
+def _solve_prepared(prep: Prepared, opts: SolverOptions, left: float, threads: int | None) -> SolverResult:
+    """The solve of a prepared cycle with ``left`` seconds to go: none under a work limit or when
+    no time is left, the neighbourhood search for short HiGHS budgets (``neighbourhood``), else
+    the whole model from the best start."""
     if opts.work_limit:
-        result = SolverResult("skipped: work limit", None, np.nan, np.nan, np.inf, 0.0)
-    elif left <= 1e-3:
-        result = SolverResult("skipped: no time left after preprocessing", None, np.nan, np.nan, np.inf, 0.0)
-    else:
-        highs_options = dict(opts.highs)
-        short = opts.name == "highs" and time_limit <= SHORT_BUDGET
-        neighbourhood = short if opts.neighbourhood == "auto" else opts.neighbourhood == "on"
-        if neighbourhood and prep.start is not None:  # only HiGHS gets here with neighbourhood on
-            result = solve_neighbourhoods(
-                prep, t0 + time_limit - FINISH_RESERVE, opts.mip_rel_gap, threads, highs_options
-            )
-        else:
-            if short:
-                highs_options.setdefault("presolve", "off")
-            result = solve_model(
-                prep.model, left, opts.mip_rel_gap, threads, options=highs_options, solver=opts.name, start=prep.start
-            )
-    return _finish(prep, result)
+        return SolverResult("skipped: work limit", None, np.nan, np.nan, np.inf, 0.0)
+    if left <= 1e-3:
+        return SolverResult("skipped: no time left after preprocessing", None, np.nan, np.nan, np.inf, 0.0)
+    highs_options = dict(opts.highs)
+    short = opts.name == "highs" and opts.time_limit <= SHORT_BUDGET
+    neighbourhood = short if opts.neighbourhood == "auto" else opts.neighbourhood == "on"
+    if neighbourhood and prep.start is not None:  # only HiGHS gets here with neighbourhood on
+        return solve_neighbourhoods(prep, time.perf_counter() + left, opts.mip_rel_gap, threads, highs_options)
+    if short:
+        highs_options.setdefault("presolve", "off")
+    return solve_model(
+        prep.model, left, opts.mip_rel_gap, threads, options=highs_options, solver=opts.name, start=prep.start
+    )

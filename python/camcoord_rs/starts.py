@@ -5,6 +5,7 @@ optimum; within a short budget they are what the plan is made of."""
 from __future__ import annotations
 
 import os
+import time
 
 import numpy as np
 
@@ -106,7 +107,7 @@ REACH_RESTART_AFTER = 20
 REACH_THRESHOLD = 0.0
 
 
-def reach_accels(
+def look_search_args(
     model: MilpModel,
     rig: CameraRig,
     state: CameraState,
@@ -123,19 +124,9 @@ def reach_accels(
     backend: str = "rust",
     max_rounds: int | None = None,
     start=None,
-) -> np.ndarray | None:
-    """Accelerations (m, p, 2) of the best set of looks found by a local search that decides
-    exactly, on reachable sets, which looks each camera can still add (``reach.rs``): a greedy
-    insertion, then rounds of ruin and recreate (remove some looks, insert greedily again, keep
-    what earns at least as much), starting afresh after ``restart_after`` rounds without
-    improvement, in ``threads`` independent searches (0: one per core), until ``max_seconds``
-    have passed, ``max_stale`` rounds in a row found nothing better or each search has run
-    ``max_rounds`` rounds. The looks keep objects within the same shrunk views as the model's
-    and earn what its objective pays for them. None when no trajectory stays inside the bounds.
-    With round limits only (``max_seconds`` inf) the result is reproducible, and the NumPy
-    backend returns the same plan. ``start`` ((m, n, p) bool, optional): looks the first search
-    makes before its greedy insertion, where they still add something and fit (e.g. the previous
-    plan's, shifted by the executed steps); the other searches start afresh."""
+) -> tuple:
+    """The arguments of one look search (:func:`reach_accels`), checked, for
+    :func:`run_look_searches`: ``(backend, arrays, scalars)``."""
     allowed, half = _look_views(model, rig, fov_margin, look_margin, backend)
     lay = model.layout
     searches = int(threads) or usable_cores()
@@ -152,13 +143,8 @@ def reach_accels(
     if int(threads) == 0 and backend != "rust":
         threads = usable_cores()
     rounds = _np_reach.NO_ROUND_LIMIT if max_rounds is None else positive_int("max_rounds", max_rounds, minimum=0)
-    args = (
-        model.angles,
-        allowed,
-        half,
-        np.asarray(weights, dtype=np.float64),
-        rig.bounds,
-        state.stacked(),
+    arrays = (model.angles, allowed, half, np.asarray(weights, dtype=np.float64), rig.bounds, state.stacked(), start)
+    scalars = (
         float(dt),
         int(seed),
         float(max_seconds),
@@ -167,7 +153,49 @@ def reach_accels(
         int(restart_after),
         int(threads),
         float(threshold),
-        start,
     )
-    out = _core.reach_plan(*args) if backend == "rust" else _np_reach.reach_best(*args)
-    return None if out is None else out[0]
+    return backend, arrays, scalars
+
+
+def run_look_searches(searches, workers: int = 1, deadline: float = np.inf) -> list[np.ndarray | None]:
+    """The accelerations (m, p, 2) each look search of ``searches`` (:func:`look_search_args`)
+    finds, or None where no trajectory stays inside the bounds. Several Rust searches run in one
+    call on ``workers`` threads (``_core.reach_plan_batch``: every search of every problem one
+    task, the GIL released once), each within its own ``max_seconds`` and all within
+    ``deadline`` seconds from the call; NumPy searches run one after the other on the same
+    deadline. Under round limits each answer is that of the search run alone."""
+    searches = list(searches)
+    rust = [i for i, s in enumerate(searches) if s[0] == "rust"]
+    found: list = [None] * len(searches)
+    if len(rust) == 1 and not np.isfinite(deadline):
+        _, arrays, scalars = searches[rust[0]]
+        found[rust[0]] = _core.reach_plan(*arrays[:6], *scalars, arrays[6])
+    elif rust:
+        batch = [(searches[i][1], searches[i][2]) for i in rust]
+        for i, out in zip(rust, _core.reach_plan_batch(batch, int(workers), float(deadline))):
+            found[i] = out
+    began = time.perf_counter()
+    for i, (backend, arrays, scalars) in enumerate(searches):
+        if backend == "rust":
+            continue
+        left = max(deadline - (time.perf_counter() - began), 0.0)
+        scalars = (*scalars[:2], min(scalars[2], left), *scalars[3:])
+        found[i] = _np_reach.reach_best(*arrays[:6], *scalars, arrays[6])
+    return [None if out is None else out[0] for out in found]
+
+
+def reach_accels(*args, **kwargs) -> np.ndarray | None:
+    """Accelerations (m, p, 2) of the best set of looks found by a local search that decides
+    exactly, on reachable sets, which looks each camera can still add (``reach.rs``): a greedy
+    insertion, then rounds of ruin and recreate (remove some looks, insert greedily again, keep
+    what earns at least as much), starting afresh after ``restart_after`` rounds without
+    improvement, in ``threads`` independent searches (0: one per core), until ``max_seconds``
+    have passed, ``max_stale`` rounds in a row found nothing better or each search has run
+    ``max_rounds`` rounds. The looks keep objects within the same shrunk views as the model's
+    and earn what its objective pays for them. None when no trajectory stays inside the bounds.
+    With round limits only (``max_seconds`` inf) the result is reproducible, and the NumPy
+    backend returns the same plan. ``start`` ((m, n, p) bool, optional): looks the first search
+    makes before its greedy insertion, where they still add something and fit (e.g. the previous
+    plan's, shifted by the executed steps); the other searches start afresh. Arguments as
+    :func:`look_search_args`."""
+    return run_look_searches([look_search_args(*args, **kwargs)])[0]

@@ -17,6 +17,7 @@ pub const PASSING_CANDIDATES: usize = 8;
 
 /// What every look-planning kernel (the greedy, the look search of `reach.rs`) plans from;
 /// flat C-ordered slices.
+#[derive(Clone, Copy)]
 pub struct LookInputs<'a> {
     pub dims: Dims,
     pub dt: f64,

@@ -1076,11 +1076,8 @@ pub fn reach_best(g: &LookInputs, opt: &ReachOptions, start: &[Look]) -> Option<
         std::thread::scope(|scope| {
             let handles: Vec<_> = (0..threads)
                 .map(|t| {
-                    let seed = opt
-                        .seed
-                        .wrapping_add(0x5851_F42D_4C95_7F2D_u64.wrapping_mul(t as u64));
                     let start = if t == 0 { start } else { &[] };
-                    scope.spawn(move || search(g, opt, seed, start, started))
+                    scope.spawn(move || search(g, opt, search_seed(opt.seed, t), start, started))
                 })
                 .collect();
             handles
@@ -1089,8 +1086,18 @@ pub fn reach_best(g: &LookInputs, opt: &ReachOptions, start: &[Look]) -> Option<
                 .collect()
         })
     };
+    best_run(g, runs)
+}
+
+/// The seed of a problem's search `t` (search 0 keeps the problem's own seed).
+fn search_seed(seed: u64, t: usize) -> u64 {
+    seed.wrapping_add(0x5851_F42D_4C95_7F2D_u64.wrapping_mul(t as u64))
+}
+
+/// The best of a problem's searches, in the order of their seeds, as a trajectory.
+fn best_run(g: &LookInputs, runs: Vec<Option<(f64, Looks, usize)>>) -> Option<ReachResult> {
     let rounds = runs.iter().flatten().map(|r| r.2).sum();
-    // the best run; ties go to the lowest thread, so one thread's answer is reproducible
+    // the best run; ties go to the lowest search, so one search's answer is reproducible
     let mut best: Option<(f64, Looks)> = None;
     for (value, looks, _) in runs.into_iter().flatten() {
         if best.as_ref().is_none_or(|b| value > b.0 + 1e-9) {
@@ -1105,6 +1112,72 @@ pub fn reach_best(g: &LookInputs, opt: &ReachOptions, start: &[Look]) -> Option<
         value,
         rounds,
     })
+}
+
+/// One problem of [`reach_best_batch`]: what [`reach_best`] takes.
+pub struct ReachProblem<'a> {
+    pub inputs: LookInputs<'a>,
+    pub options: ReachOptions,
+    pub start: Vec<Look>,
+}
+
+/// The look searches of many independent problems on one pool of `workers` threads: every
+/// search of every problem (`options.threads` of them) is one task, so the cores stay busy
+/// whatever the problems' sizes. Each search's time limit counts from its own start, and
+/// `deadline` (seconds from the call; inf for none) caps them all: a search that starts after it
+/// makes its greedy insertion only. With round limits and no deadline each problem's answer is
+/// [`reach_best`]'s for it alone, whatever `workers` and the order of the problems.
+pub fn reach_best_batch(
+    problems: &[ReachProblem<'_>],
+    workers: usize,
+    deadline: f64,
+) -> Vec<Option<ReachResult>> {
+    use rayon::prelude::*;
+
+    let began = std::time::Instant::now();
+    let tasks: Vec<(usize, usize)> = problems
+        .iter()
+        .enumerate()
+        .flat_map(|(b, pr)| (0..pr.options.threads.max(1)).map(move |t| (b, t)))
+        .collect();
+    let run = |&(b, t): &(usize, usize)| {
+        let pr = &problems[b];
+        let left = (deadline - began.elapsed().as_secs_f64()).max(0.0);
+        let opt = ReachOptions {
+            max_seconds: pr.options.max_seconds.min(left),
+            ..pr.options
+        };
+        let start: &[Look] = if t == 0 { &pr.start } else { &[] };
+        search(
+            &pr.inputs,
+            &opt,
+            search_seed(opt.seed, t),
+            start,
+            std::time::Instant::now(),
+        )
+    };
+    let pool = (workers > 1)
+        .then(|| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(workers)
+                .build()
+                .ok()
+        })
+        .flatten();
+    let runs: Vec<Option<(f64, Looks, usize)>> = match pool {
+        Some(pool) => pool.install(|| tasks.par_iter().map(run).collect()),
+        None => tasks.iter().map(run).collect(),
+    };
+    let mut per_problem: Vec<Vec<Option<(f64, Looks, usize)>>> =
+        problems.iter().map(|_| Vec::new()).collect();
+    for (&(b, _), r) in tasks.iter().zip(runs) {
+        per_problem[b].push(r);
+    }
+    problems
+        .iter()
+        .zip(per_problem)
+        .map(|(pr, runs)| best_run(&pr.inputs, runs))
+        .collect()
 }
 
 /// One search: the `start` looks that still fit, the deterministic greedy insertion, then ruin
@@ -1278,6 +1351,73 @@ mod tests {
             longer.value >= first.value - 1e-12,
             "more rounds never lose: the best is kept"
         );
+    }
+
+    #[test]
+    fn a_batch_gives_each_problem_what_it_gets_alone_whatever_the_workers_and_the_order() {
+        spread_objects!(short, 10);
+        spread_objects!(medium, 20);
+        spread_objects!(long, 30);
+        let opt = |seed, threads| ReachOptions {
+            seed,
+            max_seconds: f64::INFINITY,
+            max_stale: usize::MAX,
+            max_rounds: 7,
+            threads,
+            restart_after: 4,
+            threshold: 0.1,
+        };
+        let start: Vec<Look> = vec![(0, 2, 3), (1, 5, 6)];
+        let cases = [
+            (short, opt(1, 1), vec![]),
+            (medium, opt(2, 2), start.clone()),
+            (long, opt(3, 3), vec![]),
+            (medium, opt(4, 1), start),
+        ];
+        let alone: Vec<ReachResult> = cases
+            .iter()
+            .map(|(g, o, st)| reach_best(g, o, st).expect("feasible"))
+            .collect();
+        for workers in [1, 2, 3] {
+            for reversed in [false, true] {
+                let mut order: Vec<usize> = (0..cases.len()).collect();
+                if reversed {
+                    order.reverse();
+                }
+                let problems: Vec<ReachProblem> = order
+                    .iter()
+                    .map(|&c| ReachProblem {
+                        inputs: cases[c].0,
+                        options: cases[c].1,
+                        start: cases[c].2.clone(),
+                    })
+                    .collect();
+                let got = reach_best_batch(&problems, workers, f64::INFINITY);
+                for (r, &c) in got.iter().zip(&order) {
+                    let r = r.as_ref().expect("feasible");
+                    assert_eq!(r.accels, alone[c].accels, "problem {c}, {workers} workers");
+                    assert_eq!(r.value, alone[c].value);
+                    assert_eq!(r.rounds, 7 * cases[c].1.threads);
+                }
+            }
+        }
+        // past the deadline every search still makes its greedy insertion, and no round
+        let late = reach_best_batch(
+            &[ReachProblem {
+                inputs: long,
+                options: ReachOptions {
+                    max_seconds: 10.0,
+                    max_rounds: usize::MAX,
+                    ..opt(5, 2)
+                },
+                start: vec![],
+            }],
+            2,
+            0.0,
+        );
+        let late = late[0].as_ref().expect("feasible");
+        assert!(late.value > 0.0);
+        assert_eq!(late.rounds, 0);
     }
 
     /// Every window of `sets`, those not known yet computed.

@@ -603,35 +603,40 @@ fn greedy_plan<'py>(
 /// The accelerations (m, p, 2), their plan's value and the rounds the search ran.
 type ReachResult<'py> = (PyArr<'py, f64, numpy::Ix3>, f64, usize);
 
-/// (accelerations (m, p, 2), value of its looks, rounds) of the best look set the reachable-set
-/// search finds (see `reach.rs`), or None when no trajectory stays inside the bounds. `start`
-/// (m, n, p) bool: looks the first search begins from (camera by camera, step by step).
-#[pyfunction]
-#[pyo3(signature = (angles, allowed, half, weights, bounds, initial, dt, seed, max_seconds, max_stale,
-    max_rounds, restart_after, threads, threshold, start=None))]
-#[allow(clippy::too_many_arguments)]
-fn reach_plan<'py>(
-    py: Python<'py>,
-    angles: PyReadonlyArray4<'py, f64>,
-    allowed: PyReadonlyArray3<'py, bool>,
-    half: PyReadonlyArray4<'py, f64>,
-    weights: PyReadonlyArray2<'py, f64>,
-    bounds: PyReadonlyArray4<'py, f64>,
-    initial: PyReadonlyArray3<'py, f64>,
+/// A look search's checked inputs: its arrays, its options and the looks it starts from.
+struct ReachRequest<'a> {
+    arrays: LookArrays<'a>,
     dt: f64,
-    seed: u64,
-    max_seconds: f64,
-    max_stale: usize,
-    max_rounds: usize,
-    restart_after: usize,
-    threads: usize,
-    threshold: f64,
-    start: Option<PyReadonlyArray3<'py, bool>>,
-) -> PyResult<Option<ReachResult<'py>>> {
-    let arrays = LookArrays::check(&angles, &allowed, &half, &weights, &bounds, &initial, dt)?;
+    options: reach::ReachOptions,
+    start: Vec<reach::Look>,
+}
+
+impl ReachRequest<'_> {
+    fn problem(&self) -> reach::ReachProblem<'_> {
+        reach::ReachProblem {
+            inputs: self.arrays.inputs(self.dt),
+            options: self.options,
+            start: self.start.clone(),
+        }
+    }
+}
+
+/// `reach_plan`'s arguments, checked: shapes, finite values, the options' ranges.
+#[allow(clippy::too_many_arguments)]
+fn reach_request<'a>(
+    angles: &'a PyReadonlyArray4<'_, f64>,
+    allowed: &'a PyReadonlyArray3<'_, bool>,
+    half: &'a PyReadonlyArray4<'_, f64>,
+    weights: &'a PyReadonlyArray2<'_, f64>,
+    bounds: &'a PyReadonlyArray4<'_, f64>,
+    initial: &'a PyReadonlyArray3<'_, f64>,
+    start: Option<&PyReadonlyArray3<'_, bool>>,
+    (dt, seed, max_seconds, max_stale, max_rounds, restart_after, threads, threshold): ReachScalars,
+) -> PyResult<ReachRequest<'a>> {
+    let arrays = LookArrays::check(angles, allowed, half, weights, bounds, initial, dt)?;
     let Dims { m, n, p } = arrays.dims;
     let mut start_looks: Vec<reach::Look> = Vec::new();
-    if let Some(start) = &start {
+    if let Some(start) = start {
         check_shape("start", start.shape(), &[Some(m), Some(n), Some(p)])?;
         let s = start.as_array();
         for i in 0..m {
@@ -666,27 +671,146 @@ fn reach_plan<'py>(
             "angles, half, weights: must be finite",
         ));
     }
-    let out = py.detach(|| {
-        let g = arrays.inputs(dt);
-        let opt = reach::ReachOptions {
-            seed,
-            max_seconds,
-            max_stale,
-            max_rounds,
-            restart_after,
-            threads,
-            threshold,
-        };
-        reach::reach_best(&g, &opt, &start_looks)
-    });
+    let options = reach::ReachOptions {
+        seed,
+        max_seconds,
+        max_stale,
+        max_rounds,
+        restart_after,
+        threads,
+        threshold,
+    };
+    Ok(ReachRequest {
+        arrays,
+        dt,
+        options,
+        start: start_looks,
+    })
+}
+
+/// `reach_plan`'s scalar arguments: dt, seed, max_seconds, max_stale, max_rounds,
+/// restart_after, threads, threshold.
+type ReachScalars = (f64, u64, f64, usize, usize, usize, usize, f64);
+
+fn reach_result<'py>(
+    py: Python<'py>,
+    dims: Dims,
+    out: Option<reach::ReachResult>,
+) -> PyResult<Option<ReachResult<'py>>> {
     match out {
         None => Ok(None),
         Some(r) => Ok(Some((
-            to_numpy(py, (m, p, 2), r.accels)?,
+            to_numpy(py, (dims.m, dims.p, 2), r.accels)?,
             r.value,
             r.rounds,
         ))),
     }
+}
+
+/// (accelerations (m, p, 2), value of its looks, rounds) of the best look set the reachable-set
+/// search finds (see `reach.rs`), or None when no trajectory stays inside the bounds. `start`
+/// (m, n, p) bool: looks the first search begins from (camera by camera, step by step).
+#[pyfunction]
+#[pyo3(signature = (angles, allowed, half, weights, bounds, initial, dt, seed, max_seconds, max_stale,
+    max_rounds, restart_after, threads, threshold, start=None))]
+#[allow(clippy::too_many_arguments)]
+fn reach_plan<'py>(
+    py: Python<'py>,
+    angles: PyReadonlyArray4<'py, f64>,
+    allowed: PyReadonlyArray3<'py, bool>,
+    half: PyReadonlyArray4<'py, f64>,
+    weights: PyReadonlyArray2<'py, f64>,
+    bounds: PyReadonlyArray4<'py, f64>,
+    initial: PyReadonlyArray3<'py, f64>,
+    dt: f64,
+    seed: u64,
+    max_seconds: f64,
+    max_stale: usize,
+    max_rounds: usize,
+    restart_after: usize,
+    threads: usize,
+    threshold: f64,
+    start: Option<PyReadonlyArray3<'py, bool>>,
+) -> PyResult<Option<ReachResult<'py>>> {
+    let scalars = (
+        dt,
+        seed,
+        max_seconds,
+        max_stale,
+        max_rounds,
+        restart_after,
+        threads,
+        threshold,
+    );
+    let req = reach_request(
+        &angles,
+        &allowed,
+        &half,
+        &weights,
+        &bounds,
+        &initial,
+        start.as_ref(),
+        scalars,
+    )?;
+    let out = py.detach(|| {
+        let pr = req.problem();
+        reach::reach_best(&pr.inputs, &pr.options, &pr.start)
+    });
+    reach_result(py, req.arrays.dims, out)
+}
+
+/// One problem of `reach_plan_batch`: `reach_plan`'s arrays (angles, allowed, half, weights,
+/// bounds, initial, start or None) and its scalars.
+type ReachBatchItem<'py> = (
+    (
+        PyReadonlyArray4<'py, f64>,
+        PyReadonlyArray3<'py, bool>,
+        PyReadonlyArray4<'py, f64>,
+        PyReadonlyArray2<'py, f64>,
+        PyReadonlyArray4<'py, f64>,
+        PyReadonlyArray3<'py, f64>,
+        Option<PyReadonlyArray3<'py, bool>>,
+    ),
+    ReachScalars,
+);
+
+/// What `reach_plan` returns, for every problem of `problems` (a list of `reach_plan`'s arrays
+/// and scalars, see `ReachBatchItem`), the searches of all of them run on `workers` threads with
+/// the GIL released once (`reach.rs`, `reach_best_batch`); `deadline` seconds from the call (inf
+/// for none) caps every search.
+#[pyfunction]
+#[pyo3(signature = (problems, workers, deadline))]
+fn reach_plan_batch<'py>(
+    py: Python<'py>,
+    problems: Vec<ReachBatchItem<'py>>,
+    workers: usize,
+    deadline: f64,
+) -> PyResult<Vec<Option<ReachResult<'py>>>> {
+    if workers == 0 {
+        return Err(PyValueError::new_err("workers: must be >= 1, got 0"));
+    }
+    if deadline.is_nan() || deadline < 0.0 {
+        return Err(PyValueError::new_err(format!(
+            "deadline: must be >= 0 (inf for none), got {deadline}"
+        )));
+    }
+    let requests = problems
+        .iter()
+        .enumerate()
+        .map(|(b, ((an, al, h, w, bo, ini, st), scalars))| {
+            reach_request(an, al, h, w, bo, ini, st.as_ref(), *scalars)
+                .map_err(|e| PyValueError::new_err(format!("problems[{b}]: {}", e.value(py))))
+        })
+        .collect::<PyResult<Vec<_>>>()?;
+    let out = py.detach(|| {
+        let batch: Vec<reach::ReachProblem> = requests.iter().map(|r| r.problem()).collect();
+        reach::reach_best_batch(&batch, workers, deadline)
+    });
+    requests
+        .iter()
+        .zip(out)
+        .map(|(r, o)| reach_result(py, r.arrays.dims, o))
+        .collect()
 }
 
 /// (n,) the step at which a tour of the cameras over the next T steps reaches each object, −1
@@ -778,6 +902,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(reachable_angles, m)?)?;
     m.add_function(wrap_pyfunction!(greedy_plan, m)?)?;
     m.add_function(wrap_pyfunction!(reach_plan, m)?)?;
+    m.add_function(wrap_pyfunction!(reach_plan_batch, m)?)?;
     m.add_function(wrap_pyfunction!(tour_arrivals, m)?)?;
     Ok(())
 }
