@@ -57,6 +57,32 @@ def test_table_gives_the_ratios_and_the_cycle_share(tmp_path, capsys):
     assert "numpy/rust 15.0×; 6.7% of a 0.3 s cycle" in out
 
 
+def test_the_batch_table_compares_each_row_with_its_case_base(tmp_path, capsys):
+    rows = [
+        ("budget", 8, "loop", 2.4, 700.0),
+        ("budget", 8, "batch, 2 workers", 1.2, 710.0),
+        ("work", 64, "batch, 1 worker", 6.0, 690.0),
+        ("work", 64, "batch, 2 workers", 3.0, 690.0),
+    ]
+    fake = {
+        "benchmarks": [
+            {
+                "params": {"size": size},
+                "extra_info": dict(group="plan_batch", case=case, problems=size, impl=impl, median_objective=obj),
+                "stats": {"median": wall},
+            }
+            for case, size, impl, wall, obj in rows
+        ]
+    }
+    path = tmp_path / "b.json"
+    path.write_text(json.dumps(fake))
+    assert main(["bench", "--from-json", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "| 8, 0.3 s per problem | batch, 2 workers | 1.2 | 0.50 | 2.00 | 710.0 |" in out
+    assert "| 64, work limit 80 rounds | batch, 2 workers | 3 | 0.50 | 2.00 | 690.0 |" in out
+    assert out.index("| loop |") < out.index("| batch, 2 workers | 1.2")
+
+
 def test_bench_command_times_a_size(capsys):
     assert main(["bench", "--size", "2x20x30", "--min-time", "0", "--no-filterpy", "--quiet"]) == 0
     out = capsys.readouterr().out

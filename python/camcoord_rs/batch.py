@@ -98,38 +98,47 @@ def plan_batch(
         raise ValueError(f"workers: must be an integer >= 1, got {workers!r}")
     until = np.inf if deadline is None else began + nonnegative_scalar("deadline", deadline)
     opts = solver_options(options, **settings)
-    pending = []
-    for b, pr in enumerate(problems):
+
+    def prepare(b: int):
+        pr = problems[b]
         try:
-            pending.append(
-                _prepare_starts(
-                    pr.rig,
-                    pr.state,
-                    pr.objects,
-                    pr.weights,
-                    pr.dt,
-                    opts,
-                    backend,
-                    pr.camera_positions,
-                    fov_margin,
-                    searches_alone=False,
-                )
+            return _prepare_starts(
+                pr.rig,
+                pr.state,
+                pr.objects,
+                pr.weights,
+                pr.dt,
+                opts,
+                backend,
+                pr.camera_positions,
+                fov_margin,
+                searches_alone=False,
             )
         except ValueError as exc:
             raise ValueError(f"problems[{b}]: {exc}") from None
-    searched = [b for b, pe in enumerate(pending) if pe.search is not None]
-    found = run_look_searches([pending[b].search for b in searched], workers, max(until - time.perf_counter(), 0.0))
-    by_problem = dict(zip(searched, found))
-    prepared = [_with_look_search(pe, by_problem.get(b)) for b, pe in enumerate(pending)]
+
     threads = opts.threads or 1
 
-    def solve(b: int) -> Plan:
+    def finish(b: int, found) -> Plan:
+        prep = _with_look_search(pending[b], found)
         left = min(opts.time_limit - pending[b].spent, until - time.perf_counter()) - FINISH_RESERVE
         if opts.work_limit or left > 1e-3:
-            result = _solve_prepared(prepared[b], opts, left, threads)
+            result = _solve_prepared(prep, opts, left, threads)
         else:
             result = SolverResult("skipped: no time left after preprocessing", None, np.nan, np.nan, np.inf, 0.0)
-        return _finish(prepared[b], result)
+        return _finish(prep, result)
 
+    # the preparations and the solves on the workers too: their Rust parts (the model, the
+    # greedy, the geometry) release the GIL
     with ThreadPoolExecutor(max_workers=workers) as pool:
-        return list(pool.map(solve, range(len(problems))))
+        pending = list(pool.map(prepare, range(len(problems))))
+        searched = [b for b, pe in enumerate(pending) if pe.search is not None]
+        found = dict(
+            zip(
+                searched,
+                run_look_searches(
+                    [pending[b].search for b in searched], workers, max(until - time.perf_counter(), 0.0)
+                ),
+            )
+        )
+        return list(pool.map(lambda b: finish(b, found.get(b)), range(len(problems))))

@@ -288,33 +288,63 @@ def from_pytest_benchmark(path) -> dict:
     data = json.loads(Path(path).read_text())
     out: dict = {}
     for b in data["benchmarks"]:
-        if "size" not in (b["params"] or {}):
-            continue  # the plan_batch benchmark: see batch_from_pytest_benchmark
+        if "size" not in (b["params"] or {}) or b["extra_info"].get("group") == "plan_batch":
+            continue  # the plan_batch benchmarks: see batch_from_pytest_benchmark
         size = tuple(b["params"]["size"])
         group, impl = b["extra_info"]["group"], b["extra_info"]["impl"]
         out.setdefault(size, {}).setdefault(group, {})[impl] = b["stats"]["median"]
     return {s: out[s] for s in SIZES if s in out}
 
 
-def batch_from_pytest_benchmark(path) -> dict[int, float]:
-    """plan_batch medians (s) by worker count from a pytest-benchmark JSON (empty if absent)."""
+def batch_from_pytest_benchmark(path) -> list[dict]:
+    """The plan_batch rows (``benches/test_bench_batch.py``) of a pytest-benchmark JSON: case,
+    problems, impl, median wall (s) and median objective (empty if absent)."""
     data = json.loads(Path(path).read_text())
-    return {
-        int(b["params"]["workers"]): b["stats"]["median"]
+    return [
+        {
+            **{k: b["extra_info"][k] for k in ("case", "problems", "impl", "median_objective")},
+            "wall": b["stats"]["median"],
+        }
         for b in data["benchmarks"]
-        if b["extra_info"].get("group") == "plan_batch"
-    }
+        if b["extra_info"].get("group") == "plan_batch" and "case" in b["extra_info"]
+    ]
 
 
-def batch_table(medians: dict[int, float]) -> str:
-    """Markdown table of the plan_batch medians by worker count, against one worker."""
-    if not medians:
+#: The row each plan_batch case is compared with: the loop of plan, one worker, the Rust batch.
+_BATCH_BASE = {"budget": "loop", "work": "batch, 1 worker", "numpy": "batch, rust"}
+_BATCH_CASE = {
+    "budget": "0.3 s per problem",
+    "work": "work limit 80 rounds",
+    "numpy": "work limit 5 rounds",
+}
+
+
+def batch_table(rows: list[dict]) -> str:
+    """Markdown table of the plan_batch rows: median wall, its ratio to the case's base row (the
+    loop within a budget, one worker under a work limit, the Rust batch beside the NumPy one),
+    the throughput against it, and the median objective."""
+    if not rows:
         return ""
-    lines = ["| plan_batch, B = 8 at (2, 20, 30) | median wall (s) | vs 1 worker |", "|---|---:|---:|"]
-    one = medians.get(1)
-    for w, t in sorted(medians.items()):
-        ratio = "" if one is None else f"{t / one:.2f}"
-        lines.append(f"| {w} worker{'s' if w > 1 else ''} | {t:.3g} | {ratio} |")
+    lines = [
+        "| problems at (2, 20, 30) | how | median wall (s) | wall vs base | throughput vs base | median objective |",
+        "|---|---|---:|---:|---:|---:|",
+    ]
+    order = {"budget": 0, "work": 1, "numpy": 2}
+    for r in sorted(rows, key=lambda r: (order.get(r["case"], 9), r["problems"], r["impl"] != _BATCH_BASE[r["case"]])):
+        base = next(
+            (
+                x["wall"]
+                for x in rows
+                if (x["case"], x["problems"], x["impl"]) == (r["case"], r["problems"], _BATCH_BASE[r["case"]])
+            ),
+            None,
+        )
+        vs = "" if base is None else f"{r['wall'] / base:.2f}"
+        speed = "" if base is None else f"{base / r['wall']:.2f}"
+        lines.append(
+            f"| {r['problems']}, {_BATCH_CASE[r['case']]} | {r['impl']} | {r['wall']:.3g} | {vs} | {speed} "
+            f"| {r['median_objective']:.1f} |"
+        )
     return "\n".join(lines)
 
 

@@ -12,6 +12,8 @@ exists (docs/method.md §10).
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from .rig import CameraRig, CameraState
@@ -109,13 +111,21 @@ def braking_set_rows(rig: CameraRig, dt: float, max_pieces: int = 64) -> np.ndar
     so "x + d(v) <= upper bound" is the intersection of one half-plane per piece, and the same
     for the lower bound with the rate's sign turned. Beyond ``max_pieces`` pieces the rows are the
     chords of a coarser partition, which lie above d: a slightly smaller set, never a larger one.
-    No row cuts off a state moving away from its bound (every chord's slope is at least d(v)/v)."""
+    No row cuts off a state moving away from its bound (every chord's slope is at least d(v)/v).
+    The rows depend on the bounds and dt alone and are kept for the rigs seen last (read-only)."""
+    bounds = np.ascontiguousarray(rig.bounds, dtype=np.float64)
+    return _braking_set_rows(bounds.tobytes(), rig.m, float(dt), int(max_pieces))
+
+
+@functools.lru_cache(maxsize=256)
+def _braking_set_rows(bounds_bytes: bytes, m: int, dt: float, max_pieces: int) -> np.ndarray:
+    bounds = np.frombuffer(bounds_bytes, dtype=np.float64).reshape(m, 3, 2, 2)
     rows = []
-    for i in range(rig.m):
+    for i in range(m):
         for axis in range(2):
-            x_lo, x_hi = rig.angle_limits[i, axis]
-            v_lo, v_hi = rig.rate_limits[i, axis]
-            a_lo, a_hi = rig.accel_limits[i, axis]
+            x_lo, x_hi = bounds[i, 0, axis]
+            v_lo, v_hi = bounds[i, 1, axis]
+            a_lo, a_hi = bounds[i, 2, axis]
             # in the coordinates y = s·x, u = s·v, braking from u > 0 must stop at y <= bound
             for sign, vmax, decel, bound in ((1.0, v_hi, -a_lo, x_hi), (-1.0, -v_lo, a_hi, -x_lo)):
                 if vmax <= 0:  # the rate never points this way
@@ -131,7 +141,9 @@ def braking_set_rows(rig: CameraRig, dt: float, max_pieces: int = 64) -> np.ndar
                 for c, d0, u0 in zip(np.diff(d) / np.diff(u), d[:-1], u[:-1]):
                     # y + d0 + c·(u − u0) <= bound
                     rows.append((i, axis, sign, sign * c, bound - d0 + c * u0))
-    return np.asarray(rows, dtype=np.float64).reshape(-1, 5)
+    out = np.asarray(rows, dtype=np.float64).reshape(-1, 5)
+    out.flags.writeable = False
+    return out
 
 
 def braking_margin(rows: np.ndarray, m: int, angles, rates) -> np.ndarray:
