@@ -109,13 +109,13 @@ def test_the_look_search_runs_unless_told_not_to(monkeypatch):
     from camcoord_rs import planner
 
     calls = []
-    real = planner.reach_accels
+    real = planner.look_search_args
 
     def counting(*args, **kwargs):
         calls.append(1)
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(planner, "reach_accels", counting)
+    monkeypatch.setattr(planner, "look_search_args", counting)
     for key, mode, runs in (
         (True, "paper", True),
         (True, "improved", True),
@@ -138,7 +138,7 @@ def test_warm_started_look_searches_go_on_from_the_previous_plans_looks(monkeypa
     from camcoord_rs import horizon, planner
 
     starts, plans = [], []
-    real_reach, real_plan = planner.reach_accels, horizon.plan
+    real_reach, real_plan = planner.look_search_args, horizon.plan
 
     def recording_reach(*args, **kwargs):
         starts.append(kwargs.get("start"))
@@ -148,7 +148,7 @@ def test_warm_started_look_searches_go_on_from_the_previous_plans_looks(monkeypa
         plans.append(real_plan(*args, **kwargs))
         return plans[-1]
 
-    monkeypatch.setattr(planner, "reach_accels", recording_reach)
+    monkeypatch.setattr(planner, "look_search_args", recording_reach)
     monkeypatch.setattr(horizon, "plan", recording_plan)
     n = 4
     for realtime, handed in ((True, True), (False, False)):
@@ -180,19 +180,19 @@ def test_warm_started_look_searches_go_on_from_the_previous_plans_looks(monkeypa
 
 def test_look_searches_sets_how_many_searches_each_cycles_look_search_runs(monkeypatch):
     """solver.look_searches: 0 leaves the default (REALTIME_LOOK_SEARCHES in real time; WORK_SEARCHES
-    with a work limit; one per core, reach_accels's threads=0, in the paper's 10 s cycles); n > 0 runs
+    with a work limit; one per core, look_search_args's threads=0, in the paper's 10 s cycles); n > 0 runs
     n searches either way."""
     from camcoord_rs import planner
     from camcoord_rs.horizon import REALTIME_LOOK_SEARCHES
 
     threads = []
-    real_reach = planner.reach_accels
+    real_reach = planner.look_search_args
 
     def recording_reach(*args, **kwargs):
         threads.append(kwargs.get("threads"))
         return real_reach(*args, **kwargs)
 
-    monkeypatch.setattr(planner, "reach_accels", recording_reach)
+    monkeypatch.setattr(planner, "look_search_args", recording_reach)
     assert REALTIME_LOOK_SEARCHES == 1
     for key, realtime, work, expected in (
         (0, True, 0, 1),
@@ -230,7 +230,7 @@ def test_a_work_limit_makes_real_time_runs_reproducible_without_the_solver(monke
     from camcoord_rs import neighbourhood, planner
 
     searches = []
-    real = planner.reach_accels
+    real = planner.look_search_args
 
     def recording(*args, **kwargs):
         searches.append({k: kwargs[k] for k in ("max_seconds", "max_rounds", "threads")})
@@ -239,7 +239,7 @@ def test_a_work_limit_makes_real_time_runs_reproducible_without_the_solver(monke
     def no_solver(*args, **kwargs):
         raise AssertionError("a work-limited cycle ran the solver")
 
-    monkeypatch.setattr(planner, "reach_accels", recording)
+    monkeypatch.setattr(planner, "look_search_args", recording)
     monkeypatch.setattr(planner, "solve_model", no_solver)
     monkeypatch.setattr(neighbourhood, "solve_model", no_solver)
     sc = Scenario(planner={"mode": "improved", "realtime": True}, run={"steps": 40}, solver={"work_limit": 12})

@@ -169,7 +169,7 @@ def run_look_searches(searches, workers: int = 1, deadline: float = np.inf) -> l
     found: list = [None] * len(searches)
     if len(rust) == 1 and not np.isfinite(deadline):
         _, arrays, scalars = searches[rust[0]]
-        found[rust[0]] = _core.reach_plan(*arrays[:6], *scalars, arrays[6])
+        found[rust[0]] = _one_search(_core.reach_plan, arrays, scalars)
     elif rust:
         batch = [(searches[i][1], searches[i][2]) for i in rust]
         for i, out in zip(rust, _core.reach_plan_batch(batch, int(workers), float(deadline))):
@@ -179,9 +179,32 @@ def run_look_searches(searches, workers: int = 1, deadline: float = np.inf) -> l
         if backend == "rust":
             continue
         left = max(deadline - (time.perf_counter() - began), 0.0)
-        scalars = (*scalars[:2], min(scalars[2], left), *scalars[3:])
-        found[i] = _np_reach.reach_best(*arrays[:6], *scalars, arrays[6])
+        found[i] = _one_search(_np_reach.reach_best, arrays, scalars, left)
     return [None if out is None else out[0] for out in found]
+
+
+def _one_search(search, arrays: tuple, scalars: tuple, left: float = np.inf):
+    """``search`` (``_core.reach_plan`` or its twin) on one problem's arguments, its time limit
+    at most ``left``."""
+    angles, allowed, half, weights, bounds, initial, start = arrays
+    dt, seed, max_seconds, max_stale, rounds, restart_after, threads, threshold = scalars
+    return search(
+        angles,
+        allowed,
+        half,
+        weights,
+        bounds,
+        initial,
+        dt,
+        seed,
+        min(max_seconds, left),
+        max_stale,
+        rounds,
+        restart_after,
+        threads,
+        threshold,
+        start,
+    )
 
 
 def reach_accels(*args, **kwargs) -> np.ndarray | None:
