@@ -63,7 +63,7 @@ def test_batch_under_a_work_limit(benchmark, size, impl):
         run, kwargs = loop_of_plan, dict(work_limit=WORK["work"])
     else:
         run, kwargs = cc.plan_batch, dict(work_limit=WORK["work"], workers=1 if "1 worker" in impl else 2)
-    plans = benchmark.pedantic(run, args=(problems,), kwargs=kwargs, rounds=3, iterations=1, warmup_rounds=0)
+    plans = benchmark.pedantic(run, args=(problems,), kwargs=kwargs, rounds=7, iterations=1, warmup_rounds=1)
     for got, want in zip(plans, loop_plans(size, "work")):
         np.testing.assert_array_equal(got.accels, want.accels)
     record(benchmark, "work", size, impl, plans)
