@@ -33,6 +33,7 @@ nav:
   - Tracking capacity: tracking.md
   - Performance: performance.md
   - Robustness: robustness.md
+  - Driving real heads: heads.md
   - The paper's experiment: paper-reproduction.md
   - API reference:
       - Planning: reference/planning.md

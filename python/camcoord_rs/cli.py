@@ -82,6 +82,7 @@ def _experiment(args) -> int:
         snapshot_step=args.snapshot_step,
         animate=args.animate,
         export_mps=args.export_mps,
+        setpoints=args.setpoints,
     )
     folders = [out / m for m in modes] if len(modes) > 1 else [out]
     print()
@@ -292,6 +293,14 @@ def build_parser() -> argparse.ArgumentParser:
         nargs="+",
         metavar="CYCLE",
         help="write the MILP of these planning cycles (0-based) as runs/<run>_cycle<K>.mps",
+    )
+    ex.add_argument(
+        "--setpoints",
+        nargs="?",
+        const="rad",
+        choices=("rad", "deg"),
+        help="also write the executed commands as time-stamped setpoints for real heads, "
+        "setpoints/<run>.csv (offsets from the mount in rad, or deg)",
     )
     ex.add_argument("--no-figures", action="store_true", help="write the data files only")
     ex.add_argument("--quiet", action="store_true", help="no progress bars")

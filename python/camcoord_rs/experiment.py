@@ -46,8 +46,9 @@ class RunResult:
         predicted mean, not a search or sweep point), ``lambda_max`` (steps, n) (λ_max of each
         a-priori position covariance, whose maximum is metric (52)), ``forecast_lambda`` (steps, n)
         (the same as the executing plan's forecast predicted it,
-        :meth:`RecedingHorizon.forecast_lambda`), ``camera_angles``
-        (steps, m, 2), ``camera_positions`` (m, 3), ``mount`` (m, 2), ``fov`` (m, 2), ``dt``.
+        :meth:`RecedingHorizon.forecast_lambda`), ``camera_angles``, ``camera_rates`` and
+        ``camera_accels`` (steps, m, 2) (the commands executed), ``camera_positions`` (m, 3),
+        ``mount`` (m, 2), ``fov`` (m, 2), ``dt``.
     """
 
     objects: int
@@ -114,6 +115,8 @@ def simulate(
         "lambda_max": np.empty((run.steps, objects)),
         "forecast_lambda": np.empty((run.steps, objects)),
         "camera_angles": np.empty((run.steps, m, 2)),
+        "camera_rates": np.empty((run.steps, m, 2)),
+        "camera_accels": np.empty((run.steps, m, 2)),
     }
     for t in range(1, run.steps + 1):
         planning = ctrl.replan_due
@@ -137,6 +140,8 @@ def simulate(
         traj["true_pos"][t - 1] = world.positions
         traj["est_pos"][t - 1] = bank.positions
         traj["camera_angles"][t - 1] = command.angles
+        traj["camera_rates"][t - 1] = command.rates
+        traj["camera_accels"][t - 1] = command.accels
         _, seen, z = world.observe(command.angles)
         traj["observed"][t - 1] = seen
         ctrl.update(seen, z)
@@ -239,8 +244,10 @@ def metrics_document(runs: list[RunResult], scenario: Scenario) -> dict:
     return doc
 
 
-def write_outputs(runs: list[RunResult], scenario: Scenario, out_dir: Path) -> dict:
-    """Write metrics.json, metrics.csv, cycles.csv, scenario.toml and runs/*.npz."""
+def write_outputs(runs: list[RunResult], scenario: Scenario, out_dir: Path, setpoints: str | None = None) -> dict:
+    """Write metrics.json, metrics.csv, cycles.csv, scenario.toml and runs/*.npz; with
+    ``setpoints`` ("rad" or "deg") also setpoints/<run>.csv, the executed commands as
+    time-stamped setpoints for real heads (:func:`~camcoord_rs.heads.setpoint_records`)."""
     out_dir.mkdir(parents=True, exist_ok=True)
     doc = metrics_document(runs, scenario)
     write_text(out_dir / "metrics.json", json.dumps(doc, indent=1))
@@ -263,6 +270,28 @@ def write_outputs(runs: list[RunResult], scenario: Scenario, out_dir: Path) -> d
     for r in runs:
         with replaced_on_success(out_dir / "runs" / f"{r.label}.npz") as tmp:
             np.savez_compressed(tmp, **r.trajectory)  # type: ignore[arg-type]
+    if setpoints is not None:
+        from .heads import setpoint_records, write_setpoints
+
+        if setpoints not in ("rad", "deg"):
+            raise ValueError(f'setpoints: must be "rad" or "deg", got {setpoints!r}')
+        (out_dir / "setpoints").mkdir(exist_ok=True)
+        for r in runs:
+            tr = r.trajectory
+            steps = np.arange(1, tr["camera_angles"].shape[0] + 1)
+            angles, rates, accels = (
+                np.swapaxes(tr[k], 0, 1) for k in ("camera_angles", "camera_rates", "camera_accels")
+            )
+            records = setpoint_records(
+                angles,
+                rates,
+                accels,
+                steps * scenario.run.dt,
+                degrees=setpoints == "deg",
+                accelerations=True,
+            )
+            records["step"] += 1  # simulation steps count from 1
+            write_setpoints(out_dir / "setpoints" / f"{r.label}.csv", records)
     return doc
 
 
@@ -285,12 +314,14 @@ def run_experiment(
     animate: bool = False,
     export_mps: list[int] | None = None,
     label: str = "",
+    setpoints: str | None = None,
 ) -> dict:
     """One simulation per (seed, object count) — the same seed gives the same camera placement
     for every count — then every output file and figure in ``out_dir``. Returns metrics.json's
     content, with the runs' summaries (:func:`~camcoord_rs.summary.run_summary`) under
     ``"summaries"``. ``export_mps`` lists planning cycles (0-based) whose models are written as
-    ``runs/<run>_cycle<K>.mps``; ``label`` heads the progress bars (e.g. the mode)."""
+    ``runs/<run>_cycle<K>.mps``; ``label`` heads the progress bars (e.g. the mode); ``setpoints``
+    ("rad" or "deg") also writes the executed commands as setpoints (:func:`write_outputs`)."""
     out_dir = Path(out_dir)
     (out_dir / "runs").mkdir(parents=True, exist_ok=True)
     run = scenario.run
@@ -314,13 +345,13 @@ def run_experiment(
     except KeyboardInterrupt:
         # keep what is finished: the outputs of the runs done (each file whole), no figures
         if runs:
-            write_outputs(runs, scenario, out_dir)
+            write_outputs(runs, scenario, out_dir, setpoints)
         total = len(run.seeds) * len(run.objects)
         raise ExperimentInterrupted(
             f"{len(runs)} of {total} runs finished" + (f", their outputs written to {out_dir}" if runs else ""),
             [run_summary(r, scenario) for r in runs],
         ) from None
-    doc = write_outputs(runs, scenario, out_dir)
+    doc = write_outputs(runs, scenario, out_dir, setpoints)
     if figures:
         from . import plots
 

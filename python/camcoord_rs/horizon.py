@@ -322,6 +322,15 @@ class RecedingHorizon:
         )
         return np.asarray(np.where(boost[targets.objects][:, None], weights * self.policy.tour_boost, weights))
 
+    def resync(self, state: CameraState) -> None:
+        """Plan the next cycle from ``state`` (e.g. the pose the heads report, :mod:`camcoord_rs.
+        heads`) instead of the state the current plan commanded: the current plan is dropped and
+        the next :meth:`next_command` replans. ``state`` must lie within the rig's bounds."""
+        self.rig.check_state(state)
+        self.state = state
+        if self.current_plan is not None:
+            self._k = max(self._k, self.execute)
+
     @property
     def replan_due(self) -> bool:
         """True when the next :meth:`next_command` will plan a new cycle first."""

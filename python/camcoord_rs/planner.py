@@ -128,6 +128,13 @@ class Plan:
     def p(self) -> int:
         return self.angles.shape[1]
 
+    def setpoints(self, t0: float, *, degrees: bool = False, accelerations: bool = False, steps: int | None = None):
+        """Time-stamped setpoints of this plan for real heads, camera by camera and step by step,
+        step k at ``t0 + k·dt``: :func:`camcoord_rs.heads.setpoints`."""
+        from .heads import setpoints
+
+        return setpoints(self, t0, degrees=degrees, accelerations=accelerations, steps=steps)
+
     def state_at(self, k: int) -> CameraState:
         """Camera state at plan step k (e.g. the next cycle's start after executing k steps)."""
         return CameraState(self.angles[:, k], self.rates[:, k], self.accels[:, k])
