@@ -34,6 +34,7 @@ nav:
   - Performance: performance.md
   - Robustness: robustness.md
   - Driving real heads: heads.md
+  - Stone Soup: stonesoup.md
   - The paper's experiment: paper-reproduction.md
   - API reference:
       - Planning: reference/planning.md

@@ -43,6 +43,7 @@ START = datetime.datetime(2026, 1, 1)
 
 def truths(n: int, steps: int, seed: int = 1) -> list[GroundTruthPath]:
     rng = np.random.default_rng(seed)
+    np.random.seed(seed)  # noqa: NPY002 - Stone Soup's transition noise draws from the global generator
     transition = CombinedLinearGaussianTransitionModel([ConstantVelocity(0.05)] * 3)
     paths = []
     for _ in range(n):
@@ -91,7 +92,7 @@ def run(manager_name: str, paths, steps: int) -> dict:
         manager = BruteForceSensorManager(
             sensors=set(cams), reward_function=UncertaintyRewardFunction(predictor, updater)
         )
-    ospa, alive, decide_s = [], [], []
+    ospa, alive, followed, decide_s = [], [], [], []
     metric = OSPAMetric(c=10, p=1)
     for k in range(1, steps + 1):
         now = START + datetime.timedelta(seconds=k * DT)
@@ -120,7 +121,17 @@ def run(manager_name: str, paths, steps: int) -> dict:
         states = [t.state for t in tracks]
         ospa.append(metric.compute_OSPA_distance(states, list(truth_now)).value if states else 10.0)
         alive.append(len(tracks))
-    return {"ospa": np.array(ospa), "tracks": np.array(alive), "decide": np.array(decide_s)}
+        # an object is tracked when a track's position estimate lies within 3 units of it
+        est = np.array([np.asarray(s.state_vector, dtype=float)[[0, 2, 4], 0] for s in states]).reshape(-1, 3)
+        true = np.array([np.asarray(t.state_vector, dtype=float)[[0, 2, 4], 0] for t in truth_now])
+        near = np.linalg.norm(true[:, None] - est[None], axis=2).min(axis=1) <= 3.0 if len(est) else np.zeros(len(true))
+        followed.append(float(np.mean(near)))
+    return {
+        "ospa": np.array(ospa),
+        "tracks": np.array(alive),
+        "followed": np.array(followed),
+        "decide": np.array(decide_s),
+    }
 
 
 def main() -> None:
@@ -132,10 +143,13 @@ def main() -> None:
     paths = truths(args.objects, args.steps)
     results = {name: run(name, paths, args.steps) for name in ("camcoord_rs", "Stone Soup brute force")}
     print(f"{args.objects} objects, {args.steps} steps of {DT} s, a decision every {DECIDE * DT:.1f} s")
-    print("| manager | mean OSPA (c = 10) | tracks at the end | median decision (s) |")
-    print("|---|---:|---:|---:|")
+    print("| manager | mean OSPA (c = 10) | objects tracked (within 3) | tracks at the end | median decision (s) |")
+    print("|---|---:|---:|---:|---:|")
     for name, r in results.items():
-        print(f"| {name} | {r['ospa'].mean():.2f} | {r['tracks'][-1]} | {np.median(r['decide']):.3f} |")
+        print(
+            f"| {name} | {r['ospa'].mean():.2f} | {100 * r['followed'].mean():.1f} % | {r['tracks'][-1]} "
+            f"| {np.median(r['decide']):.3f} |"
+        )
     import matplotlib
 
     matplotlib.use("Agg")
