@@ -83,7 +83,7 @@ def _check_command(words: list[str]) -> None:
             if extras:
                 missing = set(extras.group(1).split(",")) - _extras()
                 assert not missing, f"pip install names undeclared extras {missing}"
-    elif words[0] in ("python", "pytest", "mkdocs", "cargo", ".ci/run"):
+    elif words[0] in ("python", "pytest", "mkdocs", "cargo", "maturin", ".ci/run"):
         for word in words[1:]:
             if "/" in word and not word.startswith("-"):
                 path = word.split("::")[0]
