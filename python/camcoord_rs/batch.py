@@ -16,7 +16,6 @@ from .milp import DEFAULT_FOV_MARGIN
 from .options import SolverOptions
 from .planner import FINISH_RESERVE, Plan, _finish, _prepare_starts, _solve_prepared, _with_look_search, solver_options
 from .rig import CameraRig, CameraState
-from .solvers import SolverResult
 from .starts import run_look_searches, usable_cores
 
 
@@ -122,11 +121,7 @@ def plan_batch(
     def finish(b: int, found) -> Plan:
         prep = _with_look_search(pending[b], found)
         left = min(opts.time_limit - pending[b].spent, until - time.perf_counter()) - FINISH_RESERVE
-        if opts.work_limit or left > 1e-3:
-            result = _solve_prepared(prep, opts, left, threads)
-        else:
-            result = SolverResult("skipped: no time left after preprocessing", None, np.nan, np.nan, np.inf, 0.0)
-        return _finish(prep, result)
+        return _finish(prep, _solve_prepared(prep, opts, left, threads))
 
     # the preparations and the solves on the workers too: their Rust parts (the model, the
     # greedy, the geometry) release the GIL

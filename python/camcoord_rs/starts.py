@@ -164,9 +164,12 @@ def run_look_searches(searches, workers: int = 1, deadline: float = np.inf) -> l
     task, the GIL released once), each within its own ``max_seconds`` and all within
     ``deadline`` seconds from the call; NumPy searches run one after the other on the same
     deadline. Under round limits each answer is that of the search run alone."""
+    began = time.perf_counter()
     searches = list(searches)
     rust = [i for i, s in enumerate(searches) if s[0] == "rust"]
     found: list = [None] * len(searches)
+    # one search alone (a single plan) runs its `threads` searches side by side on the cores;
+    # a batch of one would run them one after the other on its single worker
     if len(rust) == 1 and not np.isfinite(deadline):
         _, arrays, scalars = searches[rust[0]]
         found[rust[0]] = _one_search(_core.reach_plan, arrays, scalars)
@@ -174,7 +177,6 @@ def run_look_searches(searches, workers: int = 1, deadline: float = np.inf) -> l
         batch = [(searches[i][1], searches[i][2]) for i in rust]
         for i, out in zip(rust, _core.reach_plan_batch(batch, int(workers), float(deadline))):
             found[i] = out
-    began = time.perf_counter()
     for i, (backend, arrays, scalars) in enumerate(searches):
         if backend == "rust":
             continue
