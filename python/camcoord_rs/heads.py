@@ -151,11 +151,11 @@ class SimulatedHead:
 
     def send(self, points: np.ndarray) -> None:
         self.received.append(np.array(points))
-        for row in points:
-            i, tick = int(row["camera"]), self._tick(float(row["time"]))
-            track = self._track[i]
-            for later in [t for t in track if t >= tick]:
-                del track[later]
+        for i, track in self._track.items():  # the new setpoints replace those from their first time on
+            ticks = [self._tick(float(t)) for t in points["time"][points["camera"] == i]]
+            if ticks:
+                for later in [t for t in track if t >= min(ticks)]:
+                    del track[later]
         for row in points:
             angles = (float(row["tilt"]), float(row["pan"]))
             rates = (float(row["tilt_rate"]), float(row["pan_rate"]))
@@ -171,6 +171,8 @@ class SimulatedHead:
             past = [t for t in self._track[i] if t <= due + 1]
             if not past:
                 continue
+            for older in [t for t in past if t < max(past)]:  # never due again: the track stays short
+                del self._track[i][older]
             angle, rate = (np.asarray(v, dtype=np.float64) for v in self._track[i][max(past)])
             # the acceleration that lands on the setpoint's angle next step, and the one that
             # matches its rate; their mean, within the limits
