@@ -72,7 +72,7 @@ class PointingActionsGenerator(ActionGenerator):
         cam = self.owner
         span = max((self.end_time - self.start_time).total_seconds(), 0.0)
         now = np.asarray(self.current_value, dtype=np.float64).ravel()
-        fastest = np.minimum(-cam.rate_limits[:, 0], cam.rate_limits[:, 1])
+        fastest = cam.fastest_rates
         lo = np.maximum(now - fastest * span, cam.angle_limits[:, 0])
         hi = np.minimum(now + fastest * span, cam.angle_limits[:, 1])
         return lo, hi
@@ -81,8 +81,7 @@ class PointingActionsGenerator(ActionGenerator):
         cam = self.owner
         now = np.asarray(self.current_value, dtype=np.float64).ravel()
         target = np.asarray(target, dtype=np.float64)
-        fastest = np.minimum(-cam.rate_limits[:, 0], cam.rate_limits[:, 1])
-        travel = float(np.max(np.abs(target - now) / fastest)) if np.any(target != now) else 0.0
+        travel = float(np.max(np.abs(target - now) / cam.fastest_rates)) if np.any(target != now) else 0.0
         arrive = self.start_time + datetime.timedelta(seconds=travel)
         return FollowPointing(
             generator=self,
@@ -144,9 +143,24 @@ class PanTiltCamera(SimpleSensor):
             self.pointing = StateVector([0.0, 0.0])
 
     @property
+    def fastest_rates(self) -> np.ndarray:
+        """(2,) the rate each axis reaches in either direction, rad/s."""
+        return np.minimum(-self.rate_limits[:, 0], self.rate_limits[:, 1])
+
+    @property
     def rig(self) -> CameraRig:
-        """This camera alone as a :class:`~camcoord_rs.CameraRig` (the package's frame)."""
-        return camera_rig([self])
+        """This camera alone as a :class:`~camcoord_rs.CameraRig` (the package's frame), kept
+        while its position and limits stay the same: every detectability test of a measurement
+        asks for it."""
+        key = b"".join(
+            np.ascontiguousarray(a, dtype=np.float64).tobytes()
+            for a in (self.position, self.mount, self.fov, self.angle_limits, self.rate_limits, self.accel_limits)
+        )
+        cached = getattr(self, "_rig", None)
+        if cached is None or cached[0] != key:
+            cached = (key, camera_rig([self]))
+            self._rig = cached
+        return cached[1]
 
     @property
     def measurement_model(self) -> LinearGaussian:
