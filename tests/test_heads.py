@@ -147,6 +147,10 @@ def test_drive_refuses_what_is_not_a_driver():
     ctrl = cc.RecedingHorizon(rig, bank, DT)
     with pytest.raises(ValueError, match="driver: expected a PanTiltDriver"):
         drive(ctrl, object(), 3)
+    with pytest.raises(ValueError, match="dt"):
+        SimulatedHead(rig, 0.0)
+    with pytest.raises(ValueError, match="latency"):
+        SimulatedHead(rig, DT, latency=-1)
 
 
 def test_an_experiment_writes_its_executed_commands_as_setpoints(tmp_path):

@@ -87,6 +87,8 @@ def test_the_manager_plans_from_any_tracks_and_its_actions_follow_a_valid_plan()
             np.testing.assert_allclose(np.asarray(cam.pointing).ravel(), planned.angles[i, 5], atol=1e-12)
     with pytest.raises(ValueError, match="sensors: the manager plans PanTiltCamera sensors only"):
         CamcoordSensorManager(sensors=set()).choose_actions(set(), seconds(2.0))
+    with pytest.raises(ValueError, match="horizon"):
+        CamcoordSensorManager(sensors=set(cams), horizon=1).choose_actions(set(), seconds(2.0))
 
 
 def test_stone_soups_own_generators_drive_the_camera_within_its_rate_limits():

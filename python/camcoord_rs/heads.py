@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 import numpy as np
 
-from ._validate import nonnegative_scalar, positive_int
+from ._validate import nonnegative_scalar, positive_int, step_duration
 from .files import write_text
 from .kinematics import braking_accels, integrate
 from .rig import CameraRig, CameraState
@@ -137,7 +137,7 @@ class SimulatedHead:
     """
 
     def __init__(self, rig: CameraRig, dt: float, latency: int = 2, pose_noise: float = 0.0, seed: int = 0, t0=0.0):
-        self.rig, self.dt = rig, float(dt)
+        self.rig, self.dt = rig, step_duration(dt)
         self.latency = positive_int("latency", latency, minimum=0)
         self.pose_noise = nonnegative_scalar("pose_noise", pose_noise)
         self._rng = np.random.default_rng(seed)

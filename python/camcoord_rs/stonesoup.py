@@ -25,6 +25,7 @@ try:
 except ImportError as exc:  # pragma: no cover - the extra is missing
     raise ImportError('camcoord_rs.stonesoup needs Stone Soup: pip install "camcoord_rs[stonesoup]"') from exc
 
+from ._validate import positive_int
 from .geometry import in_view
 from .planner import plan
 from .rig import CameraRig, CameraState
@@ -267,6 +268,7 @@ class CamcoordSensorManager(SensorManager):
         """One configuration {camera: [action]} whose actions make the cameras follow the plan
         until ``timestamp``, as a list (Stone Soup's form); ``nchoose`` above 1 repeats it."""
         cams = self._cameras()
+        horizon = positive_int("horizon", self.horizon, minimum=2)
         tracks = list(tracks)
         # cameras that have not acted yet start from the tracks' latest time (else Stone Soup's
         # first act() would only set their clocks and the first interval would pass unplanned)
@@ -277,10 +279,10 @@ class CamcoordSensorManager(SensorManager):
                 cam.timestamp = start
         rig = camera_rig(cams)
         positions, covs = track_forecast(
-            tracks, self.position_mapping, self.velocity_mapping, self.dt, self.horizon, self.accel_noise
+            tracks, self.position_mapping, self.velocity_mapping, self.dt, horizon, self.accel_noise
         )
         state = self._state(cams, start)
-        weights = paper_weights(covs) if len(tracks) else np.zeros((0, self.horizon))
+        weights = paper_weights(covs) if len(tracks) else np.zeros((0, horizon))
         settings = dict(work_limit=self.work_limit) if self.work_limit else dict(time_limit=self.time_limit)
         planned = plan(rig, state, positions, weights, self.dt, **settings)
         self._last, self.last_plan = (cams, planned, start), planned
