@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -11,6 +12,7 @@ from .capacity import CAPACITY_MODES, STUDY_FIRST, STUDY_STEPS
 from .policy import MODES
 from .scenario import ScenarioError, apply_overrides, load_scenario, paper_scenario_path
 from .solvers import SOLVERS
+from .sweep import SWEEP_MODES, MissingExtra
 
 
 class _DefaultsHelp(argparse.ArgumentDefaultsHelpFormatter):
@@ -223,6 +225,51 @@ def _study(args) -> int:
     return 0
 
 
+def _sweep(args) -> int:
+    from .sweep import build_grid, run_sweep, sweep_table
+
+    sets = list(args.set or [])
+    for flag, key in (("steps", "run.steps"), ("work_limit", "solver.work_limit"), ("time_limit", "solver.time_limit")):
+        if getattr(args, flag) is not None:
+            sets.append(f"{key}={getattr(args, flag)}")
+    if args.realtime:
+        sets.append("planner.realtime=true")
+    grid = build_grid(
+        args.grid,
+        scenario_file=args.scenario,
+        objects=args.objects,
+        seeds=args.seeds,
+        modes=args.modes,
+        sets=sets,
+        first=args.first,
+    )
+    cells = grid.cells()
+    out = Path(args.out)
+    where = args.scheduler or f"a local cluster of {args.workers or os.cpu_count()} worker processes"
+    if not args.quiet:
+        axes = "".join(f" x {len(v)} {k}" for k, v in grid.axes.items() if len(v) > 1)
+        print(
+            f"sweep: {len(grid.modes)} modes x {len(grid.objects)} object counts x {len(grid.seeds)} seeds{axes} = "
+            f"{len(cells)} cells on {where}  ->  {out / 'results.parquet'}",
+            file=sys.stderr,
+        )
+    result = run_sweep(
+        grid, out, scheduler=args.scheduler, workers=args.workers, csv=args.csv, show_progress=not args.quiet
+    )
+    varying = [k for k, v in grid.axes.items() if len(v) > 1]
+    print(sweep_table(result.rows, varying))
+    print(
+        f"{result.ran} cells run, {result.skipped} already in the table, {len(result.failures)} failed; "
+        f"wrote {out / 'results.parquet'}" + (", results.csv" if args.csv else "") + f" and {out / 'series'}/"
+    )
+    if result.failures:
+        print(f"failed cells (in {out / 'failures.json'}; a rerun tries them again):", file=sys.stderr)
+        for label, error in result.failures:
+            print(f"  {label}: {error}", file=sys.stderr)
+        return 1
+    return 0
+
+
 def _schema(args) -> int:
     import json
 
@@ -369,6 +416,55 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("--quiet", action="store_true", help="no per-run lines")
     st.set_defaults(func=_study)
 
+    sw = sub.add_parser(
+        "sweep",
+        help="run a grid of closed-loop runs on a Dask cluster into one table (resumable)",
+        description="Run every combination of modes, object counts, seeds and --set values as independent "
+        "tasks on a Dask cluster (default: a local one, one worker process per core) and write each "
+        "finished run as a row of OUT/results.parquet, its per-step series as OUT/series/HASH.parquet. "
+        "Rerunning the same command runs only the cells the table lacks. docs/sweeps.md.",
+    )
+    sw.add_argument("--grid", help="grid TOML file (objects, seeds, modes, first, [set]); the options below win")
+    sw.add_argument("--scenario", help="scenario TOML file (default: the grid's, else the shipped paper.toml)")
+    sw.add_argument("--objects", type=int, nargs="+", help="object counts (default: the scenario's run.objects)")
+    sw.add_argument("--seeds", type=int, nargs="+", help="seeds (default: the scenario's run.seeds)")
+    sw.add_argument(
+        "--modes",
+        nargs="+",
+        choices=SWEEP_MODES,
+        metavar="MODE",
+        help="row kinds: paper, improved, clairvoyant (the improved mode on the true future positions) "
+        "(default: the scenario's planner.mode)",
+    )
+    sw.add_argument(
+        "--set",
+        action="append",
+        metavar="SECTION.KEY=V1,V2,...",
+        help="a scenario key and the values the sweep gives it, e.g. --set solver.work_limit=40,80 "
+        "(one value: a fixed setting) (repeatable)",
+    )
+    sw.add_argument("--steps", type=int, help="simulated steps per run (run.steps)")
+    sw.add_argument(
+        "--work-limit",
+        type=int,
+        metavar="ROUNDS",
+        help="bound each cycle by work, not wall time: reproducible on any worker (solver.work_limit)",
+    )
+    sw.add_argument("--time-limit", type=float, help="solver time limit per cycle in s (solver.time_limit)")
+    sw.add_argument("--realtime", action="store_true", help="bound each cycle by e·Δt s (planner.realtime)")
+    sw.add_argument("--first", type=int, help="first step of the metric window (default: the end of the first fifth)")
+    sw.add_argument(
+        "--scheduler",
+        metavar="tcp://HOST:PORT",
+        help="a running Dask scheduler to use; inline: the cells one after another in this process "
+        "(default: a local cluster)",
+    )
+    sw.add_argument("--workers", type=int, help="worker processes of the local cluster (default: one per core)")
+    sw.add_argument("--csv", action="store_true", help="also write OUT/results.csv")
+    sw.add_argument("--out", default="sweep", help="the sweep's folder (default: sweep)")
+    sw.add_argument("--quiet", action="store_true", help="no progress bar or per-cell lines")
+    sw.set_defaults(func=_sweep)
+
     sc = sub.add_parser(
         "schema",
         help="print the JSON Schema of scenario files (for editors that check TOML)",
@@ -393,7 +489,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     try:
         return args.func(args)
-    except (ScenarioError, ValueError, FileNotFoundError) as exc:
+    except (ScenarioError, ValueError, FileNotFoundError, MissingExtra) as exc:
         parser.exit(2, f"camcoord: error: {exc}\n")
     except KeyboardInterrupt as exc:
         # the running solve has been stopped (solvers._run_by); no traceback for a Ctrl-C
