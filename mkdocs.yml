@@ -31,6 +31,7 @@ nav:
   - The method: method.md
   - How a cycle flows: architecture.md
   - Tracking capacity: tracking.md
+  - Sweeps on a cluster: sweeps.md
   - Performance: performance.md
   - Robustness: robustness.md
   - Driving real heads: heads.md

@@ -92,6 +92,8 @@ def _check_command(words: list[str]) -> None:
                 )
         if words[0] == "mkdocs":
             assert (ROOT / "mkdocs.yml").exists()
+    elif words[0] == "dask":  # Dask's own command line, installed by the sweep extra
+        assert words[1] in ("scheduler", "worker"), f"dask {words[1]}: not a command the docs explain"
     else:
         raise AssertionError(f"unexpected command {words[0]!r}: add it to tests/test_docs.py or fence it as text")
 

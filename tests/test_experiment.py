@@ -335,6 +335,8 @@ def test_capacity_study_runs_the_clairvoyant_bound(tmp_path):
                 "--modes",
                 "improved",
                 "clairvoyant",
+                "--scheduler",
+                "inline",
                 "--out",
                 str(tmp_path),
                 "--quiet",
@@ -394,6 +396,7 @@ def test_capacity_rows_plan_as_their_label_says(monkeypatch):
         [0],
         modes=("paper", "improved", "clairvoyant"),
         first=10,
+        scheduler="inline",
     )
     assert [r["mode"] for r in rows] == ["paper", "improved", "clairvoyant"]
     assert got == [("paper", False, True), ("improved", False, True), ("improved", True, True)]

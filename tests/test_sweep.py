@@ -284,3 +284,51 @@ def test_ctrl_c_on_a_cluster_keeps_the_finished_cells(tmp_path, cluster):
     assert not cells_on(cluster)
     rest = run_sweep(grid, tmp_path, client=cluster, show_progress=False)
     assert (rest.ran, rest.skipped) == (4, 2)
+
+
+def test_a_sweep_runs_on_an_existing_cluster_by_its_address(tmp_path, capsys, monkeypatch):
+    """A scheduler and a worker started as a user starts them (``dask scheduler``, ``dask
+    worker``), reached by ``--scheduler tcp://...``; the cluster stays up after the sweep."""
+    import subprocess
+    import sys
+
+    info = tmp_path / "scheduler.json"
+    procs = [
+        subprocess.Popen(
+            [sys.executable, "-m", "distributed.cli.dask_scheduler", "--port", "0", "--dashboard-address", ":0"]
+            + ["--scheduler-file", str(info)],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
+    ]
+    try:
+        deadline = time.monotonic() + 30
+        while not info.exists() and time.monotonic() < deadline:
+            time.sleep(0.1)
+        address = json.loads(info.read_text())["address"]
+        procs.append(
+            subprocess.Popen(
+                [sys.executable, "-m", "distributed.cli.dask_worker", address, "--nthreads", "1"]
+                + ["--dashboard-address", ":0"],
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+            )
+        )
+        distributed = pytest.importorskip("distributed")
+        with distributed.Client(address) as client:
+            client.wait_for_workers(1, timeout=30)
+        args = ["sweep", "--objects", "3", "--seeds", "0", "1", "--work-limit", "10", "--steps", "40"]
+        assert main([*args, "--scheduler", address, "--out", str(tmp_path / "out"), "--quiet"]) == 0
+        assert "2 cells run" in capsys.readouterr().out
+        rows = read_rows(tmp_path / "out")
+        assert len(rows) == 2 and all(r["worker"].startswith("tcp://") for r in rows)
+        with distributed.Client(address) as client:  # left running for the next sweep
+            assert len(client.scheduler_info()["workers"]) == 1
+        monkeypatch.setattr(sweep, "CONNECT_TIMEOUT", 2.0)
+        with pytest.raises(SystemExit) as stop:
+            main([*args, "--scheduler", "tcp://127.0.0.1:9", "--out", str(tmp_path / "none"), "--quiet"])
+        assert stop.value.code == 2 and "cannot reach 'tcp://127.0.0.1:9'" in capsys.readouterr().err
+    finally:
+        for p in procs:
+            p.terminate()
+            p.wait(timeout=30)

@@ -17,25 +17,18 @@ far apart the sightings of an object are (:func:`~camcoord_rs.sim.metrics.visit_
 from __future__ import annotations
 
 import json
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
 
 from .files import write_text
-from .policy import MODES
 from .scenario import Scenario, paper_scenario_path
 from .sim.metrics import TRACKED
-from .summary import run_summary
+from .sweep import SWEEP_MODES
 
-#: Rows of the study and the scenario settings each stands for: the planner modes (planning on
-#: the filters, even when the scenario says ``planner.clairvoyant``: a row is what its label
-#: says), and the clairvoyant improved mode (a diagnostic).
-_ROW_SETTINGS = {
-    **{mode: {"mode": mode, "clairvoyant": False} for mode in MODES},
-    "clairvoyant": {"mode": "improved", "clairvoyant": True},
-}
-CAPACITY_MODES = tuple(_ROW_SETTINGS)
+#: Rows of the study: the planner modes and the clairvoyant improved mode (a diagnostic), each
+#: planning as its label says (:data:`~camcoord_rs.sweep.ROW_SETTINGS`).
+CAPACITY_MODES = SWEEP_MODES
 
 #: The standard study: 1000 steps, the metric over steps 200–1000 (``camcoord capacity``'s defaults).
 STUDY_STEPS = 1000
@@ -57,44 +50,49 @@ def study_departures(scenario_file: str | None, steps: int, first: int, override
     return out + list(overrides)
 
 
-def _one(args) -> dict:
-    from .experiment import run_visits, simulate
-
-    scenario, mode, n, seed, first = args
-    sc = scenario.with_changes({"planner": {"realtime": True, **_ROW_SETTINGS[mode]}})
-    run = simulate(sc, n, seed)
-    return {"mode": mode, **run_summary(run, sc, first), **run_visits(run, sc, first)}
-
-
 def run_capacity(
     scenario: Scenario,
     counts,
     seeds,
     modes=("paper", "improved"),
     first: int = STUDY_FIRST,
-    jobs: int = 1,
-    progress=None,
+    out_dir=None,
+    *,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    show_progress: bool = False,
+    on_cell=None,
+    describe=None,
 ) -> list[dict]:
-    """One realtime closed-loop simulation per (mode, count, seed); returns a row for each."""
-    bad = [m for m in modes if m not in CAPACITY_MODES]
-    if bad:
-        raise ValueError(f"modes: must be among {CAPACITY_MODES}, got {bad}")
-    if first > scenario.run.steps:
-        raise ValueError(f"first: the metric window starts at step {first}, after the last step {scenario.run.steps}")
-    tasks = [(scenario, mode, int(n), int(seed), first) for mode in modes for n in counts for seed in seeds]
-    rows = []
-    if jobs > 1:
-        with ProcessPoolExecutor(max_workers=jobs) as pool:
-            for row in pool.map(_one, tasks):
-                rows.append(row)
-                if progress:
-                    progress(row)
-    else:
-        for t in tasks:
-            rows.append(_one(t))
-            if progress:
-                progress(rows[-1])
-    return rows
+    """One real-time closed-loop simulation per (mode, count, seed), run as a sweep
+    (:func:`~camcoord_rs.sweep.run_sweep`: ``out_dir/results.parquet``, resumable; ``out_dir``
+    None: a temporary folder); returns a row for each, in the order modes, counts, seeds."""
+    import tempfile
+
+    from .sweep import Grid, run_sweep
+
+    grid = Grid(
+        scenario.with_changes({"planner": {"realtime": True}}),
+        [int(n) for n in counts],
+        [int(s) for s in seeds],
+        list(modes),
+        first=first,
+    )
+    grid.cells()  # the grid's errors before a cluster starts
+    with tempfile.TemporaryDirectory() as scratch:
+        result = run_sweep(
+            grid,
+            scratch if out_dir is None else out_dir,
+            scheduler=scheduler,
+            workers=workers,
+            show_progress=show_progress,
+            on_cell=on_cell,
+            describe=describe,
+        )
+    if result.failures:
+        failed = "; ".join(f"{cell}: {error}" for cell, error in result.failures)
+        raise RuntimeError(f"capacity: {len(result.failures)} runs failed ({failed}); rerun to retry them")
+    return [{k: v for k, v in r.items() if k != "scenario"} for r in result.rows]
 
 
 def _median(values) -> float | None:
@@ -130,7 +128,7 @@ def summary(rows: list[dict]) -> dict:
                     k: _median(r.get(k) for r in rs)
                     for k in ("visits_per_cycle", "visits_needed_per_cycle", "sighting_gap_p90", "planned_hit_rate")
                 },
-                "hit_rate_at_mean": _median((r.get("looks_at_mean") or {}).get("planned_hit_rate") for r in rs),
+                "hit_rate_at_mean": _median(r.get("hit_rate_at_mean") for r in rs),
             }
     return summ
 

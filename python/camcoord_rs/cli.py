@@ -150,22 +150,27 @@ def _capacity(args) -> int:
     scenario = load_scenario(args.scenario or paper_scenario_path())
     scenario = apply_overrides(scenario, [f"run.steps={args.steps}", *(args.set or [])])
 
-    def progress(row):
-        if not args.quiet:
-            print(
-                f"{row['mode']:>8} {row['objects']:>3} objects seed {row['seed']}: metric {row['metric']:.4g}, "
-                f"all tracked at {100 * row['tracked_steps']:.0f} % of steps, "
-                f"{100 * row['tracked_objects']:.0f} % of object-steps tracked, "
-                f"{format_optional(row['visits_per_cycle'], '.1f')} objects seen per cycle "
-                f"({format_optional(row['visits_needed_per_cycle'], '.1f')} needed), "
-                f"{format_percent(row['planned_hit_rate'])} of planned looks hit "
-                f"(median cycle {row['median_cycle_wall_time']:.3f} s)",
-                file=sys.stderr,
-                flush=True,
-            )
+    def describe(row):
+        return (
+            f"metric {row['metric']:.4g}, all tracked at {100 * row['tracked_steps']:.0f} % of steps, "
+            f"{100 * row['tracked_objects']:.0f} % of object-steps tracked, "
+            f"{format_optional(row['visits_per_cycle'], '.1f')} objects seen per cycle "
+            f"({format_optional(row['visits_needed_per_cycle'], '.1f')} needed), "
+            f"{format_percent(row['planned_hit_rate'])} of planned looks hit "
+            f"(median cycle {row['median_cycle_wall_time']:.3f} s)"
+        )
 
     rows = run_capacity(
-        scenario, args.objects, args.seeds, args.modes, first=args.first, jobs=args.jobs, progress=progress
+        scenario,
+        args.objects,
+        args.seeds,
+        args.modes,
+        first=args.first,
+        out_dir=Path(args.out),
+        scheduler=args.scheduler,
+        workers=args.workers,
+        show_progress=not args.quiet,
+        describe=describe,
     )
     departures = study_departures(args.scenario, args.steps, args.first, args.set or [])
     write_capacity(rows, Path(args.out), departures)
@@ -174,7 +179,7 @@ def _capacity(args) -> int:
     print(capacity_table(rows))
     print()
     print(visits_table(rows))
-    print(f"wrote {Path(args.out) / 'capacity.png'}, capacity.json, capacity.md")
+    print(f"wrote {Path(args.out) / 'capacity.png'}, capacity.json, capacity.md, results.parquet and series/")
     return 0
 
 
@@ -369,6 +374,9 @@ def build_parser() -> argparse.ArgumentParser:
     ca = sub.add_parser(
         "capacity",
         help="tracking metric against the object count, paper vs improved mode, realtime",
+        description="A sweep (camcoord sweep) of real-time runs over object counts, seeds and modes, then "
+        "its figure and tables: OUT/capacity.png, capacity.md, capacity.json beside results.parquet. "
+        "Rerunning with the same --out runs only the runs the table lacks.",
         formatter_class=_DefaultsHelp,
     )
     ca.add_argument("--objects", type=int, nargs="+", default=list(range(5, 65, 5)), help="object counts")
@@ -382,7 +390,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ca.add_argument("--steps", type=int, default=STUDY_STEPS, help="simulated steps per run")
     ca.add_argument("--first", type=int, default=STUDY_FIRST, help="first step of the metric window")
-    ca.add_argument("--jobs", type=int, default=1, help="simulations run in parallel (processes)")
+    ca.add_argument(
+        "--scheduler",
+        metavar="tcp://HOST:PORT",
+        help="a running Dask scheduler to run on; inline: one run after another in this process "
+        "(default: a local cluster)",
+    )
+    ca.add_argument("--workers", type=int, help="worker processes of the local cluster (default: one per core)")
     ca.add_argument("--scenario", help="scenario TOML file (default: the shipped paper.toml)")
     ca.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE", help="override a scenario key (repeatable)")
     ca.add_argument("--out", default=".", help="output folder")

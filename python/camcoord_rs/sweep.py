@@ -58,6 +58,8 @@ SETTING_COLUMNS = (
     "solver.work_limit",
 )
 
+#: Seconds to wait for a ``--scheduler`` to answer.
+CONNECT_TIMEOUT = 20.0
 RESULTS = "results.parquet"
 SERIES = "series"
 _EXTRA_HINT = 'camcoord sweep needs the sweep extra: pip install "camcoord_rs[sweep]"'
@@ -433,7 +435,7 @@ class _DaskRunner:
                 client = distributed.Client(self.cluster)
             else:
                 try:
-                    client = distributed.Client(scheduler, timeout="20s")
+                    client = distributed.Client(scheduler, timeout=f"{CONNECT_TIMEOUT}s")
                 except OSError as exc:
                     raise ValueError(f"scheduler: cannot reach {scheduler!r}: {exc}") from None
         self.client = client
@@ -485,6 +487,7 @@ def run_sweep(
     csv: bool = False,
     show_progress: bool = True,
     on_cell: Callable[[dict, int, int], None] | None = None,
+    describe: Callable[[dict], str] | None = None,
 ) -> SweepResult:
     """Run every cell of ``grid`` that ``out_dir/results.parquet`` lacks and add each to it as
     it finishes.
@@ -504,6 +507,8 @@ def run_sweep(
         A bar of cells done, running and failed, and a line per finished cell (stderr).
     on_cell : callable, optional
         ``on_cell(row, done, total)`` after each cell lands.
+    describe : callable, optional
+        ``describe(row)``: the line shown for a finished cell, after its label.
 
     Raises
     ------
@@ -543,7 +548,7 @@ def run_sweep(
                     row = table.add(cell, result)
                     ran += 1
                     if show_progress:
-                        bar.write(_cell_line(row, cell), file=sys.stderr)
+                        bar.write(f"{cell.label()}: {(describe or _cell_line)(row)}", file=sys.stderr)
                     if on_cell:
                         on_cell(row, skipped + ran, len(cells))
                 bar.update(1)
@@ -567,11 +572,11 @@ def run_sweep(
     return SweepResult(rows, ran, skipped, failures)
 
 
-def _cell_line(row: dict, cell: Cell) -> str:
+def _cell_line(row: dict) -> str:
     within = row["cycles_within_budget"]
     budget = "" if within is None else f", {within}/{row['cycles']} cycles within budget"
     return (
-        f"{cell.label()}: {100 * row['tracked_objects']:.1f} % of object-steps tracked, "
+        f"{100 * row['tracked_objects']:.1f} % of object-steps tracked, "
         f"p95 max λ_max {row['metric']:.4g}{budget} ({row['run_time']:.1f} s on {row['worker']})"
     )
 
