@@ -524,6 +524,8 @@ def run_sweep(
     skipped = len(cells) - len(todo)
     failures: list[tuple[str, str]] = []
     ran = 0
+    if not todo and show_progress:
+        print(f"all {len(cells)} cells are in {table.path} already: nothing to run", file=sys.stderr)
     if todo:
         from tqdm import tqdm
 
