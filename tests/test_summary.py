@@ -11,6 +11,7 @@ from camcoord_rs.experiment import simulate
 from camcoord_rs.scenario import Scenario
 from camcoord_rs.study import load_study, paired, run_study, shipped_studies, study_table
 from camcoord_rs.summary import cycle_budget, run_summary, verdict_lines, verdict_table, window_start
+from camcoord_rs.sweep import SweepInterrupted
 
 
 def row(mode, n, seed, metric, share=0.99, within=10, cycles=10):
@@ -129,29 +130,35 @@ def _study_file(tmp_path, rows):
 
 def test_a_study_runs_each_cell_once_and_pairs_rows_by_seed(tmp_path):
     path = _study_file(
-        tmp_path, '[[rows]]\nname = "defaults"\n[[rows]]\nname = "paper"\nset = { "planner.mode" = "paper" }\n'
+        tmp_path,
+        '[[rows]]\nname = "defaults"\n[[rows]]\nname = "paper"\nset = { "planner.mode" = "paper" }\n'
+        '[[rows]]\nname = "the defaults again"\nset = { "planner.mode" = "improved" }\n',
     )
     study = load_study(str(path))
-    assert study["rows"] == ["defaults", "paper"] and study["seeds"] == [0, 1] and study["first"] == 5
-    assert study["scenarios"]["paper"].planner.mode == "paper"
+    assert study["rows"] == ["defaults", "paper", "the defaults again"] and study["seeds"] == [0, 1]
+    assert study["first"] == 5 and study["scenarios"]["paper"].planner.mode == "paper"
+    assert study["keys"] == ["run.steps", "planner.mode", "solver.work_limit"]
+
+    def stop_after_three(row, done, total):
+        new.append((done, total))
+        if done == 3:
+            raise KeyboardInterrupt
+
+    new: list = []
+    with pytest.raises(SweepInterrupted, match="3 of 4 cells finished"):
+        run_study(study, tmp_path / "out", scheduler="inline", on_cell=stop_after_three)
+    # a row with the same scenario as another is the same runs: 4 cells, not 6
+    assert new == [(1, 4), (2, 4), (3, 4)]
     new = []
-    cells = run_study(study, tmp_path / "out", progress=lambda cell, done, total: new.append((done, total)))
-    assert len(cells) == 4 and new[-1] == (4, 4)
-    assert len((tmp_path / "out" / "cells.jsonl").read_text().splitlines()) == 4
-    again = []
-    assert run_study(study, tmp_path / "out", progress=lambda *a: again.append(a)) == cells and again == []
-    # a run killed while writing leaves its last line cut off: that cell runs again, the others do not
-    log = tmp_path / "out" / "cells.jsonl"
-    lines = log.read_text().splitlines()
-    log.write_text("\n".join(lines[:3]) + "\n" + lines[3][: len(lines[3]) // 2])
-    again = []
-    redone = run_study(study, tmp_path / "out", progress=lambda *a: again.append(a))
-    assert len(again) == 1 and [c["key"] for c in redone] == [c["key"] for c in cells]
-    assert redone[3]["tracked_steps"] == cells[3]["tracked_steps"] and log.read_text().splitlines()[:3] == lines[:3]
-    assert len(log.read_text().splitlines()) == 4
-    log.write_text("\n".join(["{not json", *lines]) + "\n")
-    with pytest.raises(ValueError, match="line 1 is not a cell"):
-        run_study(study, tmp_path / "out")
+    cells = run_study(study, tmp_path / "out", scheduler="inline", on_cell=lambda r, done, total: new.append(done))
+    assert new == [4] and len(cells) == 6
+    assert [(c["row"], c["seed"]) for c in cells] == [(r, s) for r in study["rows"] for s in (0, 1)]
+    assert [c["mode"] for c in cells] == ["improved"] * 2 + ["paper"] * 2 + ["improved"] * 2
+    assert cells[4]["scenario_hash"] == cells[0]["scenario_hash"] and cells[4]["metric"] == cells[0]["metric"]
+    assert cells[2]["planner.mode"] == "paper" and cells[2]["solver.work_limit"] == 3
+    again: list = []
+    assert run_study(study, tmp_path / "out", scheduler="inline", on_cell=lambda *a: again.append(a)) == cells
+    assert again == []
     by = {(c["row"], c["seed"]): c["tracked_steps"] for c in cells}
     d = np.array([by["paper", s] - by["defaults", s] for s in (0, 1)])
     mean, se = paired(cells, "paper", "defaults", 2)

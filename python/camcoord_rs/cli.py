@@ -213,20 +213,18 @@ def _study(args) -> int:
             file=sys.stderr,
         )
 
-    def progress(cell, done, total):
-        if not args.quiet:
-            print(
-                f"[{done}/{total}] {cell['row']}, {cell['objects']} objects, seed {cell['seed']}: "
-                f"all tracked at {100 * cell['tracked_steps']:.1f} % of the steps, "
-                f"{100 * cell['tracked_objects']:.2f} % of the object-steps",
-                file=sys.stderr,
-                flush=True,
-            )
+    def describe(cell):
+        return (
+            f"all tracked at {100 * cell['tracked_steps']:.1f} % of the steps, "
+            f"{100 * cell['tracked_objects']:.2f} % of the object-steps"
+        )
 
-    cells = run_study(study, out, jobs=args.jobs, progress=progress)
+    cells = run_study(
+        study, out, scheduler=args.scheduler, workers=args.workers, show_progress=not args.quiet, describe=describe
+    )
     write_study(study, cells, out)
     print(study_table(study, cells))
-    print(f"wrote {out / 'study.md'}, study.json, cells.jsonl")
+    print(f"wrote {out / 'study.md'}, study.json, results.parquet and series/")
     return 0
 
 
@@ -420,12 +418,18 @@ def build_parser() -> argparse.ArgumentParser:
         help="run a paired study (several settings on the same seeds) and print its table",
         description="Run a study file (shipped: capacity, levers, rigs; --list says what each is) "
         "and print, per row, the tracking shares and the paired difference against "
-        "the first row. Finished runs are kept in OUT/cells.jsonl: rerunning with the "
-        "same --out runs only the rest.",
+        "the first row. The runs are a sweep (camcoord sweep): every finished one is a row of "
+        "OUT/results.parquet, and rerunning with the same --out runs only the rest.",
     )
     st.add_argument("name", nargs="?", help="a shipped study's name or a study TOML file")
     st.add_argument("--list", action="store_true", help="list the shipped studies")
-    st.add_argument("--jobs", type=int, default=1, help="runs in parallel (processes)")
+    st.add_argument(
+        "--scheduler",
+        metavar="tcp://HOST:PORT",
+        help="a running Dask scheduler to run on; inline: one run after another in this process "
+        "(default: a local cluster)",
+    )
+    st.add_argument("--workers", type=int, help="worker processes of the local cluster (default: one per core)")
     st.add_argument("--out", help="output folder (default: study-NAME)")
     st.add_argument("--quiet", action="store_true", help="no per-run lines")
     st.set_defaults(func=_study)

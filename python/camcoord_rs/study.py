@@ -17,20 +17,18 @@ to compare::
     name = "late_weight 0.4"
     set = { "improved.late_weight" = 0.4 }
 
-Every (row, object count, seed) is one closed-loop run (:func:`~camcoord_rs.experiment.simulate`
-and :func:`~camcoord_rs.summary.run_summary`). A row is compared with the first on the same
-seeds: the mean paired difference of the share of the window's steps with every object tracked,
-in points, and its standard error (the standard deviation of the per-seed differences over
-√seeds). Finished cells are appended to ``cells.jsonl`` in the output folder as they finish, so
-an interrupted study rerun with the same folder runs only the cells it lacks.
+Every (row, object count, seed) is one closed-loop run, a cell of a sweep
+(:func:`~camcoord_rs.sweep.run_sweep`: a Dask cluster, every finished cell a row of
+``results.parquet`` in the output folder, so an interrupted study rerun with the same folder
+runs only the cells it lacks). A row is compared with the first on the same seeds: the mean
+paired difference of the share of the window's steps with every object tracked, in points, and
+its standard error (the standard deviation of the per-seed differences over √seeds).
 """
 
 from __future__ import annotations
 
-import hashlib
 import json
 import tomllib
-from concurrent.futures import ProcessPoolExecutor
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -38,8 +36,8 @@ from typing import Any
 import numpy as np
 
 from .files import write_text
-from .scenario import Scenario, ScenarioError, apply_overrides, load_scenario, paper_scenario_path
-from .summary import run_summary
+from .scenario import ScenarioError, apply_overrides, load_scenario, paper_scenario_path
+from .sweep import Cell, row_kind, run_sweep
 
 _STUDY_KEYS = {"description", "objects", "seeds", "first", "base", "rows"}
 
@@ -95,6 +93,7 @@ def load_study(name: str) -> dict:
     first = int(data.get("first", max(1, steps // 5)))
     if not 1 <= first <= steps:
         raise ValueError(f"study: first must lie in [1, {steps}], got {first}")
+    keys = list((data.get("base") or {}) | {k: v for row in rows for k, v in (row.get("set") or {}).items()})
     return {
         "name": path.stem,
         "path": str(path),
@@ -103,64 +102,56 @@ def load_study(name: str) -> dict:
         "seeds": seeds,
         "first": first,
         "rows": names,
+        "keys": keys,
         "scenarios": scenarios,
     }
 
 
-def cell_key(row: str, scenario: Scenario, n: int, seed: int, first: int) -> str:
-    """What identifies a finished cell: its row, its resolved scenario, count, seed and window."""
-    digest = hashlib.sha256(scenario.model_dump_json().encode()).hexdigest()[:16]
-    return f"{row}|{digest}|{n}|{seed}|{first}"
-
-
-def _cell(args) -> dict:
-    from .experiment import simulate
-
-    row, scenario, n, seed, first = args
-    run = simulate(scenario, n, seed)
-    return {"row": row, "key": cell_key(row, scenario, n, seed, first), **run_summary(run, scenario, first)}
-
-
-def run_study(study: dict, out_dir: Path, jobs: int = 1, progress=None) -> list[dict]:
-    """Every cell of ``study`` not yet in ``out_dir/cells.jsonl``, ``jobs`` at a time (processes);
-    returns every cell of the study. ``progress(cell, done, total)`` after each new one."""
-    out_dir.mkdir(parents=True, exist_ok=True)
-    log = out_dir / "cells.jsonl"
-    known = {}
-    if log.exists():
-        lines = [line for line in log.read_text().splitlines() if line.strip()]
-        for k, line in enumerate(lines):
-            try:
-                cell = json.loads(line)
-            except json.JSONDecodeError:
-                if k < len(lines) - 1:
-                    raise ValueError(f"{log}: line {k + 1} is not a cell (JSON): {line[:80]!r}") from None
-                # the last line, cut off by a killed run: that cell runs again, appended after the others
-                write_text(log, "".join(line + "\n" for line in lines[:-1]))
-                break
-            known[cell["key"]] = cell
-    tasks, cells = [], {}
+def study_cells(study: dict) -> list[Cell]:
+    """Every (row, object count, seed) of ``study`` as a sweep cell, named by its row; the keys
+    the study sets are the table's columns."""
+    out = []
     for row in study["rows"]:
         sc = study["scenarios"][row]
         for n in study["objects"]:
             for seed in study["seeds"]:
-                key = cell_key(row, sc, n, seed, study["first"])
-                if key in known:
-                    cells[key] = known[key]
-                else:
-                    tasks.append((row, sc, n, seed, study["first"]))
-    total, done = len(tasks) + len(cells), len(cells)
-    with open(log, "a") as f:
-        results = ProcessPoolExecutor(max_workers=jobs).map(_cell, tasks) if jobs > 1 and tasks else map(_cell, tasks)
-        for cell in results:
-            f.write(json.dumps(cell) + "\n")
-            f.flush()
-            cells[cell["key"]] = cell
-            done += 1
-            if progress:
-                progress(cell, done, total)
-    order = {row: k for k, row in enumerate(study["rows"])}
-    return sorted(cells.values(), key=lambda c: (order[c["row"]], c["objects"], c["seed"]))
+                scenario = sc.with_changes({"run": {"objects": [n], "seeds": [seed]}})
+                out.append(Cell(row_kind(scenario), n, seed, tuple(study["keys"]), scenario, study["first"], row))
+    return out
+
+
+def run_study(
+    study: dict,
+    out_dir: Path,
+    *,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    show_progress: bool = False,
+    on_cell=None,
+    describe=None,
+) -> list[dict]:
+    """Every cell of ``study`` that ``out_dir/results.parquet`` lacks, as a sweep
+    (:func:`~camcoord_rs.sweep.run_sweep`, which takes ``scheduler``, ``workers``,
+    ``show_progress``, ``on_cell`` and ``describe``); returns every cell of the study, each its
+    table row with its study ``row``, in the order rows, object counts, seeds."""
+    cells = study_cells(study)
+    result = run_sweep(
+        cells,
+        out_dir,
+        scheduler=scheduler,
+        workers=workers,
+        show_progress=show_progress,
+        on_cell=on_cell,
+        describe=describe,
+    )
+    if result.failures:
+        failed = "; ".join(f"{cell}: {error}" for cell, error in result.failures)
+        raise RuntimeError(f"study: {len(result.failures)} runs failed ({failed}); rerun to retry them")
+    return [
+        {"row": c.name, **{k: v for k, v in result.table[c.key].items() if k != "scenario"}}
+        for c in cells
+        if c.key in result.table
+    ]
 
 
 def paired(cells: list[dict], row: str, reference: str, n: int, key: str = "tracked_steps"):

@@ -53,6 +53,7 @@ SETTING_COLUMNS = (
     "run.horizon",
     "run.execute",
     "planner.realtime",
+    "planner.clairvoyant",
     "solver.name",
     "solver.time_limit",
     "solver.work_limit",
@@ -110,6 +111,9 @@ class Cell:
         ``run.seeds = [seed]``, the row kind's planner settings, every axis's value).
     first : int
         First step (1-based) of the metric window.
+    name : str
+        What the cell stands for in a study (its row's name), shown in its label; not part of
+        its key: two rows with the same scenario are one run.
     """
 
     mode: str
@@ -118,6 +122,7 @@ class Cell:
     axes: tuple[str, ...]
     scenario: Scenario = field(repr=False)
     first: int
+    name: str = ""
 
     @property
     def hash(self) -> str:
@@ -140,8 +145,18 @@ class Cell:
         }
 
     def label(self) -> str:
+        if self.name:
+            return f"{self.name}, {self.objects} objects, seed {self.seed}"
         axes = "".join(f", {k}={_setting(self.scenario, k)}" for k in self.axes)
         return f"{self.mode}, {self.objects} objects, seed {self.seed}{axes}"
+
+
+def row_kind(scenario: Scenario) -> str:
+    """The row kind a scenario plans as: its ``planner.mode``, or ``clairvoyant`` for the
+    improved mode on the true future positions."""
+    if scenario.planner.clairvoyant and scenario.planner.mode == "improved":
+        return "clairvoyant"
+    return scenario.planner.mode
 
 
 def parse_axis(text: str) -> tuple[str, list]:
@@ -382,13 +397,15 @@ class SweepInterrupted(KeyboardInterrupt):
 
 @dataclass
 class SweepResult:
-    """What a sweep left: ``rows`` of the grid's finished cells (grid order), how many ran now,
-    how many the table already had, and the ``failures`` (cell label, error text)."""
+    """What a sweep left: ``rows`` of its finished cells (in the order of the cells), how many ran
+    now, how many the table already had, the ``failures`` (cell label, error text), and the
+    whole table by cell key (:attr:`Cell.key`)."""
 
     rows: list[dict]
     ran: int
     skipped: int
     failures: list[tuple[str, str]]
+    table: dict[tuple[str, int], dict]
 
 
 class _InlineRunner:
@@ -478,7 +495,7 @@ class _DaskRunner:
 
 
 def run_sweep(
-    grid: Grid,
+    grid: Grid | list[Cell],
     out_dir,
     *,
     scheduler: str | None = None,
@@ -494,7 +511,8 @@ def run_sweep(
 
     Parameters
     ----------
-    grid : Grid
+    grid : Grid or list of Cell
+        The cells to run (cells with the same key run once).
     out_dir : path
         The sweep's folder: ``results.parquet`` (and ``results.csv`` with ``csv``), ``series/``.
     scheduler : str, optional
@@ -517,15 +535,20 @@ def run_sweep(
     """
     if workers is not None and workers < 1:
         raise ValueError(f"workers: must be at least 1, got {workers}")
-    cells = grid.cells()
+    cells = grid.cells() if isinstance(grid, Grid) else list(grid)
     out_dir = Path(out_dir)
     table = ResultsTable(out_dir, csv=csv)
-    todo = [c for c in cells if c.key not in table]
-    skipped = len(cells) - len(todo)
+    first_of: dict[tuple[str, int], Cell] = {}
+    for c in cells:
+        first_of.setdefault(c.key, c)
+    distinct = list(first_of.values())
+    todo = [c for c in distinct if c.key not in table]
+    skipped = len(distinct) - len(todo)
+    cells_total = len(distinct)
     failures: list[tuple[str, str]] = []
     ran = 0
     if not todo and show_progress:
-        print(f"all {len(cells)} cells are in {table.path} already: nothing to run", file=sys.stderr)
+        print(f"all {cells_total} cells are in {table.path} already: nothing to run", file=sys.stderr)
     if todo:
         from tqdm import tqdm
 
@@ -533,7 +556,7 @@ def run_sweep(
             _InlineRunner() if scheduler == "inline" and client is None else _DaskRunner(scheduler, workers, client)
         )
         bar = tqdm(
-            total=len(cells),
+            total=cells_total,
             initial=skipped,
             desc="cells",
             unit="cell",
@@ -552,14 +575,14 @@ def run_sweep(
                     if show_progress:
                         bar.write(f"{cell.label()}: {(describe or _cell_line)(row)}", file=sys.stderr)
                     if on_cell:
-                        on_cell(row, skipped + ran, len(cells))
+                        on_cell(row, skipped + ran, cells_total)
                 bar.update(1)
                 bar.set_postfix({"running": runner.running(), "failed": len(failures)})
         except KeyboardInterrupt:
             bar.close()
             runner.close()
             raise SweepInterrupted(
-                f"{skipped + ran} of {len(cells)} cells finished, kept in {table.path}; "
+                f"{skipped + ran} of {cells_total} cells finished, kept in {table.path}; "
                 "rerun the same command to run the rest"
             ) from None
         except BaseException:
@@ -571,7 +594,7 @@ def run_sweep(
     if failures:
         write_text(out_dir / "failures.json", json.dumps([{"cell": c, "error": e} for c, e in failures], indent=1))
     rows = [table.rows[c.key] for c in cells if c.key in table]
-    return SweepResult(rows, ran, skipped, failures)
+    return SweepResult(rows, ran, skipped, failures, dict(table.rows))
 
 
 def _cell_line(row: dict) -> str:
