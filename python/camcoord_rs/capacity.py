@@ -57,19 +57,16 @@ def run_capacity(
     modes=("paper", "improved"),
     first: int = STUDY_FIRST,
     out_dir=None,
-    *,
-    scheduler: str | None = None,
-    workers: int | None = None,
-    show_progress: bool = False,
-    on_cell=None,
-    describe=None,
+    **sweep_options,
 ) -> list[dict]:
     """One real-time closed-loop simulation per (mode, count, seed), run as a sweep
-    (:func:`~camcoord_rs.sweep.run_sweep`: ``out_dir/results.parquet``, resumable; ``out_dir``
-    None: a temporary folder); returns a row for each, in the order modes, counts, seeds."""
+    (:func:`~camcoord_rs.sweep.run_sweep`, which takes ``sweep_options``: ``scheduler``,
+    ``workers``, ``show_progress``, ``on_cell``, ``describe``) into ``out_dir/results.parquet``,
+    resumable (``out_dir`` None: a temporary folder); returns a row for each, in the order modes,
+    counts, seeds."""
     import tempfile
 
-    from .sweep import Grid, run_sweep
+    from .sweep import Grid, completed
 
     grid = Grid(
         scenario.with_changes({"planner": {"realtime": True}}),
@@ -80,19 +77,8 @@ def run_capacity(
     )
     grid.cells()  # the grid's errors before a cluster starts
     with tempfile.TemporaryDirectory() as scratch:
-        result = run_sweep(
-            grid,
-            scratch if out_dir is None else out_dir,
-            scheduler=scheduler,
-            workers=workers,
-            show_progress=show_progress,
-            on_cell=on_cell,
-            describe=describe,
-        )
-    if result.failures:
-        failed = "; ".join(f"{cell}: {error}" for cell, error in result.failures)
-        raise RuntimeError(f"capacity: {len(result.failures)} runs failed ({failed}); rerun to retry them")
-    return [{k: v for k, v in r.items() if k != "scenario"} for r in result.rows]
+        cells, rows = completed(grid, scratch if out_dir is None else out_dir, "capacity", **sweep_options)
+    return [rows[c.key] for c in cells]
 
 
 def _median(values) -> float | None:

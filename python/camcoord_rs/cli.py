@@ -288,6 +288,17 @@ def _schema(args) -> int:
     return 0
 
 
+def _cluster_options(parser) -> None:
+    """Where a sweep's runs go (camcoord sweep, capacity, study)."""
+    parser.add_argument(
+        "--scheduler",
+        metavar="tcp://HOST:PORT",
+        help="a running Dask scheduler to run on; inline: one run after another in this process "
+        "(default: a local cluster)",
+    )
+    parser.add_argument("--workers", type=int, help="worker processes of the local cluster (default: one per core)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="camcoord", description="Coordinated pan/tilt camera planning.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -388,13 +399,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ca.add_argument("--steps", type=int, default=STUDY_STEPS, help="simulated steps per run")
     ca.add_argument("--first", type=int, default=STUDY_FIRST, help="first step of the metric window")
-    ca.add_argument(
-        "--scheduler",
-        metavar="tcp://HOST:PORT",
-        help="a running Dask scheduler to run on; inline: one run after another in this process "
-        "(default: a local cluster)",
-    )
-    ca.add_argument("--workers", type=int, help="worker processes of the local cluster (default: one per core)")
+    _cluster_options(ca)
     ca.add_argument("--scenario", help="scenario TOML file (default: the shipped paper.toml)")
     ca.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE", help="override a scenario key (repeatable)")
     ca.add_argument("--out", default=".", help="output folder")
@@ -423,13 +428,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     st.add_argument("name", nargs="?", help="a shipped study's name or a study TOML file")
     st.add_argument("--list", action="store_true", help="list the shipped studies")
-    st.add_argument(
-        "--scheduler",
-        metavar="tcp://HOST:PORT",
-        help="a running Dask scheduler to run on; inline: one run after another in this process "
-        "(default: a local cluster)",
-    )
-    st.add_argument("--workers", type=int, help="worker processes of the local cluster (default: one per core)")
+    _cluster_options(st)
     st.add_argument("--out", help="output folder (default: study-NAME)")
     st.add_argument("--quiet", action="store_true", help="no per-run lines")
     st.set_defaults(func=_study)
@@ -471,13 +470,7 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--time-limit", type=float, help="solver time limit per cycle in s (solver.time_limit)")
     sw.add_argument("--realtime", action="store_true", help="bound each cycle by e·Δt s (planner.realtime)")
     sw.add_argument("--first", type=int, help="first step of the metric window (default: the end of the first fifth)")
-    sw.add_argument(
-        "--scheduler",
-        metavar="tcp://HOST:PORT",
-        help="a running Dask scheduler to use; inline: the cells one after another in this process "
-        "(default: a local cluster)",
-    )
-    sw.add_argument("--workers", type=int, help="worker processes of the local cluster (default: one per core)")
+    _cluster_options(sw)
     sw.add_argument("--csv", action="store_true", help="also write OUT/results.csv")
     sw.add_argument("--out", default="sweep", help="the sweep's folder (default: sweep)")
     sw.add_argument("--quiet", action="store_true", help="no progress bar or per-cell lines")

@@ -1,12 +1,14 @@
-"""Output files written whole or not at all: each is written under a temporary name beside it
-and renamed over the target when complete (``os.replace``, atomic on one file system), so an
-interrupted run (Ctrl-C, a killed process, a full disk) never leaves a truncated file where a
-finished one is expected: the file is either the previous one or the new one, complete."""
+"""Input files read with errors that name them, and output files written whole or not at all:
+each is written under a temporary name beside it and renamed over the target when complete
+(``os.replace``, atomic on one file system), so an interrupted run (Ctrl-C, a killed process, a
+full disk) never leaves a truncated file where a finished one is expected: the file is either
+the previous one or the new one, complete."""
 
 from __future__ import annotations
 
 import contextlib
 import os
+import tomllib
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -30,3 +32,15 @@ def write_text(path, text: str) -> Path:
     with replaced_on_success(path) as tmp:
         tmp.write_text(text)
     return path
+
+
+def read_toml(path, what: str, error: type[ValueError] = ValueError) -> dict:
+    """The tables of the TOML file ``path``; a missing or malformed file is ``error`` naming
+    ``what`` it was to be (``"scenario"``, ``"grid"``)."""
+    path = Path(path)
+    try:
+        return tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise error(f"{what}: no such file {str(path)!r}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise error(f"{what}: {path} is not valid TOML: {exc}") from None

@@ -226,14 +226,9 @@ def from_dict(data: dict[str, Any], base: Scenario | None = None) -> Scenario:
 
 def load_scenario(path) -> Scenario:
     """Read and validate a scenario file."""
-    path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise ScenarioError(f"scenario: no such file {str(path)!r}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"scenario: {path} is not valid TOML: {exc}") from None
-    return from_dict(data)
+    from .files import read_toml
+
+    return from_dict(read_toml(path, "scenario", ScenarioError))
 
 
 def parse_override(text: str) -> tuple[str, Any]:

@@ -28,16 +28,15 @@ its standard error (the standard deviation of the per-seed differences over √s
 from __future__ import annotations
 
 import json
-import tomllib
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .files import write_text
+from .files import read_toml, write_text
 from .scenario import ScenarioError, apply_overrides, load_scenario, paper_scenario_path
-from .sweep import Cell, row_kind, run_sweep
+from .sweep import Cell, completed, row_kind
 
 _STUDY_KEYS = {"description", "objects", "seeds", "first", "base", "rows"}
 
@@ -66,7 +65,7 @@ def load_study(name: str) -> dict:
         path = study_dir() / f"{name}.toml"
     if not path.exists():
         raise ValueError(f"study: no study {name!r} (shipped: {', '.join(shipped_studies())})")
-    data = tomllib.loads(path.read_text())
+    data = read_toml(path, "study")
     unknown = set(data) - _STUDY_KEYS
     if unknown:
         raise ValueError(f"study: unknown key(s) {sorted(unknown)} in {path} (known: {sorted(_STUDY_KEYS)})")
@@ -120,38 +119,13 @@ def study_cells(study: dict) -> list[Cell]:
     return out
 
 
-def run_study(
-    study: dict,
-    out_dir: Path,
-    *,
-    scheduler: str | None = None,
-    workers: int | None = None,
-    show_progress: bool = False,
-    on_cell=None,
-    describe=None,
-) -> list[dict]:
+def run_study(study: dict, out_dir: Path, **sweep_options) -> list[dict]:
     """Every cell of ``study`` that ``out_dir/results.parquet`` lacks, as a sweep
-    (:func:`~camcoord_rs.sweep.run_sweep`, which takes ``scheduler``, ``workers``,
-    ``show_progress``, ``on_cell`` and ``describe``); returns every cell of the study, each its
-    table row with its study ``row``, in the order rows, object counts, seeds."""
-    cells = study_cells(study)
-    result = run_sweep(
-        cells,
-        out_dir,
-        scheduler=scheduler,
-        workers=workers,
-        show_progress=show_progress,
-        on_cell=on_cell,
-        describe=describe,
-    )
-    if result.failures:
-        failed = "; ".join(f"{cell}: {error}" for cell, error in result.failures)
-        raise RuntimeError(f"study: {len(result.failures)} runs failed ({failed}); rerun to retry them")
-    return [
-        {"row": c.name, **{k: v for k, v in result.table[c.key].items() if k != "scenario"}}
-        for c in cells
-        if c.key in result.table
-    ]
+    (:func:`~camcoord_rs.sweep.run_sweep`, which takes ``sweep_options``: ``scheduler``,
+    ``workers``, ``show_progress``, ``on_cell``, ``describe``); returns every cell of the study,
+    each its table row with its study ``row``, in the order rows, object counts, seeds."""
+    cells, rows = completed(study_cells(study), out_dir, "study", **sweep_options)
+    return [{"row": c.name, **rows[c.key]} for c in cells]
 
 
 def paired(cells: list[dict], row: str, reference: str, n: int, key: str = "tracked_steps"):

@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .files import replaced_on_success, write_text
+from .files import read_toml, replaced_on_success, write_text
 from .policy import MODES
 from .scenario import Scenario, ScenarioError, apply_overrides, load_scenario, paper_scenario_path
 from .summary import run_summary, window_start
@@ -259,12 +259,7 @@ def load_grid(path) -> dict[str, Any]:
     Returns its keys (``scenario`` as a path, ``set`` as a dict of lists) for the command line to
     complete."""
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise ValueError(f"grid: no such file {str(path)!r}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"grid: {path} is not valid TOML: {exc}") from None
+    data = read_toml(path, "grid")
     unknown = set(data) - _GRID_KEYS
     if unknown:
         raise ValueError(f"grid: unknown key(s) {sorted(unknown)} in {path} (known: {sorted(_GRID_KEYS)})")
@@ -595,6 +590,19 @@ def run_sweep(
         write_text(out_dir / "failures.json", json.dumps([{"cell": c, "error": e} for c, e in failures], indent=1))
     rows = [table.rows[c.key] for c in cells if c.key in table]
     return SweepResult(rows, ran, skipped, failures, dict(table.rows))
+
+
+def completed(grid: Grid | list[Cell], out_dir, who: str, **options) -> tuple[list[Cell], dict]:
+    """:func:`run_sweep` (``options`` as it takes them) for a command that needs every cell:
+    the cells and their rows by :attr:`Cell.key` (without the scenario text); a
+    ``RuntimeError`` naming ``who`` and the failed cells when any failed."""
+    cells = grid.cells() if isinstance(grid, Grid) else list(grid)
+    result = run_sweep(cells, out_dir, **options)
+    if result.failures:
+        failed = "; ".join(f"{cell}: {error}" for cell, error in result.failures)
+        raise RuntimeError(f"{who}: {len(result.failures)} runs failed ({failed}); rerun to retry them")
+    rows = {key: {k: v for k, v in row.items() if k != "scenario"} for key, row in result.table.items()}
+    return cells, rows
 
 
 def _cell_line(row: dict) -> str:
