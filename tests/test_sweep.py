@@ -159,6 +159,7 @@ def test_failed_cells_are_reported_left_out_and_tried_again(tmp_path, monkeypatc
     assert main(args) == 0
     assert "1 cells run, 1 already in the table, 0 failed" in capsys.readouterr().out
     assert sorted(r["objects"] for r in read_rows(tmp_path)) == [3, 5]
+    assert not (tmp_path / "failures.json").exists()  # nothing left to retry
 
 
 def test_the_table_is_written_whole_or_not_at_all(tmp_path, monkeypatch):
@@ -181,6 +182,20 @@ def test_the_table_is_written_whole_or_not_at_all(tmp_path, monkeypatch):
     (tmp_path / "results.parquet").write_text("not a table")
     with pytest.raises(ValueError, match="not a results table"):
         run_sweep(grid, tmp_path, scheduler="inline", show_progress=False)
+
+
+def test_a_second_sweep_into_a_folder_being_written_is_refused(tmp_path):
+    grid = small_grid(objects=(3,), seeds=(0, 1))
+    refused = []
+
+    def start_another(row, done, total):
+        with pytest.raises(ValueError, match=f"another sweep is writing to it \\(process {os.getpid()}\\)"):
+            run_sweep(grid, tmp_path, scheduler="inline", show_progress=False)
+        refused.append(done)
+
+    run_sweep(grid, tmp_path, scheduler="inline", show_progress=False, on_cell=start_another)
+    assert refused == [1, 2] and len(read_rows(tmp_path)) == 2
+    assert run_sweep(grid, tmp_path, scheduler="inline", show_progress=False).skipped == 2  # released
 
 
 def test_without_the_extra_the_command_says_what_to_install(tmp_path, monkeypatch, capsys):

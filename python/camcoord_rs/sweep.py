@@ -20,6 +20,7 @@ Needs the ``sweep`` extra (dask, distributed, pyarrow): ``pip install "camcoord_
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import itertools
 import json
@@ -385,6 +386,36 @@ class ResultsTable:
                 csv.write_csv(table.drop_columns(["scenario"]), tmp)
 
 
+@contextlib.contextmanager
+def _only_writer(out_dir: Path) -> Iterator[None]:
+    """Hold ``out_dir/.lock`` while a sweep writes the folder: a second sweep into it at the
+    same time would rewrite the table without the first one's rows, so it is refused."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    try:
+        import fcntl
+    except ImportError:  # no advisory locks on this platform (Windows): one sweep per folder is the user's to keep
+        yield
+        return
+    with open(out_dir / ".lock", "a+") as lock:
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            lock.seek(0)
+            holder = lock.read().strip() or "?"
+            raise ValueError(
+                f"{out_dir}: another sweep is writing to it (process {holder}); wait for it to end or "
+                "choose another --out"
+            ) from None
+        lock.seek(0)
+        lock.truncate()
+        lock.write(str(os.getpid()))
+        lock.flush()
+        try:
+            yield
+        finally:
+            fcntl.flock(lock, fcntl.LOCK_UN)
+
+
 class SweepInterrupted(KeyboardInterrupt):
     """A Ctrl-C during a sweep, raised once the cluster is shut down; every cell finished before
     it is in the table."""
@@ -532,64 +563,67 @@ def run_sweep(
         raise ValueError(f"workers: must be at least 1, got {workers}")
     cells = grid.cells() if isinstance(grid, Grid) else list(grid)
     out_dir = Path(out_dir)
-    table = ResultsTable(out_dir, csv=csv)
-    first_of: dict[tuple[str, int], Cell] = {}
-    for c in cells:
-        first_of.setdefault(c.key, c)
-    distinct = list(first_of.values())
-    todo = [c for c in distinct if c.key not in table]
-    skipped = len(distinct) - len(todo)
-    cells_total = len(distinct)
-    failures: list[tuple[str, str]] = []
-    ran = 0
-    if not todo and show_progress:
-        print(f"all {cells_total} cells are in {table.path} already: nothing to run", file=sys.stderr)
-    if todo:
-        from tqdm import tqdm
+    with _only_writer(out_dir):
+        table = ResultsTable(out_dir, csv=csv)
+        first_of: dict[tuple[str, int], Cell] = {}
+        for c in cells:
+            first_of.setdefault(c.key, c)
+        distinct = list(first_of.values())
+        todo = [c for c in distinct if c.key not in table]
+        skipped = len(distinct) - len(todo)
+        cells_total = len(distinct)
+        failures: list[tuple[str, str]] = []
+        ran = 0
+        if not todo and show_progress:
+            print(f"all {cells_total} cells are in {table.path} already: nothing to run", file=sys.stderr)
+        if todo:
+            from tqdm import tqdm
 
-        runner: _InlineRunner | _DaskRunner = (
-            _InlineRunner() if scheduler == "inline" and client is None else _DaskRunner(scheduler, workers, client)
-        )
-        bar = tqdm(
-            total=cells_total,
-            initial=skipped,
-            desc="cells",
-            unit="cell",
-            disable=not show_progress,
-            dynamic_ncols=True,
-        )
-        bar.set_postfix({"running": min(runner.workers, len(todo)), "failed": 0})
-        try:
-            for cell, result, error in runner.results(todo):
-                if result is None:
-                    failures.append((cell.label(), str(error)))
-                    bar.write(f"failed: {cell.label()}: {error}", file=sys.stderr)
-                else:
-                    row = table.add(cell, result)
-                    ran += 1
-                    if show_progress:
-                        bar.write(f"{cell.label()}: {(describe or _cell_line)(row)}", file=sys.stderr)
-                    if on_cell:
-                        on_cell(row, skipped + ran, cells_total)
-                bar.update(1)
-                bar.set_postfix({"running": runner.running(), "failed": len(failures)})
-        except KeyboardInterrupt:
+            runner: _InlineRunner | _DaskRunner = (
+                _InlineRunner() if scheduler == "inline" and client is None else _DaskRunner(scheduler, workers, client)
+            )
+            bar = tqdm(
+                total=cells_total,
+                initial=skipped,
+                desc="cells",
+                unit="cell",
+                disable=not show_progress,
+                dynamic_ncols=True,
+            )
+            bar.set_postfix({"running": min(runner.workers, len(todo)), "failed": 0})
+            try:
+                for cell, result, error in runner.results(todo):
+                    if result is None:
+                        failures.append((cell.label(), str(error)))
+                        bar.write(f"failed: {cell.label()}: {error}", file=sys.stderr)
+                    else:
+                        row = table.add(cell, result)
+                        ran += 1
+                        if show_progress:
+                            bar.write(f"{cell.label()}: {(describe or _cell_line)(row)}", file=sys.stderr)
+                        if on_cell:
+                            on_cell(row, skipped + ran, cells_total)
+                    bar.update(1)
+                    bar.set_postfix({"running": runner.running(), "failed": len(failures)})
+            except KeyboardInterrupt:
+                bar.close()
+                runner.close()
+                raise SweepInterrupted(
+                    f"{skipped + ran} of {cells_total} cells finished, kept in {table.path}; "
+                    "rerun the same command to run the rest"
+                ) from None
+            except BaseException:
+                bar.close()
+                runner.close()
+                raise
             bar.close()
             runner.close()
-            raise SweepInterrupted(
-                f"{skipped + ran} of {cells_total} cells finished, kept in {table.path}; "
-                "rerun the same command to run the rest"
-            ) from None
-        except BaseException:
-            bar.close()
-            runner.close()
-            raise
-        bar.close()
-        runner.close()
-    if failures:
-        write_text(out_dir / "failures.json", json.dumps([{"cell": c, "error": e} for c, e in failures], indent=1))
-    rows = [table.rows[c.key] for c in cells if c.key in table]
-    return SweepResult(rows, ran, skipped, failures, dict(table.rows))
+        if failures:
+            write_text(out_dir / "failures.json", json.dumps([{"cell": c, "error": e} for c, e in failures], indent=1))
+        else:  # what an earlier run left to retry has run now
+            (out_dir / "failures.json").unlink(missing_ok=True)
+        rows = [table.rows[c.key] for c in cells if c.key in table]
+        return SweepResult(rows, ran, skipped, failures, dict(table.rows))
 
 
 def completed(grid: Grid | list[Cell], out_dir, who: str, **options) -> tuple[list[Cell], dict]:
