@@ -212,7 +212,8 @@ def test_without_the_extra_the_command_says_what_to_install(tmp_path, monkeypatc
     with pytest.raises(SystemExit) as stop:
         main(["sweep", "--objects", "2", "--steps", "20", "--work-limit", "5", "--out", str(tmp_path)])
     assert stop.value.code == 2
-    assert 'pip install "camcoord_rs[sweep]"' in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert 'pip install "camcoord_rs[sweep]"' in err and "cells on" not in err  # said before anything else
 
 
 def cells_on(client):

@@ -229,8 +229,9 @@ def _study(args) -> int:
 
 
 def _sweep(args) -> int:
-    from .sweep import build_grid, run_sweep, sweep_table
+    from .sweep import build_grid, check_extra, run_sweep, sweep_table
 
+    check_extra(args.scheduler)
     sets = list(args.set or [])
     for flag, key in (("steps", "run.steps"), ("work_limit", "solver.work_limit"), ("time_limit", "solver.time_limit")):
         if getattr(args, flag) is not None:

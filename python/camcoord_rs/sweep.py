@@ -81,6 +81,13 @@ def _require(module: str):
         raise MissingExtra(f"{_EXTRA_HINT} (no module {module!r})") from None
 
 
+def check_extra(scheduler: str | None = None) -> None:
+    """Raise :class:`MissingExtra` unless what a sweep on ``scheduler`` needs is installed
+    (pyarrow, and dask's distributed unless ``"inline"``)."""
+    for module in ("pyarrow.parquet", *(() if scheduler == "inline" else ("distributed",))):
+        _require(module)
+
+
 def scenario_hash(scenario: Scenario) -> str:
     """16 hex digits naming a resolved scenario: the SHA-256 of its every key and value."""
     return hashlib.sha256(scenario.model_dump_json().encode()).hexdigest()[:16]
