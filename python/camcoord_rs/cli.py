@@ -147,6 +147,9 @@ def _capacity(args) -> int:
         write_capacity,
     )
 
+    from .sweep import check_extra
+
+    check_extra(args.scheduler)
     scenario = load_scenario(args.scenario or paper_scenario_path())
     scenario = apply_overrides(scenario, [f"run.steps={args.steps}", *(args.set or [])])
 
@@ -203,6 +206,9 @@ def _study(args) -> int:
         for name in shipped_studies():
             print(f"{name}: {' '.join(load_study(name)['description'].split())}")
         return 0
+    from .sweep import check_extra
+
+    check_extra(args.scheduler)
     study = load_study(args.name)
     out = Path(args.out or f"study-{study['name']}")
     total = len(study["rows"]) * len(study["objects"]) * len(study["seeds"])
