@@ -146,7 +146,6 @@ def _capacity(args) -> int:
         visits_table,
         write_capacity,
     )
-
     from .sweep import check_extra
 
     check_extra(args.scheduler)
