@@ -277,6 +277,7 @@ def test_the_default_local_cluster_sweep_and_its_rerun(tmp_path, capsys):
         table.schema.names
     )
     assert (tmp_path / "results.csv").read_text().count("\n") == 5
+    assert (tmp_path / "sweep.png").read_bytes()[:4] == b"\x89PNG" and "figure: " in out.out
     started = time.perf_counter()
     assert main(args) == 0
     assert "0 cells run, 4 already in the table" in capsys.readouterr().out

@@ -234,7 +234,7 @@ def _study(args) -> int:
 
 
 def _sweep(args) -> int:
-    from .sweep import build_grid, check_extra, run_sweep, sweep_table
+    from .sweep import build_grid, check_extra, run_sweep, sweep_figure, sweep_table
 
     check_extra(args.scheduler)
     sets = list(args.set or [])
@@ -267,6 +267,8 @@ def _sweep(args) -> int:
     )
     varying = [k for k, v in grid.axes.items() if len(v) > 1]
     print(sweep_table(result.rows, varying))
+    if result.rows and not args.no_figures:
+        print(f"figure: {sweep_figure(result.rows, out / 'sweep.png', varying)}")
     print(
         f"{result.ran} cells run, {result.skipped} already in the table, {len(result.failures)} failed; "
         f"wrote {out / 'results.parquet'}" + (", results.csv" if args.csv else "") + f" and {out / 'series'}/"
@@ -478,6 +480,7 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--first", type=int, help="first step of the metric window (default: the end of the first fifth)")
     _cluster_options(sw)
     sw.add_argument("--csv", action="store_true", help="also write OUT/results.csv")
+    sw.add_argument("--no-figures", action="store_true", help="no OUT/sweep.png")
     sw.add_argument("--out", default="sweep", help="the sweep's folder (default: sweep)")
     sw.add_argument("--quiet", action="store_true", help="no progress bar or per-cell lines")
     sw.set_defaults(func=_sweep)

@@ -675,6 +675,33 @@ def sweep_table(rows: list[dict], axes=()) -> str:
     return "\n".join(lines)
 
 
+def sweep_figure(rows: list[dict], path, axes=()) -> Path:
+    """The share of object-steps tracked against the object count: a line per row kind and
+    combination of ``axes`` values (the median over seeds), a dot per seed."""
+    import numpy as np
+
+    from .plots import _pyplot, finish
+
+    plt = _pyplot()
+    groups: dict[tuple, list[dict]] = {}
+    for r in rows:
+        groups.setdefault((r["mode"], *(r[k] for k in axes)), []).append(r)
+    fig, ax = plt.subplots(figsize=(7.5, 4.5), dpi=120)
+    for key, rs in groups.items():
+        counts = sorted({r["objects"] for r in rs})
+        median = [100 * float(np.median([r["tracked_objects"] for r in rs if r["objects"] == n])) for n in counts]
+        label = ", ".join([key[0], *(f"{k}={v}" for k, v in zip(axes, key[1:]))])
+        (line,) = ax.plot(counts, median, "o-", label=label)
+        ax.plot(
+            [r["objects"] for r in rs], [100 * r["tracked_objects"] for r in rs], ".", color=line.get_color(), alpha=0.4
+        )
+    ax.set_xlabel("objects")
+    ax.set_ylabel("object-steps tracked (%), median over seeds")
+    ax.set_ylim(top=100.5)
+    ax.set_title("Sweep: how much of the time each object is tracked")
+    return finish(fig, ax, Path(path))
+
+
 def build_grid(
     grid_file: str | None = None,
     *,
