@@ -447,16 +447,22 @@ class _InlineRunner:
 
     def __init__(self):
         self.workers = 1
+        self.left = 0
 
     def results(self, cells: list[Cell]) -> Iterator[tuple[Cell, dict | None, str | None]]:
+        self.left = len(cells)
         for cell in cells:
+            result: dict | None = None
+            error: str | None = None
             try:
-                yield cell, run_cell(cell), None
+                result = run_cell(cell)
             except Exception as exc:
-                yield cell, None, f"{type(exc).__name__}: {exc}"
+                error = f"{type(exc).__name__}: {exc}"
+            self.left -= 1
+            yield cell, result, error
 
     def running(self) -> int:
-        return 1
+        return min(self.left, 1)
 
     def close(self) -> None:
         pass
