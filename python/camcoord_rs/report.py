@@ -278,6 +278,16 @@ def write_report(runs: dict[str, Path], out: Path, figure_dir: Path | None = Non
         parts += [f"## {label}: every run", "", run_table(rows), ""]
         for fig in figures[label]:
             parts += [f"![{label} {fig}]({rel}/{fig})", ""]
+    if all(not sc["solver"]["tighten"] and not sc["solver"]["greedy"] for sc in scenarios.values()):
+        parts += [
+            "## Notes on these runs",
+            "",
+            "- What ran is the paper's model as written (`solver.tighten`, `solver.greedy` and `solver.reach` "
+            "false: per-row big-M from the rig's bounds, no starting solution, hold/brake when the solver has "
+            "nothing), as the commands above state. With the defaults (the tightened model, the starting plans) "
+            "HiGHS and the fallback plans do better; [tracking.md](tracking.md) measures both modes.",
+            "",
+        ]
     parts += [
         "## Where our numbers differ from the paper's, and why",
         "",
@@ -289,7 +299,7 @@ def write_report(runs: dict[str, Path], out: Path, figure_dir: Path | None = Non
         "- **Looks on the edge of the view.** The optimum puts planned looks exactly on |ε| = ν/2; a prediction "
         "error of a few thousandths of a radian turns a planned observation into a miss. Uncertain objects are "
         "looked for at their predicted mean and, once missed, their uncertainty grows and they are never "
-        're-acquired (the improved mode addresses this, docs/tracking.md; these runs are `mode = "paper"`).',
+        're-acquired (the improved mode addresses this, [tracking.md](tracking.md); these runs are `mode = "paper"`).',
         "- **Decisions the paper leaves open** (docs/method.md; each changes the numbers): cameras mounted "
         "straight down "
         '(c_φ = −π/2) with zero initial offsets; "variance" read as variance; a new object\'s filter starts at its '
