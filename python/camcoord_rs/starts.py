@@ -188,25 +188,9 @@ def run_look_searches(searches, workers: int = 1, deadline: float = np.inf) -> l
 def _one_search(search, arrays: tuple, scalars: tuple, left: float = np.inf):
     """``search`` (``_core.reach_plan`` or its twin) on one problem's arguments, its time limit
     at most ``left``."""
-    angles, allowed, half, weights, bounds, initial, start = arrays
-    dt, seed, max_seconds, max_stale, rounds, restart_after, threads, threshold = scalars
-    return search(
-        angles,
-        allowed,
-        half,
-        weights,
-        bounds,
-        initial,
-        dt,
-        seed,
-        min(max_seconds, left),
-        max_stale,
-        rounds,
-        restart_after,
-        threads,
-        threshold,
-        start,
-    )
+    *inputs, start = arrays  # angles, allowed, half, weights, bounds, initial; start looks
+    dt, seed, max_seconds, *rest = scalars  # ... then max_stale, max_rounds, restart_after, threads, threshold
+    return search(*inputs, dt, seed, min(max_seconds, left), *rest, start)
 
 
 def reach_accels(*args, **kwargs) -> np.ndarray | None:
