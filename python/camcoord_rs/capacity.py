@@ -75,9 +75,9 @@ def run_capacity(
         list(modes),
         first=first,
     )
-    grid.cells()  # the grid's errors before a cluster starts
+    cells = grid.cells()  # the grid's errors before a scratch folder or a cluster starts
     with tempfile.TemporaryDirectory() as scratch:
-        cells, rows = completed(grid, scratch if out_dir is None else out_dir, "capacity", **sweep_options)
+        cells, rows = completed(cells, scratch if out_dir is None else out_dir, "capacity", **sweep_options)
     return [rows[c.key] for c in cells]
 
 

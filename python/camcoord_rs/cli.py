@@ -4,7 +4,6 @@
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from pathlib import Path
 
@@ -12,6 +11,7 @@ from .capacity import CAPACITY_MODES, STUDY_FIRST, STUDY_STEPS
 from .policy import MODES
 from .scenario import ScenarioError, apply_overrides, load_scenario, paper_scenario_path
 from .solvers import SOLVERS
+from .starts import usable_cores
 from .sweep import SWEEP_MODES, MissingExtra
 
 
@@ -254,7 +254,7 @@ def _sweep(args) -> int:
     )
     cells = grid.cells()
     out = Path(args.out)
-    where = args.scheduler or f"a local cluster of {args.workers or os.cpu_count()} worker processes"
+    where = args.scheduler or f"a local cluster of {args.workers or usable_cores()} worker processes"
     if not args.quiet:
         axes = "".join(f" x {len(v)} {k}" for k, v in grid.axes.items() if len(v) > 1)
         print(
@@ -263,7 +263,7 @@ def _sweep(args) -> int:
             file=sys.stderr,
         )
     result = run_sweep(
-        grid, out, scheduler=args.scheduler, workers=args.workers, csv=args.csv, show_progress=not args.quiet
+        cells, out, scheduler=args.scheduler, workers=args.workers, csv=args.csv, show_progress=not args.quiet
     )
     varying = [k for k, v in grid.axes.items() if len(v) > 1]
     print(sweep_table(result.rows, varying))

@@ -21,6 +21,7 @@ Needs the ``sweep`` extra (dask, distributed, pyarrow): ``pip install "camcoord_
 from __future__ import annotations
 
 import contextlib
+import functools
 import hashlib
 import itertools
 import json
@@ -36,6 +37,7 @@ from typing import Any
 from .files import read_toml, replaced_on_success, write_text
 from .policy import MODES
 from .scenario import Scenario, ScenarioError, apply_overrides, load_scenario, paper_scenario_path
+from .starts import usable_cores
 from .summary import run_summary, window_start
 
 #: Row kinds and the scenario settings each stands for: the planner modes (planning on the
@@ -90,13 +92,17 @@ def check_extra(scheduler: str | None = None) -> None:
 
 def scenario_hash(scenario: Scenario) -> str:
     """16 hex digits naming a resolved scenario: the SHA-256 of its every key and value."""
-    return hashlib.sha256(scenario.model_dump_json().encode()).hexdigest()[:16]
+    return _hash_of(scenario.model_dump_json())
 
 
-def _setting(scenario: Scenario, key: str) -> Any:
-    """The resolved value of a dotted scenario key, as a table column holds it (lists and tables
-    as JSON text)."""
-    value: Any = scenario.to_dict()
+def _hash_of(scenario_json: str) -> str:
+    return hashlib.sha256(scenario_json.encode()).hexdigest()[:16]
+
+
+def _setting(tables: dict, key: str) -> Any:
+    """The value of a dotted scenario key in a resolved scenario's ``tables``, as a table column
+    holds it (lists and tables as JSON text)."""
+    value: Any = tables
     for part in key.split("."):
         value = value[part]
     return json.dumps(value) if isinstance(value, list | dict) else value
@@ -132,9 +138,18 @@ class Cell:
     first: int
     name: str = ""
 
-    @property
+    @functools.cached_property
+    def _json(self) -> str:
+        return self.scenario.model_dump_json()
+
+    @functools.cached_property
     def hash(self) -> str:
-        return scenario_hash(self.scenario)
+        """:func:`scenario_hash` of the cell's scenario (computed once: every lookup uses it)."""
+        return _hash_of(self._json)
+
+    @functools.cached_property
+    def _tables(self) -> dict:
+        return json.loads(self._json)
 
     @property
     def key(self) -> tuple[str, int]:
@@ -149,13 +164,13 @@ class Cell:
             "objects": self.objects,
             "seed": self.seed,
             "first": self.first,
-            **{k: _setting(self.scenario, k) for k in keys},
+            **{k: _setting(self._tables, k) for k in keys},
         }
 
     def label(self) -> str:
         if self.name:
             return f"{self.name}, {self.objects} objects, seed {self.seed}"
-        axes = "".join(f", {k}={_setting(self.scenario, k)}" for k in self.axes)
+        axes = "".join(f", {k}={_setting(self._tables, k)}" for k in self.axes)
         return f"{self.mode}, {self.objects} objects, seed {self.seed}{axes}"
 
 
@@ -482,7 +497,7 @@ class _DaskRunner:
                 import logging
 
                 self.cluster = distributed.LocalCluster(
-                    n_workers=workers or os.cpu_count() or 1,
+                    n_workers=workers or usable_cores(),
                     threads_per_worker=1,
                     processes=True,
                     dashboard_address=":0",
@@ -499,6 +514,7 @@ class _DaskRunner:
         self.futures: dict = {}
         versions = set(client.run(_package_version).values())
         if versions - {_package_version()}:
+            self.close()  # the cluster or client this runner started goes with it
             raise ValueError(
                 f"scheduler: its workers run camcoord_rs {sorted(versions)}, this process "
                 f"{_package_version()}: install the same version on every worker"
@@ -619,18 +635,14 @@ def run_sweep(
                     bar.update(1)
                     bar.set_postfix({"running": runner.running(), "failed": len(failures)})
             except KeyboardInterrupt:
-                bar.close()
-                runner.close()
+                # raised once the `finally` below has shut the cluster down
                 raise SweepInterrupted(
                     f"{skipped + ran} of {cells_total} cells finished, kept in {table.path}; "
                     "rerun the same command to run the rest"
                 ) from None
-            except BaseException:
+            finally:
                 bar.close()
                 runner.close()
-                raise
-            bar.close()
-            runner.close()
         if failures:
             write_text(out_dir / "failures.json", json.dumps([{"cell": c, "error": e} for c, e in failures], indent=1))
         else:  # what an earlier run left to retry has run now
@@ -644,7 +656,7 @@ def completed(grid: Grid | list[Cell], out_dir, who: str, **options) -> tuple[li
     the cells and their rows by :attr:`Cell.key` (without the scenario text); a
     ``RuntimeError`` naming ``who`` and the failed cells when any failed."""
     cells = grid.cells() if isinstance(grid, Grid) else list(grid)
-    result = run_sweep(cells, out_dir, **options)
+    result = run_sweep(cells, out_dir, **options)  # the cells resolved once, here
     if result.failures:
         failed = "; ".join(f"{cell}: {error}" for cell, error in result.failures)
         raise RuntimeError(f"{who}: {len(result.failures)} runs failed ({failed}); rerun to retry them")
@@ -661,13 +673,19 @@ def _cell_line(row: dict) -> str:
     )
 
 
+def _by(rows: list[dict], keys) -> dict[tuple, list[dict]]:
+    """``rows`` grouped by their values of ``keys``, in the order the groups first appear."""
+    groups: dict[tuple, list[dict]] = {}
+    for r in rows:
+        groups.setdefault(tuple(r[k] for k in keys), []).append(r)
+    return groups
+
+
 def sweep_table(rows: list[dict], axes=()) -> str:
     """Markdown table: per row kind, axis values and object count, the seeds' medians."""
     import numpy as np
 
-    groups: dict[tuple, list[dict]] = {}
-    for r in rows:
-        groups.setdefault((r["mode"], *(r[k] for k in axes), r["objects"]), []).append(r)
+    groups = _by(rows, ("mode", *axes, "objects"))
     head = ["mode", *axes, "objects", "seeds", "object-steps tracked", "p95 of max λ_max", "tracked", "sightings"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * (len(axes) + 1) + "---:|" * 4 + "---|---:|"]
     for key, rs in groups.items():
@@ -689,9 +707,7 @@ def sweep_figure(rows: list[dict], path, axes=()) -> Path:
     from .plots import _pyplot, finish
 
     plt = _pyplot()
-    groups: dict[tuple, list[dict]] = {}
-    for r in rows:
-        groups.setdefault((r["mode"], *(r[k] for k in axes)), []).append(r)
+    groups = _by(rows, ("mode", *axes))
     fig, ax = plt.subplots(figsize=(7.5, 4.5), dpi=120)
     for key, rs in groups.items():
         counts = sorted({r["objects"] for r in rs})
