@@ -73,7 +73,7 @@ def test_the_manager_plans_from_any_tracks_and_its_actions_follow_a_valid_plan()
     order = sorted(cams, key=id)
     tracks = {track(0.0, 5.0, 4.0), track(15.0, -5.0, 1.0), track(-10.0, 0.0, 0.0)}  # the last degenerate
     for t, current in ((0.5, tracks), (1.0, tracks | {track(5.0, 8.0, 9.0, seconds(0.5))}), (1.5, set())):
-        state_before = manager._state(order, order[0].timestamp or T0)
+        state_before = manager._state(order, camera_rig(order), order[0].timestamp or T0)
         config = manager.choose_actions(current, seconds(t))[0]
         planned = manager.last_plan
         assert set(config) == set(cams) and planned.angles.shape == (2, 20, 2)

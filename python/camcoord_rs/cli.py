@@ -25,6 +25,21 @@ class _DefaultsHelp(argparse.ArgumentDefaultsHelpFormatter):
         return super()._get_help_string(action)
 
 
+#: Options that are shorthands for ``--set KEY=VALUE`` (those a command has).
+_SHORTHANDS = (
+    ("steps", "run.steps"),
+    ("time_limit", "solver.time_limit"),
+    ("mip_rel_gap", "solver.mip_rel_gap"),
+    ("threads", "solver.threads"),
+    ("work_limit", "solver.work_limit"),
+)
+
+
+def _shorthand_overrides(args) -> list[str]:
+    """``KEY=VALUE`` for each shorthand option of :data:`_SHORTHANDS` given on the command line."""
+    return [f"{key}={getattr(args, flag)}" for flag, key in _SHORTHANDS if getattr(args, flag, None) is not None]
+
+
 def _scenario_from_args(args):
     scenario = load_scenario(args.scenario or paper_scenario_path())
     overrides = list(args.set or [])
@@ -33,15 +48,7 @@ def _scenario_from_args(args):
         overrides.append(f"run.objects={list(args.objects)}")
     if args.seed is not None:
         overrides.append(f"run.seeds={list(args.seed)}")
-    for flag, key in (
-        ("steps", "run.steps"),
-        ("time_limit", "solver.time_limit"),
-        ("mip_rel_gap", "solver.mip_rel_gap"),
-        ("threads", "solver.threads"),
-        ("work_limit", "solver.work_limit"),
-    ):
-        if getattr(args, flag) is not None:
-            overrides.append(f"{key}={getattr(args, flag)}")
+    overrides += _shorthand_overrides(args)
     if args.solver:
         overrides.append(f'solver.name="{args.solver}"')
     if args.mode and args.modes:
@@ -237,10 +244,7 @@ def _sweep(args) -> int:
     from .sweep import build_grid, check_extra, run_sweep, sweep_figure, sweep_table
 
     check_extra(args.scheduler)
-    sets = list(args.set or [])
-    for flag, key in (("steps", "run.steps"), ("work_limit", "solver.work_limit"), ("time_limit", "solver.time_limit")):
-        if getattr(args, flag) is not None:
-            sets.append(f"{key}={getattr(args, flag)}")
+    sets = list(args.set or []) + _shorthand_overrides(args)
     if args.realtime:
         sets.append("planner.realtime=true")
     grid = build_grid(

@@ -231,17 +231,23 @@ def load_scenario(path) -> Scenario:
     return from_dict(read_toml(path, "scenario", ScenarioError))
 
 
+def split_override(text: str, form: str = "section.key=value") -> tuple[str, str]:
+    """The key and the unparsed value of ``--set`` ``text`` (of the ``form`` the error names)."""
+    if "=" not in text:
+        raise ScenarioError(f"--set {text!r}: expected {form}")
+    key, raw = (s.strip() for s in text.split("=", 1))
+    if "." not in key:
+        raise ScenarioError(f"--set {text!r}: the key must be section.key, e.g. solver.time_limit")
+    return key, raw
+
+
 def parse_override(text: str) -> tuple[str, Any]:
     """``"section.key=value"`` with a TOML value (``solver.time_limit=2``, ``run.objects=[5, 10]``)."""
-    if "=" not in text:
-        raise ScenarioError(f"--set {text!r}: expected section.key=value")
-    key, raw = (s.strip() for s in text.split("=", 1))
+    key, raw = split_override(text)
     try:
         value = tomllib.loads(f"v = {raw}")["v"]
     except tomllib.TOMLDecodeError:
         value = raw  # a bare word is a string: solver.name=glpk
-    if "." not in key:
-        raise ScenarioError(f"--set {text!r}: the key must be section.key, e.g. solver.time_limit")
     return key, value
 
 

@@ -201,13 +201,13 @@ def track_forecast(tracks, position_mapping, velocity_mapping, dt: float, steps:
     pos = np.zeros((n, steps, 3))
     cov = np.zeros((n, steps, 3, 3))
     t = dt * np.arange(steps)
+    p_idx = list(position_mapping)
+    v_idx = list(velocity_mapping) if velocity_mapping is not None else None
     for j, track in enumerate(tracks):
         state = track.state if hasattr(track, "state") else track
         x = np.asarray(state.state_vector, dtype=np.float64).ravel()
         full = np.asarray(getattr(state, "covar", np.zeros((x.size, x.size))), dtype=np.float64)
         full = 0.5 * (full + full.T)
-        p_idx = list(position_mapping)
-        v_idx = list(velocity_mapping) if velocity_mapping is not None else None
         p0 = x[p_idx]
         v0 = x[v_idx] if v_idx else np.zeros(3)
         pp = full[np.ix_(p_idx, p_idx)]
@@ -249,7 +249,7 @@ class CamcoordSensorManager(SensorManager):
             raise ValueError("sensors: the manager plans PanTiltCamera sensors only, at least one")
         return sorted(cams, key=id)
 
-    def _state(self, cams, start) -> CameraState:
+    def _state(self, cams, rig: CameraRig, start) -> CameraState:
         angles = np.array([np.asarray(c.pointing, dtype=np.float64).ravel() for c in cams])
         rates = np.zeros_like(angles)
         if self._last is not None and self._last[0] == cams:
@@ -257,7 +257,6 @@ class CamcoordSensorManager(SensorManager):
             k = (start - began).total_seconds() / self.dt
             if abs(k - round(k)) < 1e-6 and 0 <= round(k) < last.p:
                 rates = last.rates[:, int(round(k))]
-        rig = camera_rig(cams)
         return CameraState(
             np.clip(angles, rig.angle_limits[..., 0], rig.angle_limits[..., 1]),
             np.clip(rates, rig.rate_limits[..., 0], rig.rate_limits[..., 1]),
@@ -281,7 +280,7 @@ class CamcoordSensorManager(SensorManager):
         positions, covs = track_forecast(
             tracks, self.position_mapping, self.velocity_mapping, self.dt, horizon, self.accel_noise
         )
-        state = self._state(cams, start)
+        state = self._state(cams, rig, start)
         weights = paper_weights(covs) if len(tracks) else np.zeros((0, horizon))
         settings = dict(work_limit=self.work_limit) if self.work_limit else dict(time_limit=self.time_limit)
         planned = plan(rig, state, positions, weights, self.dt, **settings)

@@ -36,7 +36,7 @@ from typing import Any
 
 from .files import read_toml, replaced_on_success, write_text
 from .policy import MODES
-from .scenario import Scenario, ScenarioError, apply_overrides, load_scenario, paper_scenario_path
+from .scenario import Scenario, ScenarioError, apply_overrides, load_scenario, paper_scenario_path, split_override
 from .starts import usable_cores
 from .summary import run_summary, window_start
 
@@ -186,11 +186,7 @@ def parse_axis(text: str) -> tuple[str, list]:
     """``"section.key=V1,V2,..."`` as the key and its values (each a TOML value, as ``--set``
     takes it: ``solver.work_limit=40,80``, ``cameras.fov=[0.3,0.3],[0.2,0.2]``, bare words are
     strings: ``solver.name=highs,glpk``)."""
-    if "=" not in text:
-        raise ScenarioError(f"--set {text!r}: expected section.key=value[,value...]")
-    key, raw = (s.strip() for s in text.split("=", 1))
-    if "." not in key:
-        raise ScenarioError(f"--set {text!r}: the key must be section.key, e.g. solver.work_limit")
+    key, raw = split_override(text, "section.key=value[,value...]")
     try:
         values = tomllib.loads(f"v = [{raw}]")["v"]
     except tomllib.TOMLDecodeError:
